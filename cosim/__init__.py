@@ -1,0 +1,1 @@
+"""DEM-FEM co-simulation: the coupling master, its transport, mapping and schemes."""

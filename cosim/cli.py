@@ -1,0 +1,85 @@
+"""`cosim`: run, check, compare and study DEM-FEM co-simulation scenes."""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from .mapping import MappingError
+from .scene import SceneError, load_scene
+from .transport import SolverFault
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scene key")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cosim", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scene")
+    _common(run)
+    run.add_argument("--out", type=Path, help="results directory (default results/<scene stem>/)")
+    run.add_argument("--threads", type=int, help="numba threads per solver")
+    run.add_argument("--quiet", action="store_true", help="no progress output")
+    run.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
+    run.add_argument("--bind", default="tcp://127.0.0.1:0", help="endpoint the master binds (default: loopback, "
+                     "a free port)")
+    run.add_argument("--wait-for-solvers", action="store_true",
+                     help="do not start the solvers: wait for dem-solver/fem-solver started by hand")
+    check = sub.add_parser("check", help="validate a scene and print its resolved pipeline")
+    _common(check)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = _parser().parse_args(argv)
+    try:
+        scene = load_scene(args.scene, args.set)
+        if args.command == "check":
+            from .pipeline import describe
+            print("\n".join(describe(scene)))
+            return 0
+        return _run(scene, args, argv)
+    except SceneError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except MappingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except SolverFault as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(scene, args, argv) -> int:
+    from .master import RunOptions, run
+    out = args.out if args.out else Path("results") / Path(args.scene).stem
+    if out.exists() and any(out.iterdir()):
+        if not args.overwrite:
+            raise SceneError(f"results directory {str(out)!r} exists and is not empty (use --overwrite)")
+        shutil.rmtree(out)
+    options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
+                         wait_for_solvers=args.wait_for_solvers, argv=["cosim"] + argv)
+    summary = run(scene, options)
+    if not args.quiet:
+        brief = {k: summary[k] for k in ("scene", "mode", "wall_time_s")}
+        for part in ("fem", "coupling"):
+            if part in summary:
+                brief[part] = {k: v for k, v in summary[part].items()
+                               if k in ("max_displacement", "max_von_mises", "reaction_total", "force_total",
+                                        "force_conservation_error", "windows")}
+        print(json.dumps(brief, indent=1))
+        print(f"results in {out}/", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

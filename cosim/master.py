@@ -1,0 +1,205 @@
+"""The coupling master: starts the solvers a scene needs, owns time and the mapping, writes the results."""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import processes, scene as scene_mod
+from .mapping import VertexMapping
+from .results import ResultsDir
+from .scene import Scene
+from .schemes import SCHEMES
+from .transport import MasterTransport, SolverFault
+
+ACCEPT_TIMEOUT_S = 60.0
+MAPPING_TOLERANCE = 1e-9
+
+
+@dataclass
+class RunOptions:
+    out: Path
+    threads: int | None = None
+    quiet: bool = False
+    bind: str = "tcp://127.0.0.1:0"
+    wait_for_solvers: bool = False
+    argv: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Exchange:
+    """The last force exchange: what the DEM put on the facets and what the FE body received."""
+    dem_force: np.ndarray
+    fe_force: np.ndarray
+    force_error: float
+    moment_error: float
+
+
+class Coupling:
+    """What a coupling scheme works with: the two solvers, the mapping, the window clock, the outputs."""
+
+    def __init__(self, scene: Scene, transport: MasterTransport, results: ResultsDir, quiet: bool):
+        self.scene = scene
+        self.transport = transport
+        self.results = results
+        self.quiet = quiet
+        self.has_fem = scene.fem is not None
+        self.window = 0
+        self.time = 0.0
+        self.mapping: VertexMapping | None = None
+        self.last_exchange: Exchange | None = None
+        self.exchanges = 0
+        self.events = {"peak_facet_force": 0.0}
+        self.dem_info: dict = {}
+        self.fem_info: dict = {}
+        self.dem_time = 0.0
+        self.fem_time = 0.0
+        self.fault_context = "during start-up"
+
+    # ---------------------------------------------------------------- set-up
+    def initialise(self) -> None:
+        arrays = {}
+        if self.has_fem:
+            started = time.perf_counter()
+            reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem)})
+            self.fem_time += time.perf_counter() - started
+            self.fem_info = reply.fields
+            coords = np.array(reply["interface_coords"])
+            triangles = np.array(reply["interface_triangles"])
+            corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
+            dem_vertices = coords[corner_nodes]
+            self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
+            arrays = {"facet_vertices": dem_vertices,
+                      "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
+        reply = self.transport.request("dem", "init", {"dem": scene_mod.to_dict(self.scene.dem),
+                                                       "window": self.scene.coupling.window}, arrays)
+        self.dem_info = reply.fields
+
+    # ---------------------------------------------------------------- steps the schemes use
+    def advance_dem(self, u_end: np.ndarray | None = None):
+        self.fault_context = f"in window {self.window + 1} (t = {self.time:.6g} s)"
+        started = time.perf_counter()
+        arrays = {} if u_end is None else {"u_end": u_end}
+        reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
+        self.dem_time += time.perf_counter() - started
+        return reply
+
+    def exchange(self, dem_force: np.ndarray) -> np.ndarray:
+        """Maps DEM vertex forces to the FE body, solves it, returns the displacement of the DEM vertices."""
+        fe_force = self.mapping.forces_to_fe(dem_force)
+        force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
+        started = time.perf_counter()
+        reply = self.transport.request("fem", "solve", {"window": self.window}, {"interface_force": fe_force})
+        self.fem_time += time.perf_counter() - started
+        self.last_exchange = Exchange(dem_force, fe_force, force_error, moment_error)
+        self.exchanges += 1
+        return self.mapping.displacements_to_dem(np.array(reply["interface_displacement"]))
+
+    def end_window(self, reply) -> None:
+        """Bookkeeping after the DEM finished a window: history, events, outputs, progress."""
+        self.window += 1
+        self.time = float(reply.fields["time"])
+        facet_force = np.array(reply["vertex_force_last"]).sum(axis=0)
+        self.events["peak_facet_force"] = max(self.events["peak_facet_force"], float(np.linalg.norm(facet_force)))
+        out = self.scene.output
+        if self.window % out.history_every == 0 or self.window == self.scene.n_windows:
+            wall = reply.fields["wall_force"]
+            self.results.history_row({
+                "time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
+                "facet_force_x": facet_force[0], "facet_force_y": facet_force[1], "facet_force_z": facet_force[2],
+                "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]})
+        if out.every and self.window % out.every == 0 and self.window != self.scene.n_windows:
+            self.write_outputs()
+        self._progress()
+
+    def write_outputs(self) -> None:
+        index = len(self.results._pvd.get("particles", []))
+        for role in (["dem"] + (["fem"] if self.has_fem and self.exchanges else [])):
+            name = "fe_body" if role == "fem" else "dem"
+            reply = self.transport.request(role, "output", {"path": str(self.results.path / f"{name}_{index:04d}")})
+            for file_name in reply.fields["files"]:
+                series = "fe_body" if role == "fem" else file_name.split("_")[-1].removesuffix(".vtu")
+                self.results.add_output(series, self.time, file_name)
+
+    def _progress(self) -> None:
+        total = self.scene.n_windows
+        if self.quiet or (self.window % max(1, total // 10) and self.window != total):
+            return
+        print(f"  window {self.window}/{total}  t = {self.time:.4g} s", file=sys.stderr, flush=True)
+
+    # ---------------------------------------------------------------- summary
+    def summary(self, wall_time: float) -> dict:
+        info = self.dem_info
+        summary = {"scene": self.scene.name, "mode": self.scene.coupling.mode, "wall_time_s": wall_time,
+                   "dem": {"steps": self.window * info["steps_per_window"], "dt": info["dt"],
+                           "critical_dt": info["critical_dt"], "particles": info["particles"],
+                           "facets": info["facets"], "total_mass": info["total_mass"],
+                           "wall_time_s": self.dem_time}}
+        coupling = {"windows": self.window, "window": self.scene.coupling.window, "exchanges": self.exchanges,
+                    "iterations_total": self.exchanges if self.scene.coupling.mode != "one-way" else 0,
+                    "max_iterations_in_window": 1 if self.scene.coupling.mode != "one-way" else 0,
+                    "converged": True}
+        if self.has_fem and self.exchanges:
+            started = time.perf_counter()
+            fem = self.transport.request("fem", "results").fields
+            self.fem_time += time.perf_counter() - started
+            fem["wall_time_s"] = self.fem_time
+            summary["fem"] = fem
+            ex = self.last_exchange
+            coupling.update(force_total=ex.dem_force.sum(axis=0).tolist(),
+                            force_conservation_error=ex.force_error, moment_conservation_error=ex.moment_error)
+        summary["coupling"] = coupling
+        summary["events"] = dict(self.events)
+        return summary
+
+
+def run(scene: Scene, options: RunOptions) -> dict:
+    started = time.perf_counter()
+    results = ResultsDir(options.out)
+    results.write_scene(scene)
+    roles = ["dem"] + (["fem"] if scene.fem is not None else [])
+    transport = MasterTransport(options.bind)
+    started_procs: dict = {}
+    coupling = None
+    try:
+        if options.wait_for_solvers:
+            print(f"waiting for solvers {', '.join(roles)} at {transport.endpoint}", file=sys.stderr, flush=True)
+        else:
+            for role in roles:
+                proc = processes.start_solver(role, transport.endpoint, options.out / "logs" / f"{role}.log",
+                                              options.threads)
+                started_procs[role] = proc
+                transport.watch_process(role, proc)
+        transport.accept(roles, timeout=ACCEPT_TIMEOUT_S * (10 if options.wait_for_solvers else 1))
+        results.write_manifest(options.argv, scene, options.threads, {
+            "endpoint": transport.endpoint, "processes": {r: p.pid for r, p in transport.peers.items()}})
+        coupling = Coupling(scene, transport, results, options.quiet)
+        coupling.initialise()
+        SCHEMES[scene.coupling.mode](coupling)
+        coupling.fault_context = "while writing the results"
+        coupling.write_outputs()
+        summary = coupling.summary(time.perf_counter() - started)
+        results.write_json("summary.json", summary)
+        return summary
+    except SolverFault as fault:
+        where = coupling.fault_context if coupling else "during start-up"
+        last = f"; last good state: window {coupling.window}, t = {coupling.time:.6g} s" if coupling else ""
+        log = options.out / "logs" / f"{fault.role}.log"
+        tail = processes.log_tail(log)
+        raise SolverFault(fault.role, f"{fault.detail} {where}{last}"
+                          + (f"\n  last lines of {log}:\n    " + tail.replace("\n", "\n    ") if tail else "")) from None
+    finally:
+        for role in transport.peers:
+            proc = started_procs.get(role)
+            if proc is not None and proc.poll() is not None:
+                continue
+            try:
+                transport.send(role, "shutdown")
+            except SolverFault:
+                pass
+        processes.stop(started_procs)
+        transport.close()
+        results.close()

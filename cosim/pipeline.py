@@ -1,0 +1,41 @@
+"""What a scene resolves to: processes, kernels and coupling, as `cosim check` prints it."""
+from __future__ import annotations
+
+from dem_solver.timestep import critical_dt_linear
+
+from .scene import Scene
+
+
+def describe(scene: Scene) -> list[str]:
+    dem, fem, cpl = scene.dem, scene.fem, scene.coupling
+    dt_crit = critical_dt_linear(dem)
+    dt = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
+    steps = max(1, -int(-cpl.window // dt))
+    processes = ["dem-solver"] + (["fem-solver"] if fem else [])
+    kernels = ["sphere-sphere (linear spring-dashpot)"]
+    if dem.walls:
+        kernels.append(f"sphere-wall x{len(dem.walls)}")
+    if fem:
+        kernels.append(f"sphere-facet (oriented, FE surface '{fem.interface}')")
+    kernels.append("integrator: translation, symplectic Euler" + (", gravity" if any(dem.gravity) else ""))
+    lines = [f"scene: {scene.name}",
+             f"processes: {', '.join(processes)}",
+             f"coupling: {cpl.mode}, window {cpl.window:g} s x {scene.n_windows} windows, mapping {cpl.mapping}"
+             + (f", exchange every {cpl.exchange_every} windows" if cpl.mode == "one-way" and cpl.exchange_every
+                else ", exchange at the end" if cpl.mode == "one-way" and fem else ""),
+             f"dem: {len(dem.spheres)} spheres, {len(dem.walls)} walls, contact {dem.contact.law} "
+             f"(k = {dem.contact.stiffness:g} N/m, e = {dem.contact.restitution:g})",
+             f"dem time step: {cpl.window / steps:.4g} s ({'scene' if dem.dt else 'automatic'}; "
+             f"critical {dt_crit:.4g} s), {steps} steps per window",
+             f"dem kernels: {'; '.join(kernels)}"]
+    if fem:
+        m = fem.mesh
+        lines.append(f"fem: block {m.size[0]:g} x {m.size[1]:g} x {m.size[2]:g} m, {m.divisions[0]}x{m.divisions[1]}"
+                     f"x{m.divisions[2]} cubes x 6 tets, refine {fem.refine}, P{fem.order}, static linear elastic "
+                     f"(E = {fem.material.E:g} Pa, nu = {fem.material.nu:g}), fixed {', '.join(fem.fixed)}, "
+                     f"interface {fem.interface}")
+        lines.append("fem solver: stiffness assembled and factorized once (SuperLU, MMD ordering), one solve per "
+                     "exchange")
+    else:
+        lines.append("fem: none (no FE body: the FEM process is not started)")
+    return lines

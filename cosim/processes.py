@@ -1,0 +1,40 @@
+"""Starting the solver processes and making sure none outlives the run."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+MODULES = {"dem": "dem_solver", "fem": "fem_solver"}
+
+
+def start_solver(role: str, endpoint: str, log_path: Path, threads: int | None) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", MODULES[role], "--connect", endpoint, "--die-with-parent"]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "wb") as log:
+        return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+
+
+def stop(processes: dict[str, subprocess.Popen], grace: float = 2.0) -> None:
+    """Ends every process: they were asked to shut down already; whoever is still there is terminated."""
+    for proc in processes.values():
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            proc.terminate()
+    for proc in processes.values():
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def log_tail(path: Path, lines: int = 5) -> str:
+    try:
+        text = path.read_text(errors="replace").strip().splitlines()
+    except OSError:
+        return ""
+    return "\n".join(text[-lines:])

@@ -1,0 +1,268 @@
+"""ZeroMQ transport between the coupling master (ROUTER, binds) and the solvers (DEALER, connect).
+
+Every receive polls with a timeout. While a solver works on a command it sends heartbeats, and while the
+master waits on one solver it sends heartbeats to the others, so that a long DEM window is never taken for a
+hang and a solver that lost its master notices. The master also watches the exit status of the processes it
+started, so a killed solver is reported within a poll interval.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Callable
+
+import zmq
+
+from .protocol import PROTOCOL_VERSION, Message, ProtocolError, decode, encode
+
+POLL_S = 0.1
+HEARTBEAT_S = 0.5
+
+
+class SolverFault(RuntimeError):
+    """A solver died, hung, broke the protocol or reported an error; the message names it."""
+
+    def __init__(self, role: str, message: str):
+        super().__init__(f"{role} solver: {message}")
+        self.role = role
+        self.detail = message
+
+
+@dataclass
+class Peer:
+    role: str
+    identity: bytes
+    pid: int
+    process: object = None  # subprocess.Popen when the master started it
+    last_seen: float = field(default_factory=time.monotonic)
+    last_sent: float = field(default_factory=time.monotonic)
+
+
+class MasterTransport:
+    def __init__(self, bind: str = "tcp://127.0.0.1:0", hang_timeout: float = 6.0):
+        self.ctx = zmq.Context()
+        self.sock = self.ctx.socket(zmq.ROUTER)
+        self.sock.setsockopt(zmq.LINGER, 0)
+        self.sock.setsockopt(zmq.ROUTER_MANDATORY, 1)
+        # zmq spells "any free port" as '*'; users and our defaults say 0 like everyone else.
+        self.sock.bind(bind[:-2] + ":*" if bind.endswith(":0") else bind)
+        self.endpoint = self.sock.getsockopt_string(zmq.LAST_ENDPOINT)
+        self.hang_timeout = hang_timeout
+        self.peers: dict[str, Peer] = {}
+        self.processes: dict[str, object] = {}
+        self._seq = 0
+        self._poller = zmq.Poller()
+        self._poller.register(self.sock, zmq.POLLIN)
+
+    # ---------------------------------------------------------------- processes and handshake
+    def watch_process(self, role: str, process) -> None:
+        self.processes[role] = process
+
+    def _check_processes(self) -> None:
+        for role, proc in self.processes.items():
+            code = proc.poll()
+            if code is not None:
+                how = f"was killed by signal {-code}" if code < 0 else f"exited with status {code}"
+                raise SolverFault(role, f"process {proc.pid} {how}")
+
+    def accept(self, roles: list[str], timeout: float) -> None:
+        """Waits until every role has said hello with our protocol version."""
+        deadline = time.monotonic() + timeout
+        while any(r not in self.peers for r in roles):
+            self._check_processes()
+            if time.monotonic() > deadline:
+                missing = [r for r in roles if r not in self.peers]
+                raise SolverFault(missing[0], f"did not connect within {timeout:g} s")
+            frames = self._recv_frames()
+            if frames is None:
+                continue
+            identity, body = frames[0].bytes, frames[1:]
+            try:
+                msg = decode(body)
+            except ProtocolError as exc:
+                self._send_raw(identity, Message("error", {"message": f"handshake rejected: {exc}"}))
+                raise SolverFault("unknown", f"handshake rejected: {exc}") from None
+            role = msg.fields.get("role")
+            if msg.type != "hello" or role not in roles or role in self.peers:
+                self._send_raw(identity, Message("error", {"message": f"unexpected {msg.type} from {role!r}"}))
+                continue
+            self.peers[role] = Peer(role, identity, int(msg.fields.get("pid", -1)), self.processes.get(role))
+            self._send_raw(identity, Message("welcome", {"role": role}, seq=msg.seq))
+
+    # ---------------------------------------------------------------- requests
+    def send(self, role: str, mtype: str, fields: dict | None = None, arrays: dict | None = None) -> int:
+        self._seq += 1
+        self._send_raw(self.peers[role].identity, Message(mtype, fields or {}, arrays or {}, self._seq))
+        self.peers[role].last_sent = time.monotonic()
+        return self._seq
+
+    def wait(self, role: str, seq: int, timeout: float | None = None) -> Message:
+        """The reply to request `seq`; heartbeats keep it alive, silence past the hang timeout is a fault."""
+        peer = self.peers[role]
+        peer.last_seen = time.monotonic()
+        started = time.monotonic()
+        while True:
+            self._check_processes()
+            now = time.monotonic()
+            if now - peer.last_seen > self.hang_timeout:
+                raise SolverFault(role, f"stopped answering (no reply or heartbeat for {self.hang_timeout:g} s)")
+            if timeout is not None and now - started > timeout:
+                raise SolverFault(role, f"no reply within {timeout:g} s")
+            self._heartbeat_idle(exclude=role)
+            frames = self._recv_frames()
+            if frames is None:
+                continue
+            sender = self._peer_of(frames[0].bytes)
+            if sender is None:
+                continue
+            sender.last_seen = time.monotonic()
+            try:
+                msg = decode(frames[1:])
+            except ProtocolError as exc:
+                raise SolverFault(sender.role, f"sent a malformed message: {exc}") from None
+            if msg.type == "heartbeat":
+                continue
+            if msg.type == "error":
+                raise SolverFault(sender.role, msg.fields.get("message", "unspecified error"))
+            if sender is peer and msg.seq == seq:
+                return msg
+            raise SolverFault(sender.role, f"unexpected {msg.type!r} (seq {msg.seq}) while waiting for {role}")
+
+    def request(self, role: str, mtype: str, fields: dict | None = None, arrays: dict | None = None,
+                timeout: float | None = None) -> Message:
+        return self.wait(role, self.send(role, mtype, fields, arrays), timeout)
+
+    # ---------------------------------------------------------------- internals
+    def _peer_of(self, identity: bytes) -> Peer | None:
+        return next((p for p in self.peers.values() if p.identity == identity), None)
+
+    def _heartbeat_idle(self, exclude: str) -> None:
+        now = time.monotonic()
+        for peer in self.peers.values():
+            if peer.role != exclude and now - peer.last_sent > HEARTBEAT_S:
+                self._send_raw(peer.identity, Message("heartbeat"))
+                peer.last_sent = now
+
+    def _recv_frames(self) -> list | None:
+        if not self._poller.poll(POLL_S * 1000):
+            return None
+        return self.sock.recv_multipart(copy=False)
+
+    def _send_raw(self, identity: bytes, msg: Message) -> None:
+        try:
+            self.sock.send_multipart([identity] + encode(msg), copy=False)
+        except zmq.ZMQError as exc:
+            peer = self._peer_of(identity)
+            raise SolverFault(peer.role if peer else "unknown", f"cannot be reached: {exc}") from None
+
+    def close(self) -> None:
+        self.sock.close(linger=0)
+        self.ctx.term()
+
+
+class CommandError(Exception):
+    """A solver-side error the user can act on; its message is reported as it is."""
+
+
+class SolverEndpoint:
+    """The solver side: connects, says hello, and serves commands until shutdown or until the master is gone."""
+
+    def __init__(self, endpoint: str, role: str, idle_timeout: float = 30.0):
+        self.role = role
+        self.idle_timeout = idle_timeout
+        self.ctx = zmq.Context()
+        self.sock = self.ctx.socket(zmq.DEALER)
+        self.sock.setsockopt(zmq.LINGER, 0)
+        self.sock.connect(endpoint)
+        self._parent = os.getppid()
+
+    def _recv(self, timeout: float) -> Message | None:
+        if not self.sock.poll(timeout * 1000):
+            return None
+        return decode(self.sock.recv_multipart(copy=False))
+
+    def _send(self, msg: Message) -> None:
+        self.sock.send_multipart(encode(msg), copy=False)
+
+    def _master_gone(self, silent_for: float) -> bool:
+        return silent_for > self.idle_timeout or os.getppid() != self._parent
+
+    def serve(self, handlers: dict[str, Callable[[Message], Message]]) -> int:
+        """Serves until `shutdown`; returns the process exit code."""
+        try:
+            self._send(Message("hello", {"role": self.role, "pid": os.getpid()}))
+            reply = self._recv(self.idle_timeout)
+            if reply is None:
+                return self._fail(f"no answer from the master within {self.idle_timeout:g} s")
+            if reply.type != "welcome":
+                return self._fail(f"master refused us: {reply.fields.get('message', reply.type)}")
+            last_heard = time.monotonic()
+            while True:
+                try:
+                    msg = self._recv(POLL_S * 5)
+                except ProtocolError as exc:
+                    return self._fail(f"malformed message from the master: {exc}")
+                if msg is None:
+                    if self._master_gone(time.monotonic() - last_heard):
+                        return self._fail("lost the master (no message within the timeout); exiting")
+                    continue
+                last_heard = time.monotonic()
+                if msg.type == "heartbeat":
+                    continue
+                if msg.type == "shutdown":
+                    self._send(Message("ok", seq=msg.seq))
+                    return 0
+                handler = handlers.get(msg.type)
+                if handler is None:
+                    self._send(Message("error", {"message": f"unknown command {msg.type!r}"}, seq=msg.seq))
+                    continue
+                reply = self._run_with_heartbeats(handler, msg)
+                reply.seq = msg.seq
+                self._send(reply)
+                last_heard = time.monotonic()
+        finally:
+            self.sock.close(linger=0)
+            self.ctx.term()
+
+    def _run_with_heartbeats(self, handler, msg: Message) -> Message:
+        result: dict = {}
+
+        def work():
+            try:
+                result["reply"] = handler(msg)
+            except CommandError as exc:
+                result["reply"] = Message("error", {"message": str(exc)})
+            except Exception as exc:  # noqa: BLE001 - any failure must reach the master as an error reply
+                traceback.print_exc(file=sys.stderr)
+                result["reply"] = Message("error", {"message": f"internal error in {msg.type}: {exc!r}"})
+
+        worker = threading.Thread(target=work, daemon=True)
+        worker.start()
+        while worker.is_alive():
+            worker.join(HEARTBEAT_S)
+            if worker.is_alive():
+                self._send(Message("heartbeat"))
+                if os.getppid() != self._parent:
+                    os._exit(3)
+        return result["reply"]
+
+    def _fail(self, text: str) -> int:
+        print(f"{self.role}-solver: {text}", file=sys.stderr)
+        return 3
+
+
+def die_with_parent() -> None:
+    """Asks Linux to end this process when the master that started it dies (no orphans even on SIGKILL)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass

@@ -1,0 +1,1 @@
+"""Contact detection and force for each pair of shapes, one module per pair."""

@@ -1,0 +1,1 @@
+"""Contact laws: force from overlap and overlap rate, one module per law."""
