@@ -17,7 +17,7 @@ from typing import Callable
 
 import zmq
 
-from .protocol import PROTOCOL_VERSION, Message, ProtocolError, decode, encode
+from .protocol import Message, ProtocolError, decode, encode
 
 POLL_S = 0.1
 HEARTBEAT_S = 0.5

@@ -4,7 +4,6 @@ Only particles in neighbouring cells can touch, so the pair search costs O(N). T
 particles' bounding box; where that box is large and sparse the cells are widened instead of allocating
 more than a few cells per particle.
 """
-import math
 
 import numpy as np
 from numba import njit

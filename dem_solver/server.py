@@ -3,7 +3,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from cosim.protocol import Message
 from cosim.scene import DemSpec, build

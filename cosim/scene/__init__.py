@@ -1,0 +1,115 @@
+"""Scene files: TOML parsed once, at the edge, into typed dataclasses (one module per section)."""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional
+
+import tomli_w
+
+from .core import SceneError, build, spec, to_dict
+from .coupling import CouplingSpec
+from .dem import ContactSpec, DemSpec, SphereSpec, WallSpec
+from .fem import BlockMeshSpec, FemSpec, MaterialSpec
+
+__all__ = ["SceneError", "build", "spec", "to_dict", "CouplingSpec", "ContactSpec", "DemSpec", "SphereSpec",
+           "WallSpec", "BlockMeshSpec", "FemSpec", "MaterialSpec", "RunSpec", "OutputSpec", "Scene", "load_scene",
+           "scene_from_dict", "dumps"]
+
+
+@dataclass(kw_only=True)
+class RunSpec:
+    end_time: float = spec(doc="simulated time of the run", unit="s", gt=0)
+    seed: int = spec(0, doc="random seed of everything random in the run", ge=0)
+
+
+@dataclass(kw_only=True)
+class OutputSpec:
+    every: int = spec(0, doc="write result files every k windows (0: at the end only)", ge=0)
+    history_every: int = spec(1, doc="write a history.csv row every k windows", ge=1)
+
+
+@dataclass(kw_only=True)
+class Scene:
+    name: str = spec("", doc="name of the scene; left out: the file's stem")
+    run: RunSpec = spec(doc="run control")
+    dem: DemSpec = spec(doc="the discrete element model")
+    fem: Optional[FemSpec] = spec(None, doc="the elastic FE body; left out: no FE body, no FEM process")
+    coupling: CouplingSpec = spec(doc="how the DEM and the FEM are coupled")
+    output: OutputSpec = spec(doc="result files", factory=OutputSpec)
+
+    def check(self, path: str) -> None:
+        if self.coupling.window > self.run.end_time:
+            raise SceneError(f"coupling.window = {self.coupling.window:g} s is longer than run.end_time "
+                             f"= {self.run.end_time:g} s")
+        if self.dem.dt is not None and self.dem.dt > self.coupling.window:
+            raise SceneError(f"dem.dt = {self.dem.dt:g} s is longer than coupling.window "
+                             f"= {self.coupling.window:g} s")
+        if self.fem is None and self.coupling.mode != "one-way":
+            raise SceneError(f"coupling.mode = '{self.coupling.mode}' needs an FE body ([fem])")
+
+    @property
+    def n_windows(self) -> int:
+        return max(1, math.ceil(self.run.end_time / self.coupling.window - 1e-9))
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Parses `--set a.b.c=VALUE`; VALUE is read as a TOML value, else taken as a plain string."""
+    if "=" not in text:
+        raise SceneError(f"--set {text!r} must be KEY=VALUE")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key.split("."), value
+
+
+def apply_override(data: dict, keys: list[str], value: Any) -> None:
+    node: Any = data
+    for i, key in enumerate(keys[:-1]):
+        nxt = keys[i + 1]
+        if isinstance(node, list):
+            node = node[int(key)]
+            continue
+        if key not in node:
+            node[key] = [] if nxt.isdigit() else {}
+        node = node[key]
+    last = keys[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"scene file {str(path)!r} does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not a text file") from None
+    for text in overrides:
+        keys, value = parse_override(text)
+        try:
+            apply_override(data, keys, value)
+        except (IndexError, ValueError, TypeError, AttributeError):
+            raise SceneError(f"--set {text!r}: no such key in the scene") from None
+    scene = build(Scene, data)
+    if not scene.name:
+        scene.name = path.stem
+    return scene
+
+
+def scene_from_dict(data: dict) -> Scene:
+    return build(Scene, data)
+
+
+def dumps(scene: Scene) -> str:
+    return tomli_w.dumps(to_dict(scene))
