@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .mapping import MappingError
 from .scene import SceneError, load_scene
+from .schemes.two_way_implicit import CouplingDiverged
 from .transport import SolverFault
 
 
@@ -54,6 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     except SolverFault as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 3
+    except CouplingDiverged as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 4
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

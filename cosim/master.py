@@ -13,6 +13,7 @@ from .mapping import VertexMapping
 from .results import ResultsDir
 from .scene import Scene
 from .schemes import SCHEMES
+from .schemes.two_way_implicit import CouplingDiverged
 from .transport import MasterTransport, SolverFault
 
 ACCEPT_TIMEOUT_S = 60.0
@@ -58,6 +59,10 @@ class Coupling:
         self.dem_time = 0.0
         self.fem_time = 0.0
         self.fault_context = "during start-up"
+        self.n_facet_vertices = 0
+        self.iterations_total = 0
+        self.max_iterations_in_window = 0
+        self.unconverged_windows: list[int] = []
 
     # ---------------------------------------------------------------- set-up
     def initialise(self) -> None:
@@ -72,6 +77,7 @@ class Coupling:
             corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
             dem_vertices = coords[corner_nodes]
             self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
+            self.n_facet_vertices = len(dem_vertices)
             arrays = {"facet_vertices": dem_vertices,
                       "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
         reply = self.transport.request("dem", "init", {"dem": scene_mod.to_dict(self.scene.dem),
@@ -86,6 +92,23 @@ class Coupling:
         reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
         self.dem_time += time.perf_counter() - started
         return reply
+
+    def checkpoint_dem(self) -> None:
+        self.transport.request("dem", "checkpoint", {"window": self.window})
+
+    def restore_dem(self) -> None:
+        self.transport.request("dem", "restore", {"window": self.window})
+
+    def log_iteration(self, iteration: int, residual: float, measure: float, relaxation, converged: bool) -> None:
+        self.results.convergence_row({"window": self.window + 1, "iteration": iteration, "residual_norm": residual,
+                                      "measure": measure, "relaxation": "" if relaxation is None else relaxation,
+                                      "converged": int(converged)})
+
+    def window_iterations(self, iterations: int, converged: bool) -> None:
+        self.iterations_total += iterations
+        self.max_iterations_in_window = max(self.max_iterations_in_window, iterations)
+        if not converged:
+            self.unconverged_windows.append(self.window + 1)
 
     def exchange(self, dem_force: np.ndarray) -> np.ndarray:
         """Maps DEM vertex forces to the FE body, solves it, returns the displacement of the DEM vertices."""
@@ -139,9 +162,11 @@ class Coupling:
                            "facets": info["facets"], "total_mass": info["total_mass"],
                            "wall_time_s": self.dem_time}}
         coupling = {"windows": self.window, "window": self.scene.coupling.window, "exchanges": self.exchanges,
-                    "iterations_total": self.exchanges if self.scene.coupling.mode != "one-way" else 0,
-                    "max_iterations_in_window": 1 if self.scene.coupling.mode != "one-way" else 0,
-                    "converged": True}
+                    "iterations_total": self.iterations_total,
+                    "max_iterations_in_window": self.max_iterations_in_window,
+                    "converged": not self.unconverged_windows}
+        if self.unconverged_windows:
+            coupling["unconverged_windows"] = self.unconverged_windows
         if self.has_fem and self.exchanges:
             started = time.perf_counter()
             fem = self.transport.request("fem", "results").fields
@@ -164,6 +189,7 @@ def run(scene: Scene, options: RunOptions) -> dict:
     transport = MasterTransport(options.bind)
     started_procs: dict = {}
     coupling = None
+    faulted: tuple[str, ...] = ()
     try:
         if options.wait_for_solvers:
             print(f"waiting for solvers {', '.join(roles)} at {transport.endpoint}", file=sys.stderr, flush=True)
@@ -178,13 +204,21 @@ def run(scene: Scene, options: RunOptions) -> dict:
             "endpoint": transport.endpoint, "processes": {r: p.pid for r, p in transport.peers.items()}})
         coupling = Coupling(scene, transport, results, options.quiet)
         coupling.initialise()
-        SCHEMES[scene.coupling.mode](coupling)
+        try:
+            SCHEMES[scene.coupling.mode](coupling)
+        except CouplingDiverged as exc:
+            summary = coupling.summary(time.perf_counter() - started)
+            summary["coupling"]["converged"] = False
+            summary["error"] = str(exc)
+            results.write_json("summary.json", summary)
+            raise
         coupling.fault_context = "while writing the results"
         coupling.write_outputs()
         summary = coupling.summary(time.perf_counter() - started)
         results.write_json("summary.json", summary)
         return summary
     except SolverFault as fault:
+        faulted = (fault.role,)
         where = coupling.fault_context if coupling else "during start-up"
         last = f"; last good state: window {coupling.window}, t = {coupling.time:.6g} s" if coupling else ""
         log = options.out / "logs" / f"{fault.role}.log"
@@ -194,12 +228,12 @@ def run(scene: Scene, options: RunOptions) -> dict:
     finally:
         for role in transport.peers:
             proc = started_procs.get(role)
-            if proc is not None and proc.poll() is not None:
+            if role in faulted or (proc is not None and proc.poll() is not None):
                 continue
             try:
                 transport.send(role, "shutdown")
             except SolverFault:
                 pass
-        processes.stop(started_procs)
+        processes.stop(started_procs, kill=faulted)
         transport.close()
         results.close()

@@ -17,8 +17,15 @@ def start_solver(role: str, endpoint: str, log_path: Path, threads: int | None) 
         return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
 
 
-def stop(processes: dict[str, subprocess.Popen], grace: float = 2.0) -> None:
-    """Ends every process: they were asked to shut down already; whoever is still there is terminated."""
+def stop(processes: dict[str, subprocess.Popen], grace: float = 2.0, kill: tuple[str, ...] = ()) -> None:
+    """Ends every process: they were asked to shut down already; whoever is still there is terminated.
+
+    The roles in `kill` (a solver that hung or broke the protocol) get no grace: a stopped process would
+    not even act on SIGTERM.
+    """
+    for role in kill:
+        if role in processes and processes[role].poll() is None:
+            processes[role].kill()
     for proc in processes.values():
         try:
             proc.wait(timeout=grace)

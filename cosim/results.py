@@ -19,8 +19,7 @@ class ResultsDir:
         self.path = path
         self.path.mkdir(parents=True, exist_ok=True)
         self._pvd: dict[str, list[tuple[float, str]]] = {}
-        self._history = None
-        self._history_writer = None
+        self._csv: dict[str, tuple] = {}
 
     def write_json(self, name: str, data: dict) -> None:
         tmp = self.path / (name + ".tmp")
@@ -52,13 +51,21 @@ class ResultsDir:
             f"{entries}\n  </Collection>\n</VTKFile>\n")
 
     def history_row(self, row: dict) -> None:
-        if self._history is None:
-            self._history = open(self.path / "history.csv", "w", newline="")
-            self._history_writer = csv.DictWriter(self._history, fieldnames=list(row))
-            self._history_writer.writeheader()
-        self._history_writer.writerow(row)
-        self._history.flush()
+        self._csv_row("history.csv", row)
+
+    def convergence_row(self, row: dict) -> None:
+        self._csv_row("convergence.csv", row)
+
+    def _csv_row(self, name: str, row: dict) -> None:
+        if name not in self._csv:
+            handle = open(self.path / name, "w", newline="")
+            writer = csv.DictWriter(handle, fieldnames=list(row))
+            writer.writeheader()
+            self._csv[name] = (handle, writer)
+        handle, writer = self._csv[name]
+        writer.writerow(row)
+        handle.flush()
 
     def close(self) -> None:
-        if self._history is not None:
-            self._history.close()
+        for handle, _ in self._csv.values():
+            handle.close()

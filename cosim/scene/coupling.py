@@ -1,18 +1,53 @@
-"""The `[coupling]` section: mode, window, mapping."""
+"""The `[coupling]` section: mode, window, mapping, and the implicit iteration's accelerator and criterion."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Literal
 
-from .core import spec
+from .core import SceneError, spec
+
+
+@dataclass(kw_only=True)
+class AcceleratorSpec:
+    type: Literal["constant", "aitken", "iqn-ils"] = spec(
+        "iqn-ils", doc="constant under-relaxation, Aitken dynamic relaxation, or IQN-ILS quasi-Newton")
+    omega: float = spec(0.5, doc="constant: the relaxation factor; aitken: the first factor (omega_0); "
+                        "iqn-ils: the relaxation of an iteration with no usable history", gt=0, le=1)
+    reuse: int = spec(8, doc="iqn-ils: past windows whose iterations are reused", ge=0)
+    filter: float = spec(1e-2, doc="iqn-ils: QR filter limit (drop near-dependent columns)", gt=0, lt=1)
+
+
+@dataclass(kw_only=True)
+class ConvergenceSpec:
+    measure: Literal["absolute", "relative", "residual-relative"] = spec(
+        "relative", doc="absolute |r|, relative |r|/|x~| or residual-relative |r_k|/|r_1| of the interface "
+        "displacement residual r = x~ - x")
+    tolerance: float = spec(1e-4, doc="the measure's limit (m for absolute)", gt=0)
+    min_iterations: int = spec(1, doc="iterations at least, per window", ge=1)
+    max_iterations: int = spec(50, doc="iterations at most, per window", ge=1)
+    on_max_iterations: Literal["stop", "continue"] = spec(
+        "stop", doc="stop: the run ends with a message; continue: the window is accepted and flagged")
+
+    def check(self, path: str) -> None:
+        if self.min_iterations > self.max_iterations:
+            raise SceneError(f"{path}.min_iterations = {self.min_iterations} exceeds {path}.max_iterations "
+                             f"= {self.max_iterations}")
 
 
 @dataclass(kw_only=True)
 class CouplingSpec:
-    mode: Literal["one-way", "two-way-explicit"] = spec(
+    mode: Literal["one-way", "two-way-explicit", "two-way-implicit"] = spec(
         "one-way", doc="one-way: rigid facets, forces sent to the FEM at the exchange instants; two-way-explicit: "
-        "one exchange per window, the facets move toward the FE displacement across the next window")
+        "one exchange per window, the facets move toward the FE displacement across the next window; "
+        "two-way-implicit: each window iterated until the particles and the deformed tool agree")
     window: float = spec(doc="coupling window", unit="s", gt=0)
     mapping: Literal["vertex"] = spec("vertex", doc="force/displacement mapping between facets and FE surface")
     exchange_every: int = spec(0, doc="one-way: send the forces to the FEM every k windows (0: at the end only)",
                                ge=0)
+    predictor: Literal["constant", "linear"] = spec(
+        "linear", doc="two-way-implicit: first guess of a window, the last window's displacement (constant) or "
+        "extrapolated from the last two (linear)")
+    accelerator: AcceleratorSpec = spec(doc="two-way-implicit: how the next guess is formed",
+                                        factory=AcceleratorSpec)
+    convergence: ConvergenceSpec = spec(doc="two-way-implicit: when a window has converged",
+                                        factory=ConvergenceSpec)

@@ -11,4 +11,5 @@ def run(coupling) -> None:
     for _ in range(coupling.scene.n_windows):
         reply = coupling.advance_dem(u_target)
         u_target = np.ascontiguousarray(coupling.exchange(reply["vertex_force_mean"]))
+        coupling.window_iterations(1, True)
         coupling.end_window(reply)

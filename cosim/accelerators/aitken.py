@@ -1,0 +1,41 @@
+"""Aitken's dynamic relaxation (Irons-Tuck form), with a safe first factor in each window.
+
+omega_k = -omega_{k-1} r_{k-1}.(r_k - r_{k-1}) / |r_k - r_{k-1}|^2. The first factor of a window is
+sign(omega_prev) min(omega_0, |omega_prev|), so a large factor that suited the end of the last window is not
+applied blindly to the first, largest residual of the next.
+"""
+import numpy as np
+
+
+class Aitken:
+    def __init__(self, spec):
+        self.omega0 = spec.omega
+        self.omega = spec.omega
+        self.previous_residual: np.ndarray | None = None
+
+    def start_window(self) -> None:
+        self.omega = float(np.sign(self.omega) * min(self.omega0, abs(self.omega)))
+        self.previous_residual = None
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+        r = (x_tilde - x).ravel()
+        if self.previous_residual is not None:
+            dr = r - self.previous_residual
+            denom = float(dr @ dr)
+            if denom > 0.0:
+                self.omega = -self.omega * float(self.previous_residual @ dr) / denom
+        self.previous_residual = r.copy()
+        return x + self.omega * (x_tilde - x)
+
+    def end_window(self) -> None:
+        self.previous_residual = None
+
+    @property
+    def relaxation(self) -> float:
+        return self.omega
+
+    def state(self) -> dict:
+        return {"omega": self.omega}
+
+    def load_state(self, state: dict) -> None:
+        self.omega = float(state["omega"])
