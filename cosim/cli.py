@@ -33,6 +33,14 @@ def _parser() -> argparse.ArgumentParser:
                      help="do not start the solvers: wait for dem-solver/fem-solver started by hand")
     check = sub.add_parser("check", help="validate a scene and print its resolved pipeline")
     _common(check)
+    cmp = sub.add_parser("compare", help="run a scene under each coupling mode and compare the results")
+    _common(cmp)
+    cmp.add_argument("--modes", default="one-way,two-way-explicit,two-way-implicit",
+                     help="comma-separated coupling modes")
+    cmp.add_argument("--out", type=Path, help="results directory (default results/<scene stem>-compare/)")
+    cmp.add_argument("--threads", type=int, help="numba threads per solver")
+    cmp.add_argument("--quiet", action="store_true", help="no progress output")
+    cmp.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     return parser
 
 
@@ -45,6 +53,8 @@ def main(argv: list[str] | None = None) -> int:
             from .pipeline import describe
             print("\n".join(describe(scene)))
             return 0
+        if args.command == "compare":
+            return _compare(scene, args, argv)
         return _run(scene, args, argv)
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -63,13 +73,34 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-def _run(scene, args, argv) -> int:
-    from .master import RunOptions, run
-    out = args.out if args.out else Path("results") / Path(args.scene).stem
+def _results_dir(args, suffix: str = "") -> Path:
+    out = args.out if args.out else Path("results") / (Path(args.scene).stem + suffix)
     if out.exists() and any(out.iterdir()):
         if not args.overwrite:
             raise SceneError(f"results directory {str(out)!r} exists and is not empty (use --overwrite)")
         shutil.rmtree(out)
+    return out
+
+
+def _compare(scene, args, argv) -> int:
+    from .compare import compare, format_table
+    from .master import RunOptions
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    known = ("one-way", "two-way-explicit", "two-way-implicit")
+    for mode in modes:
+        if mode not in known:
+            raise SceneError(f"--modes: unknown mode {mode!r} (known: {', '.join(known)})")
+    out = _results_dir(args, "-compare")
+    options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, argv=["cosim"] + argv)
+    rows = compare(scene, modes, out, options)
+    print(format_table(rows))
+    print(f"table {out / 'compare.csv'}, plot {out / 'compare.png'}", file=sys.stderr)
+    return 0
+
+
+def _run(scene, args, argv) -> int:
+    from .master import RunOptions, run
+    out = _results_dir(args)
     options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
                          wait_for_solvers=args.wait_for_solvers, argv=["cosim"] + argv)
     summary = run(scene, options)

@@ -63,6 +63,8 @@ class Coupling:
         self.iterations_total = 0
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
+        self._started = time.perf_counter()
+        self._last_progress = 0.0
 
     # ---------------------------------------------------------------- set-up
     def initialise(self) -> None:
@@ -148,10 +150,23 @@ class Coupling:
                 self.results.add_output(series, self.time, file_name)
 
     def _progress(self) -> None:
+        """A progress line with ETA: redrawn in place on a terminal, every 10 % into a log."""
         total = self.scene.n_windows
-        if self.quiet or (self.window % max(1, total // 10) and self.window != total):
+        tty = sys.stderr.isatty()
+        if self.quiet or (not tty and self.window % max(1, total // 10) and self.window != total):
             return
-        print(f"  window {self.window}/{total}  t = {self.time:.4g} s", file=sys.stderr, flush=True)
+        now = time.perf_counter()
+        if tty and self.window != total and now - self._last_progress < 0.2:
+            return
+        self._last_progress = now
+        elapsed = now - self._started
+        eta = elapsed / self.window * (total - self.window)
+        done = self.window / total
+        bar = "#" * int(30 * done) + "-" * (30 - int(30 * done))
+        line = (f"[{bar}] {100 * done:5.1f}%  window {self.window}/{total}  t = {self.time:.4g} s  "
+                f"iterations {self.iterations_total}  ETA {eta:.0f} s")
+        print(("\r" + line) if tty else line, end="\n" if not tty or self.window == total else "",
+              file=sys.stderr, flush=True)
 
     # ---------------------------------------------------------------- summary
     def summary(self, wall_time: float) -> dict:
