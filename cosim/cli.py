@@ -29,6 +29,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     run.add_argument("--bind", default="tcp://127.0.0.1:0", help="endpoint the master binds (default: loopback, "
                      "a free port)")
+    run.add_argument("--resume", type=Path, metavar="DIR", help="continue the interrupted run in DIR from its last "
+                     "checkpoint")
     run.add_argument("--wait-for-solvers", action="store_true",
                      help="do not start the solvers: wait for dem-solver/fem-solver started by hand")
     check = sub.add_parser("check", help="validate a scene and print its resolved pipeline")
@@ -98,11 +100,47 @@ def _compare(scene, args, argv) -> int:
     return 0
 
 
+def _resume_point(scene, run_dir: Path) -> Path:
+    import tomllib
+
+    from . import checkpoint
+    from .scene import scene_from_dict, to_dict
+    resolved = run_dir / "scene.resolved.toml"
+    if not resolved.is_file():
+        raise SceneError(f"--resume {str(run_dir)!r}: not a results directory (no scene.resolved.toml)")
+    before = to_dict(scene_from_dict(tomllib.loads(resolved.read_text())))
+    now = to_dict(scene)
+    if before != now:
+        key = _first_difference(before, now)
+        raise SceneError(f"--resume {str(run_dir)!r}: the scene differs from the interrupted run's at '{key}'")
+    point = checkpoint.latest(run_dir)
+    if point is None:
+        raise SceneError(f"--resume {str(run_dir)!r}: no checkpoint in it (see output.checkpoint_every)")
+    return point
+
+
+def _first_difference(a, b, path=""):
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                return _first_difference(a.get(key), b.get(key), f"{path}.{key}" if path else key)
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            if x != y:
+                return _first_difference(x, y, f"{path}[{i}]")
+    return path
+
+
 def _run(scene, args, argv) -> int:
     from .master import RunOptions, run
-    out = _results_dir(args)
+    resume = None
+    if args.resume is not None:
+        resume = _resume_point(scene, args.resume)
+        out = args.resume
+    else:
+        out = _results_dir(args)
     options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
-                         wait_for_solvers=args.wait_for_solvers, argv=["cosim"] + argv)
+                         wait_for_solvers=args.wait_for_solvers, resume=resume, argv=["cosim"] + argv)
     summary = run(scene, options)
     if not args.quiet:
         brief = {k: summary[k] for k in ("scene", "mode", "wall_time_s")}

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import processes, scene as scene_mod
+from . import checkpoint, processes
+from . import scene as scene_mod
 from .mapping import VertexMapping
 from .results import ResultsDir
 from .scene import Scene
@@ -27,6 +28,7 @@ class RunOptions:
     quiet: bool = False
     bind: str = "tcp://127.0.0.1:0"
     wait_for_solvers: bool = False
+    resume: Path | None = None
     argv: list[str] = field(default_factory=list)
 
 
@@ -123,7 +125,7 @@ class Coupling:
         self.exchanges += 1
         return self.mapping.displacements_to_dem(np.array(reply["interface_displacement"]))
 
-    def end_window(self, reply) -> None:
+    def end_window(self, reply, scheme) -> None:
         """Bookkeeping after the DEM finished a window: history, events, outputs, progress."""
         self.window += 1
         self.time = float(reply.fields["time"])
@@ -138,10 +140,44 @@ class Coupling:
                 "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]})
         if out.every and self.window % out.every == 0 and self.window != self.scene.n_windows:
             self.write_outputs()
+        if out.checkpoint_every and self.window % out.checkpoint_every == 0 and self.window != self.scene.n_windows:
+            self.write_checkpoint(scheme)
         self._progress()
 
+    # ---------------------------------------------------------------- restart
+    def write_checkpoint(self, scheme) -> None:
+        tmp = checkpoint.begin(self.results.path, self.window)
+        self.transport.request("dem", "checkpoint", {"path": str(tmp / "dem.npz")})
+        if self.has_fem:
+            self.transport.request("fem", "checkpoint", {"path": str(tmp / "fem.npz")})
+        arrays = {f"scheme_{k}": np.asarray(v) for k, v in scheme.state().items()}
+        ex = self.last_exchange
+        if ex is not None:
+            arrays.update(exchange_dem_force=ex.dem_force, exchange_fe_force=ex.fe_force)
+        state = {"window": self.window, "time": self.time, "exchanges": self.exchanges,
+                 "iterations_total": self.iterations_total,
+                 "max_iterations_in_window": self.max_iterations_in_window,
+                 "unconverged_windows": self.unconverged_windows, "events": self.events,
+                 "outputs": self.results.outputs_state(), "dem_time": self.dem_time, "fem_time": self.fem_time,
+                 "exchange_errors": None if ex is None else [ex.force_error, ex.moment_error]}
+        checkpoint.commit(self.results.path, tmp, state, arrays)
+
+    def resume_from(self, path: Path, scheme) -> None:
+        state, arrays = checkpoint.load(path)
+        self.transport.request("dem", "restore", {"path": str(path / "dem.npz")})
+        if self.has_fem:
+            self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
+        for key in ("window", "time", "exchanges", "iterations_total", "max_iterations_in_window",
+                    "unconverged_windows", "events", "dem_time", "fem_time"):
+            setattr(self, key, state[key])
+        if state["exchange_errors"] is not None:
+            self.last_exchange = Exchange(arrays["exchange_dem_force"], arrays["exchange_fe_force"],
+                                          *state["exchange_errors"])
+        scheme.load_state({k[len("scheme_"):]: v for k, v in arrays.items() if k.startswith("scheme_")})
+        self.results.resume(self.window, state["outputs"])
+
     def write_outputs(self) -> None:
-        index = len(self.results._pvd.get("particles", []))
+        index = self.results.output_count()
         for role in (["dem"] + (["fem"] if self.has_fem and self.exchanges else [])):
             name = "fe_body" if role == "fem" else "dem"
             reply = self.transport.request(role, "output", {"path": str(self.results.path / f"{name}_{index:04d}")})
@@ -216,11 +252,16 @@ def run(scene: Scene, options: RunOptions) -> dict:
                 transport.watch_process(role, proc)
         transport.accept(roles, timeout=ACCEPT_TIMEOUT_S * (10 if options.wait_for_solvers else 1))
         results.write_manifest(options.argv, scene, options.threads, {
-            "endpoint": transport.endpoint, "processes": {r: p.pid for r, p in transport.peers.items()}})
+            "endpoint": transport.endpoint, "processes": {r: p.pid for r, p in transport.peers.items()},
+            "resumed_from": None if options.resume is None else str(options.resume)},
+            name="manifest.json" if options.resume is None else "manifest.resumed.json")
         coupling = Coupling(scene, transport, results, options.quiet)
         coupling.initialise()
+        scheme = SCHEMES[scene.coupling.mode](coupling)
+        if options.resume is not None:
+            coupling.resume_from(options.resume, scheme)
         try:
-            SCHEMES[scene.coupling.mode](coupling)
+            scheme.run()
         except CouplingDiverged as exc:
             summary = coupling.summary(time.perf_counter() - started)
             summary["coupling"]["converged"] = False

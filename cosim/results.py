@@ -29,26 +29,60 @@ class ResultsDir:
     def write_scene(self, scene) -> None:
         (self.path / "scene.resolved.toml").write_text(scene_mod.dumps(scene))
 
-    def write_manifest(self, argv: list[str], scene, threads: int | None, extra: dict) -> None:
+    def write_manifest(self, argv: list[str], scene, threads: int | None, extra: dict,
+                       name: str = "manifest.json") -> None:
         versions = {}
         for pkg in PACKAGES:
             try:
                 versions[pkg] = metadata.version(pkg)
             except metadata.PackageNotFoundError:
                 versions[pkg] = None
-        self.write_json("manifest.json", {
+        self.write_json(name, {
             "command": argv, "python": sys.version.split()[0], "packages": versions,
             "seeds": {"run": scene.run.seed}, "threads": threads,
             "machine": {"platform": platform.platform(), "processor": platform.machine(),
                         "cpus": os.cpu_count(), "hostname": platform.node()}, **extra})
 
+    def output_count(self) -> int:
+        return max((len(v) for v in self._pvd.values()), default=0)
+
+    def outputs_state(self) -> dict:
+        return {k: [list(e) for e in v] for k, v in self._pvd.items()}
+
     def add_output(self, series: str, time: float, file_name: str) -> None:
         self._pvd.setdefault(series, []).append((time, file_name))
+        self._write_pvd(series)
+
+    def _write_pvd(self, series: str) -> None:
         entries = "\n".join(f'    <DataSet timestep="{t:.9g}" group="" part="0" file="{f}"/>'
                             for t, f in self._pvd[series])
         (self.path / f"{series}.pvd").write_text(
             '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
             f"{entries}\n  </Collection>\n</VTKFile>\n")
+
+    def resume(self, window: int, outputs: dict) -> None:
+        """Back to the state of a checkpoint at `window`: later CSV rows dropped, output series as they were."""
+        self._pvd = {k: [tuple(e) for e in v] for k, v in outputs.items()}
+        for series in self._pvd:
+            self._write_pvd(series)
+        for name in ("history.csv", "convergence.csv"):
+            path = self.path / name
+            if not path.exists():
+                continue
+            with open(path, newline="") as f:
+                rows = list(csv.DictReader(f))
+            fields = list(rows[0]) if rows else None
+            kept = [r for r in rows if int(r["window"]) <= window]
+            tmp = path.with_suffix(".tmp")
+            with open(tmp, "w", newline="") as f:
+                if fields:
+                    writer = csv.DictWriter(f, fieldnames=fields)
+                    writer.writeheader()
+                    writer.writerows(kept)
+            os.replace(tmp, path)
+            if fields:
+                handle = open(path, "a", newline="")
+                self._csv[name] = (handle, csv.DictWriter(handle, fieldnames=fields))
 
     def history_row(self, row: dict) -> None:
         self._csv_row("history.csv", row)

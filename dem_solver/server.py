@@ -6,6 +6,7 @@ from pathlib import Path
 
 from cosim.protocol import Message
 from cosim.scene import DemSpec, build
+from cosim.checkpoint import load_npz, save_npz
 from cosim.transport import CommandError
 
 from . import output
@@ -16,9 +17,11 @@ from .solver import DemSolver
 class DemServer:
     def __init__(self):
         self.solver: DemSolver | None = None
+        self.saved: dict | None = None
 
     def handlers(self):
-        return {"init": self.init, "advance": self.advance, "output": self.output}
+        return {"init": self.init, "advance": self.advance, "output": self.output,
+                "checkpoint": self.checkpoint, "restore": self.restore}
 
     def init(self, msg: Message) -> Message:
         spec = build(DemSpec, msg.fields["dem"], "dem")
@@ -55,6 +58,27 @@ class DemServer:
             output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.vertex_force_last)
             files.append(facets.name)
         return Message("ok", {"files": files})
+
+    def checkpoint(self, msg: Message) -> Message:
+        """Saves the state in memory (implicit coupling's window start) or, given a path, to an .npz file."""
+        state = self._solver().state()
+        path = msg.fields.get("path")
+        if path is None:
+            self.saved = state
+        else:
+            save_npz(path, state)
+        return Message("ok")
+
+    def restore(self, msg: Message) -> Message:
+        path = msg.fields.get("path")
+        if path is None:
+            if self.saved is None:
+                raise CommandError("restore without a checkpoint")
+            state = self.saved
+        else:
+            state = load_npz(path)
+        self._solver().load_state(state)
+        return Message("ok")
 
     def _solver(self) -> DemSolver:
         if self.solver is None:

@@ -49,6 +49,21 @@ class DemSolver:
         self.time = self.steps * self.dt
         return force_sum / self.steps_per_window
 
+    def state(self) -> dict[str, np.ndarray]:
+        """Everything that evolves, as arrays: restoring it continues bit-identically."""
+        return {"pos": self.spheres.pos.copy(), "vel": self.spheres.vel.copy(), "u_start": self.u_start.copy(),
+                "vertex_force_last": self.vertex_force_last.copy(), "wall_force_last": self.wall_force_last.copy(),
+                "steps": np.array(self.steps)}
+
+    def load_state(self, state: dict[str, np.ndarray]) -> None:
+        self.spheres.pos[:] = state["pos"]
+        self.spheres.vel[:] = state["vel"]
+        self.u_start = np.array(state["u_start"])
+        self.vertex_force_last[:] = state["vertex_force_last"]
+        self.wall_force_last[:] = state["wall_force_last"]
+        self.steps = int(state["steps"])
+        self.time = self.steps * self.dt
+
     def facet_positions(self) -> np.ndarray:
         return self.facets.vertices + self.u_start
 

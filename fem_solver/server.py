@@ -7,6 +7,7 @@ import numpy as np
 
 from cosim.protocol import Message
 from cosim.scene import FemSpec, build
+from cosim.checkpoint import load_npz, save_npz
 from cosim.transport import CommandError
 
 from .body import ElasticBody
@@ -17,7 +18,8 @@ class FemServer:
         self.body: ElasticBody | None = None
 
     def handlers(self):
-        return {"init": self.init, "solve": self.solve, "results": self.results, "output": self.output}
+        return {"init": self.init, "solve": self.solve, "results": self.results, "output": self.output,
+                "checkpoint": self.checkpoint, "restore": self.restore}
 
     def init(self, msg: Message) -> Message:
         self.body = ElasticBody(build(FemSpec, msg.fields["fem"], "fem"))
@@ -42,6 +44,18 @@ class FemServer:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._body().write_vtu(path)
         return Message("ok", {"files": [path.name]})
+
+    def checkpoint(self, msg: Message) -> Message:
+        body = self._body()
+        save_npz(msg.fields["path"], {"u": body.u, "f": body.f})
+        return Message("ok")
+
+    def restore(self, msg: Message) -> Message:
+        body = self._body()
+        state = load_npz(msg.fields["path"])
+        body.u, body.f = np.array(state["u"]), np.array(state["f"])
+        body._von_mises = None
+        return Message("ok")
 
     def _body(self) -> ElasticBody:
         if self.body is None:

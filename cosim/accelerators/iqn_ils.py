@@ -83,10 +83,13 @@ class IQNILS:
         return None if self.used_columns else self.omega
 
     def state(self) -> dict:
-        return {"past": [[np.array(v) for v in pv] + [np.array(w) for w in pw] for pv, pw in self.past],
-                "past_sizes": [len(pv) for pv, _ in self.past]}
+        state = {}
+        for i, (pv, pw) in enumerate(self.past):
+            state[f"V{i}"], state[f"W{i}"] = np.array(pv), np.array(pw)
+        return state
 
     def load_state(self, state: dict) -> None:
         self.past = []
-        for cols, n in zip(state["past"], state["past_sizes"]):
-            self.past.append((list(cols[:n]), list(cols[n:])))
+        while f"V{len(self.past)}" in state:
+            i = len(self.past)
+            self.past.append((list(state[f"V{i}"]), list(state[f"W{i}"])))

@@ -29,6 +29,7 @@ class RunSpec:
 class OutputSpec:
     every: int = spec(0, doc="write result files every k windows (0: at the end only)", ge=0)
     history_every: int = spec(1, doc="write a history.csv row every k windows", ge=1)
+    checkpoint_every: int = spec(100, doc="write a restart checkpoint every k windows (0: never)", ge=0)
 
 
 @dataclass(kw_only=True)

@@ -1,5 +1,7 @@
-"""Coupling schemes, chosen by `coupling.mode`: each runs the windows of a scene on a `Coupling`."""
-from . import one_way, two_way_explicit, two_way_implicit
+"""Coupling schemes, chosen by `coupling.mode`: each runs the windows of a scene on a `Coupling`, from
+whatever window the coupling is at (0, or the window of the checkpoint a run resumes from)."""
+from .one_way import OneWay
+from .two_way_explicit import TwoWayExplicit
+from .two_way_implicit import TwoWayImplicit
 
-SCHEMES = {"one-way": one_way.run, "two-way-explicit": two_way_explicit.run,
-           "two-way-implicit": two_way_implicit.run}
+SCHEMES = {"one-way": OneWay, "two-way-explicit": TwoWayExplicit, "two-way-implicit": TwoWayImplicit}

@@ -1,11 +1,23 @@
 """One-way: the DEM runs with rigid facets; at the exchange instants its forces load the FE body."""
 
 
-def run(coupling) -> None:
-    every = coupling.scene.coupling.exchange_every
-    total = coupling.scene.n_windows
-    for w in range(1, total + 1):
-        reply = coupling.advance_dem()
-        if coupling.has_fem and ((every and w % every == 0) or w == total):
-            coupling.exchange(reply["vertex_force_last"])
-        coupling.end_window(reply)
+class OneWay:
+    def __init__(self, coupling):
+        self.coupling = coupling
+
+    def run(self) -> None:
+        c = self.coupling
+        every = c.scene.coupling.exchange_every
+        total = c.scene.n_windows
+        while c.window < total:
+            reply = c.advance_dem()
+            w = c.window + 1
+            if c.has_fem and ((every and w % every == 0) or w == total):
+                c.exchange(reply["vertex_force_last"])
+            c.end_window(reply, self)
+
+    def state(self) -> dict:
+        return {}
+
+    def load_state(self, state: dict) -> None:
+        pass

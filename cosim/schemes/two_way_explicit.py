@@ -6,10 +6,21 @@ window, which the DEM approaches linearly across that window (the facets never j
 import numpy as np
 
 
-def run(coupling) -> None:
-    u_target = None
-    for _ in range(coupling.scene.n_windows):
-        reply = coupling.advance_dem(u_target)
-        u_target = np.ascontiguousarray(coupling.exchange(reply["vertex_force_mean"]))
-        coupling.window_iterations(1, True)
-        coupling.end_window(reply)
+class TwoWayExplicit:
+    def __init__(self, coupling):
+        self.coupling = coupling
+        self.u_target = None
+
+    def run(self) -> None:
+        c = self.coupling
+        while c.window < c.scene.n_windows:
+            reply = c.advance_dem(self.u_target)
+            self.u_target = np.ascontiguousarray(c.exchange(reply["vertex_force_mean"]))
+            c.window_iterations(1, True)
+            c.end_window(reply, self)
+
+    def state(self) -> dict:
+        return {} if self.u_target is None else {"u_target": self.u_target}
+
+    def load_state(self, state: dict) -> None:
+        self.u_target = state.get("u_target")

@@ -34,45 +34,66 @@ def _diverging(norms: list[float]) -> bool:
     return len(recent) == STALL_ITERATIONS + 1 and all(b >= a for a, b in zip(recent, recent[1:]))
 
 
-def run(coupling) -> None:
-    spec = coupling.scene.coupling
-    accelerator = make_accelerator(spec.accelerator)
-    convergence = Convergence(spec.convergence)
-    n_vertices = coupling.n_facet_vertices
-    accepted = [np.zeros((n_vertices, 3))]
-    for _ in range(coupling.scene.n_windows):
-        x = _predict(accepted, spec.predictor)
-        coupling.checkpoint_dem()
-        accelerator.start_window()
-        convergence.start_window()
+class TwoWayImplicit:
+    def __init__(self, coupling):
+        self.coupling = coupling
+        spec = coupling.scene.coupling
+        self.accelerator = make_accelerator(spec.accelerator)
+        self.convergence = Convergence(spec.convergence)
+        self.accepted = [np.zeros((coupling.n_facet_vertices, 3))]
+
+    def run(self) -> None:
+        c = self.coupling
+        while c.window < c.scene.n_windows:
+            reply = self._window()
+            c.end_window(reply, self)
+
+    def _window(self):
+        c = self.coupling
+        spec = c.scene.coupling
+        x = _predict(self.accepted, spec.predictor)
+        c.checkpoint_dem()
+        self.accelerator.start_window()
+        self.convergence.start_window()
         norms: list[float] = []
         for iteration in range(1, spec.convergence.max_iterations + 1):
             if iteration > 1:
-                coupling.restore_dem()
-            reply = coupling.advance_dem(x)
-            x_tilde = coupling.exchange(reply["vertex_force_mean"])
-            r_norm, measure, converged = convergence.assess(iteration, x, x_tilde)
+                c.restore_dem()
+            reply = c.advance_dem(x)
+            x_tilde = c.exchange(reply["vertex_force_mean"])
+            r_norm, measure, converged = self.convergence.assess(iteration, x, x_tilde)
             norms.append(r_norm)
-            coupling.log_iteration(iteration, r_norm, measure, accelerator.relaxation, converged)
+            c.log_iteration(iteration, r_norm, measure, self.accelerator.relaxation, converged)
             if converged:
                 break
             if _diverging(norms):
                 raise CouplingDiverged(
-                    f"two-way-implicit iteration diverged in window {coupling.window + 1} at iteration "
+                    f"two-way-implicit iteration diverged in window {c.window + 1} at iteration "
                     f"{iteration} (|r| = {r_norm:.3g} m, first {norms[0]:.3g} m, accelerator "
                     f"'{spec.accelerator.type}'): try a smaller coupling.window, coupling.accelerator.type = "
                     f"'iqn-ils' or 'aitken', or a smaller coupling.accelerator.omega")
             if iteration == spec.convergence.max_iterations:
                 break
-            x = np.ascontiguousarray(accelerator.update(x, x_tilde))
-        coupling.window_iterations(iteration, converged)
+            x = np.ascontiguousarray(self.accelerator.update(x, x_tilde))
+        c.window_iterations(iteration, converged)
         if not converged and spec.convergence.on_max_iterations == "stop":
             raise CouplingDiverged(
-                f"two-way-implicit window {coupling.window + 1} did not converge in {iteration} iterations "
+                f"two-way-implicit window {c.window + 1} did not converge in {iteration} iterations "
                 f"(|r| = {norms[-1]:.3g} m, measure {measure:.3g} >= tolerance {spec.convergence.tolerance:g}); "
                 f"set coupling.convergence.on_max_iterations = 'continue' to go on with the window flagged, or "
                 f"raise coupling.convergence.max_iterations")
-        accelerator.end_window()
-        accepted.append(x)
-        del accepted[:-2]
-        coupling.end_window(reply)
+        self.accelerator.end_window()
+        self.accepted.append(x)
+        del self.accepted[:-2]
+        return reply
+
+    def state(self) -> dict:
+        state = {f"accepted_{i}": a for i, a in enumerate(self.accepted)}
+        for key, value in self.accelerator.state().items():
+            state[f"accelerator_{key}"] = value
+        return state
+
+    def load_state(self, state: dict) -> None:
+        self.accepted = [state[k] for k in sorted(k for k in state if k.startswith("accepted_"))]
+        self.accelerator.load_state({k[len("accelerator_"):]: v for k, v in state.items()
+                                     if k.startswith("accelerator_")})
