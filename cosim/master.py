@@ -58,6 +58,7 @@ class Coupling:
         self.dem_time = 0.0
         self.fem_time = 0.0
         self.fault_context = "during start-up"
+        self.stopped = False
 
     # ---------------------------------------------------------------- set-up
     def initialise(self) -> None:
@@ -104,8 +105,12 @@ class Coupling:
         self.time = float(reply.fields["time"])
         facet_force = np.array(reply["vertex_force_last"]).sum(axis=0)
         self.events["peak_facet_force"] = max(self.events["peak_facet_force"], float(np.linalg.norm(facet_force)))
+        if reply.fields.get("stopped"):
+            self.stopped = True
+            self.events["stop_reason"] = reply.fields["stop_reason"]
+            self.events["wall_force"] = float(np.linalg.norm(reply.fields["wall_force"]))
         out = self.scene.output
-        if self.window % out.history_every == 0 or self.window == self.scene.n_windows:
+        if self.window % out.history_every == 0 or self.window == self.scene.n_windows or self.stopped:
             wall = reply.fields["wall_force"]
             self.results.history_row({
                 "time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],

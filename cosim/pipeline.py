@@ -1,30 +1,38 @@
 """What a scene resolves to: processes, kernels and coupling, as `cosim check` prints it."""
 from __future__ import annotations
 
-from dem_solver.timestep import critical_dt_linear
+from dem_solver.timestep import critical_dt
 
 from .scene import Scene
 
 
 def describe(scene: Scene) -> list[str]:
     dem, fem, cpl = scene.dem, scene.fem, scene.coupling
-    dt_crit = critical_dt_linear(dem)
+    dt_crit = critical_dt(dem)
     dt = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
     steps = max(1, -int(-cpl.window // dt))
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
-    kernels = ["sphere-sphere (linear spring-dashpot)"]
+    laws = [dem.contact] + dem.contact_pairs
+    friction = any(law.friction > 0 for law in laws)
+    kernels = ["sphere-sphere (" + ", ".join(sorted({law.law for law in laws})) + (", Coulomb friction"
+               if friction else ", frictionless: no tangential history") + ")"]
     if dem.walls:
         kernels.append(f"sphere-wall x{len(dem.walls)}")
     if fem:
         kernels.append(f"sphere-facet (oriented, FE surface '{fem.interface}')")
-    kernels.append("integrator: translation, symplectic Euler" + (", gravity" if any(dem.gravity) else ""))
+    if dem.meshes:
+        kernels.append(f"sphere-facet x{len(dem.meshes)} mesh files")
+    kernels.append("integrator: translation and rotation, symplectic Euler" + (", gravity" if any(dem.gravity)
+                   else "") + (f", Cundall damping {dem.cundall_damping:g}" if dem.cundall_damping else ""))
     lines = [f"scene: {scene.name}",
              f"processes: {', '.join(processes)}",
              f"coupling: {cpl.mode}, window {cpl.window:g} s x {scene.n_windows} windows, mapping {cpl.mapping}"
              + (f", exchange every {cpl.exchange_every} windows" if cpl.mode == "one-way" and cpl.exchange_every
                 else ", exchange at the end" if cpl.mode == "one-way" and fem else ""),
-             f"dem: {len(dem.spheres)} spheres, {len(dem.walls)} walls, contact {dem.contact.law} "
-             f"(k = {dem.contact.stiffness:g} N/m, e = {dem.contact.restitution:g})",
+             f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated, "
+             f"{len(dem.walls)} walls, contact {dem.contact.law} (e = {dem.contact.restitution:g}"
+             + (f", k = {dem.contact.stiffness:g} N/m" if dem.contact.stiffness else "")
+             + f"), {len(dem.contact_pairs)} per-pair laws",
              f"dem time step: {cpl.window / steps:.4g} s ({'scene' if dem.dt else 'automatic'}; "
              f"critical {dt_crit:.4g} s), {steps} steps per window",
              f"dem kernels: {'; '.join(kernels)}"]

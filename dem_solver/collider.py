@@ -1,16 +1,22 @@
-"""Linked cells: a uniform grid of cells at least one particle diameter wide, rebuilt by counting sort.
+"""Neighbour lists with a Verlet skin: linked cells for sphere pairs, a uniform grid for facets.
 
-Only particles in neighbouring cells can touch, so the pair search costs O(N). The grid spans the
-particles' bounding box; where that box is large and sparse the cells are widened instead of allocating
-more than a few cells per particle.
+The lists hold every pair closer than contact plus `skin`, so they stay valid until something has moved
+more than skin/2; only then are they rebuilt (cost O(N) by counting sort into cells). Lists are sorted by
+(first index, second index), which makes the force accumulation order, and so the results, independent of how
+the list was built, and lets the tangential history of the old list be carried to the new one by a merge.
 """
+
+import math
 
 import numpy as np
 from numba import njit
 
+from .contacts.sphere_facet import closest_point
+
 
 @njit(cache=True, nogil=True)
 def build_cells(pos, min_cell_size):
+    """Counting sort of the particles into cells at least `min_cell_size` wide over their bounding box."""
     n = pos.shape[0]
     lo = np.empty(3)
     hi = np.empty(3)
@@ -53,3 +59,201 @@ def build_cells(pos, min_cell_size):
         cell_particles[fill[c]] = i
         fill[c] += 1
     return cell_start, cell_particles, particle_cell, dims
+
+
+@njit(cache=True, nogil=True)
+def _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, out_i, out_j, store):
+    n = pos.shape[0]
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    count = 0
+    for i in range(n):
+        first = count
+        ci = particle_cell[i]
+        cx = ci % nx
+        cy = (ci // nx) % ny
+        cz = ci // (nx * ny)
+        for z in range(max(cz - 1, 0), min(cz + 2, nz)):
+            for y in range(max(cy - 1, 0), min(cy + 2, ny)):
+                for x in range(max(cx - 1, 0), min(cx + 2, nx)):
+                    cell = x + nx * (y + ny * z)
+                    for slot in range(cell_start[cell], cell_start[cell + 1]):
+                        j = cell_particles[slot]
+                        if j <= i:
+                            continue
+                        d0 = pos[j, 0] - pos[i, 0]
+                        d1 = pos[j, 1] - pos[i, 1]
+                        d2 = pos[j, 2] - pos[i, 2]
+                        reach = radius[i] + radius[j] + skin
+                        if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
+                            if store:
+                                out_i[count] = i
+                                out_j[count] = j
+                            count += 1
+        if store:
+            for a in range(first + 1, count):
+                v = out_j[a]
+                b = a - 1
+                while b >= first and out_j[b] > v:
+                    out_j[b + 1] = out_j[b]
+                    b -= 1
+                out_j[b + 1] = v
+    return count
+
+
+@njit(cache=True, nogil=True)
+def build_pairs(pos, radius, skin):
+    """Sphere pairs (i < j) closer than r_i + r_j + skin, sorted by (i, j)."""
+    empty = np.empty(0, np.int64)
+    if pos.shape[0] < 2:
+        return empty, empty
+    cell_start, cell_particles, particle_cell, dims = build_cells(pos, 2.0 * radius.max() + skin)
+    count = _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, empty, empty, False)
+    pair_i = np.empty(count, np.int64)
+    pair_j = np.empty(count, np.int64)
+    _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, pair_i, pair_j, True)
+    return pair_i, pair_j
+
+
+@njit(cache=True, nogil=True)
+def pairs_by_particle(n, pair_i, pair_j):
+    """CSR of each particle's pairs in increasing pair order; an entry is 2*pair + (0: first, 1: second)."""
+    start = np.zeros(n + 1, np.int64)
+    for p in range(pair_i.shape[0]):
+        start[pair_i[p] + 1] += 1
+        start[pair_j[p] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    entries = np.empty(2 * pair_i.shape[0], np.int64)
+    for p in range(pair_i.shape[0]):
+        i, j = pair_i[p], pair_j[p]
+        entries[fill[i]] = 2 * p
+        fill[i] += 1
+        entries[fill[j]] = 2 * p + 1
+        fill[j] += 1
+    return start, entries
+
+
+@njit(cache=True, nogil=True)
+def carry_history(old_a, old_b, old_hist, new_a, new_b):
+    """History rows of the new sorted list: the old row of the same pair, zero for a new pair."""
+    hist = np.zeros((new_a.shape[0], old_hist.shape[1]))
+    if old_hist.shape[0] == 0:
+        return hist
+    o = 0
+    for p in range(new_a.shape[0]):
+        while o < old_a.shape[0] and (old_a[o] < new_a[p] or (old_a[o] == new_a[p] and old_b[o] < new_b[p])):
+            o += 1
+        if o < old_a.shape[0] and old_a[o] == new_a[p] and old_b[o] == new_b[p]:
+            for k in range(old_hist.shape[1]):
+                hist[p, k] = old_hist[o, k]
+    return hist
+
+
+@njit(cache=True, nogil=True)
+def _facet_grid(verts, tri, reach, cell):
+    nf = tri.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = verts[tri[0, 0], k]
+        hi[k] = lo[k]
+    for f in range(nf):
+        for c in range(3):
+            for k in range(3):
+                lo[k] = min(lo[k], verts[tri[f, c], k])
+                hi[k] = max(hi[k], verts[tri[f, c], k])
+    for k in range(3):
+        lo[k] -= reach
+        hi[k] += reach
+    while True:
+        total = 1
+        for k in range(3):
+            total *= int((hi[k] - lo[k]) / cell) + 1
+        if total <= max(64, 16 * nf):
+            break
+        cell *= 1.5
+    dims = np.empty(3, np.int64)
+    for k in range(3):
+        dims[k] = int((hi[k] - lo[k]) / cell) + 1
+    n_cells = dims[0] * dims[1] * dims[2]
+    counts = np.zeros(n_cells + 1, np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for c in range(n_cells):
+                counts[c + 1] += counts[c]
+            fill = counts[:-1].copy()
+            members = np.empty(counts[n_cells], np.int64)
+        for f in range(nf):
+            c0 = np.empty(3, np.int64)
+            c1 = np.empty(3, np.int64)
+            for k in range(3):
+                a = min(verts[tri[f, 0], k], verts[tri[f, 1], k], verts[tri[f, 2], k]) - reach
+                b = max(verts[tri[f, 0], k], verts[tri[f, 1], k], verts[tri[f, 2], k]) + reach
+                c0[k] = max(0, int((a - lo[k]) / cell))
+                c1[k] = min(dims[k] - 1, int((b - lo[k]) / cell))
+            for z in range(c0[2], c1[2] + 1):
+                for y in range(c0[1], c1[1] + 1):
+                    for x in range(c0[0], c1[0] + 1):
+                        c = x + dims[0] * (y + dims[1] * z)
+                        if sweep == 0:
+                            counts[c + 1] += 1
+                        else:
+                            members[fill[c]] = f
+                            fill[c] += 1
+    return lo, cell, dims, counts, members
+
+
+@njit(cache=True, nogil=True)
+def build_facet_candidates(pos, radius, verts, tri, depth, skin):
+    """Facets each sphere may touch before the next rebuild (CSR by sphere, facets in increasing order)."""
+    n = pos.shape[0]
+    start = np.zeros(n + 1, np.int64)
+    if tri.shape[0] == 0:
+        return start, np.empty(0, np.int64)
+    reach = max(radius.max(), depth) + skin
+    lo, cell, dims, cell_start, members = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
+    found = np.empty(0, np.int64)
+    for sweep in range(2):
+        count = 0
+        for i in range(n):
+            inside = True
+            c = 0
+            stride = 1
+            for k in range(3):
+                ck = int(math.floor((pos[i, k] - lo[k]) / cell))
+                if ck < 0 or ck >= dims[k]:
+                    inside = False
+                c += ck * stride
+                stride *= dims[k]
+            if inside:
+                limit = max(radius[i], depth) + skin
+                for slot in range(cell_start[c], cell_start[c + 1]):
+                    f = members[slot]
+                    a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
+                    wa, wb, wc, _ = closest_point(pos[i, 0], pos[i, 1], pos[i, 2],
+                                                  verts[a, 0], verts[a, 1], verts[a, 2],
+                                                  verts[b, 0], verts[b, 1], verts[b, 2],
+                                                  verts[cc, 0], verts[cc, 1], verts[cc, 2])
+                    d2 = 0.0
+                    for k in range(3):
+                        d = pos[i, k] - (wa * verts[a, k] + wb * verts[b, k] + wc * verts[cc, k])
+                        d2 += d * d
+                    if d2 < limit * limit:
+                        if sweep == 1:
+                            found[count] = f
+                        count += 1
+            if sweep == 0:
+                start[i + 1] = count
+        if sweep == 0:
+            found = np.empty(count, np.int64)
+    return start, found
+
+
+@njit(cache=True, nogil=True)
+def candidate_owner(start):
+    owner = np.empty(start[-1], np.int64)
+    for i in range(start.shape[0] - 1):
+        for c in range(start[i], start[i + 1]):
+            owner[c] = i
+    return owner

@@ -1,16 +1,29 @@
-"""DEM result files: particles as a VTU point cloud, the facets as a triangle mesh with their forces."""
+"""DEM result files: particles as a VTU point cloud, the facets as a triangle mesh with their forces, and
+the force CSVs (header x,y,z,fx,fy,fz, SI units): one row per contact, and one per loaded facet (centroid)."""
 from __future__ import annotations
 
 import meshio
 import numpy as np
 
+CSV_HEADER = "x,y,z,fx,fy,fz"
 
-def write_particles(path, spheres) -> None:
-    n = len(spheres.radius)
+
+def write_particles(path, state) -> None:
+    n = len(state["radius"])
     cells = [("vertex", np.arange(n, dtype=np.int64).reshape(-1, 1))]
-    meshio.write(path, meshio.Mesh(spheres.pos, cells, point_data={
-        "velocity": spheres.vel, "radius": spheres.radius, "mass": spheres.mass}))
+    meshio.write(path, meshio.Mesh(state["pos"], cells, point_data={
+        "velocity": state["vel"], "angular_velocity": state["omega"], "radius": state["radius"],
+        "mass": state["mass"], "force": state["sphere_force_last"]}))
 
 
 def write_facets(path, positions, triangles, vertex_force) -> None:
     meshio.write(path, meshio.Mesh(positions, [("triangle", triangles)], point_data={"force": vertex_force}))
+
+
+def write_force_csvs(folder, instant: str, contacts: dict, facet_forces) -> list[str]:
+    per_contact = np.hstack([contacts["contact_point"], contacts["contact_force"]])
+    _, centroid, total = facet_forces
+    names = [f"forces_{instant}.csv", f"facet_forces_{instant}.csv"]
+    for name, rows in zip(names, (per_contact, np.hstack([centroid, total]))):
+        np.savetxt(folder / name, rows.reshape(-1, 6), delimiter=",", header=CSV_HEADER, comments="", fmt="%.9e")
+    return names

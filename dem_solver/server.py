@@ -1,8 +1,7 @@
-"""The DEM solver process: answers the master's commands (init, advance, output)."""
+"""The DEM solver process: answers the master's commands (init, advance, output, checkpoint, restore)."""
 from __future__ import annotations
 
 from pathlib import Path
-
 
 from cosim.protocol import Message
 from cosim.scene import DemSpec, build
@@ -18,7 +17,8 @@ class DemServer:
         self.solver: DemSolver | None = None
 
     def handlers(self):
-        return {"init": self.init, "advance": self.advance, "output": self.output}
+        return {"init": self.init, "advance": self.advance, "output": self.output,
+                "checkpoint": self.checkpoint, "restore": self.restore}
 
     def init(self, msg: Message) -> Message:
         spec = build(DemSpec, msg.fields["dem"], "dem")
@@ -26,11 +26,16 @@ class DemServer:
             facets = FacetMesh.build(msg["facet_vertices"], msg["facet_triangles"])
         else:
             facets = FacetMesh.empty()
-        self.solver = DemSolver(spec, facets, float(msg.fields["window"]))
+        try:
+            self.solver = DemSolver(spec, facets, float(msg.fields["window"]),
+                                    bool(msg.fields.get("contacts_output", False)))
+        except (OSError, ValueError) as exc:
+            raise CommandError(f"dem init: {exc}") from None
         s = self.solver
         return Message("ok", {"dt": s.dt, "critical_dt": s.critical_dt, "steps_per_window": s.steps_per_window,
-                              "particles": int(len(s.spheres.radius)), "facets": int(len(facets.triangles)),
-                              "total_mass": float(s.spheres.mass.sum())})
+                              "particles": int(len(s.state["radius"])), "facets": int(len(facets.triangles)),
+                              "facets_total": int(len(s.facets.triangles)),
+                              "total_mass": float(s.state["mass"].sum()), "friction": s.friction})
 
     def advance(self, msg: Message) -> Message:
         s = self._solver()
@@ -39,22 +44,45 @@ class DemServer:
             s.check_finite()
         except FloatingPointError as exc:
             raise CommandError(str(exc)) from None
-        return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.spheres.kinetic_energy(),
-                              "wall_force": s.wall_force_last.sum(axis=0).tolist()},
-                       {"vertex_force_mean": forces, "vertex_force_last": s.vertex_force_last})
+        arrays = {"vertex_force_mean": forces, "vertex_force_last": s.vertex_force_last}
+        if s.contacts_output:
+            arrays.update(s.facet_contacts())
+        return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
+                              "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
+                              "particles": int(len(s.state["radius"])),
+                              "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()
         stem = Path(msg.fields["path"])
         stem.parent.mkdir(parents=True, exist_ok=True)
         particles = stem.with_name(stem.name + "_particles.vtu")
-        output.write_particles(particles, s.spheres)
+        output.write_particles(particles, s.state)
         files = [particles.name]
+        csv_files = []
         if len(s.facets.triangles):
             facets = stem.with_name(stem.name + "_facets.vtu")
-            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.vertex_force_last)
+            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.state["vertex_force_last"])
             files.append(facets.name)
-        return Message("ok", {"files": files})
+            instant = stem.name.rsplit("_", 1)[-1]
+            csv_files = output.write_force_csvs(stem.parent, instant, s.facet_contacts(), s.facet_forces())
+        return Message("ok", {"files": files, "csv_files": csv_files})
+
+    def checkpoint(self, msg: Message) -> Message:
+        s = self._solver()
+        try:
+            s.checkpoint(msg.fields.get("path"))
+        except OSError as exc:
+            raise CommandError(f"dem checkpoint: {exc}") from None
+        return Message("ok", {"time": s.time, "steps": s.steps})
+
+    def restore(self, msg: Message) -> Message:
+        s = self._solver()
+        try:
+            s.restore(msg.fields.get("path"))
+        except (OSError, ValueError) as exc:
+            raise CommandError(f"dem restore: {exc}") from None
+        return Message("ok", {"time": s.time, "steps": s.steps})
 
     def _solver(self) -> DemSolver:
         if self.solver is None:

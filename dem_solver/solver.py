@@ -1,60 +1,270 @@
-"""The DEM solver's state and its window-by-window advance (no transport here)."""
+"""The DEM solver's state and its window-by-window advance (no transport here).
+
+Everything that evolves lives in the arrays of `STATE` (particles, moving walls and facets, neighbour lists
+with their tangential histories, the last step's forces), so a checkpoint is a copy of those arrays and a
+restore puts them back: the run then continues bit for bit as it did the first time.
+"""
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from cosim.scene import DemSpec
 
-from . import stepper
-from .shapes import FacetMesh, Spheres, Walls
-from .timestep import critical_dt_linear, damping_ratio
+from . import generate, stepper
+from .laws import table
+from .shapes import FacetMesh, Spheres, Walls, read_surface
+from .timestep import critical_dt
+
+STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kinetic_energy",
+                stepper.STOP_UNBALANCED: "unbalanced_force"}
+# arrays that change during a run; the rest follows from the scene
+STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphere_in_group", "wall_point",
+         "kin_disp", "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "hist_sw",
+         "ref_pos", "ref_vert", "vertex_force_last", "wall_force_last", "sphere_force_last",
+         "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters")
 
 
 class DemSolver:
-    def __init__(self, spec: DemSpec, facets: FacetMesh, window: float):
+    def __init__(self, spec: DemSpec, fe_facets: FacetMesh, window: float, contacts_output: bool = False):
         self.spec = spec
-        self.spheres = Spheres.from_specs(spec.spheres)
-        self.walls = Walls.from_specs(spec.walls)
-        self.facets = facets
+        self.contacts_output = contacts_output
+        names, self.params = table.build(spec)
+        self.material_index = {name: i for i, name in enumerate(names)}
+        self.friction = table.friction_used(self.params)
+        self.rolling = table.rolling_used(self.params)
+        self.n_fe_vertices = len(fe_facets.vertices)
+        fe_facets.material[:] = self.material_index[spec.facet_material]
+        meshes = [fe_facets]
+        for m in spec.meshes:
+            verts, tri = read_surface(m.file, m.scale, m.offset, m.flip_normals)
+            meshes.append(FacetMesh.build(verts, tri, np.full(len(tri), self.material_index[m.material]),
+                                          np.tile(m.velocity, (len(verts), 1)), [m.group] * len(tri)))
+        self.facets = FacetMesh.concatenate(meshes)
+        self.walls = Walls.from_specs(spec.walls, self.material_index)
+        self.spheres = self._initial_spheres()
+        self.inflows = [g for g in spec.generate if g.rate > 0.0]
         self.gravity = np.array(spec.gravity, dtype=float)
-        self.stiffness = spec.contact.stiffness
-        self.damping_ratio = damping_ratio(spec.contact.restitution)
-        self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * self.spheres.radius.max()
-        self.critical_dt = critical_dt_linear(spec)
+        r_all = np.concatenate([self.spheres.radius, [g.radius_min for g in spec.generate],
+                                [g.radius_max for g in spec.generate]])
+        self.skin = spec.skin if spec.skin is not None else 0.2 * r_all.min()
+        self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * r_all.max()
+        self.critical_dt = critical_dt(spec)
+        if spec.dt is not None and spec.dt > self.critical_dt:
+            print(f"warning: dem.dt = {spec.dt:g} s is above the critical time step {self.critical_dt:.3g} s "
+                  "(allowed by dem.allow_unstable_dt)", file=sys.stderr, flush=True)
         dt_wanted = spec.dt if spec.dt is not None else spec.dt_safety * self.critical_dt
         self.steps_per_window = max(1, math.ceil(window / dt_wanted - 1e-9))
         self.dt = window / self.steps_per_window
         self.window = window
-        self.time = 0.0
-        self.steps = 0
-        nv = len(facets.vertices)
-        self.u_start = np.zeros((nv, 3))
-        self.vertex_force_last = np.zeros((nv, 3))
-        self.wall_force_last = np.zeros((len(self.walls.point), 3))
-
-    def advance(self, u_end: np.ndarray | None) -> np.ndarray:
-        """One window with the facets moving to `u_end`; returns the window's mean facet vertex forces."""
-        u_end = self.u_start if u_end is None else np.ascontiguousarray(u_end, dtype=float)
-        force_sum = np.zeros_like(self.u_start)
+        stop = spec.stop
+        self.force_limit = stop.force_limit or 0.0
+        self.wall_in_group = np.array([g == stop.force_group and self.force_limit > 0 for g in self.walls.group],
+                                      dtype=bool)
+        self.facet_in_group = np.array([g == stop.force_group and self.force_limit > 0 for g in self.facets.group],
+                                       dtype=bool)
+        nv, nw = len(self.facets.vertices), len(self.walls.point)
         s = self.spheres
-        stepper.advance_window(s.pos, s.vel, s.radius, s.mass, s.inv_mass, self.gravity, self.stiffness,
-                               self.damping_ratio, self.walls.point, self.walls.normal, self.facets.vertices,
-                               self.facets.triangles, self.facets.vf_start, self.facets.vf_list, self.depth,
-                               self.u_start, u_end, self.dt, self.steps_per_window,
-                               force_sum, self.vertex_force_last, self.wall_force_last)
-        self.u_start = u_end.copy()
-        self.steps += self.steps_per_window
-        self.time = self.steps * self.dt
-        return force_sum / self.steps_per_window
+        self.state = {
+            "pos": s.pos, "vel": s.vel, "omega": s.omega, "radius": s.radius, "mass": s.mass,
+            "material": s.material, "kinematic": s.kinematic,
+            "sphere_in_group": np.array([g == stop.force_group and self.force_limit > 0 for g in s.group], bool),
+            "wall_point": self.walls.point.copy(), "kin_disp": np.zeros((nv, 3)), "u_start": np.zeros((nv, 3)),
+            "pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "hist_ss": np.zeros((0, 3)),
+            "cand_start": np.zeros(len(s.radius) + 1, np.int64), "cand_facet": np.zeros(0, np.int64),
+            "hist_sf": np.zeros((0, 3)),
+            "hist_sw": np.zeros((len(s.radius) * nw if self.friction else 0, 3)),
+            "ref_pos": s.pos.copy(), "ref_vert": np.zeros((nv, 3)),
+            "vertex_force_last": np.zeros((nv, 3)), "wall_force_last": np.zeros((nw, 3)),
+            "sphere_force_last": np.zeros((len(s.radius), 3)),
+            "c_force": np.zeros((0, 3)), "c_point": np.zeros((0, 3)), "c_normal": np.zeros((0, 3)),
+            "c_weight": np.zeros((0, 3)), "c_overlap": np.zeros(0),
+            "inflow_done": np.zeros(len(self.inflows), np.int64),
+            # steps, rebuilds, stop reason, lists built
+            "counters": np.zeros(4, np.int64),
+        }
+        self.memory_checkpoint: dict | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def _initial_spheres(self) -> Spheres:
+        spec = self.spec
+        rows = [(s.position, s.velocity, s.angular_velocity, s.radius,
+                 s.density or spec.material(s.material).density, self.material_index[s.material], s.kinematic,
+                 s.group) for s in spec.spheres]
+        pos = [r[0] for r in rows]
+        rad = [r[3] for r in rows]
+        for g in spec.generate:
+            if g.rate > 0.0:
+                continue
+            centres, radii = self._generate(g, g.count, np.array(pos).reshape(-1, 3), np.array(rad), g.seed)
+            density = spec.material(g.material).density
+            for c, r in zip(centres, radii):
+                rows.append((c, g.velocity, [0.0, 0.0, 0.0], r, density, self.material_index[g.material], False, ""))
+                pos.append(c)
+                rad.append(r)
+        return Spheres.build(*[list(col) for col in zip(*rows)]) if rows else Spheres.build(
+            np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), [], [], [], [], [])
+
+    def _generate(self, g, count, old_pos, old_radius, seed):
+        verts = tri = None
+        lo, hi = g.lo, g.hi
+        if g.region == "mesh":
+            verts, tri = read_surface(g.file)
+            lo, hi = verts.min(axis=0), verts.max(axis=0)
+        wanted = generate.radii(count, g.radius_min, g.radius_max, seed)
+        centres, radii = generate.fill(lo, hi, wanted, seed, old_pos, old_radius, verts, tri)
+        if len(centres) < count and g.rate == 0.0:
+            print(f"warning: dem.generate placed {len(centres)} of {count} spheres (the region is full)",
+                  file=sys.stderr, flush=True)
+        return centres, radii
+
+    def _insert_inflow(self) -> None:
+        st = self.state
+        t_end = (st["counters"][0] + self.steps_per_window) * self.dt
+        for k, g in enumerate(self.inflows):
+            due = min(g.count, int(g.rate * t_end)) - int(st["inflow_done"][k])
+            if due <= 0:
+                continue
+            seed = g.seed + int(st["inflow_done"][k]) + 1
+            centres, radii = self._generate(g, due, st["pos"], st["radius"], seed)
+            st["inflow_done"][k] += due
+            if not len(centres):
+                continue
+            m = len(centres)
+            density = self.spec.material(g.material).density
+            grow = {"pos": centres, "vel": np.tile(g.velocity, (m, 1)), "omega": np.zeros((m, 3)),
+                    "radius": radii, "mass": 4.0 / 3.0 * math.pi * radii ** 3 * density,
+                    "material": np.full(m, self.material_index[g.material], np.int64),
+                    "kinematic": np.zeros(m, bool), "sphere_in_group": np.zeros(m, bool),
+                    "ref_pos": centres, "sphere_force_last": np.zeros((m, 3))}
+            for key, extra in grow.items():
+                st[key] = np.ascontiguousarray(np.concatenate([st[key], extra]))
+            st["cand_start"] = np.concatenate([st["cand_start"], np.full(m, st["cand_start"][-1])])
+            if self.friction:
+                st["hist_sw"] = np.concatenate([st["hist_sw"], np.zeros((m * len(self.walls.point), 3))])
+            st["counters"][3] = 0
+
+    # ------------------------------------------------------------------ stepping
+    def advance(self, u_end: np.ndarray | None) -> np.ndarray:
+        """One window with the FE facets moving to `u_end`; returns the window's mean FE vertex forces."""
+        st = self.state
+        if self.inflows:
+            self._insert_inflow()
+        nv = len(self.facets.vertices)
+        target = st["u_start"].copy()
+        if u_end is not None:
+            target[:self.n_fe_vertices] = np.ascontiguousarray(u_end, dtype=float).reshape(-1, 3)
+        force_sum = np.zeros((nv, 3))
+        if st["counters"][2] != 0:
+            return st["vertex_force_last"][:self.n_fe_vertices].copy()
+        sp, f, w, c = self.spec, self.facets, self.walls, st["counters"]
+        stop = sp.stop
+        check_from = math.ceil(stop.min_time / self.dt)
+        radius, mass = st["radius"], st["mass"]
+        inv_inertia = 1.0 / (0.4 * mass * radius ** 2)
+        out = stepper.advance_window(
+            st["pos"], st["vel"], st["omega"], radius, mass, 1.0 / mass, inv_inertia, st["material"],
+            st["kinematic"], self.params, self.gravity, sp.cundall_damping, self.dt, self.steps_per_window,
+            self.skin, self.rolling, self.friction, st["wall_point"], w.normal, w.velocity, w.material,
+            f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, f.vf_start,
+            f.vf_list, self.depth, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
+            st["hist_sf"], st["hist_sw"], st["ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
+            st["vertex_force_last"], st["wall_force_last"], st["sphere_force_last"], st["sphere_in_group"],
+            self.wall_in_group, self.facet_in_group, self.force_limit, stop.kinetic_energy_below or 0.0,
+            stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
+            st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"])
+        (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
+         st["hist_sf"], built, rebuilds, st["c_force"], st["c_point"], st["c_normal"], st["c_weight"],
+         st["c_overlap"]) = out
+        frac = done / self.steps_per_window
+        st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
+        c[0] += done
+        c[1] += rebuilds
+        c[2] = reason
+        c[3] = int(built)
+        return force_sum[:self.n_fe_vertices] / max(done, 1)
+
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint(self, path: str | None = None) -> None:
+        """Keeps a copy of the state in memory, or writes it to an .npz file (plain arrays, no pickle)."""
+        arrays = {key: np.array(self.state[key], copy=True) for key in STATE}
+        if path is None:
+            self.memory_checkpoint = arrays
+            return
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+
+    def restore(self, path: str | None = None) -> None:
+        if path is None:
+            if self.memory_checkpoint is None:
+                raise ValueError("restore without a path, but no checkpoint was kept in memory")
+            arrays = self.memory_checkpoint
+        else:
+            with np.load(path, allow_pickle=False) as data:
+                missing = [key for key in STATE if key not in data.files]
+                if missing:
+                    raise ValueError(f"{path} is not a DEM checkpoint (no {', '.join(missing)})")
+                arrays = {key: data[key] for key in STATE}
+        for key in STATE:
+            have = self.state[key]
+            if arrays[key].dtype != have.dtype or arrays[key].shape[1:] != have.shape[1:]:
+                raise ValueError(f"checkpoint array '{key}' does not fit this scene")
+        self.state = {key: np.array(arrays[key], copy=True) for key in STATE}
+
+    # ------------------------------------------------------------------ results
+    @property
+    def steps(self) -> int:
+        return int(self.state["counters"][0])
+
+    @property
+    def time(self) -> float:
+        return self.steps * self.dt
+
+    @property
+    def stop_reason(self) -> str:
+        return STOP_REASONS.get(int(self.state["counters"][2]), "")
+
+    @property
+    def vertex_force_last(self) -> np.ndarray:
+        return self.state["vertex_force_last"][:self.n_fe_vertices]
+
+    def kinetic_energy(self) -> float:
+        st = self.state
+        m, r = st["mass"], st["radius"]
+        return float(0.5 * np.sum(m * np.einsum("ij,ij->i", st["vel"], st["vel"]))
+                     + 0.5 * np.sum(0.4 * m * r ** 2 * np.einsum("ij,ij->i", st["omega"], st["omega"])))
 
     def facet_positions(self) -> np.ndarray:
-        return self.facets.vertices + self.u_start
+        return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
+
+    def facet_contacts(self) -> dict[str, np.ndarray]:
+        """The last step's sphere-facet contacts: point, force on the facet, facet, contact radius, normal."""
+        st = self.state
+        live = np.flatnonzero(st["c_overlap"] > 0.0)
+        owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
+        return {"contact_point": st["c_point"][live], "contact_force": -st["c_force"][live],
+                "contact_facet": st["cand_facet"][live].astype(np.int64),
+                "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
+                "contact_normal": st["c_normal"][live]}
+
+    def facet_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Loaded facets: index, centroid, total force on the facet (the last step's)."""
+        contacts = self.facet_contacts()
+        nf = len(self.facets.triangles)
+        total = np.zeros((nf, 3))
+        np.add.at(total, contacts["contact_facet"], contacts["contact_force"])
+        loaded = np.unique(contacts["contact_facet"])
+        centroid = self.facet_positions()[self.facets.triangles[loaded]].mean(axis=1)
+        return loaded, centroid, total[loaded]
 
     def check_finite(self) -> None:
-        for name, arr in (("position", self.spheres.pos), ("velocity", self.spheres.vel),
-                          ("facet force", self.vertex_force_last)):
+        st = self.state
+        for name, arr in (("position", st["pos"]), ("velocity", st["vel"]),
+                          ("facet force", st["vertex_force_last"])):
             bad = np.argwhere(~np.isfinite(arr))
             if len(bad):
                 what = "particle" if name != "facet force" else "facet vertex"

@@ -1,40 +1,183 @@
-"""One coupling window of DEM steps, entirely in compiled code."""
+"""One coupling window of DEM steps, entirely in compiled code.
+
+A step: rebuild the neighbour lists if something moved more than skin/2 since the last build; pair forces
+(parallel over pairs, one row each); then per sphere (parallel over spheres): gather its pairs, add walls and
+facets, integrate. Facet and wall reactions are reduced serially in contact order. Every sum is taken in a
+fixed order, so a run continued from a checkpoint repeats the original bit for bit.
+"""
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from . import collider, integrator
 from .contacts import sphere_facet, sphere_sphere, sphere_wall
 
+NO_STOP, STOP_FORCE, STOP_KINETIC, STOP_UNBALANCED = 0, 1, 2, 3
+EQUILIBRIUM_CHECK_EVERY = 10
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
+                 cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
+                 wall_point, wall_normal, wall_vel, wall_mat, hist_sw, sw_force,
+                 verts, vert_vel, tri, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
+                 c_force, c_point, c_normal, c_weight, c_overlap, force, torque):
+    for i in prange(pos.shape[0]):
+        sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
+        if wall_point.shape[0]:
+            sphere_wall.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal,
+                                        wall_vel, wall_mat, hist_sw, dt, rolling, force, torque, sw_force)
+        if cand_start[i + 1] > cand_start[i]:
+            sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
+                                         facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
+                                         dt, rolling, force, torque, c_force, c_point, c_normal, c_weight,
+                                         c_overlap)
+        integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
+                               gravity, cundall, dt)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _max_move2(pos, ref):
+    n = pos.shape[0]
+    d2 = np.zeros(n)
+    for i in prange(n):
+        d0, d1, d2_ = pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2]
+        d2[i] = d0 * d0 + d1 * d1 + d2_ * d2_
+    return d2.max() if n else 0.0
+
 
 @njit(cache=True, nogil=True)
-def advance_window(pos, vel, radius, mass, inv_mass, gravity, stiffness, damping_ratio,
-                   wall_point, wall_normal, vert_ref, tri, vf_start, vf_list, depth,
-                   u_start, u_end, dt, n_steps,
-                   vertex_force_sum, vertex_force_last, wall_force_last):
-    """Advances `n_steps` steps; the facets move linearly from u_start to u_end across the window.
+def _kinetic(vel, omega, mass, inv_inertia):
+    e = 0.0
+    for i in range(vel.shape[0]):
+        e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        e += 0.5 / inv_inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
+    return e
 
-    Returns nothing: the particle state is updated in place, the facet vertex forces are summed over the
-    steps into `vertex_force_sum`, and the last step's forces are left in the `*_last` arrays.
+
+@njit(cache=True, nogil=True)
+def _unbalanced(force, mass, gravity, kinematic, n_contact_force):
+    """Mean |net force| over mean |contact force| of the free spheres."""
+    net = 0.0
+    contact = 0.0
+    for i in range(force.shape[0]):
+        if kinematic[i]:
+            continue
+        fx = force[i, 0] + mass[i] * gravity[0]
+        fy = force[i, 1] + mass[i] * gravity[1]
+        fz = force[i, 2] + mass[i] * gravity[2]
+        net += np.sqrt(fx * fx + fy * fy + fz * fz)
+        contact += np.sqrt(force[i, 0] ** 2 + force[i, 1] ** 2 + force[i, 2] ** 2)
+    return net / contact if contact > 0.0 else np.inf
+
+
+@njit(cache=True, nogil=True)
+def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic,
+                   params, gravity, cundall, dt, n_steps, skin, rolling, friction,
+                   wall_point, wall_normal, wall_vel, wall_mat,
+                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, vf_start, vf_list, depth,
+                   pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, hist_sw, ref_pos, ref_vert, built,
+                   vertex_force_sum, vertex_force_last, wall_force_last, sphere_force_last,
+                   sphere_in_group, wall_in_group, facet_in_group, force_limit,
+                   kinetic_limit, unbalanced_limit, check_from_step, first_step,
+                   c_force, c_point, c_normal, c_weight, c_overlap):
+    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
+
+    Returns (steps done, stop reason, the neighbour lists and histories as they are now, rebuild count).
     """
     n = pos.shape[0]
+    nv = vert_ref.shape[0]
+    nw = wall_point.shape[0]
     force = np.empty((n, 3))
+    torque = np.empty((n, 3))
+    sw_force = np.zeros((n, nw, 3))
     verts = np.empty_like(vert_ref)
-    vert_vel = (u_end - u_start) / (n_steps * dt)
-    cell_size = 2.0 * radius.max()
+    vert_vel = np.empty_like(vert_ref)
+    window = n_steps * dt
+    for v in range(nv):
+        for k in range(3):
+            vert_vel[v, k] = (u_end[v, k] - u_start[v, k]) / window + kin_vel[v, k]
+    p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
+    pair_force = np.zeros((pair_i.shape[0], 3))
+    torque_i = np.zeros((pair_i.shape[0], 3))
+    torque_j = np.zeros((pair_i.shape[0], 3))
+    rebuilds = 0
+    done = 0
+    reason = NO_STOP
     for step in range(n_steps):
         frac = step / n_steps
-        for v in range(vert_ref.shape[0]):
+        for v in range(nv):
             for k in range(3):
-                verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k])
-        force[:] = 0.0
+                verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k]) + kin_disp[v, k]
+        move = np.sqrt(_max_move2(pos, ref_pos)) if built else np.inf
+        if nv and built:
+            move += np.sqrt(_max_move2(verts, ref_vert))
+        if move > 0.5 * skin:
+            new_i, new_j = collider.build_pairs(pos, radius, skin)
+            new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
+            if friction:
+                hist_ss = collider.carry_history(pair_i, pair_j, hist_ss, new_i, new_j)
+                hist_sf = collider.carry_history(collider.candidate_owner(cand_start), cand_facet, hist_sf,
+                                                 collider.candidate_owner(new_start), new_facet)
+            pair_i, pair_j, cand_start, cand_facet = new_i, new_j, new_start, new_facet
+            p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
+            pair_force = np.zeros((pair_i.shape[0], 3))
+            torque_i = np.zeros((pair_i.shape[0], 3))
+            torque_j = np.zeros((pair_i.shape[0], 3))
+            nc = cand_facet.shape[0]
+            c_force = np.zeros((nc, 3))
+            c_point = np.zeros((nc, 3))
+            c_normal = np.zeros((nc, 3))
+            c_weight = np.zeros((nc, 3))
+            c_overlap = np.zeros(nc)
+            ref_pos[:] = pos
+            ref_vert[:] = verts
+            built = True
+            rebuilds += 1
+        sphere_sphere.pair_forces(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist_ss, dt,
+                                  rolling, pair_force, torque_i, torque_j)
+        _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
+                     cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
+                     wall_point, wall_normal, wall_vel, wall_mat, hist_sw, sw_force,
+                     verts, vert_vel, tri, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
+                     c_force, c_point, c_normal, c_weight, c_overlap, force, torque)
+        for w in range(nw):
+            for k in range(3):
+                wall_point[w, k] += dt * wall_vel[w, k]
+        for v in range(nv):
+            for k in range(3):
+                kin_disp[v, k] += dt * kin_vel[v, k]
         vertex_force_last[:] = 0.0
+        if nv:
+            sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
+            vertex_force_sum += vertex_force_last
         wall_force_last[:] = 0.0
-        cell_start, cell_particles, particle_cell, dims = collider.build_cells(pos, cell_size)
-        sphere_sphere.add_forces(pos, vel, radius, mass, cell_start, cell_particles, particle_cell, dims,
-                                 stiffness, damping_ratio, force)
-        sphere_wall.add_forces(pos, vel, radius, mass, wall_point, wall_normal, stiffness, damping_ratio,
-                               force, wall_force_last)
-        sphere_facet.add_forces(pos, vel, radius, mass, verts, vert_vel, tri, vf_start, vf_list, depth,
-                                stiffness, damping_ratio, force, vertex_force_last)
-        integrator.step_translation(pos, vel, force, inv_mass, gravity, dt)
-        vertex_force_sum += vertex_force_last
+        for i in range(n):
+            for w in range(nw):
+                for k in range(3):
+                    wall_force_last[w, k] += sw_force[i, w, k]
+        done = step + 1
+        if force_limit > 0.0:
+            g = np.zeros(3)
+            for w in range(nw):
+                if wall_in_group[w]:
+                    g += wall_force_last[w]
+            for c in range(cand_facet.shape[0]):
+                if facet_in_group[cand_facet[c]]:
+                    g -= c_force[c]
+            for i in range(n):
+                if sphere_in_group[i]:
+                    g += force[i]
+            if np.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2) >= force_limit:
+                reason = STOP_FORCE
+        global_step = first_step + step + 1
+        if (kinetic_limit > 0.0 or unbalanced_limit > 0.0) and global_step >= check_from_step \
+                and global_step % EQUILIBRIUM_CHECK_EVERY == 0:
+            if kinetic_limit > 0.0 and _kinetic(vel, omega, mass, inv_inertia) < kinetic_limit:
+                reason = STOP_KINETIC
+            if unbalanced_limit > 0.0 and _unbalanced(force, mass, gravity, kinematic, 0) < unbalanced_limit:
+                reason = STOP_UNBALANCED
+        if reason != NO_STOP:
+            break
+    sphere_force_last[:] = force
+    return (done, reason, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, built, rebuilds,
+            c_force, c_point, c_normal, c_weight, c_overlap)

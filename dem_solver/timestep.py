@@ -1,23 +1,50 @@
-"""Critical time steps of the explicit integrator."""
+"""Critical time steps of the explicit integrator, from the scene's contact laws and particle masses."""
 from __future__ import annotations
 
 import math
 
-
-def damping_ratio(restitution: float) -> float:
-    """Viscous damping ratio of a linear spring-dashpot that gives the coefficient of restitution e."""
-    log_e = math.log(restitution)
-    return -log_e / math.sqrt(math.pi ** 2 + log_e ** 2)
+from .laws import table
+from .laws.restitution import LINEAR
 
 
-def critical_dt_linear(dem) -> float:
-    """Stability limit of the central-difference step for the stiffest linear contact of the scene.
+def _smallest_spheres(dem) -> dict[str, tuple[float, float]]:
+    """Per material: (smallest radius, density of that sphere) over the placed and generated spheres."""
+    out: dict[str, tuple[float, float]] = {}
+    items = [(s.material, s.radius, s.density or dem.material(s.material).density) for s in dem.spheres]
+    items += [(g.material, g.radius_min, dem.material(g.material).density) for g in dem.generate]
+    for name, radius, density in items:
+        if density is None:
+            continue
+        mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
+        if name not in out or mass < 4.0 / 3.0 * math.pi * out[name][0] ** 3 * out[name][1]:
+            out[name] = (radius, density)
+    return out
 
-    A sphere against a rigid facet (effective mass m) and two equal spheres (m/2) bound the pairs; the
-    dashpot lowers the limit to 2/w0 (sqrt(1+z^2) - z).
+
+def critical_dt(dem) -> float:
+    """Stability limit of the step for the stiffest contact the scene can form.
+
+    Linear law: a mass on a spring, with the smaller of two equal spheres' effective mass m/2, and the
+    tangential spring with the rotation (omega^2 = 3.5 k_t/m*); the dashpot lowers it to 2/w (sqrt(1+z^2) - z).
+    Hertz: the Rayleigh-wave time of the smallest sphere, pi R sqrt(rho/G)/(0.1631 nu + 0.8766).
     """
-    masses = [4.0 / 3.0 * math.pi * s.radius ** 3 * s.density for s in dem.spheres]
-    m_eff = min(masses) / (2.0 if len(masses) > 1 else 1.0)
-    omega = math.sqrt(dem.contact.stiffness / m_eff)
-    zeta = damping_ratio(dem.contact.restitution)
-    return 2.0 / omega * (math.sqrt(1.0 + zeta ** 2) - zeta)
+    names, params = table.build(dem)
+    smallest = _smallest_spheres(dem)
+    several = len(dem.spheres) + sum(g.count for g in dem.generate) > 1
+    best = math.inf
+    for a, (radius, density) in smallest.items():
+        mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
+        m_eff = mass / (2.0 if several else 1.0)
+        for j, b in enumerate(names):
+            p = params[names.index(a), j]
+            if p[table.LAW] == LINEAR:
+                omega = math.sqrt(max(p[table.KN], 3.5 * p[table.KS] if p[table.MU] > 0 else 0.0) / m_eff)
+                zeta = p[table.DAMP]
+                best = min(best, 2.0 / omega * (math.sqrt(1.0 + zeta ** 2) - zeta))
+            else:
+                mat = dem.material(a)
+                if mat.young is None:
+                    continue
+                shear = mat.young / (2.0 * (1.0 + mat.poisson))
+                best = min(best, math.pi * radius * math.sqrt(density / shear) / (0.1631 * mat.poisson + 0.8766))
+    return best

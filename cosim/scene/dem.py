@@ -1,4 +1,4 @@
-"""The `[dem]` section: particles, walls, contact laws, time step."""
+"""The `[dem]` section: materials, contact laws per material pair, bodies, generation, stop conditions."""
 from __future__ import annotations
 
 import math
@@ -7,30 +7,113 @@ from typing import Literal, Optional
 
 from .core import SceneError, spec
 
+DEFAULT_MATERIAL = "default"
+
+
+@dataclass(kw_only=True)
+class MaterialSpec:
+    name: str = spec(doc="name the bodies and contact pairs refer to")
+    density: Optional[float] = spec(None, doc="density of particles of this material", unit="kg/m^3", gt=0)
+    young: Optional[float] = spec(None, doc="Young's modulus (Hertz-Mindlin); left out: rigid", unit="Pa", gt=0)
+    poisson: float = spec(0.25, doc="Poisson's ratio (Hertz-Mindlin)", ge=0, lt=0.5)
+
 
 @dataclass(kw_only=True)
 class ContactSpec:
-    law: Literal["linear"] = spec("linear", doc="normal contact law: linear spring-dashpot")
-    stiffness: float = spec(doc="normal spring stiffness", unit="N/m", gt=0)
+    materials: list[str] = spec(doc="the material pair this law applies to (in [dem.contact]: every pair not "
+                                "listed in [[dem.contact_pairs]])", factory=list)
+    law: Literal["linear", "hertz_mindlin"] = spec(
+        "linear", doc="normal law: linear spring-dashpot, or Hertz-Mindlin (no-slip) from the materials' E, nu")
+    stiffness: Optional[float] = spec(None, doc="normal spring stiffness (linear)", unit="N/m", gt=0)
+    tangential_stiffness: Optional[float] = spec(None, doc="tangential spring stiffness (linear); left out: "
+                                                 "2/7 of the normal one", unit="N/m", gt=0)
     restitution: float = spec(0.5, doc="coefficient of normal restitution", gt=0, le=1)
+    friction: float = spec(0.0, doc="Coulomb friction coefficient (0: no friction, no tangential history)", ge=0)
+    rolling_friction: float = spec(0.0, doc="rolling resistance coefficient (torque = mu_r R* F_n)", ge=0)
+
+    def check(self, path: str) -> None:
+        if self.law == "linear" and self.stiffness is None:
+            raise SceneError(f"{path}.stiffness is needed by the linear law")
+        if self.materials and len(self.materials) != 2:
+            raise SceneError(f"{path}.materials must name two materials, got {len(self.materials)}")
 
 
 @dataclass(kw_only=True)
 class SphereSpec:
     radius: float = spec(doc="sphere radius", unit="m", gt=0)
-    density: float = spec(doc="sphere density", unit="kg/m^3", gt=0)
+    density: Optional[float] = spec(None, doc="sphere density; left out: the material's", unit="kg/m^3", gt=0)
+    material: str = spec(DEFAULT_MATERIAL, doc="material name")
     position: list[float] = spec(doc="centre", unit="m", length=3)
     velocity: list[float] = spec(doc="initial velocity", unit="m/s", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    angular_velocity: list[float] = spec(doc="initial angular velocity", unit="rad/s", length=3,
+                                         factory=lambda: [0.0, 0.0, 0.0])
+    kinematic: bool = spec(False, doc="moves at its prescribed velocity whatever the forces (an indenter)")
+    group: str = spec("", doc="body group for forces and stop conditions")
 
 
 @dataclass(kw_only=True)
 class WallSpec:
     point: list[float] = spec(doc="a point of the plane", unit="m", length=3)
     normal: list[float] = spec(doc="outward normal (towards the particles)", length=3)
+    velocity: list[float] = spec(doc="prescribed velocity (a press plate)", unit="m/s", length=3,
+                                 factory=lambda: [0.0, 0.0, 0.0])
+    material: str = spec(DEFAULT_MATERIAL, doc="material name")
+    group: str = spec("", doc="body group for forces and stop conditions")
 
     def check(self, path: str) -> None:
         if math.hypot(*self.normal) == 0.0:
             raise SceneError(f"{path}.normal must not be the zero vector")
+
+
+@dataclass(kw_only=True)
+class MeshSpec:
+    file: str = spec(doc="surface mesh file meshio reads (STL, OBJ, VTU, ...), triangles, outward normals")
+    scale: float = spec(1.0, doc="factor applied to the file's coordinates", gt=0)
+    offset: list[float] = spec(doc="translation after scaling", unit="m", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    flip_normals: bool = spec(False, doc="reverse the triangles' orientation (inward-facing files)")
+    velocity: list[float] = spec(doc="prescribed velocity", unit="m/s", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    material: str = spec(DEFAULT_MATERIAL, doc="material name")
+    group: str = spec("", doc="body group for forces and stop conditions")
+
+
+@dataclass(kw_only=True)
+class GenerateSpec:
+    region: Literal["box", "mesh"] = spec("box", doc="fill a box, or the inside of a closed surface mesh")
+    lo: list[float] = spec(doc="box lower corner (region box; for mesh: filled from the mesh's bounds)", unit="m",
+                           length=3, factory=lambda: [0.0, 0.0, 0.0])
+    hi: list[float] = spec(doc="box upper corner", unit="m", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    file: str = spec("", doc="closed surface mesh (region mesh)")
+    count: int = spec(doc="number of spheres wanted (fewer if they do not fit: a warning)", gt=0)
+    radius_min: float = spec(doc="smallest radius (uniform distribution)", unit="m", gt=0)
+    radius_max: float = spec(doc="largest radius", unit="m", gt=0)
+    material: str = spec(DEFAULT_MATERIAL, doc="material name")
+    velocity: list[float] = spec(doc="initial velocity", unit="m/s", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    seed: int = spec(0, doc="random seed", ge=0)
+    rate: float = spec(0.0, doc="inflow: spheres per second inserted into the region (0: all at the start)",
+                       unit="1/s", ge=0)
+
+    def check(self, path: str) -> None:
+        if self.radius_max < self.radius_min:
+            raise SceneError(f"{path}.radius_max must be >= radius_min")
+        if self.region == "box" and any(h - lo < 2 * self.radius_max for lo, h in zip(self.lo, self.hi)):
+            raise SceneError(f"{path}: the box lo..hi must be wider than a particle diameter along every axis")
+        if self.region == "mesh" and not self.file:
+            raise SceneError(f"{path}.file must name the closed surface mesh")
+
+
+@dataclass(kw_only=True)
+class StopSpec:
+    force_group: str = spec("", doc="body group whose total force magnitude ends the run")
+    force_limit: Optional[float] = spec(None, doc="stop when the group's force reaches this", unit="N", gt=0)
+    kinetic_energy_below: Optional[float] = spec(None, doc="stop when the kinetic energy is below this",
+                                                 unit="J", gt=0)
+    unbalanced_force_below: Optional[float] = spec(None, doc="stop when mean |net force| / mean |contact force| "
+                                                   "is below this", gt=0)
+    min_time: float = spec(0.0, doc="equilibrium checks start after this time", unit="s", ge=0)
+
+    def check(self, path: str) -> None:
+        if self.force_limit is not None and not self.force_group:
+            raise SceneError(f"{path}.force_group must name the group force_limit applies to")
 
 
 @dataclass(kw_only=True)
@@ -40,17 +123,62 @@ class DemSpec:
     allow_unstable_dt: bool = spec(False, doc="accept a dt above the critical step (with a warning)")
     gravity: list[float] = spec(doc="gravitational acceleration", unit="m/s^2", length=3,
                                 factory=lambda: [0.0, 0.0, -9.81])
+    cundall_damping: float = spec(0.0, doc="Cundall non-viscous damping coefficient (0: off)", ge=0, lt=1)
+    skin: Optional[float] = spec(None, doc="Verlet skin of the neighbour lists; left out: 0.2 x smallest "
+                                 "radius", unit="m", gt=0)
     facet_depth: Optional[float] = spec(None, doc="depth behind each facet in which a particle is still "
                                         "pushed out; left out: the largest particle diameter", unit="m", gt=0)
-    contact: ContactSpec = spec(doc="contact law of every pair")
+    facet_material: str = spec(DEFAULT_MATERIAL, doc="material of the FE body's facets")
+    materials: list[MaterialSpec] = spec(doc="materials; 'default' exists unless listed", factory=list)
+    contact: ContactSpec = spec(doc="contact law of every material pair not listed in contact_pairs")
+    contact_pairs: list[ContactSpec] = spec(doc="contact laws of particular material pairs", factory=list)
     spheres: list[SphereSpec] = spec(doc="explicitly placed spheres", factory=list)
+    generate: list[GenerateSpec] = spec(doc="spheres generated in regions (fill or inflow)", factory=list)
     walls: list[WallSpec] = spec(doc="infinite rigid planes", factory=list)
+    meshes: list[MeshSpec] = spec(doc="rigid facet surfaces from mesh files", factory=list)
+    stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
+
+    def material(self, name: str) -> MaterialSpec:
+        for m in self.materials:
+            if m.name == name:
+                return m
+        return MaterialSpec(name=DEFAULT_MATERIAL)
+
+    def material_names(self) -> list[str]:
+        names = [m.name for m in self.materials]
+        return names if DEFAULT_MATERIAL in names else [DEFAULT_MATERIAL] + names
 
     def check(self, path: str) -> None:
-        if not self.spheres:
-            raise SceneError(f"{path}.spheres must name at least one particle")
-        from dem_solver.timestep import critical_dt_linear
-        dt_crit = critical_dt_linear(self)
+        if not self.spheres and not self.generate:
+            raise SceneError(f"{path}.spheres must name at least one particle (or use {path}.generate)")
+        names = self.material_names()
+        used = [(f"{path}.spheres[{i}].material", s.material) for i, s in enumerate(self.spheres)]
+        used += [(f"{path}.walls[{i}].material", w.material) for i, w in enumerate(self.walls)]
+        used += [(f"{path}.meshes[{i}].material", m.material) for i, m in enumerate(self.meshes)]
+        used += [(f"{path}.generate[{i}].material", g.material) for i, g in enumerate(self.generate)]
+        used += [(f"{path}.contact_pairs[{i}].materials", m) for i, c in enumerate(self.contact_pairs)
+                 for m in c.materials]
+        used.append((f"{path}.facet_material", self.facet_material))
+        for key, name in used:
+            if name not in names:
+                raise SceneError(f"{key} = '{name}' is not a material (known: {', '.join(names)})")
+        for i, s in enumerate(self.spheres):
+            if s.density is None and self.material(s.material).density is None:
+                raise SceneError(f"{path}.spheres[{i}].density is needed (material '{s.material}' has none)")
+        for i, g in enumerate(self.generate):
+            if self.material(g.material).density is None:
+                raise SceneError(f"{path}.generate[{i}]: material '{g.material}' needs a density")
+        for law in [self.contact] + self.contact_pairs:
+            if law.law == "hertz_mindlin":
+                mats = law.materials or names
+                if all(self.material(m).young is None for m in mats):
+                    raise SceneError(f"{path}: the Hertz-Mindlin law needs materials.young")
+        stop = self.stop
+        groups = {s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
+        if stop.force_limit is not None and stop.force_group not in groups:
+            raise SceneError(f"{path}.stop.force_group = '{stop.force_group}' is not a group of a body")
+        from dem_solver.timestep import critical_dt
+        dt_crit = critical_dt(self)
         if self.dt is not None and self.dt > dt_crit and not self.allow_unstable_dt:
             raise SceneError(f"{path}.dt = {self.dt:g} s is above the critical time step {dt_crit:.3g} s "
                              f"(set {path}.allow_unstable_dt = true to run anyway)")

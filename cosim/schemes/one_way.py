@@ -6,6 +6,8 @@ def run(coupling) -> None:
     total = coupling.scene.n_windows
     for w in range(1, total + 1):
         reply = coupling.advance_dem()
-        if coupling.has_fem and ((every and w % every == 0) or w == total):
+        if coupling.has_fem and ((every and w % every == 0) or w == total or reply.fields.get("stopped")):
             coupling.exchange(reply["vertex_force_last"])
         coupling.end_window(reply)
+        if coupling.stopped:
+            break

@@ -12,3 +12,5 @@ def run(coupling) -> None:
         reply = coupling.advance_dem(u_target)
         u_target = np.ascontiguousarray(coupling.exchange(reply["vertex_force_mean"]))
         coupling.end_window(reply)
+        if coupling.stopped:
+            break

@@ -7,12 +7,18 @@ out along the facet normal, so a fast particle cannot tunnel through a thin plat
 A sphere touching an edge or a vertex shared by several facets of a surface gets one contact: an edge or
 vertex contact counts only where it is a local minimum of the distance to the surface (no facet around that
 feature is nearer), and then only for the lowest-numbered facet that reports it.
+
+The contacts of a sphere are its candidates from the facet grid (`collider.build_facet_candidates`); each
+candidate row keeps its tangential history and, every step, its force, point, normal, overlap and the
+barycentric weights that reduce the force to the facet's vertices.
 """
 import math
 
 from numba import njit
 
-from ..laws.linear import normal_force
+from ..laws import coulomb
+from ..laws.pair import contact_force
+from ..laws.table import MU_ROLL
 
 FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = 0, 1, 2, 3, 4, 5, 6
 
@@ -89,70 +95,104 @@ def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
 
 
 @njit(cache=True, nogil=True)
-def add_forces(pos, vel, radius, mass, verts, vert_vel, tri, vf_start, vf_list, depth,
-               stiffness, damping_ratio, force, vertex_force):
-    """Adds sphere-facet contact forces to the spheres and their reactions to the facet vertices."""
-    nf = tri.shape[0]
-    for i in range(pos.shape[0]):
-        r = radius[i]
-        p = pos[i]
-        for f in range(nf):
-            a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
-            lo_x = min(verts[a, 0], verts[b, 0], verts[c, 0])
-            hi_x = max(verts[a, 0], verts[b, 0], verts[c, 0])
-            lo_y = min(verts[a, 1], verts[b, 1], verts[c, 1])
-            hi_y = max(verts[a, 1], verts[b, 1], verts[c, 1])
-            lo_z = min(verts[a, 2], verts[b, 2], verts[c, 2])
-            hi_z = max(verts[a, 2], verts[b, 2], verts[c, 2])
-            reach = max(r, depth)
-            if (p[0] < lo_x - reach or p[0] > hi_x + reach or p[1] < lo_y - reach or p[1] > hi_y + reach
-                    or p[2] < lo_z - reach or p[2] > hi_z + reach):
-                continue
-            e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
-            e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
-            nx = e1y * e2z - e1z * e2y
-            ny = e1z * e2x - e1x * e2z
-            nz = e1x * e2y - e1y * e2x
-            nlen = math.sqrt(nx * nx + ny * ny + nz * nz)
-            nx, ny, nz = nx / nlen, ny / nlen, nz / nlen
-            height = (p[0] - verts[a, 0]) * nx + (p[1] - verts[a, 1]) * ny + (p[2] - verts[a, 2]) * nz
-            if height >= r or height <= -depth:
-                continue
-            wa, wb, wc, feature = closest_point(p[0], p[1], p[2], verts[a, 0], verts[a, 1], verts[a, 2],
-                                                verts[b, 0], verts[b, 1], verts[b, 2],
-                                                verts[c, 0], verts[c, 1], verts[c, 2])
-            if feature == FACE:
-                overlap = r - height
-                cnx, cny, cnz = nx, ny, nz
-            else:
-                if height < 0.0:
-                    continue
-                dx = p[0] - (wa * verts[a, 0] + wb * verts[b, 0] + wc * verts[c, 0])
-                dy = p[1] - (wa * verts[a, 1] + wb * verts[b, 1] + wc * verts[c, 1])
-                dz = p[2] - (wa * verts[a, 2] + wb * verts[b, 2] + wc * verts[c, 2])
-                dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-                overlap = r - dist
-                if overlap <= 0.0 or not _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
-                    continue
-                if dist > 0.0:
-                    cnx, cny, cnz = dx / dist, dy / dist, dz / dist
-                else:
-                    cnx, cny, cnz = nx, ny, nz
-            wvx = wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[c, 0]
-            wvy = wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[c, 1]
-            wvz = wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[c, 2]
-            rate = -((vel[i, 0] - wvx) * cnx + (vel[i, 1] - wvy) * cny + (vel[i, 2] - wvz) * cnz)
-            fn = normal_force(overlap, rate, stiffness, damping_ratio, mass[i])
-            fx, fy, fz = fn * cnx, fn * cny, fn * cnz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            vertex_force[a, 0] -= wa * fx
-            vertex_force[a, 1] -= wa * fy
-            vertex_force[a, 2] -= wa * fz
-            vertex_force[b, 0] -= wb * fx
-            vertex_force[b, 1] -= wb * fy
-            vertex_force[b, 2] -= wb * fz
-            vertex_force[c, 0] -= wc * fx
-            vertex_force[c, 1] -= wc * fy
-            vertex_force[c, 2] -= wc * fz
+def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri, facet_mat,
+                    vf_start, vf_list, depth, cand_start, cand_facet, hist, dt, rolling, force, torque,
+                    c_force, c_point, c_normal, c_weight, c_overlap):
+    """Adds sphere i's facet contacts to its force and torque and records each candidate's contact."""
+    r = radius[i]
+    p = pos[i]
+    for c in range(cand_start[i], cand_start[i + 1]):
+        f = cand_facet[c]
+        overlap = _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c)
+        if overlap <= 0.0:
+            for k in range(3):
+                c_force[c, k] = 0.0
+            c_overlap[c] = 0.0
+            if hist.shape[0]:
+                hist[c, 0] = 0.0
+                hist[c, 1] = 0.0
+                hist[c, 2] = 0.0
+            continue
+        a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
+        wa, wb, wc = c_weight[c, 0], c_weight[c, 1], c_weight[c, 2]
+        nx, ny, nz = c_normal[c, 0], c_normal[c, 1], c_normal[c, 2]
+        arm = r - overlap
+        for k in range(3):
+            c_point[c, k] = wa * verts[a, k] + wb * verts[b, k] + wc * verts[cc, k]
+        wvx = wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[cc, 0]
+        wvy = wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[cc, 1]
+        wvz = wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[cc, 2]
+        vx = vel[i, 0] - wvx - arm * (omega[i, 1] * nz - omega[i, 2] * ny)
+        vy = vel[i, 1] - wvy - arm * (omega[i, 2] * nx - omega[i, 0] * nz)
+        vz = vel[i, 2] - wvz - arm * (omega[i, 0] * ny - omega[i, 1] * nx)
+        rate = -(vx * nx + vy * ny + vz * nz)
+        pp = params[mat[i], facet_mat[f]]
+        fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx + rate * nx, vy + rate * ny,
+                                          vz + rate * nz, hist, c, mass[i], r, dt)
+        fx, fy, fz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        torque[i, 0] -= arm * (ny * ftz - nz * fty)
+        torque[i, 1] -= arm * (nz * ftx - nx * ftz)
+        torque[i, 2] -= arm * (nx * fty - ny * ftx)
+        if rolling:
+            rx, ry, rz = coulomb.rolling_torque(omega[i, 0], omega[i, 1], omega[i, 2], pp[MU_ROLL], r, fn)
+            torque[i, 0] += rx
+            torque[i, 1] += ry
+            torque[i, 2] += rz
+        c_force[c, 0], c_force[c, 1], c_force[c, 2] = fx, fy, fz
+        c_overlap[c] = overlap
+
+
+@njit(cache=True, nogil=True)
+def _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c):
+    """Overlap of the sphere with facet f (<= 0: no contact of this facet); sets the normal and weights."""
+    a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
+    e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+    e2x, e2y, e2z = verts[cc, 0] - verts[a, 0], verts[cc, 1] - verts[a, 1], verts[cc, 2] - verts[a, 2]
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    nlen = math.sqrt(nx * nx + ny * ny + nz * nz)
+    nx, ny, nz = nx / nlen, ny / nlen, nz / nlen
+    height = (p[0] - verts[a, 0]) * nx + (p[1] - verts[a, 1]) * ny + (p[2] - verts[a, 2]) * nz
+    if height >= r or height <= -depth:
+        return 0.0
+    wa, wb, wc, feature = closest_point(p[0], p[1], p[2], verts[a, 0], verts[a, 1], verts[a, 2],
+                                        verts[b, 0], verts[b, 1], verts[b, 2],
+                                        verts[cc, 0], verts[cc, 1], verts[cc, 2])
+    c_weight[c, 0], c_weight[c, 1], c_weight[c, 2] = wa, wb, wc
+    if feature == FACE:
+        c_normal[c, 0], c_normal[c, 1], c_normal[c, 2] = nx, ny, nz
+        return r - height
+    if height < 0.0:
+        return 0.0
+    dx = p[0] - (wa * verts[a, 0] + wb * verts[b, 0] + wc * verts[cc, 0])
+    dy = p[1] - (wa * verts[a, 1] + wb * verts[b, 1] + wc * verts[cc, 1])
+    dz = p[2] - (wa * verts[a, 2] + wb * verts[b, 2] + wc * verts[cc, 2])
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    overlap = r - dist
+    if overlap <= 0.0 or not _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
+        return 0.0
+    if dist > 0.0:
+        c_normal[c, 0], c_normal[c, 1], c_normal[c, 2] = dx / dist, dy / dist, dz / dist
+    else:
+        c_normal[c, 0], c_normal[c, 1], c_normal[c, 2] = nx, ny, nz
+    return overlap
+
+
+@njit(cache=True, nogil=True)
+def reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force):
+    """Adds each contact's reaction (-force on the sphere) to its facet's vertices by barycentric weights."""
+    for c in range(cand_facet.shape[0]):
+        fx, fy, fz = c_force[c, 0], c_force[c, 1], c_force[c, 2]
+        if fx == 0.0 and fy == 0.0 and fz == 0.0:
+            continue
+        f = cand_facet[c]
+        for k in range(3):
+            w = c_weight[c, k]
+            v = tri[f, k]
+            vertex_force[v, 0] -= w * fx
+            vertex_force[v, 1] -= w * fy
+            vertex_force[v, 2] -= w * fz

@@ -1,60 +1,88 @@
-"""Sphere-sphere contacts from the collider's cell lists."""
+"""Sphere-sphere contacts over the Verlet pair list.
+
+Each pair's force and torques are written to its own row (no two threads write the same memory); the
+particles then gather their rows in a fixed order, so the sums are bit-identical for any thread count.
+"""
 import math
 
-from numba import njit
+from numba import njit, prange
 
-from ..laws.linear import normal_force
+from ..laws import coulomb
+from ..laws.pair import contact_force
+from ..laws.table import MU_ROLL
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def pair_forces(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling,
+                pair_force, torque_i, torque_j):
+    """Force on the first sphere of each pair, and the torques on both."""
+    for p in prange(pair_i.shape[0]):
+        i, j = pair_i[p], pair_j[p]
+        d0 = pos[j, 0] - pos[i, 0]
+        d1 = pos[j, 1] - pos[i, 1]
+        d2 = pos[j, 2] - pos[i, 2]
+        dist2 = d0 * d0 + d1 * d1 + d2 * d2
+        reach = radius[i] + radius[j]
+        if dist2 >= reach * reach or dist2 == 0.0:
+            for k in range(3):
+                pair_force[p, k] = 0.0
+                torque_i[p, k] = 0.0
+                torque_j[p, k] = 0.0
+            if hist.shape[0]:
+                hist[p, 0] = 0.0
+                hist[p, 1] = 0.0
+                hist[p, 2] = 0.0
+            continue
+        dist = math.sqrt(dist2)
+        nx, ny, nz = d0 / dist, d1 / dist, d2 / dist
+        overlap = reach - dist
+        ai = radius[i] - 0.5 * overlap
+        aj = radius[j] - 0.5 * overlap
+        # velocity of i's contact point relative to j's: centres plus w x (arm along +-n)
+        vx = (vel[i, 0] - vel[j, 0]) + ai * (omega[i, 1] * nz - omega[i, 2] * ny) + aj * (omega[j, 1] * nz - omega[j, 2] * ny)
+        vy = (vel[i, 1] - vel[j, 1]) + ai * (omega[i, 2] * nx - omega[i, 0] * nz) + aj * (omega[j, 2] * nx - omega[j, 0] * nz)
+        vz = (vel[i, 2] - vel[j, 2]) + ai * (omega[i, 0] * ny - omega[i, 1] * nx) + aj * (omega[j, 0] * ny - omega[j, 1] * nx)
+        rate = vx * nx + vy * ny + vz * nz
+        m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
+        r_eff = radius[i] * radius[j] / reach
+        pp = params[mat[i], mat[j]]
+        fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx - rate * nx, vy - rate * ny,
+                                          vz - rate * nz, hist, p, m_eff, r_eff, dt)
+        fx, fy, fz = -fn * nx + ftx, -fn * ny + fty, -fn * nz + ftz
+        pair_force[p, 0], pair_force[p, 1], pair_force[p, 2] = fx, fy, fz
+        # torque = arm x F with arm +ai n on i and -aj n on j (the force on j is -F)
+        cx, cy, cz = ny * ftz - nz * fty, nz * ftx - nx * ftz, nx * fty - ny * ftx
+        tix, tiy, tiz = ai * cx, ai * cy, ai * cz
+        tjx, tjy, tjz = aj * cx, aj * cy, aj * cz
+        if rolling:
+            rx, ry, rz = coulomb.rolling_torque(omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1],
+                                                omega[i, 2] - omega[j, 2], pp[MU_ROLL], r_eff, fn)
+            tix, tiy, tiz = tix + rx, tiy + ry, tiz + rz
+            tjx, tjy, tjz = tjx - rx, tjy - ry, tjz - rz
+        torque_i[p, 0], torque_i[p, 1], torque_i[p, 2] = tix, tiy, tiz
+        torque_j[p, 0], torque_j[p, 1], torque_j[p, 2] = tjx, tjy, tjz
 
 
 @njit(cache=True, nogil=True)
-def add_forces(pos, vel, radius, mass, cell_start, cell_particles, particle_cell, dims,
-               stiffness, damping_ratio, force):
-    """Adds every sphere-sphere contact force to `force`; pairs are visited in a fixed order."""
-    n = pos.shape[0]
-    nx, ny, nz = dims[0], dims[1], dims[2]
-    for i in range(n):
-        ci = particle_cell[i]
-        cx = ci % nx
-        cy = (ci // nx) % ny
-        cz = ci // (nx * ny)
-        for dz in range(-1, 2):
-            z = cz + dz
-            if z < 0 or z >= nz:
-                continue
-            for dy in range(-1, 2):
-                y = cy + dy
-                if y < 0 or y >= ny:
-                    continue
-                for dx in range(-1, 2):
-                    x = cx + dx
-                    if x < 0 or x >= nx:
-                        continue
-                    cell = x + nx * (y + ny * z)
-                    for slot in range(cell_start[cell], cell_start[cell + 1]):
-                        j = cell_particles[slot]
-                        if j <= i:
-                            continue
-                        _pair(i, j, pos, vel, radius, mass, stiffness, damping_ratio, force)
-
-
-@njit(cache=True, nogil=True)
-def _pair(i, j, pos, vel, radius, mass, stiffness, damping_ratio, force):
-    d0 = pos[j, 0] - pos[i, 0]
-    d1 = pos[j, 1] - pos[i, 1]
-    d2 = pos[j, 2] - pos[i, 2]
-    dist2 = d0 * d0 + d1 * d1 + d2 * d2
-    reach = radius[i] + radius[j]
-    if dist2 >= reach * reach or dist2 == 0.0:
-        return
-    dist = math.sqrt(dist2)
-    n0, n1, n2 = d0 / dist, d1 / dist, d2 / dist
-    overlap = reach - dist
-    rate = ((vel[i, 0] - vel[j, 0]) * n0 + (vel[i, 1] - vel[j, 1]) * n1 + (vel[i, 2] - vel[j, 2]) * n2)
-    m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
-    f = normal_force(overlap, rate, stiffness, damping_ratio, m_eff)
-    force[i, 0] -= f * n0
-    force[i, 1] -= f * n1
-    force[i, 2] -= f * n2
-    force[j, 0] += f * n0
-    force[j, 1] += f * n1
-    force[j, 2] += f * n2
+def gather(i, start, entries, pair_force, torque_i, torque_j, force, torque):
+    """Sets sphere i's force and torque to the sum of its pairs' (in pair order)."""
+    fx = fy = fz = tx = ty = tz = 0.0
+    for slot in range(start[i], start[i + 1]):
+        e = entries[slot]
+        p = e >> 1
+        if e & 1:
+            fx -= pair_force[p, 0]
+            fy -= pair_force[p, 1]
+            fz -= pair_force[p, 2]
+            tx += torque_j[p, 0]
+            ty += torque_j[p, 1]
+            tz += torque_j[p, 2]
+        else:
+            fx += pair_force[p, 0]
+            fy += pair_force[p, 1]
+            fz += pair_force[p, 2]
+            tx += torque_i[p, 0]
+            ty += torque_i[p, 1]
+            tz += torque_i[p, 2]
+    force[i, 0], force[i, 1], force[i, 2] = fx, fy, fz
+    torque[i, 0], torque[i, 1], torque[i, 2] = tx, ty, tz

@@ -1,24 +1,52 @@
-"""Sphere against infinite rigid planes (outward normal towards the particles)."""
+"""Sphere against infinite rigid planes (outward normal towards the particles), possibly moving."""
 from numba import njit
 
-from ..laws.linear import normal_force
+from ..laws import coulomb
+from ..laws.pair import contact_force
+from ..laws.table import MU_ROLL
 
 
 @njit(cache=True, nogil=True)
-def add_forces(pos, vel, radius, mass, wall_point, wall_normal, stiffness, damping_ratio, force, wall_force):
-    for w in range(wall_point.shape[0]):
-        n0, n1, n2 = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
-        for i in range(pos.shape[0]):
-            gap = ((pos[i, 0] - wall_point[w, 0]) * n0 + (pos[i, 1] - wall_point[w, 1]) * n1
-                   + (pos[i, 2] - wall_point[w, 2]) * n2)
-            overlap = radius[i] - gap
-            if overlap <= 0.0:
-                continue
-            rate = -(vel[i, 0] * n0 + vel[i, 1] * n1 + vel[i, 2] * n2)
-            f = normal_force(overlap, rate, stiffness, damping_ratio, mass[i])
-            force[i, 0] += f * n0
-            force[i, 1] += f * n1
-            force[i, 2] += f * n2
-            wall_force[w, 0] -= f * n0
-            wall_force[w, 1] -= f * n1
-            wall_force[w, 2] -= f * n2
+def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal, wall_vel, wall_mat,
+                    hist, dt, rolling, force, torque, wall_force):
+    """Adds sphere i's wall contacts to its force and torque; wall_force[i, w] gets the force on wall w."""
+    nw = wall_point.shape[0]
+    for w in range(nw):
+        nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
+        gap = ((pos[i, 0] - wall_point[w, 0]) * nx + (pos[i, 1] - wall_point[w, 1]) * ny
+               + (pos[i, 2] - wall_point[w, 2]) * nz)
+        overlap = radius[i] - gap
+        row = i * nw + w
+        if overlap <= 0.0:
+            wall_force[i, w, 0] = 0.0
+            wall_force[i, w, 1] = 0.0
+            wall_force[i, w, 2] = 0.0
+            if hist.shape[0]:
+                hist[row, 0] = 0.0
+                hist[row, 1] = 0.0
+                hist[row, 2] = 0.0
+            continue
+        arm = radius[i] - overlap
+        # contact point velocity of the sphere (arm along -n) relative to the wall
+        vx = vel[i, 0] - wall_vel[w, 0] - arm * (omega[i, 1] * nz - omega[i, 2] * ny)
+        vy = vel[i, 1] - wall_vel[w, 1] - arm * (omega[i, 2] * nx - omega[i, 0] * nz)
+        vz = vel[i, 2] - wall_vel[w, 2] - arm * (omega[i, 0] * ny - omega[i, 1] * nx)
+        rate = -(vx * nx + vy * ny + vz * nz)
+        pp = params[mat[i], wall_mat[w]]
+        fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx + rate * nx, vy + rate * ny,
+                                          vz + rate * nz, hist, row, mass[i], radius[i], dt)
+        fx, fy, fz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        torque[i, 0] -= arm * (ny * ftz - nz * fty)
+        torque[i, 1] -= arm * (nz * ftx - nx * ftz)
+        torque[i, 2] -= arm * (nx * fty - ny * ftx)
+        if rolling:
+            rx, ry, rz = coulomb.rolling_torque(omega[i, 0], omega[i, 1], omega[i, 2], pp[MU_ROLL], radius[i], fn)
+            torque[i, 0] += rx
+            torque[i, 1] += ry
+            torque[i, 2] += rz
+        wall_force[i, w, 0] = -fx
+        wall_force[i, w, 1] = -fy
+        wall_force[i, w, 2] = -fz

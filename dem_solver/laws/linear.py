@@ -1,4 +1,8 @@
-"""Linear spring-dashpot normal law, F = k*delta + c*d(delta)/dt, never pulling."""
+"""Linear spring-dashpot normal law, F = k*delta + c*d(delta)/dt, never pulling.
+
+The dashpot is c = 2*zeta*sqrt(m* k) with zeta solved for the wanted restitution with the clamp in place
+(`restitution.py`), so the measured restitution is the input one.
+"""
 import math
 
 from numba import njit
