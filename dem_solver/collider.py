@@ -257,3 +257,23 @@ def candidate_owner(start):
         for c in range(start[i], start[i + 1]):
             owner[c] = i
     return owner
+
+
+@njit(cache=True, nogil=True)
+def build_wall_candidates(pos, radius, wall_point, wall_normal, skin):
+    """Walls each sphere may touch before the next rebuild (CSR by sphere, walls in increasing order)."""
+    n = pos.shape[0]
+    nw = wall_point.shape[0]
+    start = np.zeros(n + 1, np.int64)
+    found = np.empty(n * nw, np.int64)
+    count = 0
+    for i in range(n):
+        for w in range(nw):
+            gap = 0.0
+            for k in range(3):
+                gap += (pos[i, k] - wall_point[w, k]) * wall_normal[w, k]
+            if gap < radius[i] + skin:
+                found[count] = w
+                count += 1
+        start[i + 1] = count
+    return start, found[:count].copy()

@@ -23,8 +23,8 @@ STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kineti
                 stepper.STOP_UNBALANCED: "unbalanced_force"}
 # arrays that change during a run; the rest follows from the scene
 STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphere_in_group", "wall_point",
-         "kin_disp", "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "hist_sw",
-         "ref_pos", "ref_vert", "vertex_force_last", "wall_force_last", "sphere_force_last",
+         "kin_disp", "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
+         "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last", "sphere_force_last",
          "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters")
 
 
@@ -76,8 +76,9 @@ class DemSolver:
             "pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "hist_ss": np.zeros((0, 3)),
             "cand_start": np.zeros(len(s.radius) + 1, np.int64), "cand_facet": np.zeros(0, np.int64),
             "hist_sf": np.zeros((0, 3)),
-            "hist_sw": np.zeros((len(s.radius) * nw if self.friction else 0, 3)),
-            "ref_pos": s.pos.copy(), "ref_vert": np.zeros((nv, 3)),
+            "wcand_start": np.zeros(len(s.radius) + 1, np.int64), "wcand_wall": np.zeros(0, np.int64),
+            "hist_sw": np.zeros((0, 3)),
+            "ref_pos": s.pos.copy(), "ref_vert": np.zeros((nv, 3)), "ref_wall": self.walls.point.copy(),
             "vertex_force_last": np.zeros((nv, 3)), "wall_force_last": np.zeros((nw, 3)),
             "sphere_force_last": np.zeros((len(s.radius), 3)),
             "c_force": np.zeros((0, 3)), "c_point": np.zeros((0, 3)), "c_normal": np.zeros((0, 3)),
@@ -142,9 +143,8 @@ class DemSolver:
                     "ref_pos": centres, "sphere_force_last": np.zeros((m, 3))}
             for key, extra in grow.items():
                 st[key] = np.ascontiguousarray(np.concatenate([st[key], extra]))
-            st["cand_start"] = np.concatenate([st["cand_start"], np.full(m, st["cand_start"][-1])])
-            if self.friction:
-                st["hist_sw"] = np.concatenate([st["hist_sw"], np.zeros((m * len(self.walls.point), 3))])
+            for key in ("cand_start", "wcand_start"):
+                st[key] = np.concatenate([st[key], np.full(m, st[key][-1])])
             st["counters"][3] = 0
 
     # ------------------------------------------------------------------ stepping
@@ -171,13 +171,14 @@ class DemSolver:
             self.skin, self.rolling, self.friction, st["wall_point"], w.normal, w.velocity, w.material,
             f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, f.vf_start,
             f.vf_list, self.depth, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
-            st["hist_sf"], st["hist_sw"], st["ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
+            st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_vert"],
+            st["ref_wall"], bool(c[3]), force_sum,
             st["vertex_force_last"], st["wall_force_last"], st["sphere_force_last"], st["sphere_in_group"],
             self.wall_in_group, self.facet_in_group, self.force_limit, stop.kinetic_energy_below or 0.0,
             stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
             st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"])
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
-         st["hist_sf"], built, rebuilds, st["c_force"], st["c_point"], st["c_normal"], st["c_weight"],
+         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"], st["c_point"], st["c_normal"], st["c_weight"],
          st["c_overlap"]) = out
         frac = done / self.steps_per_window
         st["u_start"] = st["u_start"] + frac * (target - st["u_start"])

@@ -18,14 +18,15 @@ EQUILIBRIUM_CHECK_EVERY = 10
 @njit(cache=True, nogil=True, parallel=True)
 def _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
                  cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
-                 wall_point, wall_normal, wall_vel, wall_mat, hist_sw, sw_force,
+                 wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                  verts, vert_vel, tri, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
                  c_force, c_point, c_normal, c_weight, c_overlap, force, torque):
     for i in prange(pos.shape[0]):
         sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
-        if wall_point.shape[0]:
+        if wcand_start[i + 1] > wcand_start[i]:
             sphere_wall.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal,
-                                        wall_vel, wall_mat, hist_sw, dt, rolling, force, torque, sw_force)
+                                        wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, dt, rolling,
+                                        force, torque, sw_force)
         if cand_start[i + 1] > cand_start[i]:
             sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
                                          facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
@@ -75,7 +76,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                    params, gravity, cundall, dt, n_steps, skin, rolling, friction,
                    wall_point, wall_normal, wall_vel, wall_mat,
                    vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, vf_start, vf_list, depth,
-                   pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, hist_sw, ref_pos, ref_vert, built,
+                   pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
+                   ref_pos, ref_vert, ref_wall, built,
                    vertex_force_sum, vertex_force_last, wall_force_last, sphere_force_last,
                    sphere_in_group, wall_in_group, facet_in_group, force_limit,
                    kinetic_limit, unbalanced_limit, check_from_step, first_step,
@@ -89,7 +91,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     nw = wall_point.shape[0]
     force = np.empty((n, 3))
     torque = np.empty((n, 3))
-    sw_force = np.zeros((n, nw, 3))
+    sw_force = np.zeros((wcand_wall.shape[0], 3))
     verts = np.empty_like(vert_ref)
     vert_vel = np.empty_like(vert_ref)
     window = n_steps * dt
@@ -111,14 +113,21 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         move = np.sqrt(_max_move2(pos, ref_pos)) if built else np.inf
         if nv and built:
             move += np.sqrt(_max_move2(verts, ref_vert))
+        if nw and built:
+            move += np.sqrt(_max_move2(wall_point, ref_wall))
         if move > 0.5 * skin:
             new_i, new_j = collider.build_pairs(pos, radius, skin)
             new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
+            new_wstart, new_wall = collider.build_wall_candidates(pos, radius, wall_point, wall_normal, skin)
             if friction:
                 hist_ss = collider.carry_history(pair_i, pair_j, hist_ss, new_i, new_j)
                 hist_sf = collider.carry_history(collider.candidate_owner(cand_start), cand_facet, hist_sf,
                                                  collider.candidate_owner(new_start), new_facet)
+                hist_sw = collider.carry_history(collider.candidate_owner(wcand_start), wcand_wall, hist_sw,
+                                                 collider.candidate_owner(new_wstart), new_wall)
             pair_i, pair_j, cand_start, cand_facet = new_i, new_j, new_start, new_facet
+            wcand_start, wcand_wall = new_wstart, new_wall
+            sw_force = np.zeros((wcand_wall.shape[0], 3))
             p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
             pair_force = np.zeros((pair_i.shape[0], 3))
             torque_i = np.zeros((pair_i.shape[0], 3))
@@ -131,13 +140,14 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
             c_overlap = np.zeros(nc)
             ref_pos[:] = pos
             ref_vert[:] = verts
+            ref_wall[:] = wall_point
             built = True
             rebuilds += 1
         sphere_sphere.pair_forces(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist_ss, dt,
                                   rolling, pair_force, torque_i, torque_j)
         _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
                      cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
-                     wall_point, wall_normal, wall_vel, wall_mat, hist_sw, sw_force,
+                     wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                      verts, vert_vel, tri, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
                      c_force, c_point, c_normal, c_weight, c_overlap, force, torque)
         for w in range(nw):
@@ -151,10 +161,9 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
             sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
             vertex_force_sum += vertex_force_last
         wall_force_last[:] = 0.0
-        for i in range(n):
-            for w in range(nw):
-                for k in range(3):
-                    wall_force_last[w, k] += sw_force[i, w, k]
+        for c in range(wcand_wall.shape[0]):
+            for k in range(3):
+                wall_force_last[wcand_wall[c], k] += sw_force[c, k]
         done = step + 1
         if force_limit > 0.0:
             g = np.zeros(3)
@@ -179,5 +188,6 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         if reason != NO_STOP:
             break
     sphere_force_last[:] = force
-    return (done, reason, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, built, rebuilds,
+    return (done, reason, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
+            hist_sw, built, rebuilds,
             c_force, c_point, c_normal, c_weight, c_overlap)

@@ -8,19 +8,19 @@ from ..laws.table import MU_ROLL
 
 @njit(cache=True, nogil=True)
 def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal, wall_vel, wall_mat,
-                    hist, dt, rolling, force, torque, wall_force):
-    """Adds sphere i's wall contacts to its force and torque; wall_force[i, w] gets the force on wall w."""
-    nw = wall_point.shape[0]
-    for w in range(nw):
+                    cand_start, cand_wall, hist, dt, rolling, force, torque, wall_force):
+    """Adds sphere i's wall contacts (over its candidate walls) to its force and torque; wall_force[c] gets
+    the force on the wall of candidate c."""
+    for row in range(cand_start[i], cand_start[i + 1]):
+        w = cand_wall[row]
         nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
         gap = ((pos[i, 0] - wall_point[w, 0]) * nx + (pos[i, 1] - wall_point[w, 1]) * ny
                + (pos[i, 2] - wall_point[w, 2]) * nz)
         overlap = radius[i] - gap
-        row = i * nw + w
         if overlap <= 0.0:
-            wall_force[i, w, 0] = 0.0
-            wall_force[i, w, 1] = 0.0
-            wall_force[i, w, 2] = 0.0
+            wall_force[row, 0] = 0.0
+            wall_force[row, 1] = 0.0
+            wall_force[row, 2] = 0.0
             if hist.shape[0]:
                 hist[row, 0] = 0.0
                 hist[row, 1] = 0.0
@@ -47,6 +47,6 @@ def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, w
             torque[i, 0] += rx
             torque[i, 1] += ry
             torque[i, 2] += rz
-        wall_force[i, w, 0] = -fx
-        wall_force[i, w, 1] = -fy
-        wall_force[i, w, 2] = -fz
+        wall_force[row, 0] = -fx
+        wall_force[row, 1] = -fy
+        wall_force[row, 2] = -fz

@@ -1,0 +1,105 @@
+"""DEM throughput: a settled bed of spheres in a box on a facet plate (the scene of the DEM issue).
+
+    python benchmarks/dem_spheres.py --n 8000 --steps 2000 [--threads T]
+
+Spheres of radius 5 mm x U(0.95, 1.0), 2600 kg/m^3, linear law k_n = 5e5 N/m, k_s = 1.5e5 N/m, friction
+0.546, no viscous damping, Cundall damping 0.3, dt = 7.27e-6 s, gravity -9.81 m/s^2 along z, in a
+0.3 x 0.3 m box (4 walls) on a plate of 20 x 20 x 2 triangular facets, placed on a lattice of spacing 2.2 r
+and settled for --settle steps (not timed), then --steps timed. Last line: one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+R = 0.005
+DT = 7.27e-6
+
+
+def plate(n: int, size: float):
+    xs = np.linspace(0.0, size, n + 1)
+    verts = np.array([[x, y, 0.0] for y in xs for x in xs])
+    tri = []
+    for j in range(n):
+        for i in range(n):
+            a = j * (n + 1) + i
+            tri += [[a, a + 1, a + n + 2], [a, a + n + 2, a + n + 1]]
+    return verts, np.array(tri, dtype=np.int64)
+
+
+def scene(n: int, seed: int, box: float) -> dict:
+    rng = np.random.default_rng(seed)
+    spacing = 2.2 * R
+    per_row = int(box / spacing)
+    spheres = []
+    for k in range(n):
+        layer, rest = divmod(k, per_row * per_row)
+        j, i = divmod(rest, per_row)
+        spheres.append({"radius": R * rng.uniform(0.95, 1.0), "material": "glass",
+                        "position": [(i + 0.5) * spacing, (j + 0.5) * spacing, R * 1.1 + layer * spacing]})
+    walls = [{"point": [0.0, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]},
+             {"point": [box, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0]},
+             {"point": [0.0, 0.0, 0.0], "normal": [0.0, 1.0, 0.0]},
+             {"point": [0.0, box, 0.0], "normal": [0.0, -1.0, 0.0]}]
+    return {"dt": DT, "gravity": [0.0, 0.0, -9.81], "cundall_damping": 0.3,
+            "materials": [{"name": "glass", "density": 2600.0}], "facet_material": "glass",
+            "contact": {"law": "linear", "stiffness": 5e5, "tangential_stiffness": 1.5e5, "restitution": 1.0,
+                        "friction": 0.546},
+            "spheres": spheres, "walls": walls}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--n", type=int, default=8000)
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--settle", type=int, default=20000)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--box", type=float, default=0.3, help="box side, m (scaled up for large --n runs)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--profile", action="store_true", help="also time the kernels separately")
+    args = parser.parse_args(argv)
+    import numba
+    numba.set_num_threads(args.threads)
+    from cosim.scene import DemSpec, build
+    from dem_solver.shapes import FacetMesh
+    from dem_solver.solver import DemSolver
+
+    spec = build(DemSpec, scene(args.n, args.seed, args.box), "dem")
+    chunk = 500
+    solver = DemSolver(spec, FacetMesh.build(*plate(20, args.box)), chunk * DT)
+    started = time.perf_counter()
+    for _ in range(math.ceil(args.settle / chunk)):
+        solver.advance(None)
+    settle_s = time.perf_counter() - started
+    rebuilds_before = int(solver.state["counters"][1])
+    timed = DemSolver(spec, solver.facets, args.steps * DT)
+    timed.state = solver.state
+    started = time.perf_counter()
+    timed.advance(None)
+    elapsed = time.perf_counter() - started
+    st = timed.state
+    pi, pj = st["pair_i"], st["pair_j"]
+    d = np.linalg.norm(st["pos"][pj] - st["pos"][pi], axis=1)
+    contacts = int(np.sum(d < st["radius"][pi] + st["radius"][pj]) + np.sum(st["c_overlap"] > 0)
+                   + np.sum(np.abs(st["wall_force_last"]).sum(axis=1) > 0))
+    weight = float(st["mass"].sum() * 9.81)
+    result = {"particle_steps_per_s": args.n * args.steps / elapsed, "n": args.n, "steps": args.steps,
+              "threads": args.threads, "contacts": contacts, "seconds": elapsed,
+              "us_per_step": 1e6 * elapsed / args.steps, "settle_s": settle_s,
+              "rebuilds_timed": int(st["counters"][1]) - rebuilds_before, "pairs_listed": int(len(pi)),
+              "facet_force_over_weight": float(-st["vertex_force_last"][:, 2].sum() / weight),
+              "kinetic_energy": timed.kinetic_energy()}
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
