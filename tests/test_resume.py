@@ -1,6 +1,4 @@
 """Restart: a run interrupted at a random window and resumed gives the uninterrupted run's results."""
-import json
-import os
 import random
 import signal
 import subprocess

@@ -12,9 +12,11 @@ class OneWay:
         while c.window < total:
             reply = c.advance_dem()
             w = c.window + 1
-            if c.has_fem and ((every and w % every == 0) or w == total):
+            if c.has_fem and ((every and w % every == 0) or w == total or reply.fields.get("stopped")):
                 c.exchange(reply["vertex_force_last"])
             c.end_window(reply, self)
+            if c.stopped:
+                break
 
     def state(self) -> dict:
         return {}

@@ -18,6 +18,8 @@ class TwoWayExplicit:
             self.u_target = np.ascontiguousarray(c.exchange(reply["vertex_force_mean"]))
             c.window_iterations(1, True)
             c.end_window(reply, self)
+            if c.stopped:
+                break
 
     def state(self) -> dict:
         return {} if self.u_target is None else {"u_target": self.u_target}

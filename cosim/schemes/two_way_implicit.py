@@ -47,6 +47,8 @@ class TwoWayImplicit:
         while c.window < c.scene.n_windows:
             reply = self._window()
             c.end_window(reply, self)
+            if c.stopped:
+                break
 
     def _window(self):
         c = self.coupling
