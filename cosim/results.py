@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import platform
 import sys
@@ -14,6 +15,16 @@ from . import scene as scene_mod
 PACKAGES = ["dem-fem-cosim", "numpy", "scipy", "numba", "scikit-fem", "meshio", "pyzmq"]
 
 
+def _finite(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
 class ResultsDir:
     def __init__(self, path: Path):
         self.path = path
@@ -22,8 +33,9 @@ class ResultsDir:
         self._csv: dict[str, tuple] = {}
 
     def write_json(self, name: str, data: dict) -> None:
+        """Atomically; a non-finite number is written as null, never as a NaN that reads like a value."""
         tmp = self.path / (name + ".tmp")
-        tmp.write_text(json.dumps(data, indent=2, allow_nan=True) + "\n")
+        tmp.write_text(json.dumps(_finite(data), indent=2, allow_nan=False) + "\n")
         os.replace(tmp, self.path / name)
 
     def write_scene(self, scene) -> None:

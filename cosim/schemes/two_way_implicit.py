@@ -4,6 +4,11 @@ The DEM keeps a checkpoint of the window's start. Each iteration it restores it,
 the current guess of the facets' end-of-window displacement x, and returns the window's mean facet forces;
 the FEM turns them into the displacement x~ = S(x). The accelerator proposes the next guess from the
 residual r = x~ - x until the convergence criterion holds. A predictor gives the first guess of a window.
+
+The FEM is loaded with the facet forces of the window's last step: x is the displacement at the window's
+end, and a static (massless) tool's displacement answers the load of the same instant, so a converged
+window is in equilibrium at its end. (The explicit scheme sends the window mean: a smoother load for a
+tool that lags a window behind anyway.)
 """
 from __future__ import annotations
 
@@ -62,7 +67,7 @@ class TwoWayImplicit:
             if iteration > 1:
                 c.restore_dem()
             reply = c.advance_dem(x)
-            x_tilde = c.exchange(reply["vertex_force_mean"])
+            x_tilde = c.exchange(reply["vertex_force_last"])
             r_norm, measure, converged = self.convergence.assess(iteration, x, x_tilde)
             norms.append(r_norm)
             c.log_iteration(iteration, r_norm, measure, self.accelerator.relaxation, converged)
