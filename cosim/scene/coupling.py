@@ -35,11 +35,22 @@ class ConvergenceSpec:
 
 
 @dataclass(kw_only=True)
+class AutoSpec:
+    threshold: float = spec(0.01, doc="switch to two-way when feeding the FE displacement back would change the "
+                            "facet forces by more than this fraction", gt=0)
+    check_every: int = spec(10, doc="measure the feedback every k windows (each measurement costs an FE solve "
+                            "and a trial DEM window)", ge=1)
+    switch_to: Literal["two-way-implicit", "two-way-explicit"] = spec(
+        "two-way-implicit", doc="the two-way mode the run switches to")
+
+
+@dataclass(kw_only=True)
 class CouplingSpec:
-    mode: Literal["one-way", "two-way-explicit", "two-way-implicit"] = spec(
+    mode: Literal["one-way", "two-way-explicit", "two-way-implicit", "auto"] = spec(
         "one-way", doc="one-way: rigid facets, forces sent to the FEM at the exchange instants; two-way-explicit: "
         "one exchange per window, the facets move toward the FE displacement across the next window; "
-        "two-way-implicit: each window iterated until the particles and the deformed tool agree")
+        "two-way-implicit: each window iterated until the particles and the deformed tool agree; auto: one-way "
+        "until the measured feedback of the tool's deformation exceeds coupling.auto.threshold, then two-way")
     window: float = spec(doc="coupling window", unit="s", gt=0)
     mapping: Literal["vertex"] = spec("vertex", doc="force/displacement mapping between facets and FE surface")
     exchange_every: int = spec(0, doc="one-way: send the forces to the FEM every k windows (0: at the end only)",
@@ -51,3 +62,4 @@ class CouplingSpec:
                                         factory=AcceleratorSpec)
     convergence: ConvergenceSpec = spec(doc="two-way-implicit: when a window has converged",
                                         factory=ConvergenceSpec)
+    auto: AutoSpec = spec(doc="auto: when to switch from one-way to two-way", factory=AutoSpec)
