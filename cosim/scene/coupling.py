@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Optional
 
 from .core import SceneError, spec
 
@@ -55,6 +55,10 @@ class CouplingSpec:
     mapping: Literal["vertex"] = spec("vertex", doc="force/displacement mapping between facets and FE surface")
     exchange_every: int = spec(0, doc="one-way: send the forces to the FEM every k windows (0: at the end only)",
                                ge=0)
+    load: Optional[Literal["window-end", "window-mean"]] = spec(
+        None, doc="two-way: the facet forces that load the FE body, those of the window's last step or their mean "
+        "over the window; left out: window-end for two-way-implicit (a converged window is in equilibrium at its "
+        "end), window-mean for two-way-explicit (a smoother load for a tool that lags a window behind)")
     predictor: Literal["constant", "linear"] = spec(
         "linear", doc="two-way-implicit: first guess of a window, the last window's displacement (constant) or "
         "extrapolated from the last two (linear)")
@@ -63,3 +67,9 @@ class CouplingSpec:
     convergence: ConvergenceSpec = spec(doc="two-way-implicit: when a window has converged",
                                         factory=ConvergenceSpec)
     auto: AutoSpec = spec(doc="auto: when to switch from one-way to two-way", factory=AutoSpec)
+
+    def load_for(self, mode: str) -> str:
+        """The facet-force choice of `load` for a two-way mode."""
+        if self.load is not None:
+            return self.load
+        return "window-end" if mode == "two-way-implicit" else "window-mean"

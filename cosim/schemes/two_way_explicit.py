@@ -1,21 +1,24 @@
 """Two-way explicit (staggered): one exchange per window.
 
-The window's mean facet forces load the FE body; its displacement becomes the facets' target for the next
+The window's mean facet forces (or, with `coupling.load`, the last step's) load the FE body; its displacement becomes the facets' target for the next
 window, which the DEM approaches linearly across that window (the facets never jump).
 """
 import numpy as np
+
+from .two_way_implicit import FORCE_KEYS
 
 
 class TwoWayExplicit:
     def __init__(self, coupling):
         self.coupling = coupling
         self.u_target = None
+        self.force_key = FORCE_KEYS[coupling.scene.coupling.load_for("two-way-explicit")]
 
     def run(self) -> None:
         c = self.coupling
         while c.window < c.scene.n_windows:
             reply = c.advance_dem(self.u_target)
-            self.u_target = np.ascontiguousarray(c.exchange(reply["vertex_force_mean"]))
+            self.u_target = np.ascontiguousarray(c.exchange(reply[self.force_key]))
             c.window_iterations(1, True)
             c.end_window(reply, self)
             if c.stopped:

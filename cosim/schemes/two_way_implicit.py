@@ -5,10 +5,10 @@ the current guess of the facets' end-of-window displacement x, and returns the w
 the FEM turns them into the displacement x~ = S(x). The accelerator proposes the next guess from the
 residual r = x~ - x until the convergence criterion holds. A predictor gives the first guess of a window.
 
-The FEM is loaded with the facet forces of the window's last step: x is the displacement at the window's
-end, and a static (massless) tool's displacement answers the load of the same instant, so a converged
-window is in equilibrium at its end. (The explicit scheme sends the window mean: a smoother load for a
-tool that lags a window behind anyway.)
+By default the FEM is loaded with the facet forces of the window's last step: x is the displacement at the
+window's end, and a static (massless) tool's displacement answers the load of the same instant, so a
+converged window is in equilibrium at its end. Impact-dominated scenes may prefer the window mean
+(`coupling.load`), which a single step's force spike does not dominate.
 """
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ import numpy as np
 from ..accelerators import make as make_accelerator
 from ..convergence import Convergence
 
+FORCE_KEYS = {"window-end": "vertex_force_last", "window-mean": "vertex_force_mean"}
 DIVERGENCE_GROWTH = 1e3
 STALL_ITERATIONS = 6
 
@@ -46,6 +47,7 @@ class TwoWayImplicit:
         self.accelerator = make_accelerator(spec.accelerator)
         self.convergence = Convergence(spec.convergence)
         self.accepted = [np.zeros((coupling.n_facet_vertices, 3))]
+        self.force_key = FORCE_KEYS[spec.load_for("two-way-implicit")]
 
     def run(self) -> None:
         c = self.coupling
@@ -67,7 +69,7 @@ class TwoWayImplicit:
             if iteration > 1:
                 c.restore_dem()
             reply = c.advance_dem(x)
-            x_tilde = c.exchange(reply["vertex_force_last"])
+            x_tilde = c.exchange(reply[self.force_key])
             r_norm, measure, converged = self.convergence.assess(iteration, x, x_tilde)
             norms.append(r_norm)
             c.log_iteration(iteration, r_norm, measure, self.accelerator.relaxation, converged)

@@ -6,7 +6,9 @@ out along the facet normal, so a fast particle cannot tunnel through a thin plat
 
 A sphere touching an edge or a vertex shared by several facets of a surface gets one contact: an edge or
 vertex contact counts only where it is a local minimum of the distance to the surface (no facet around that
-feature is nearer), and then only for the lowest-numbered facet that reports it.
+feature is nearer), and then only for the lowest-numbered facet that reports it. Contacts of one sphere whose
+normals lie within 30 degrees of each other are one contact, the deepest (a shallow crease of a deformed
+tool surface is not two contacts).
 
 The contacts of a sphere are its candidates from the facet grid (`collider.build_facet_candidates`); each
 candidate row keeps its tangential history and, every step, its force, point, normal, overlap and the
@@ -21,6 +23,7 @@ from ..laws.pair import contact_force
 from ..laws.table import MU_ROLL
 
 FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = 0, 1, 2, 3, 4, 5, 6
+COS_MERGE_ANGLE = math.cos(math.radians(30.0))
 
 
 @njit(cache=True, nogil=True)
@@ -101,9 +104,13 @@ def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_v
     """Adds sphere i's facet contacts to its force and torque and records each candidate's contact."""
     r = radius[i]
     p = pos[i]
-    for c in range(cand_start[i], cand_start[i + 1]):
+    first, last = cand_start[i], cand_start[i + 1]
+    for c in range(first, last):
+        c_overlap[c] = _overlap(p, r, cand_facet[c], verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c)
+    _merge_near_parallel(first, last, c_overlap, c_normal, hist)
+    for c in range(first, last):
         f = cand_facet[c]
-        overlap = _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c)
+        overlap = c_overlap[c]
         if overlap <= 0.0:
             for k in range(3):
                 c_force[c, k] = 0.0
@@ -143,6 +150,43 @@ def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_v
             torque[i, 2] += rz
         c_force[c, 0], c_force[c, 1], c_force[c, 2] = fx, fy, fz
         c_overlap[c] = overlap
+
+
+@njit(cache=True, nogil=True)
+def _merge_near_parallel(first, last, c_overlap, c_normal, hist):
+    """Keeps one contact per contact direction: the deepest, greedily, dropping the others whose normal is
+    within MERGE_ANGLE of a kept one.
+
+    On a tool surface that deforms, neighbouring facets are almost coplanar and a sphere in a shallow crease
+    overlaps two or three of them by nearly the same amount; counting each would multiply its force, and
+    which of them count would flip as the surface moves, making the force jump. A dropped contact hands its
+    tangential history to the kept one that replaces it, so friction survives a change of the deepest facet.
+    Accepted contacts are marked by a negative overlap while the selection runs.
+    """
+    while True:
+        best = -1
+        for c in range(first, last):
+            if c_overlap[c] > 0.0 and (best < 0 or c_overlap[c] > c_overlap[best]):
+                best = c
+        if best < 0:
+            break
+        keeper = -1
+        for c in range(first, last):
+            if c_overlap[c] < 0.0 and (c_normal[c, 0] * c_normal[best, 0] + c_normal[c, 1] * c_normal[best, 1]
+                                       + c_normal[c, 2] * c_normal[best, 2]) > COS_MERGE_ANGLE:
+                keeper = c
+                break
+        if keeper < 0:
+            c_overlap[best] = -c_overlap[best]
+            continue
+        c_overlap[best] = 0.0
+        if hist.shape[0]:
+            if hist[keeper, 0] == 0.0 and hist[keeper, 1] == 0.0 and hist[keeper, 2] == 0.0:
+                for k in range(3):
+                    hist[keeper, k] = hist[best, k]
+    for c in range(first, last):
+        if c_overlap[c] < 0.0:
+            c_overlap[c] = -c_overlap[c]
 
 
 @njit(cache=True, nogil=True)
