@@ -10,7 +10,7 @@ from pathlib import Path
 from .mapping import MappingError
 from .scene import SceneError, load_scene
 from .schemes.two_way_implicit import CouplingDiverged
-from .transport import SolverFault
+from .transport import EndpointError, SolverFault
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except MappingError as exc:
+    except (MappingError, EndpointError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except SolverFault as exc:

@@ -239,10 +239,11 @@ class Coupling:
 
 def run(scene: Scene, options: RunOptions) -> dict:
     started = time.perf_counter()
-    results = ResultsDir(options.out)
-    results.write_scene(scene)
-    roles = ["dem"] + (["fem"] if scene.fem is not None else [])
     transport = MasterTransport(options.bind)
+    results = ResultsDir(options.out)
+    if options.resume is None:
+        results.write_scene(scene)
+    roles = ["dem"] + (["fem"] if scene.fem is not None else [])
     started_procs: dict = {}
     coupling = None
     faulted: tuple[str, ...] = ()

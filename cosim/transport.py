@@ -49,7 +49,12 @@ class MasterTransport:
         self.sock.setsockopt(zmq.LINGER, 0)
         self.sock.setsockopt(zmq.ROUTER_MANDATORY, 1)
         # zmq spells "any free port" as '*'; users and our defaults say 0 like everyone else.
-        self.sock.bind(bind[:-2] + ":*" if bind.endswith(":0") else bind)
+        try:
+            self.sock.bind(bind[:-2] + ":*" if bind.endswith(":0") else bind)
+        except zmq.ZMQError as exc:
+            self.sock.close(linger=0)
+            self.ctx.term()
+            raise EndpointError(f"cannot bind {bind}: {exc}") from None
         self.endpoint = self.sock.getsockopt_string(zmq.LAST_ENDPOINT)
         self.hang_timeout = hang_timeout
         self.peers: dict[str, Peer] = {}
@@ -162,6 +167,10 @@ class MasterTransport:
     def close(self) -> None:
         self.sock.close(linger=0)
         self.ctx.term()
+
+
+class EndpointError(ValueError):
+    """The endpoint the master was told to bind is unusable (in use, malformed)."""
 
 
 class CommandError(Exception):
