@@ -13,7 +13,7 @@ from .master import RunOptions, run
 COLUMNS = [("mode", "mode", ""), ("max_displacement", "max displacement", "m"),
            ("max_von_mises", "max von Mises", "Pa"), ("contact_force", "total contact force", "N"),
            ("wall_time_s", "wall time", "s"), ("iterations_total", "coupling iterations", ""),
-           ("converged", "converged", "")]
+           ("interface_residual", "interface residual (end)", ""), ("converged", "converged", "")]
 
 
 def row_of(summary: dict) -> dict:
@@ -24,7 +24,8 @@ def row_of(summary: dict) -> dict:
             "max_von_mises": fem.get("max_von_mises"),
             "contact_force": float(np.linalg.norm(force)) if force is not None else None,
             "wall_time_s": summary["wall_time_s"], "iterations_total": coupling.get("iterations_total"),
-            "converged": coupling.get("converged")}
+            "interface_residual": coupling.get("interface_residual"),
+            "converged": coupling.get("converged") if summary["mode"] != "two-way-explicit" else None}
 
 
 def compare(scene, modes: list[str], out: Path, options: RunOptions) -> list[dict]:
@@ -67,7 +68,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    panels = [c for c in COLUMNS[1:6]]
+    panels = COLUMNS[1:6]
     fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.4))
     modes = [r["mode"] for r in rows]
     for ax, (key, label, unit) in zip(axes, panels):

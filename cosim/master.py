@@ -66,6 +66,7 @@ class Coupling:
         self.iterations_total = 0
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
+        self.interface_residual: float | None = None
         self._started = time.perf_counter()
         self._last_progress = 0.0
 
@@ -163,6 +164,7 @@ class Coupling:
                  "iterations_total": self.iterations_total,
                  "max_iterations_in_window": self.max_iterations_in_window,
                  "unconverged_windows": self.unconverged_windows, "events": self.events,
+                 "interface_residual": self.interface_residual,
                  "outputs": self.results.outputs_state(), "dem_time": self.dem_time, "fem_time": self.fem_time,
                  "exchange_errors": None if ex is None else [ex.force_error, ex.moment_error]}
         checkpoint.commit(self.results.path, tmp, state, arrays)
@@ -173,7 +175,7 @@ class Coupling:
         if self.has_fem:
             self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
         for key in ("window", "time", "exchanges", "iterations_total", "max_iterations_in_window",
-                    "unconverged_windows", "events", "dem_time", "fem_time"):
+                    "unconverged_windows", "events", "dem_time", "fem_time", "interface_residual"):
             setattr(self, key, state[key])
         if state["exchange_errors"] is not None:
             self.last_exchange = Exchange(arrays["exchange_dem_force"], arrays["exchange_fe_force"],
@@ -223,6 +225,8 @@ class Coupling:
                     "converged": not self.unconverged_windows}
         if self.unconverged_windows:
             coupling["unconverged_windows"] = self.unconverged_windows
+        if self.interface_residual is not None:
+            coupling["interface_residual"] = self.interface_residual
         if self.has_fem and self.exchanges:
             started = time.perf_counter()
             fem = self.transport.request("fem", "results").fields

@@ -18,7 +18,15 @@ class TwoWayExplicit:
         c = self.coupling
         while c.window < c.scene.n_windows:
             reply = c.advance_dem(self.u_target)
+            used = self.u_target
             self.u_target = np.ascontiguousarray(c.exchange(reply[self.force_key]))
+            # The staggering error: what the DEM assumed against what the FEM answered. It never shrinks by
+            # iterating here; a large value at the end says the explicit answer is not a coupled equilibrium.
+            residual = float(np.linalg.norm(self.u_target - (0.0 if used is None else used)))
+            scale = float(np.linalg.norm(self.u_target))
+            relative = residual / scale if scale > 0 else 0.0
+            c.log_iteration(1, residual, relative, None, False)
+            c.interface_residual = relative
             c.window_iterations(1, True)
             c.end_window(reply, self)
             if c.stopped:

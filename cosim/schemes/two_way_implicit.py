@@ -85,6 +85,7 @@ class TwoWayImplicit:
                 break
             x = np.ascontiguousarray(self.accelerator.update(x, x_tilde))
         c.window_iterations(iteration, converged)
+        c.interface_residual = measure
         if not converged and spec.convergence.on_max_iterations == "stop":
             raise CouplingDiverged(
                 f"two-way-implicit window {c.window + 1} did not converge in {iteration} iterations "
