@@ -64,7 +64,8 @@ class Coupling:
         arrays = {}
         if self.has_fem:
             started = time.perf_counter()
-            reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem)})
+            reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem),
+                                                           "window": self.scene.coupling.window})
             self.fem_time += time.perf_counter() - started
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])

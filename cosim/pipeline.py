@@ -30,12 +30,16 @@ def describe(scene: Scene) -> list[str]:
              f"dem kernels: {'; '.join(kernels)}"]
     if fem:
         m = fem.mesh
-        lines.append(f"fem: block {m.size[0]:g} x {m.size[1]:g} x {m.size[2]:g} m, {m.divisions[0]}x{m.divisions[1]}"
-                     f"x{m.divisions[2]} cubes x 6 tets, refine {fem.refine}, P{fem.order}, static linear elastic "
-                     f"(E = {fem.material.E:g} Pa, nu = {fem.material.nu:g}), fixed {', '.join(fem.fixed)}, "
-                     f"interface {fem.interface}")
-        lines.append("fem solver: stiffness assembled and factorized once (SuperLU, MMD ordering), one solve per "
-                     "exchange")
+        where = (f"block {m.size[0]:g} x {m.size[1]:g} x {m.size[2]:g} m, {m.divisions[0]}x{m.divisions[1]}"
+                 f"x{m.divisions[2]} cubes x 6 tets" if m.type == "block" else f"mesh file {m.path}")
+        analysis = "dynamic (Newmark, average acceleration)" if fem.dynamics.enabled else "static"
+        supports = ", ".join(list(fem.fixed) + [f"{s.on} ({''.join(s.components)})" for s in fem.supports])
+        lines.append(f"fem: {where}, refine {fem.refine}, P{fem.order}, {analysis} linear elastic "
+                     f"(E = {fem.material.E:g} Pa, nu = {fem.material.nu:g}), fixed {supports}, "
+                     f"interface {fem.interface}" + (f", {len(fem.probes)} probes" if fem.probes else ""))
+        from fem_solver.solve import resolve
+        lines.append(f"fem solver: stiffness assembled and factorized once ({resolve(fem.solver)}"
+                     f"{', auto' if fem.solver == 'auto' else ''}), one solve per exchange")
     else:
         lines.append("fem: none (no FE body: the FEM process is not started)")
     return lines

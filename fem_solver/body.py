@@ -1,73 +1,155 @@
-"""The elastic FE body: mesh, assembled stiffness, factorized solver, loads and results (no transport)."""
+"""The elastic FE body: mesh, assembled matrices, factorized solver, supports, loads and results (no transport)."""
 from __future__ import annotations
 
+import resource
 import time
 
-import meshio
 import numpy as np
 
 from cosim.scene import FemSpec
 
-from . import assembly, mesh as meshing
-from .solve import StaticSolver
-from .stress import StressRecovery, von_mises
+from . import mesh as meshing
+from .assembly import ElasticityAssembler
+from .solve import ElasticSystem
+from .stress import StressRecovery, principal, von_mises
+
+COMPONENT = {"x": 0, "y": 1, "z": 2}
+PEAK_STRESS_NOTE = ("max_von_mises is the largest nodal value; under a concentrated load it grows without bound "
+                    "as the mesh is refined (singular elastic solution): use probes or the footprint mapping")
+
+
+def peak_memory_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 class ElasticBody:
-    def __init__(self, spec: FemSpec):
+    def __init__(self, spec: FemSpec, window: float | None = None):
         started = time.perf_counter()
         self.spec = spec
         self.order = spec.order
-        self.mesh = meshing.build_mesh(spec.mesh, spec.refine)
-        self.basis = assembly.vector_basis(self.mesh, self.order)
+        self.fe_mesh = meshing.build_mesh(spec.mesh, spec.refine)
+        self.mesh = self.fe_mesh.mesh
+        self.assembler = ElasticityAssembler(self.mesh.p, self.mesh.t, self.order)
         self.node_coords = meshing.node_coords(self.mesh, self.order)
         self.n_nodes = len(self.node_coords)
         self.n_dofs = 3 * self.n_nodes
-        fixed_nodes = np.unique(np.concatenate([
-            meshing.surface(self.mesh, meshing.face_facets(self.mesh, face), self.order).nodes
-            for face in spec.fixed]))
-        self.fixed_nodes = fixed_nodes
-        self.interface = meshing.surface(self.mesh, meshing.face_facets(self.mesh, spec.interface), self.order)
-        K = assembly.stiffness(self.basis, spec.material.E, spec.material.nu)
-        self.solver = StaticSolver(K, (3 * fixed_nodes[:, None] + np.arange(3)).ravel())
-        self.stress = StressRecovery(self.basis, self.order, spec.material.E, spec.material.nu)
+        held, values = self._supports()
+        self.held_dofs = held
+        self.fixed_nodes = np.unique(held // 3)
+        self.interface = self.surface(spec.interface)
+        material = spec.material
+        K = self.assembler.assemble(material.E, material.nu)
+        dyn = spec.dynamics
+        M = self.assembler.mass(material.rho) if dyn.enabled else None
+        if dyn.enabled and window is None:
+            raise ValueError("fem.dynamics.enabled needs the coupling window as the time step")
+        self.system = ElasticSystem(K, held, values, spec.solver, coords=self.node_coords, M=M, dt=window,
+                                    damping=(dyn.damping_alpha, dyn.damping_beta))
+        self.stress = StressRecovery(self.assembler, material.E, material.nu)
         self.setup_time = time.perf_counter() - started
+        self.solve_times: list[float] = []
         self.f = np.zeros(self.n_dofs)
-        self.u = np.zeros(self.n_dofs)
-        self._von_mises = None
+        self.u = self.system.solve(self.f) if len(values) and np.any(values) else np.zeros(self.n_dofs)
+        self._nodal_stress = None
+
+    def surface(self, name: str) -> meshing.Surface:
+        facets = meshing.select_facets(self.fe_mesh, name, self.spec.boundaries)
+        return meshing.surface(self.mesh, facets, self.order)
+
+    def _supports(self):
+        """Held DOFs and their prescribed values, from `fixed` (all components, zero) and `supports`."""
+        value_of: dict[int, float] = {}
+        for name in self.spec.fixed:
+            for dof in (3 * self.surface(name).nodes[:, None] + np.arange(3)).ravel():
+                value_of[int(dof)] = 0.0
+        for support in self.spec.supports:
+            nodes = self.surface(support.on).nodes
+            for comp in support.components:
+                c = COMPONENT[comp]
+                for dof in 3 * nodes + c:
+                    value_of[int(dof)] = support.displacement[c]
+        held = np.array(sorted(value_of), dtype=np.int64)
+        return held, np.array([value_of[d] for d in held], dtype=float)
+
+    # ---------------------------------------------------------------- loads
+    def solve_nodal(self, f: np.ndarray) -> np.ndarray:
+        """Solves under nodal forces f (n_dofs,) and returns the full displacement (n_dofs,)."""
+        self.f = np.asarray(f, dtype=float).copy()
+        self.u = self.system.solve(self.f)
+        self.solve_times.append(self.system.last_solve_time)
+        self._nodal_stress = None
+        return self.u
 
     def solve_interface_load(self, interface_force: np.ndarray) -> np.ndarray:
-        """Static solve under nodal forces on the interface nodes; returns their displacements."""
-        self.f = np.zeros(self.n_dofs)
+        """Solves under nodal forces on the interface nodes; returns their displacements."""
+        f = np.zeros(self.n_dofs)
         dofs = 3 * self.interface.nodes[:, None] + np.arange(3)
-        self.f[dofs.ravel()] = interface_force.ravel()
-        self.u = self.solver.solve(self.f)
-        self._von_mises = None
+        f[dofs.ravel()] = np.asarray(interface_force, dtype=float).ravel()
+        self.solve_nodal(f)
         return self.u.reshape(-1, 3)[self.interface.nodes]
 
+    def commit(self) -> None:
+        self.system.commit()
+
+    # ---------------------------------------------------------------- results
+    def nodal_stress(self) -> np.ndarray:
+        if self._nodal_stress is None:
+            self._nodal_stress = self.stress.nodal_stress(self.u)
+        return self._nodal_stress
+
     def von_mises(self) -> np.ndarray:
-        if self._von_mises is None:
-            self._von_mises = von_mises(self.stress.nodal_stress(self.u))
-        return self._von_mises
+        return von_mises(self.nodal_stress())
+
+    def reactions(self) -> np.ndarray:
+        return self.system.reactions(self.u, self.f).reshape(-1, 3)
 
     def reaction_total(self) -> np.ndarray:
-        return self.solver.reactions(self.u, self.f).reshape(-1, 3).sum(axis=0)
+        return self.reactions().sum(axis=0)
+
+    def probes(self) -> dict:
+        if not self.spec.probes:
+            return {}
+        points = np.array([p.point for p in self.spec.probes], dtype=float)
+        disp, stress = self.stress.at_points(self.u, points)
+        out = {}
+        for probe, d, s in zip(self.spec.probes, disp, stress):
+            if not np.isfinite(d).all():
+                out[probe.name] = {"point": probe.point, "inside": False}
+                continue
+            out[probe.name] = {"point": probe.point, "inside": True, "displacement": d.tolist(),
+                               "von_mises": float(von_mises(s[None])[0]), "stress": s.tolist(),
+                               "principal_stress": principal(s[None])[0].tolist()}
+        return out
 
     def results(self) -> dict:
         u = self.u.reshape(-1, 3)
-        vm = self.von_mises()
-        return {"order": self.order, "nodes": int(self.n_nodes), "dofs": int(self.n_dofs),
-                "E": self.spec.material.E, "nu": self.spec.material.nu,
-                "max_displacement": float(np.linalg.norm(u, axis=1).max()),
-                "max_von_mises": float(vm.max()), "reaction_total": self.reaction_total().tolist(),
-                "setup_time_s": self.setup_time}
+        s = self.nodal_stress()
+        vm = von_mises(s)
+        p = principal(s)
+        out = {"order": self.order, "nodes": int(self.n_nodes), "dofs": int(self.n_dofs),
+               "elements": int(self.mesh.t.shape[1]), "E": self.spec.material.E, "nu": self.spec.material.nu,
+               "analysis": "dynamic" if self.system.dynamic else "static",
+               "max_displacement": float(np.linalg.norm(u, axis=1).max()),
+               "max_von_mises": float(vm.max()), "max_von_mises_note": PEAK_STRESS_NOTE,
+               "max_principal_stress": float(p[:, 0].max()), "min_principal_stress": float(p[:, 2].min()),
+               "reaction_total": self.reaction_total().tolist(),
+               "solver": self.system.solver_name, "setup_time_s": self.setup_time,
+               "solves": len(self.solve_times),
+               "solve_time_mean_s": float(np.mean(self.solve_times)) if self.solve_times else 0.0,
+               "memory_peak_mb": peak_memory_mb()}
+        probes = self.probes()
+        if probes:
+            out["probes"] = probes
+        return out
 
     def write_vtu(self, path) -> None:
+        import meshio
         u = self.u.reshape(-1, 3)
-        vm = self.von_mises()
+        s = self.nodal_stress()
         fixed = np.zeros(self.n_nodes)
         fixed[self.fixed_nodes] = 1.0
         cell_type = "tetra10" if self.order == 2 else "tetra"
-        cells = self.basis.element_dofs[::3].T // 3 if self.order == 2 else self.mesh.t.T
-        meshio.write(path, meshio.Mesh(self.node_coords, [(cell_type, np.ascontiguousarray(cells))], point_data={
-            "displacement": u, "von_mises": vm, "applied_force": self.f.reshape(-1, 3), "fixed": fixed}))
+        cells = np.ascontiguousarray(self.assembler.enodes.T)
+        meshio.write(path, meshio.Mesh(self.node_coords, [(cell_type, cells)], point_data={
+            "displacement": u, "von_mises": von_mises(s), "applied_force": self.f.reshape(-1, 3), "fixed": fixed,
+            "stress": s, "principal_stress": principal(s), "reaction_force": self.reactions()}))

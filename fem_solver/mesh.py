@@ -1,13 +1,29 @@
-"""FE meshes and their named boundary faces."""
+"""FE meshes (a generated block, or a tetrahedral mesh file) and the selection of their boundary triangles."""
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 from skfem import MeshTet
 
-from cosim.scene import BlockMeshSpec
+from cosim.scene.fem import BLOCK_FACES, BoundarySpec, MeshSpec
+
+
+class MeshError(ValueError):
+    """A mesh file or a boundary selection the solver cannot use; the message is one line for the user."""
+
+
+@dataclass
+class FeMesh:
+    """The body's tetrahedral mesh plus the named boundary groups its file carried.
+
+    `groups` maps a group name to corner triangles (k, 3) in the coordinates of the mesh *before* refinement,
+    so that a group survives uniform refinement (each refined boundary triangle lies inside one of them).
+    """
+    mesh: MeshTet
+    groups: dict[str, np.ndarray] = field(default_factory=dict)   # name -> (k, 3, 3) triangle corner coords
 
 
 def block_tets(size, divisions, origin) -> MeshTet:
@@ -33,29 +49,144 @@ def block_tets(size, divisions, origin) -> MeshTet:
             corner[axis] = 1
             path.append(node(i + corner[0], j + corner[1], k + corner[2]))
         tets.append(np.vstack(path))
-    t = np.hstack(tets)
+    return _positive_mesh(points, np.hstack(tets))
+
+
+def _positive_mesh(points: np.ndarray, t: np.ndarray) -> MeshTet:
     a, b, c, d = (points[:, t[r]] for r in range(4))
     volume = np.einsum("ij,ij->j", np.cross(b - a, c - a, axis=0), d - a)
     flip = volume < 0
+    t = t.copy()
     t[1, flip], t[2, flip] = t[2, flip].copy(), t[1, flip].copy()
-    return MeshTet(points, t)
+    return MeshTet(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(t, dtype=np.int64))
 
 
-def build_mesh(spec: BlockMeshSpec, refine: int) -> MeshTet:
-    mesh = block_tets(spec.size, spec.divisions, spec.origin)
-    return mesh.refined(refine) if refine else mesh
+def read_mesh_file(path: str, scale: float) -> FeMesh:
+    """Tetrahedra (4- or 10-node: P2 mid-nodes are rebuilt straight) and boundary groups from a meshio file.
+
+    Groups: Gmsh physical surfaces, triangle cell sets, and node sets (Abaqus/CalculiX NSET: the boundary
+    triangles whose three corners are all in the set).
+    """
+    import meshio
+    try:
+        m = meshio.read(path)
+    except Exception as exc:  # meshio raises many types for unreadable files
+        raise MeshError(f"cannot read mesh file {path!r}: {str(exc).splitlines()[0] if str(exc) else exc!r}")
+    blocks = [(i, b) for i, b in enumerate(m.cells) if b.type in ("tetra", "tetra10")]
+    if not blocks:
+        raise MeshError(f"mesh file {path!r} has no tetrahedra (cell types: "
+                        f"{', '.join(sorted({b.type for b in m.cells})) or 'none'})")
+    tets = np.vstack([b.data[:, :4] for _, b in blocks]).astype(np.int64)
+    used, compact = np.unique(tets, return_inverse=True)
+    points = np.asarray(m.points, dtype=float)[used] * scale
+    if points.shape[1] != 3:
+        raise MeshError(f"mesh file {path!r} is not three-dimensional")
+    mesh = _positive_mesh(points.T, compact.reshape(tets.shape).T)
+    renumber = np.full(len(m.points), -1, dtype=np.int64)
+    renumber[used] = np.arange(len(used))
+
+    triangle_sets: dict[str, list[np.ndarray]] = {}
+
+    def add(name, corners):
+        corners = renumber[np.asarray(corners, dtype=np.int64)[:, :3]]
+        if len(corners) and np.all(corners >= 0):
+            triangle_sets.setdefault(name, []).append(corners)
+
+    tags = m.cell_data.get("gmsh:physical")
+    if tags is not None:
+        names = {(int(v[1]), int(v[0])): k for k, v in (m.field_data or {}).items() if len(v) >= 2}
+        for block, block_tags in zip(m.cells, tags):
+            if block.type in ("triangle", "triangle6"):
+                for tag in np.unique(block_tags):
+                    add(names.get((2, int(tag)), str(int(tag))), block.data[block_tags == tag])
+    for name, per_block in (m.cell_sets or {}).items():
+        for block, ids in zip(m.cells, per_block):
+            if ids is not None and len(ids) and block.type in ("triangle", "triangle6"):
+                add(name, block.data[np.asarray(ids, dtype=np.int64)])
+    boundary = mesh.facets[:, mesh.boundary_facets()].T
+    for name, ids in (m.point_sets or {}).items():
+        inside = np.zeros(mesh.p.shape[1], dtype=bool)
+        ids = renumber[np.asarray(ids, dtype=np.int64)]
+        inside[ids[ids >= 0]] = True
+        chosen = boundary[inside[boundary].all(axis=1)]
+        if len(chosen):
+            triangle_sets.setdefault(name, []).append(chosen)
+    p = mesh.p.T
+    groups = {name: p[np.vstack(parts)] for name, parts in triangle_sets.items()}
+    return FeMesh(mesh, groups)
 
 
-def face_facets(mesh: MeshTet, face: str) -> np.ndarray:
-    """Indices of the boundary facets lying on a named face of the body's bounding box."""
-    axis, side = {"xmin": (0, 0), "xmax": (0, 1), "ymin": (1, 0), "ymax": (1, 1),
-                  "bottom": (2, 0), "top": (2, 1)}[face]
-    coords = mesh.p[axis]
-    target = coords.min() if side == 0 else coords.max()
-    tol = 1e-9 * (coords.max() - coords.min())
+def build_mesh(spec: MeshSpec, refine: int) -> FeMesh:
+    if spec.type == "block":
+        body = FeMesh(block_tets(spec.size, spec.divisions, spec.origin))
+    else:
+        body = read_mesh_file(spec.path, spec.scale)
+    if refine:
+        body.mesh = body.mesh.refined(refine)
+    return body
+
+
+def _points_on_triangles(points: np.ndarray, triangles: np.ndarray, tol: float) -> np.ndarray:
+    """Whether each point lies on (within tol of, inside) one of the triangles (k, 3, 3)."""
+    if len(triangles) == 0:
+        return np.zeros(len(points), dtype=bool)
+    k = min(8, len(triangles))
+    _, near = cKDTree(triangles.mean(axis=1)).query(points, k=k)
+    near = near.reshape(len(points), k)
+    hit = np.zeros(len(points), dtype=bool)
+    for col in range(k):
+        a, b, c = (triangles[near[:, col], r] for r in range(3))
+        e1, e2, rel = b - a, c - a, points - a
+        n = np.cross(e1, e2)
+        nn = np.einsum("ij,ij->i", n, n)
+        wb = np.einsum("ij,ij->i", np.cross(rel, e2), n) / nn
+        wc = np.einsum("ij,ij->i", np.cross(e1, rel), n) / nn
+        height = np.abs(np.einsum("ij,ij->i", rel, n)) / np.sqrt(nn)
+        scale = np.sqrt(np.sqrt(nn))
+        hit |= (wb >= -1e-9) & (wc >= -1e-9) & (wb + wc <= 1 + 1e-9) & (height <= tol + 1e-9 * scale)
+    return hit
+
+
+def select_facets(body: FeMesh, name: str, boundaries: list[BoundarySpec]) -> np.ndarray:
+    """Indices of the boundary facets of the named boundary: a block face, a scene boundary, or a file group."""
+    mesh = body.mesh
     boundary = mesh.boundary_facets()
-    on_face = np.all(np.abs(coords[mesh.facets[:, boundary]] - target) <= tol, axis=0)
-    return boundary[on_face]
+    corners = mesh.p[:, mesh.facets[:, boundary]]           # (3 coords, 3 corners, m)
+    size = float(np.linalg.norm(mesh.p.max(axis=1) - mesh.p.min(axis=1)))
+    by_name = {b.name: b for b in boundaries}
+    if name in by_name:
+        spec = by_name[name]
+        tol = spec.tolerance * size
+        if spec.plane is not None:
+            n = np.asarray(spec.plane.normal, float)
+            n /= np.linalg.norm(n)
+            dist = np.einsum("i,ijk->jk", n, corners - np.asarray(spec.plane.point, float)[:, None, None])
+            chosen = np.all(np.abs(dist) <= tol, axis=0)
+        elif spec.box is not None:
+            lo = np.asarray(spec.box.min, float)[:, None, None] - tol
+            hi = np.asarray(spec.box.max, float)[:, None, None] + tol
+            chosen = np.all((corners >= lo) & (corners <= hi), axis=(0, 1))
+        else:
+            if spec.group not in body.groups:
+                raise MeshError(f"boundary '{name}': the mesh has no group '{spec.group}' "
+                                f"(groups: {', '.join(sorted(body.groups)) or 'none'})")
+            chosen = _points_on_triangles(corners.mean(axis=1).T, body.groups[spec.group], tol)
+    elif name in BLOCK_FACES:
+        axis, side = {"xmin": (0, 0), "xmax": (0, 1), "ymin": (1, 0), "ymax": (1, 1),
+                      "bottom": (2, 0), "top": (2, 1)}[name]
+        coords = mesh.p[axis]
+        target = coords.min() if side == 0 else coords.max()
+        tol = 1e-9 * (coords.max() - coords.min())
+        chosen = np.all(np.abs(corners[axis] - target) <= tol, axis=0)
+    elif name in body.groups:
+        chosen = _points_on_triangles(corners.mean(axis=1).T, body.groups[name], 1e-9 * size)
+    else:
+        raise MeshError(f"no boundary named '{name}' (faces: {', '.join(BLOCK_FACES)}; scene boundaries: "
+                        f"{', '.join(by_name) or 'none'}; mesh groups: {', '.join(sorted(body.groups)) or 'none'})")
+    facets = boundary[chosen]
+    if len(facets) == 0:
+        raise MeshError(f"boundary '{name}' selects no boundary triangle of the mesh")
+    return facets
 
 
 @dataclass

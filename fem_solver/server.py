@@ -6,33 +6,52 @@ from pathlib import Path
 import numpy as np
 
 from cosim.protocol import Message
-from cosim.scene import FemSpec, build
+from cosim.scene import FemSpec, SceneError, build
 from cosim.transport import CommandError
 
 from .body import ElasticBody
+from .mesh import MeshError
+from .solve import SolverUnavailable
 
 
 class FemServer:
     def __init__(self):
         self.body: ElasticBody | None = None
+        self.last_window = None
 
     def handlers(self):
-        return {"init": self.init, "solve": self.solve, "results": self.results, "output": self.output}
+        return {"init": self.init, "solve": self.solve, "accept": self.accept, "results": self.results,
+                "output": self.output}
 
     def init(self, msg: Message) -> Message:
-        self.body = ElasticBody(build(FemSpec, msg.fields["fem"], "fem"))
+        try:
+            self.body = ElasticBody(build(FemSpec, msg.fields["fem"], "fem"), msg.fields.get("window"))
+        except (MeshError, SolverUnavailable, SceneError) as exc:
+            raise CommandError(str(exc)) from None
         s = self.body.interface
         return Message("ok", {"nodes": int(self.body.n_nodes), "dofs": int(self.body.n_dofs),
-                              "setup_time_s": self.body.setup_time},
+                              "setup_time_s": self.body.setup_time, "solver": self.body.system.solver_name},
                        {"interface_nodes": s.nodes, "interface_coords": s.coords,
                         "interface_triangles": s.triangles.astype(np.int64), "interface_normals": s.normals})
 
     def solve(self, msg: Message) -> Message:
+        """One load case (static) or one time step (dynamic): a solve for a later window than the last one
+        first commits the last one's state, so repeated solves of one window (coupling iterations) all start
+        from the same state."""
         body = self._body()
+        window = msg.fields.get("window")
+        if window is not None and self.last_window is not None and window != self.last_window:
+            body.commit()
+        self.last_window = window
         u = body.solve_interface_load(np.asarray(msg["interface_force"], dtype=float))
         if not np.all(np.isfinite(u)):
             raise CommandError("non-finite displacement in the FE solution")
         return Message("ok", {"reaction_total": body.reaction_total().tolist()}, {"interface_displacement": u})
+
+    def accept(self, msg: Message) -> Message:
+        self._body().commit()
+        self.last_window = None
+        return Message("ok", {})
 
     def results(self, msg: Message) -> Message:
         return Message("ok", self._body().results())

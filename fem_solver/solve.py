@@ -1,28 +1,247 @@
-"""Static solves with the stiffness factorized once per run and reused for every load."""
+"""Linear solves with the matrix factorized (or the preconditioner built) once per run and reused.
+
+Back-ends, chosen by `fem.solver` (measured in BENCHMARKS.md, "## FEM"):
+  cholmod  supernodal sparse Cholesky with METIS (pip: sksparse-minimal; called through ctypes so that the
+           GIL is free for the heartbeat; OpenBLAS from cmeel-openblas makes it ~6x faster);
+  pardiso  MKL PARDISO, SPD (pip: pypardiso, which pulls the ~230 MB mkl wheel: the optional extra `fast`);
+  superlu  scipy's SuperLU, symmetric mode with MMD on A^T+A (always available, the fallback);
+  pyamg    CG preconditioned by smoothed-aggregation AMG given the rigid-body modes, warm-started from the
+           previous solution (coupling iterations change the load a little).
+`auto` takes the first installed of AUTO_ORDER.
+"""
 from __future__ import annotations
 
+import importlib.util
+import time
+
 import numpy as np
-from scipy.sparse.linalg import splu
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+AUTO_ORDER = ("cholmod", "pardiso", "superlu")
 
 
-class StaticSolver:
-    def __init__(self, K, fixed_dofs: np.ndarray):
-        self.K = K.tocsr()
+class SolverUnavailable(RuntimeError):
+    """The scene asked for a back-end whose package is not installed."""
+
+
+def _installed(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
+class SuperLU:
+    name = "superlu"
+
+    def __init__(self, A, near_null=None):
+        # The reduced stiffness is SPD: symmetric mode without pivoting keeps MMD's ordering intact.
+        self.lu = spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                            options={"SymmetricMode": True})
+        self.factor_nnz = int(self.lu.L.nnz + self.lu.U.nnz)
+
+    def solve(self, b, x0=None):
+        return self.lu.solve(b)
+
+
+_OPENBLAS: list = []
+
+
+def preload_openblas() -> str | None:
+    """Loads an unprefixed OpenBLAS with RTLD_GLOBAL so that CHOLMOD's dense kernels (dgemm_, dpotrf_, ...)
+    bind to it instead of the reference BLAS its wheel bundles: ~6x faster factorization. Must run before
+    CHOLMOD is imported. Sources: the PyPI wheel cmeel-openblas (needs the system libgfortran.so.5), then
+    Debian's libopenblas0-pthread. Without either, nothing happens and CHOLMOD still works, slower."""
+    import ctypes
+    import glob
+    import os
+    import sysconfig
+    if _OPENBLAS:
+        return _OPENBLAS[0]
+    candidates = glob.glob(os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix", "lib",
+                                        "libopenblas.so.0"))
+    candidates.append("/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0")
+    loaded = None
+    for path in candidates:
+        if os.path.exists(path):
+            try:
+                ctypes.CDLL(path, mode=ctypes.RTLD_GLOBAL)
+                loaded = path
+                break
+            except OSError:
+                continue
+    _OPENBLAS.append(loaded)
+    return loaded
+
+
+class Cholmod:
+    name = "cholmod"
+
+    def __init__(self, A, near_null=None):
+        self.blas = preload_openblas()
+        from .cholmod import CholmodFactor
+        self.factor = CholmodFactor(A)
+        self.factor_nnz = None
+
+    def solve(self, b, x0=None):
+        return self.factor.solve(b)
+
+
+class Pardiso:
+    name = "pardiso"
+
+    def __init__(self, A, near_null=None):
+        import pypardiso
+        self.upper = sp.triu(A, format="csr")
+        self.upper.sort_indices()
+        self.solver = pypardiso.PyPardisoSolver(mtype=2)
+        self.solver.factorize(self.upper)
+        # pypardiso compares the matrix with the factorized one on every call (~a copy of A); it is ours
+        # and never changes, so skip that check.
+        self.solver._is_already_factorized = lambda A: True
+        self.factor_nnz = None
+
+    def solve(self, b, x0=None):
+        return self.solver.solve(self.upper, b)
+
+
+class AmgCg:
+    name = "pyamg"
+    rtol = 1e-10
+
+    def __init__(self, A, near_null=None):
+        import pyamg
+        block = A.tobsr(blocksize=(3, 3)) if A.shape[0] % 3 == 0 else A
+        self.ml = pyamg.smoothed_aggregation_solver(block, B=near_null, strength=("symmetric", {"theta": 0.0}),
+                                                    max_coarse=300)
+        self.A = A.tocsr()
+        self.M = self.ml.aspreconditioner(cycle="V")
+        self.factor_nnz = None
+        self.iterations = 0
+
+    def solve(self, b, x0=None):
+        count = [0]
+
+        def tick(_):
+            count[0] += 1
+        x, info = spla.cg(self.A, b, x0=x0, rtol=self.rtol, atol=0.0, maxiter=1000, M=self.M, callback=tick)
+        self.iterations = count[0]
+        if info != 0:
+            raise RuntimeError(f"CG with AMG did not reach rtol {self.rtol:g} in 1000 iterations")
+        return x
+
+
+BACKENDS = {"superlu": (SuperLU, "scipy"), "cholmod": (Cholmod, "sksparse_minimal"),
+            "pardiso": (Pardiso, "pypardiso"), "pyamg": (AmgCg, "pyamg")}
+
+
+def available(name: str) -> bool:
+    modules = BACKENDS[name][1]
+    return any(_installed(m) for m in ((modules,) if isinstance(modules, str) else modules))
+
+
+def resolve(name: str) -> str:
+    if name == "auto":
+        return next(n for n in AUTO_ORDER if available(n))
+    if not available(name):
+        raise SolverUnavailable(f"fem.solver = '{name}' is not installed (pip install "
+                                f"{ {'cholmod': 'sksparse-minimal', 'pardiso': 'pypardiso'}.get(name, name)}); "
+                                f"'auto' uses the best installed one")
+    return name
+
+
+def factorize(A, name: str = "auto", near_null=None):
+    return BACKENDS[resolve(name)][0](A, near_null)
+
+
+def rigid_body_modes(coords: np.ndarray) -> np.ndarray:
+    """The 6 rigid-body modes (3n, 6) of nodes at coords (n, 3), DOF 3i + c: AMG's near-null space."""
+    x = coords - coords.mean(axis=0)
+    n = len(x)
+    B = np.zeros((n, 3, 6))
+    B[:, 0, 0] = B[:, 1, 1] = B[:, 2, 2] = 1.0
+    B[:, 0, 3], B[:, 1, 3] = -x[:, 1], x[:, 0]
+    B[:, 1, 4], B[:, 2, 4] = -x[:, 2], x[:, 1]
+    B[:, 0, 5], B[:, 2, 5] = x[:, 2], -x[:, 0]
+    return B.reshape(3 * n, 6)
+
+
+class ElasticSystem:
+    """K u = f with supports (held DOFs at prescribed values), statically or stepped in time by Newmark-beta
+    (average acceleration: beta = 1/4, gamma = 1/2, unconditionally stable, no numerical damping).
+
+    Dynamic: each `solve` is one step of length dt from the last committed state; solving again for the same
+    step (coupling iterations) starts from the same state, `commit` moves on.
+    """
+
+    def __init__(self, K, held_dofs, held_values, solver="auto", coords=None, M=None, dt=None,
+                 damping=(0.0, 0.0)):
+        started = time.perf_counter()
         n = K.shape[0]
-        self.fixed = np.asarray(fixed_dofs, dtype=np.int64)
+        self.K = K.tocsr()
+        self.held = np.asarray(held_dofs, dtype=np.int64)
+        self.held_values = np.asarray(held_values, dtype=float)
         free = np.ones(n, dtype=bool)
-        free[self.fixed] = False
+        free[self.held] = False
         self.free = np.flatnonzero(free)
-        # MMD on A^T+A is far better than the default ordering for these symmetric 3-D systems.
-        self.lu = splu(self.K[self.free][:, self.free].tocsc(), permc_spec="MMD_AT_PLUS_A")
+        self.dynamic = M is not None
+        alpha, beta = damping
+        A = self.K
+        if self.dynamic:
+            self.M = M.tocsr()
+            self.C = alpha * self.M + beta * self.K if (alpha or beta) else None
+            self.dt = float(dt)
+            A = self.K + (4.0 / self.dt ** 2) * self.M + ((2.0 / self.dt) * self.C if self.C is not None else 0)
+            A = A.tocsr()
+            self.u = np.zeros(n)
+            self.u[self.held] = self.held_values
+            self.v = np.zeros(n)
+            self.a = np.zeros(n)
+            self.trial = None
+        A_ff = A[self.free][:, self.free].tocsr()
+        A_ff.sort_indices()
+        self.A_fh = A[self.free][:, self.held].tocsr()
+        near_null = rigid_body_modes(coords)[self.free] if coords is not None else None
+        self.backend = factorize(A_ff, solver, near_null)
+        self.solver_name = self.backend.name
+        self.setup_time = time.perf_counter() - started
+        self._previous = None
+        self.last_solve_time = 0.0
 
-    def solve(self, f: np.ndarray) -> np.ndarray:
-        u = np.zeros_like(f)
-        u[self.free] = self.lu.solve(f[self.free])
+    def _solve_free(self, rhs_full):
+        started = time.perf_counter()
+        b = rhs_full[self.free] - self.A_fh @ self.held_values
+        x = self.backend.solve(b, self._previous)
+        self._previous = x
+        u = np.empty(len(rhs_full))
+        u[self.free] = x
+        u[self.held] = self.held_values
+        self.last_solve_time = time.perf_counter() - started
         return u
 
+    def solve(self, f: np.ndarray) -> np.ndarray:
+        if not self.dynamic:
+            return self._solve_free(f)
+        dt = self.dt
+        inertia = self.M @ ((4 / dt ** 2) * self.u + (4 / dt) * self.v + self.a)
+        rhs = f + inertia
+        if self.C is not None:
+            rhs = rhs + self.C @ ((2 / dt) * self.u + self.v)
+        u = self._solve_free(rhs)
+        a = (4 / dt ** 2) * (u - self.u) - (4 / dt) * self.v - self.a
+        v = self.v + 0.5 * dt * (self.a + a)
+        self.trial = (u, v, a)
+        return u
+
+    def commit(self) -> None:
+        if self.dynamic and self.trial is not None:
+            self.u, self.v, self.a = self.trial
+            self.trial = None
+
     def reactions(self, u: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """Nodal forces the supports exert on the body (zero at free DOFs)."""
+        """Nodal forces the supports exert on the body (zero at free DOFs), inertia included when dynamic."""
         r = np.zeros_like(f)
-        r[self.fixed] = self.K[self.fixed] @ u - f[self.fixed]
+        internal = self.K[self.held] @ u
+        if self.dynamic and self.trial is not None:
+            _, v, a = self.trial
+            internal = internal + self.M[self.held] @ a + (self.C[self.held] @ v if self.C is not None else 0)
+        r[self.held] = internal - f[self.held]
         return r

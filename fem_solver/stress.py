@@ -1,46 +1,72 @@
-"""Stresses: from the displacement's gradient at quadrature points, L2-projected to the nodes."""
+"""Stresses: exact element stresses of the FE solution, their L2 projection onto the nodes, von Mises and
+principal stresses.
+
+The peak of a nodal stress under a concentrated (point or nodal) load grows without bound as the mesh is refined
+(the elastic solution is singular there): report it as a mesh-dependent number, and use probe points away from
+the load, or the `footprint` mapping, for stresses that converge.
+"""
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse.linalg import splu
-from skfem import Basis, BilinearForm, LinearForm, asm
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
-from .assembly import element
+from .assembly import ElasticityAssembler, shape_functions
 
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
-
-
-@LinearForm
-def _load(v, w):
-    return w.field * v
+VOIGT = ("xx", "yy", "zz", "yz", "xz", "xy")
 
 
 class StressRecovery:
-    def __init__(self, vector_basis: Basis, order: int, E: float, nu: float):
-        self.vector_basis = vector_basis
-        self.scalar_basis = Basis(vector_basis.mesh, element(order), quadrature=vector_basis.quadrature)
-        self.mass_lu = splu(asm(_mass, self.scalar_basis).tocsc())
-        self.lam = E * nu / ((1 + nu) * (1 - 2 * nu))
-        self.mu = E / (2 * (1 + nu))
+    def __init__(self, assembler: ElasticityAssembler, E: float, nu: float):
+        self.assembler = assembler
+        self.E, self.nu = E, nu
+        self.mass = assembler.scalar_mass()
+        self.jacobi = sp.diags(1.0 / self.mass.diagonal())
+
+    def element_stress(self, u: np.ndarray) -> np.ndarray:
+        """(nel, 4, 6): the FE stress at each element's vertices (linear inside a P2 element)."""
+        return self.assembler.vertex_stress(u, self.E, self.nu)
 
     def nodal_stress(self, u: np.ndarray) -> np.ndarray:
-        """Six stress components (xx, yy, zz, yz, xz, xy) at each node, shape (n_nodes, 6)."""
-        grad = self.vector_basis.interpolate(u).grad  # (3, 3, elements, points)
-        strain = 0.5 * (grad + grad.transpose(1, 0, 2, 3))
-        trace = strain[0, 0] + strain[1, 1] + strain[2, 2]
-        sigma = 2 * self.mu * strain
-        for i in range(3):
-            sigma[i, i] += self.lam * trace
-        comps = [sigma[0, 0], sigma[1, 1], sigma[2, 2], sigma[1, 2], sigma[0, 2], sigma[0, 1]]
-        out = np.empty((self.scalar_basis.N, 6))
-        for c, values in enumerate(comps):
-            out[:, c] = self.mass_lu.solve(asm(_load, self.scalar_basis, field=values))
+        """Six stress components (xx, yy, zz, yz, xz, xy) at each node, L2-projected, shape (n_nodes, 6)."""
+        rhs = self.assembler.projection_rhs(self.element_stress(u))
+        out = np.empty_like(rhs)
+        for c in range(6):
+            scale = np.abs(rhs[:, c]).max()
+            if scale == 0.0:
+                out[:, c] = 0.0
+                continue
+            # The consistent mass matrix is well conditioned independently of h: CG converges in a few dozen
+            # iterations, cheaper than factorizing it.
+            x, info = spla.cg(self.mass, rhs[:, c], rtol=1e-13, atol=0.0, maxiter=2000, M=self.jacobi)
+            out[:, c] = x
         return out
+
+    def at_points(self, u: np.ndarray, points: np.ndarray):
+        """Displacement (n, 3) and exact FE stress (n, 6) at points inside the body; NaN rows outside."""
+        elements, bary = self.assembler.locate(points, tol=1e-9)
+        inside = elements >= 0
+        disp = np.full((len(points), 3), np.nan)
+        stress = np.full((len(points), 6), np.nan)
+        if inside.any():
+            e = elements[inside]
+            phi = shape_functions(bary[inside], self.assembler.order)           # (n, nloc)
+            nodes = self.assembler.enodes[:, e].T                                # (n, nloc)
+            disp[inside] = np.einsum("na,nac->nc", phi, u.reshape(-1, 3)[nodes])
+            stress[inside] = np.einsum("nk,nkc->nc", bary[inside], self.element_stress(u)[e])
+        return disp, stress
+
+
+def tensor(stress: np.ndarray) -> np.ndarray:
+    xx, yy, zz, yz, xz, xy = stress.T
+    return np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], -2)
 
 
 def von_mises(stress: np.ndarray) -> np.ndarray:
     xx, yy, zz, yz, xz, xy = stress.T
     return np.sqrt(0.5 * ((xx - yy) ** 2 + (yy - zz) ** 2 + (zz - xx) ** 2) + 3.0 * (yz ** 2 + xz ** 2 + xy ** 2))
+
+
+def principal(stress: np.ndarray) -> np.ndarray:
+    """Principal stresses (n, 3), largest first."""
+    return np.linalg.eigvalsh(tensor(stress))[:, ::-1]

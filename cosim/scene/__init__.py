@@ -12,10 +12,10 @@ import tomli_w
 from .core import SceneError, build, spec, to_dict
 from .coupling import CouplingSpec
 from .dem import ContactSpec, DemSpec, SphereSpec, WallSpec
-from .fem import BlockMeshSpec, FemSpec, MaterialSpec
+from .fem import BlockMeshSpec, FemSpec, MaterialSpec, MeshSpec
 
 __all__ = ["SceneError", "build", "spec", "to_dict", "CouplingSpec", "ContactSpec", "DemSpec", "SphereSpec",
-           "WallSpec", "BlockMeshSpec", "FemSpec", "MaterialSpec", "RunSpec", "OutputSpec", "Scene", "load_scene",
+           "WallSpec", "BlockMeshSpec", "MeshSpec", "FemSpec", "MaterialSpec", "RunSpec", "OutputSpec", "Scene", "load_scene",
            "scene_from_dict", "dumps"]
 
 
@@ -101,10 +101,19 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
             apply_override(data, keys, value)
         except (IndexError, ValueError, TypeError, AttributeError):
             raise SceneError(f"--set {text!r}: no such key in the scene") from None
+    resolve_paths(data, path.parent)
     scene = build(Scene, data)
     if not scene.name:
         scene.name = path.stem
     return scene
+
+
+def resolve_paths(data: dict, base: Path) -> None:
+    """Makes the scene's file paths absolute, relative ones taken from the scene file's folder (the solver
+    processes run elsewhere)."""
+    mesh = data.get("fem", {}).get("mesh", {}) if isinstance(data.get("fem"), dict) else {}
+    if isinstance(mesh, dict) and isinstance(mesh.get("path"), str) and not Path(mesh["path"]).is_absolute():
+        mesh["path"] = str((base / mesh["path"]).resolve())
 
 
 def scene_from_dict(data: dict) -> Scene:

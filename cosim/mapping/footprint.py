@@ -1,0 +1,144 @@
+"""The `footprint` mapping: each contact force spread as a uniform traction over its footprint on the FE surface.
+
+A contact's footprint is a disc (for a sphere: the Hertz contact circle, radius a, centred at the contact point,
+in the plane normal to the contact normal), taken as the regular polygon of equal area. Each FE surface triangle
+under it is projected onto the disc's plane, the polygon is clipped by it, the clipped piece is cut into a fan of
+triangles, and a degree-2 rule on each (exact for the 6-node shape functions times a constant traction)
+integrates the traction with the shape functions of all the face's nodes. Where the disc overhangs the surface,
+or the surface curves, the quadrature weights are corrected by the smallest linear traction variation that
+makes the resultant act at the contact point again, so total force and total moment are exact (as for a point
+load), and the stress under a contact converges under mesh refinement, which a point load's never does.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .surface import FeSurface, conservation, triangle_shape_functions
+
+# Degree-2 rule on a triangle: barycentric points and weights (sum 1).
+_RULE_POINTS = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+_RULE_WEIGHTS = np.full(3, 1 / 3)
+
+
+def _frame(normal: np.ndarray):
+    n = normal / np.linalg.norm(normal)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(n, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1), n
+
+
+def _clip(polygon: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sutherland-Hodgman: the part of a convex 2-D polygon left of the directed line a -> b."""
+    if len(polygon) == 0:
+        return polygon
+    d = b - a
+    side = d[0] * (polygon[:, 1] - a[1]) - d[1] * (polygon[:, 0] - a[0])
+    out = []
+    n = len(polygon)
+    for i in range(n):
+        p, q = polygon[i], polygon[(i + 1) % n]
+        sp_, sq = side[i], side[(i + 1) % n]
+        if sp_ >= 0:
+            out.append(p)
+        if (sp_ >= 0) != (sq >= 0):
+            out.append(p + (q - p) * (sp_ / (sp_ - sq)))
+    return np.array(out) if out else np.zeros((0, 2))
+
+
+@dataclass
+class FootprintMapping:
+    surface: FeSurface
+    tolerance: float
+    sides: int = 48
+
+    @classmethod
+    def build(cls, fe_coords: np.ndarray, fe_triangles: np.ndarray, tolerance: float | None = None,
+              sides: int = 48) -> "FootprintMapping":
+        surface = FeSurface(fe_coords, fe_triangles)
+        return cls(surface, 1e-9 * surface.size if tolerance is None else tolerance, sides)
+
+    def _unit_polygon(self) -> np.ndarray:
+        angles = 2 * np.pi * np.arange(self.sides) / self.sides
+        # Radius of the regular polygon with the circle's area.
+        scale = np.sqrt(2 * np.pi / (self.sides * np.sin(2 * np.pi / self.sides)))
+        return scale * np.column_stack([np.cos(angles), np.sin(angles)])
+
+    def quadrature(self, point, radius, normal):
+        """Surface triangles (q,), barycentric coordinates (q, 3) and weights (q,) (summing to 1) of one
+        footprint, the weighted points' centroid at `point`."""
+        s = self.surface
+        tri0, bary0, _ = s.place(point[None], self.tolerance, "contact point")
+        if radius <= 0.0:
+            return tri0, bary0, np.ones(1)
+        normal = s.normals[tri0[0]] if not np.any(normal) else np.asarray(normal, float)
+        e1, e2, n = _frame(normal)
+        facing = np.sign(np.dot(s.normals[tri0[0]], n)) or 1.0
+        disc = radius * self._unit_polygon()
+        near = np.asarray(s.tree.query_ball_point(point, radius * 1.1 + s.reach.max()), dtype=np.int64)
+        near = near[facing * (s.normals[near] @ n) > 0.2]
+        tris, barys, weights = [], [], []
+        for t in near:
+            corners = np.stack([s.a[t], s.b[t], s.c[t]]) - point
+            flat = np.column_stack([corners @ e1, corners @ e2])
+            area2 = np.cross(flat[1] - flat[0], flat[2] - flat[0])
+            if abs(area2) < 1e-14 * radius ** 2:
+                continue
+            order = [0, 1, 2] if area2 > 0 else [0, 2, 1]
+            piece = disc
+            for i in range(3):
+                piece = _clip(piece, flat[order[i]], flat[order[(i + 1) % 3]])
+                if len(piece) < 3:
+                    break
+            if len(piece) < 3:
+                continue
+            # Affine map 2-D -> barycentric coordinates of the (projected) triangle.
+            T = np.column_stack([flat[1] - flat[0], flat[2] - flat[0]])
+            Tinv = np.linalg.inv(T)
+            for k in range(1, len(piece) - 1):
+                fan = np.stack([piece[0], piece[k], piece[k + 1]])
+                sub_area = 0.5 * abs(np.cross(fan[1] - fan[0], fan[2] - fan[0]))
+                if sub_area == 0.0:
+                    continue
+                q2 = _RULE_POINTS @ fan                                       # (3, 2)
+                lb = (q2 - flat[0]) @ Tinv.T                                  # (3, 2): weights of corners 1, 2
+                bary = np.clip(np.column_stack([1 - lb.sum(axis=1), lb]), 0.0, 1.0)
+                bary /= bary.sum(axis=1, keepdims=True)
+                tris.append(np.full(3, t))
+                barys.append(bary)
+                weights.append(sub_area * _RULE_WEIGHTS)
+        if not tris:
+            return tri0, bary0, np.ones(1)
+        tri = np.concatenate(tris)
+        bary = np.vstack(barys)
+        w = np.concatenate(weights)
+        # Smallest linear variation of the traction (weights w * (1 + G.lam)) that puts the resultant at the
+        # contact point: sum w' (x - point) = 0 with sum w' unchanged.
+        rel = s.point_on(tri, bary) - point
+        G = np.column_stack([np.ones(len(w)), rel / radius])
+        rhs = -np.r_[0.0, (w @ rel) / radius]
+        lam = np.linalg.lstsq((G * w[:, None]).T @ G, rhs, rcond=1e-12)[0]
+        w = w * (1.0 + G @ lam)
+        return tri, bary, w / w.sum()
+
+    def forces_to_fe(self, points: np.ndarray, forces: np.ndarray, radii: np.ndarray,
+                     normals: np.ndarray | None = None) -> np.ndarray:
+        """FE nodal loads (n_fe_nodes, 3) of contact forces (nc, 3) acting on the surface at points (nc, 3)
+        over footprints of radii (nc,) normal to normals (nc, 3; zero rows or None: the surface normal)."""
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        forces = np.atleast_2d(np.asarray(forces, dtype=float))
+        radii = np.broadcast_to(np.asarray(radii, dtype=float), (len(points),))
+        normals = np.zeros_like(points) if normals is None else np.atleast_2d(np.asarray(normals, float))
+        s = self.surface
+        out = np.zeros((len(s.coords), 3))
+        n_nodes = s.n_nodes_per_triangle
+        for p, f, r, nrm in zip(points, forces, radii, normals):
+            tri, bary, w = self.quadrature(p, float(r), nrm)
+            phi = triangle_shape_functions(bary, n_nodes) * w[:, None]       # (q, nodes)
+            np.add.at(out, s.triangles[tri].ravel(), (phi.ravel()[:, None] * f[None, :]))
+        return out
+
+    def conservation(self, points, forces, fe_force) -> tuple[float, float]:
+        return conservation(np.atleast_2d(points), np.atleast_2d(forces), self.surface.coords, fe_force)
