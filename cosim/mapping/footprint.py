@@ -22,6 +22,10 @@ _RULE_POINTS = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1
 _RULE_WEIGHTS = np.full(3, 1 / 3)
 
 
+def _cross2(u: np.ndarray, v: np.ndarray) -> float:
+    return float(u[0] * v[1] - u[1] * v[0])
+
+
 def _frame(normal: np.ndarray):
     n = normal / np.linalg.norm(normal)
     helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -83,7 +87,7 @@ class FootprintMapping:
         for t in near:
             corners = np.stack([s.a[t], s.b[t], s.c[t]]) - point
             flat = np.column_stack([corners @ e1, corners @ e2])
-            area2 = np.cross(flat[1] - flat[0], flat[2] - flat[0])
+            area2 = _cross2(flat[1] - flat[0], flat[2] - flat[0])
             if abs(area2) < 1e-14 * radius ** 2:
                 continue
             order = [0, 1, 2] if area2 > 0 else [0, 2, 1]
@@ -99,7 +103,7 @@ class FootprintMapping:
             Tinv = np.linalg.inv(T)
             for k in range(1, len(piece) - 1):
                 fan = np.stack([piece[0], piece[k], piece[k + 1]])
-                sub_area = 0.5 * abs(np.cross(fan[1] - fan[0], fan[2] - fan[0]))
+                sub_area = 0.5 * abs(_cross2(fan[1] - fan[0], fan[2] - fan[0]))
                 if sub_area == 0.0:
                     continue
                 q2 = _RULE_POINTS @ fan                                       # (3, 2)
