@@ -43,7 +43,9 @@ def load_fem_spec(scene_path: str | Path, overrides: list[str]) -> FemSpec:
         if "fem" not in data:
             raise SceneError(f"{path} has no [fem] section")
         resolve_paths(data, path.parent)
-        return build(FemSpec, data["fem"], "fem")
+        spec = build(FemSpec, data["fem"], "fem")
+        spec.check("fem")
+        return spec
     except SceneError as exc:
         raise OneWayError(str(exc)) from None
     except (IndexError, ValueError, TypeError, AttributeError):

@@ -9,7 +9,9 @@ from cosim.scene import FemSpec, build
 def fem_spec(**fem) -> FemSpec:
     data = {"material": {"E": 2.0e11, "nu": 0.3}}
     data.update(fem)
-    return build(FemSpec, data, "fem")
+    spec = build(FemSpec, data, "fem")
+    spec.check("fem")
+    return spec
 
 
 def uniform_traction_loads(surface, traction) -> np.ndarray:
