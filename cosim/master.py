@@ -8,15 +8,19 @@ from pathlib import Path
 
 import numpy as np
 
-from . import processes, scene as scene_mod
-from .mapping import VertexMapping
+from . import checkpoint, processes
+from . import scene as scene_mod
+from .mapping import FootprintMapping, VertexMapping
 from .results import ResultsDir
 from .scene import Scene
 from .schemes import SCHEMES
+from .schemes.two_way_implicit import CouplingDiverged
 from .transport import MasterTransport, SolverFault
 
 ACCEPT_TIMEOUT_S = 60.0
 MAPPING_TOLERANCE = 1e-9
+# Contact points lie on the (moved) DEM facets, not exactly on the undeformed FE surface.
+FOOTPRINT_TOLERANCE = 1e-3
 
 
 @dataclass
@@ -26,6 +30,7 @@ class RunOptions:
     quiet: bool = False
     bind: str = "tcp://127.0.0.1:0"
     wait_for_solvers: bool = False
+    resume: Path | None = None
     argv: list[str] = field(default_factory=list)
 
 
@@ -50,6 +55,8 @@ class Coupling:
         self.window = 0
         self.time = 0.0
         self.mapping: VertexMapping | None = None
+        self.footprint: FootprintMapping | None = None
+        self.last_dem_reply = None
         self.last_exchange: Exchange | None = None
         self.exchanges = 0
         self.events = {"peak_facet_force": 0.0}
@@ -58,6 +65,13 @@ class Coupling:
         self.dem_time = 0.0
         self.fem_time = 0.0
         self.fault_context = "during start-up"
+        self.stopped = False
+        self.n_facet_vertices = 0
+        self.iterations_total = 0
+        self.max_iterations_in_window = 0
+        self.unconverged_windows: list[int] = []
+        self._started = time.perf_counter()
+        self._last_progress = 0.0
 
     # ---------------------------------------------------------------- set-up
     def initialise(self) -> None:
@@ -73,10 +87,15 @@ class Coupling:
             corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
             dem_vertices = coords[corner_nodes]
             self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
+            self.n_facet_vertices = len(dem_vertices)
+            if self.scene.coupling.mapping == "footprint":
+                self.footprint = FootprintMapping.build(
+                    coords, triangles, FOOTPRINT_TOLERANCE * float(np.linalg.norm(np.ptp(coords, axis=0))))
             arrays = {"facet_vertices": dem_vertices,
                       "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
         reply = self.transport.request("dem", "init", {"dem": scene_mod.to_dict(self.scene.dem),
-                                                       "window": self.scene.coupling.window}, arrays)
+                                                       "window": self.scene.coupling.window,
+                                                       "contacts_output": self.footprint is not None}, arrays)
         self.dem_info = reply.fields
 
     # ---------------------------------------------------------------- steps the schemes use
@@ -86,12 +105,39 @@ class Coupling:
         arrays = {} if u_end is None else {"u_end": u_end}
         reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
         self.dem_time += time.perf_counter() - started
+        self.last_dem_reply = reply
         return reply
 
+    def checkpoint_dem(self) -> None:
+        self.transport.request("dem", "checkpoint", {"window": self.window})
+
+    def restore_dem(self) -> None:
+        self.transport.request("dem", "restore", {"window": self.window})
+
+    def log_iteration(self, iteration: int, residual: float, measure: float, relaxation, converged: bool) -> None:
+        self.results.convergence_row({"window": self.window + 1, "iteration": iteration, "residual_norm": residual,
+                                      "measure": measure, "relaxation": "" if relaxation is None else relaxation,
+                                      "converged": int(converged)})
+
+    def window_iterations(self, iterations: int, converged: bool) -> None:
+        self.iterations_total += iterations
+        self.max_iterations_in_window = max(self.max_iterations_in_window, iterations)
+        if not converged:
+            self.unconverged_windows.append(self.window + 1)
+
     def exchange(self, dem_force: np.ndarray) -> np.ndarray:
-        """Maps DEM vertex forces to the FE body, solves it, returns the displacement of the DEM vertices."""
-        fe_force = self.mapping.forces_to_fe(dem_force)
-        force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
+        """Maps DEM vertex forces (or, footprint mapping, the last step's contacts) to the FE body, solves it,
+        returns the displacement of the DEM vertices."""
+        if self.footprint is not None:
+            contacts = self.last_dem_reply
+            dem_force = np.array(contacts["contact_force"])
+            points = np.array(contacts["contact_point"])
+            fe_force = self.footprint.forces_to_fe(points, dem_force, np.array(contacts["contact_radius"]),
+                                                   np.array(contacts["contact_normal"]))
+            force_error, moment_error = self.footprint.conservation(points, dem_force, fe_force)
+        else:
+            fe_force = self.mapping.forces_to_fe(dem_force)
+            force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
         started = time.perf_counter()
         reply = self.transport.request("fem", "solve", {"window": self.window}, {"interface_force": fe_force})
         self.fem_time += time.perf_counter() - started
@@ -99,14 +145,18 @@ class Coupling:
         self.exchanges += 1
         return self.mapping.displacements_to_dem(np.array(reply["interface_displacement"]))
 
-    def end_window(self, reply) -> None:
+    def end_window(self, reply, scheme) -> None:
         """Bookkeeping after the DEM finished a window: history, events, outputs, progress."""
         self.window += 1
         self.time = float(reply.fields["time"])
         facet_force = np.array(reply["vertex_force_last"]).sum(axis=0)
         self.events["peak_facet_force"] = max(self.events["peak_facet_force"], float(np.linalg.norm(facet_force)))
+        if reply.fields.get("stopped"):
+            self.stopped = True
+            self.events["stop_reason"] = reply.fields["stop_reason"]
+            self.events["wall_force"] = float(np.linalg.norm(reply.fields["wall_force"]))
         out = self.scene.output
-        if self.window % out.history_every == 0 or self.window == self.scene.n_windows:
+        if self.window % out.history_every == 0 or self.window == self.scene.n_windows or self.stopped:
             wall = reply.fields["wall_force"]
             self.results.history_row({
                 "time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
@@ -114,10 +164,44 @@ class Coupling:
                 "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]})
         if out.every and self.window % out.every == 0 and self.window != self.scene.n_windows:
             self.write_outputs()
+        if out.checkpoint_every and self.window % out.checkpoint_every == 0 and self.window != self.scene.n_windows:
+            self.write_checkpoint(scheme)
         self._progress()
 
+    # ---------------------------------------------------------------- restart
+    def write_checkpoint(self, scheme) -> None:
+        tmp = checkpoint.begin(self.results.path, self.window)
+        self.transport.request("dem", "checkpoint", {"path": str(tmp / "dem.npz")})
+        if self.has_fem:
+            self.transport.request("fem", "checkpoint", {"path": str(tmp / "fem.npz")})
+        arrays = {f"scheme_{k}": np.asarray(v) for k, v in scheme.state().items()}
+        ex = self.last_exchange
+        if ex is not None:
+            arrays.update(exchange_dem_force=ex.dem_force, exchange_fe_force=ex.fe_force)
+        state = {"window": self.window, "time": self.time, "exchanges": self.exchanges,
+                 "iterations_total": self.iterations_total,
+                 "max_iterations_in_window": self.max_iterations_in_window,
+                 "unconverged_windows": self.unconverged_windows, "events": self.events,
+                 "outputs": self.results.outputs_state(), "dem_time": self.dem_time, "fem_time": self.fem_time,
+                 "exchange_errors": None if ex is None else [ex.force_error, ex.moment_error]}
+        checkpoint.commit(self.results.path, tmp, state, arrays)
+
+    def resume_from(self, path: Path, scheme) -> None:
+        state, arrays = checkpoint.load(path)
+        self.transport.request("dem", "restore", {"path": str(path / "dem.npz")})
+        if self.has_fem:
+            self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
+        for key in ("window", "time", "exchanges", "iterations_total", "max_iterations_in_window",
+                    "unconverged_windows", "events", "dem_time", "fem_time"):
+            setattr(self, key, state[key])
+        if state["exchange_errors"] is not None:
+            self.last_exchange = Exchange(arrays["exchange_dem_force"], arrays["exchange_fe_force"],
+                                          *state["exchange_errors"])
+        scheme.load_state({k[len("scheme_"):]: v for k, v in arrays.items() if k.startswith("scheme_")})
+        self.results.resume(self.window, state["outputs"])
+
     def write_outputs(self) -> None:
-        index = len(self.results._pvd.get("particles", []))
+        index = self.results.output_count()
         for role in (["dem"] + (["fem"] if self.has_fem and self.exchanges else [])):
             name = "fe_body" if role == "fem" else "dem"
             reply = self.transport.request(role, "output", {"path": str(self.results.path / f"{name}_{index:04d}")})
@@ -126,10 +210,23 @@ class Coupling:
                 self.results.add_output(series, self.time, file_name)
 
     def _progress(self) -> None:
+        """A progress line with ETA: redrawn in place on a terminal, every 10 % into a log."""
         total = self.scene.n_windows
-        if self.quiet or (self.window % max(1, total // 10) and self.window != total):
+        tty = sys.stderr.isatty()
+        if self.quiet or (not tty and self.window % max(1, total // 10) and self.window != total):
             return
-        print(f"  window {self.window}/{total}  t = {self.time:.4g} s", file=sys.stderr, flush=True)
+        now = time.perf_counter()
+        if tty and self.window != total and now - self._last_progress < 0.2:
+            return
+        self._last_progress = now
+        elapsed = now - self._started
+        eta = elapsed / self.window * (total - self.window)
+        done = self.window / total
+        bar = "#" * int(30 * done) + "-" * (30 - int(30 * done))
+        line = (f"[{bar}] {100 * done:5.1f}%  window {self.window}/{total}  t = {self.time:.4g} s  "
+                f"iterations {self.iterations_total}  ETA {eta:.0f} s")
+        print(("\r" + line) if tty else line, end="\n" if not tty or self.window == total else "",
+              file=sys.stderr, flush=True)
 
     # ---------------------------------------------------------------- summary
     def summary(self, wall_time: float) -> dict:
@@ -140,9 +237,11 @@ class Coupling:
                            "facets": info["facets"], "total_mass": info["total_mass"],
                            "wall_time_s": self.dem_time}}
         coupling = {"windows": self.window, "window": self.scene.coupling.window, "exchanges": self.exchanges,
-                    "iterations_total": self.exchanges if self.scene.coupling.mode != "one-way" else 0,
-                    "max_iterations_in_window": 1 if self.scene.coupling.mode != "one-way" else 0,
-                    "converged": True}
+                    "iterations_total": self.iterations_total,
+                    "max_iterations_in_window": self.max_iterations_in_window,
+                    "converged": not self.unconverged_windows}
+        if self.unconverged_windows:
+            coupling["unconverged_windows"] = self.unconverged_windows
         if self.has_fem and self.exchanges:
             started = time.perf_counter()
             fem = self.transport.request("fem", "results").fields
@@ -165,6 +264,7 @@ def run(scene: Scene, options: RunOptions) -> dict:
     transport = MasterTransport(options.bind)
     started_procs: dict = {}
     coupling = None
+    faulted: tuple[str, ...] = ()
     try:
         if options.wait_for_solvers:
             print(f"waiting for solvers {', '.join(roles)} at {transport.endpoint}", file=sys.stderr, flush=True)
@@ -176,16 +276,29 @@ def run(scene: Scene, options: RunOptions) -> dict:
                 transport.watch_process(role, proc)
         transport.accept(roles, timeout=ACCEPT_TIMEOUT_S * (10 if options.wait_for_solvers else 1))
         results.write_manifest(options.argv, scene, options.threads, {
-            "endpoint": transport.endpoint, "processes": {r: p.pid for r, p in transport.peers.items()}})
+            "endpoint": transport.endpoint, "processes": {r: p.pid for r, p in transport.peers.items()},
+            "resumed_from": None if options.resume is None else str(options.resume)},
+            name="manifest.json" if options.resume is None else "manifest.resumed.json")
         coupling = Coupling(scene, transport, results, options.quiet)
         coupling.initialise()
-        SCHEMES[scene.coupling.mode](coupling)
+        scheme = SCHEMES[scene.coupling.mode](coupling)
+        if options.resume is not None:
+            coupling.resume_from(options.resume, scheme)
+        try:
+            scheme.run()
+        except CouplingDiverged as exc:
+            summary = coupling.summary(time.perf_counter() - started)
+            summary["coupling"]["converged"] = False
+            summary["error"] = str(exc)
+            results.write_json("summary.json", summary)
+            raise
         coupling.fault_context = "while writing the results"
         coupling.write_outputs()
         summary = coupling.summary(time.perf_counter() - started)
         results.write_json("summary.json", summary)
         return summary
     except SolverFault as fault:
+        faulted = (fault.role,)
         where = coupling.fault_context if coupling else "during start-up"
         last = f"; last good state: window {coupling.window}, t = {coupling.time:.6g} s" if coupling else ""
         log = options.out / "logs" / f"{fault.role}.log"
@@ -195,12 +308,12 @@ def run(scene: Scene, options: RunOptions) -> dict:
     finally:
         for role in transport.peers:
             proc = started_procs.get(role)
-            if proc is not None and proc.poll() is not None:
+            if role in faulted or (proc is not None and proc.poll() is not None):
                 continue
             try:
                 transport.send(role, "shutdown")
             except SolverFault:
                 pass
-        processes.stop(started_procs)
+        processes.stop(started_procs, kill=faulted)
         transport.close()
         results.close()

@@ -19,8 +19,7 @@ class ResultsDir:
         self.path = path
         self.path.mkdir(parents=True, exist_ok=True)
         self._pvd: dict[str, list[tuple[float, str]]] = {}
-        self._history = None
-        self._history_writer = None
+        self._csv: dict[str, tuple] = {}
 
     def write_json(self, name: str, data: dict) -> None:
         tmp = self.path / (name + ".tmp")
@@ -30,35 +29,77 @@ class ResultsDir:
     def write_scene(self, scene) -> None:
         (self.path / "scene.resolved.toml").write_text(scene_mod.dumps(scene))
 
-    def write_manifest(self, argv: list[str], scene, threads: int | None, extra: dict) -> None:
+    def write_manifest(self, argv: list[str], scene, threads: int | None, extra: dict,
+                       name: str = "manifest.json") -> None:
         versions = {}
         for pkg in PACKAGES:
             try:
                 versions[pkg] = metadata.version(pkg)
             except metadata.PackageNotFoundError:
                 versions[pkg] = None
-        self.write_json("manifest.json", {
+        self.write_json(name, {
             "command": argv, "python": sys.version.split()[0], "packages": versions,
             "seeds": {"run": scene.run.seed}, "threads": threads,
             "machine": {"platform": platform.platform(), "processor": platform.machine(),
                         "cpus": os.cpu_count(), "hostname": platform.node()}, **extra})
 
+    def output_count(self) -> int:
+        return max((len(v) for v in self._pvd.values()), default=0)
+
+    def outputs_state(self) -> dict:
+        return {k: [list(e) for e in v] for k, v in self._pvd.items()}
+
     def add_output(self, series: str, time: float, file_name: str) -> None:
         self._pvd.setdefault(series, []).append((time, file_name))
+        self._write_pvd(series)
+
+    def _write_pvd(self, series: str) -> None:
         entries = "\n".join(f'    <DataSet timestep="{t:.9g}" group="" part="0" file="{f}"/>'
                             for t, f in self._pvd[series])
         (self.path / f"{series}.pvd").write_text(
             '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
             f"{entries}\n  </Collection>\n</VTKFile>\n")
 
+    def resume(self, window: int, outputs: dict) -> None:
+        """Back to the state of a checkpoint at `window`: later CSV rows dropped, output series as they were."""
+        self._pvd = {k: [tuple(e) for e in v] for k, v in outputs.items()}
+        for series in self._pvd:
+            self._write_pvd(series)
+        for name in ("history.csv", "convergence.csv"):
+            path = self.path / name
+            if not path.exists():
+                continue
+            with open(path, newline="") as f:
+                rows = list(csv.DictReader(f))
+            fields = list(rows[0]) if rows else None
+            kept = [r for r in rows if int(r["window"]) <= window]
+            tmp = path.with_suffix(".tmp")
+            with open(tmp, "w", newline="") as f:
+                if fields:
+                    writer = csv.DictWriter(f, fieldnames=fields)
+                    writer.writeheader()
+                    writer.writerows(kept)
+            os.replace(tmp, path)
+            if fields:
+                handle = open(path, "a", newline="")
+                self._csv[name] = (handle, csv.DictWriter(handle, fieldnames=fields))
+
     def history_row(self, row: dict) -> None:
-        if self._history is None:
-            self._history = open(self.path / "history.csv", "w", newline="")
-            self._history_writer = csv.DictWriter(self._history, fieldnames=list(row))
-            self._history_writer.writeheader()
-        self._history_writer.writerow(row)
-        self._history.flush()
+        self._csv_row("history.csv", row)
+
+    def convergence_row(self, row: dict) -> None:
+        self._csv_row("convergence.csv", row)
+
+    def _csv_row(self, name: str, row: dict) -> None:
+        if name not in self._csv:
+            handle = open(self.path / name, "w", newline="")
+            writer = csv.DictWriter(handle, fieldnames=list(row))
+            writer.writeheader()
+            self._csv[name] = (handle, writer)
+        handle, writer = self._csv[name]
+        writer.writerow(row)
+        handle.flush()
 
     def close(self) -> None:
-        if self._history is not None:
-            self._history.close()
+        for handle, _ in self._csv.values():
+            handle.close()

@@ -45,7 +45,7 @@ class ElasticBody:
             raise ValueError("fem.dynamics.enabled needs the coupling window as the time step")
         self.system = ElasticSystem(K, held, values, spec.solver, coords=self.node_coords, M=M, dt=window,
                                     damping=(dyn.damping_alpha, dyn.damping_beta))
-        self.stress = StressRecovery(self.assembler, material.E, material.nu)
+        self.stress = StressRecovery(self.assembler, material.E, material.nu, spec.solver)
         self.setup_time = time.perf_counter() - started
         self.solve_times: list[float] = []
         self.f = np.zeros(self.n_dofs)
@@ -90,6 +90,21 @@ class ElasticBody:
 
     def commit(self) -> None:
         self.system.commit()
+
+    def state(self) -> dict:
+        """Everything a restart needs: the last load and solution, and (dynamic) the committed u, v, a."""
+        out = {"u": self.u, "f": self.f}
+        if self.system.dynamic:
+            out.update(state_u=self.system.u, state_v=self.system.v, state_a=self.system.a)
+        return out
+
+    def set_state(self, state: dict) -> None:
+        self.u, self.f = np.array(state["u"]), np.array(state["f"])
+        if self.system.dynamic:
+            self.system.u, self.system.v, self.system.a = (np.array(state[k]) for k in ("state_u", "state_v",
+                                                                                          "state_a"))
+            self.system.trial = None
+        self._nodal_stress = None
 
     # ---------------------------------------------------------------- results
     def nodal_stress(self) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""The FEM solver process: answers the master's commands (init, solve, results, output)."""
+"""The FEM solver process: answers the master's commands (init, solve, accept, results, output, checkpoint,
+restore)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.protocol import Message
+from cosim.checkpoint import load_npz, save_npz
 from cosim.scene import FemSpec, SceneError, build
 from cosim.transport import CommandError
 
@@ -21,7 +23,7 @@ class FemServer:
 
     def handlers(self):
         return {"init": self.init, "solve": self.solve, "accept": self.accept, "results": self.results,
-                "output": self.output}
+                "output": self.output, "checkpoint": self.checkpoint, "restore": self.restore}
 
     def init(self, msg: Message) -> Message:
         try:
@@ -61,6 +63,19 @@ class FemServer:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._body().write_vtu(path)
         return Message("ok", {"files": [path.name]})
+
+    def checkpoint(self, msg: Message) -> Message:
+        body = self._body()
+        body.commit()
+        self.last_window = None
+        save_npz(msg.fields["path"], body.state())
+        return Message("ok")
+
+    def restore(self, msg: Message) -> Message:
+        body = self._body()
+        body.set_state(load_npz(msg.fields["path"]))
+        self.last_window = None
+        return Message("ok")
 
     def _body(self) -> ElasticBody:
         if self.body is None:

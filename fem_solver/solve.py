@@ -56,6 +56,9 @@ def preload_openblas() -> str | None:
     import sysconfig
     if _OPENBLAS:
         return _OPENBLAS[0]
+    if os.environ.get("FEM_SOLVER_NO_OPENBLAS"):
+        _OPENBLAS.append(None)
+        return None
     candidates = glob.glob(os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix", "lib",
                                         "libopenblas.so.0"))
     candidates.append("/usr/lib/x86_64-linux-gnu/openblas-pthread/libopenblas.so.0")

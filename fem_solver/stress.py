@@ -8,20 +8,19 @@ the load, or the `footprint` mapping, for stresses that converge.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .assembly import ElasticityAssembler, shape_functions
+from .solve import factorize
 
 VOIGT = ("xx", "yy", "zz", "yz", "xz", "xy")
 
 
 class StressRecovery:
-    def __init__(self, assembler: ElasticityAssembler, E: float, nu: float):
+    def __init__(self, assembler: ElasticityAssembler, E: float, nu: float, solver: str = "auto"):
         self.assembler = assembler
         self.E, self.nu = E, nu
-        self.mass = assembler.scalar_mass()
-        self.jacobi = sp.diags(1.0 / self.mass.diagonal())
+        self.solver = solver
+        self._mass_factor = None
 
     def element_stress(self, u: np.ndarray) -> np.ndarray:
         """(nel, 4, 6): the FE stress at each element's vertices (linear inside a P2 element)."""
@@ -30,17 +29,12 @@ class StressRecovery:
     def nodal_stress(self, u: np.ndarray) -> np.ndarray:
         """Six stress components (xx, yy, zz, yz, xz, xy) at each node, L2-projected, shape (n_nodes, 6)."""
         rhs = self.assembler.projection_rhs(self.element_stress(u))
-        out = np.empty_like(rhs)
-        for c in range(6):
-            scale = np.abs(rhs[:, c]).max()
-            if scale == 0.0:
-                out[:, c] = 0.0
-                continue
-            # The consistent mass matrix is well conditioned independently of h: CG converges in a few dozen
-            # iterations, cheaper than factorizing it.
-            x, info = spla.cg(self.mass, rhs[:, c], rtol=1e-13, atol=0.0, maxiter=2000, M=self.jacobi)
-            out[:, c] = x
-        return out
+        if self._mass_factor is None:
+            # Factorized on first use (results are asked for far less often than solves); the scalar mass
+            # matrix has a ninth of the stiffness's entries, so this is cheap next to the stiffness factor.
+            name = "superlu" if self.solver == "pyamg" else self.solver
+            self._mass_factor = factorize(self.assembler.scalar_mass(), name)
+        return np.column_stack([self._mass_factor.solve(rhs[:, c]) for c in range(6)])
 
     def at_points(self, u: np.ndarray, points: np.ndarray):
         """Displacement (n, 3) and exact FE stress (n, 6) at points inside the body; NaN rows outside."""

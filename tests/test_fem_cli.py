@@ -53,3 +53,20 @@ def test_footprint_columns_and_errors(tmp_path):
     header = write_csv(tmp_path / "h.csv", [[0, 0, 0]], "x,y,z")
     bad = run_cli("fem-solver", "solve", str(SCENE), "--forces", str(header), "--out", str(tmp_path / "y"))
     assert bad.returncode != 0 and "missing fx,fy,fz" in bad.stderr
+
+
+def test_one_way_run_with_the_footprint_mapping_carries_the_weight(tmp_path):
+    from conftest import read_summary, sphere_weight
+    out = tmp_path / "fp-run"
+    proc = run_cli("cosim", "run", str(SCENE), "--out", str(out), "--quiet", "--set", "coupling.mapping=footprint",
+                   "--set", "fem.probes=[{name='under', point=[0.05, 0.05, -0.005]}]")
+    assert proc.returncode == 0, proc.stderr
+    summary = read_summary(out)
+    weight = sphere_weight(SCENE)
+    assert abs(summary["fem"]["reaction_total"][2] - weight) / weight < 0.005
+    assert summary["coupling"]["force_conservation_error"] <= 1e-10
+    assert summary["coupling"]["moment_conservation_error"] <= 1e-10
+    assert summary["fem"]["probes"]["under"]["von_mises"] > 0
+    bad = run_cli("cosim", "check", str(SCENE), "--set", "coupling.mapping=footprint",
+                  "--set", "coupling.mode=two-way-explicit")
+    assert bad.returncode != 0 and "one-way only" in bad.stderr
