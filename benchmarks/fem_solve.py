@@ -20,7 +20,8 @@ from pathlib import Path
 
 SIZES = {"10k": [10, 10, 4], "50k": [18, 18, 6], "200k": [30, 30, 9]}
 SOLVERS = ["cholmod", "cholmod-refblas", "pardiso", "superlu", "pyamg"]
-SKIP = {("superlu", "200k"): "SuperLU needs > 10 min and several GB at 200k DOF (18.8 s, 1.7 GB at 50k)"}
+SKIP = {("superlu", "200k"): "SuperLU needs > 10 min and several GB at 200k DOF (19-42 s, 1.7-2 GB at 50k)",
+        ("cholmod-refblas", "200k"): "reference BLAS: ~180 s set-up at 200k DOF (solver study), 6x OpenBLAS"}
 
 
 def worker(size: str, solver: str) -> dict:
@@ -83,7 +84,9 @@ def main() -> int:
             proc = subprocess.run([sys.executable, __file__, "--worker", size, solver], capture_output=True,
                                   text=True, env=env, timeout=3600)
             if proc.returncode != 0:
-                results.append({"size": size, "solver": solver, "error": proc.stderr.strip().splitlines()[-1]})
+                lines = proc.stderr.strip().splitlines()
+                results.append({"size": size, "solver": solver,
+                                "error": lines[-1] if lines else f"exit status {proc.returncode}"})
             else:
                 row = json.loads(proc.stdout.strip().splitlines()[-1])
                 row["load_before"] = round(load, 2)

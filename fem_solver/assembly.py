@@ -274,17 +274,6 @@ def _scatter_blocks_diagonal(values, base, stride, nnz):
 
 
 @njit(cache=True, nogil=True)
-def _scatter_scalar(values, pos, nnz):
-    nel, nloc, _ = values.shape
-    data = np.zeros(nnz)
-    for e in range(nel):
-        for A in range(nloc):
-            for B in range(nloc):
-                data[pos[e, A, B]] += values[e, A, B]
-    return data
-
-
-@njit(cache=True, nogil=True)
 def _vertex_stress(g, enodes, u, lam, mu, Cv):
     """Stress (nel, 4, 6: xx yy zz yz xz xy) of the FE solution at each element's 4 vertices.
 
@@ -390,12 +379,6 @@ def reference_mass(order):
     return np.array([[_integral_over_volume(a, b) for b in phis] for a in phis])
 
 
-def reference_vertex_moments(order):
-    """(1/V) * integral of L_k phi_A: (4, nloc), integrates a field linear in the element exactly."""
-    linear = _polynomials(1)
-    return np.array([[_integral_over_volume(lk, a) for a in _polynomials(order)] for lk in linear])
-
-
 def _vertex_grad_coeffs(order):
     """Cv[k, A, m]: grad phi_A at vertex k in terms of grad L_m."""
     L = np.eye(4)
@@ -431,7 +414,6 @@ class ElasticityAssembler:
         self.enodes, self.n_nodes = element_nodes(self.p, self.t, self.order)
         self.ndofs = 3 * self.n_nodes
         indptr, indices, pos = _node_graph(self.enodes, self.n_nodes)
-        self.node_indptr, self.node_indices, self.node_pos = indptr, indices, pos
         self.indptr, self.indices = _dof_pattern(indptr, indices)
         self.base, self.stride = _entry_positions(indptr, pos, self.enodes)
         self.nnz = int(self.indptr[-1])
@@ -465,25 +447,11 @@ class ElasticityAssembler:
         values = (rho * self.vol)[:, None, None] * reference_mass(self.order)[None]
         return self._matrix(_scatter_blocks_diagonal(values, self.base, self.stride, self.nnz))
 
-    def scalar_mass(self):
-        """Mass matrix of one scalar field on the nodes (for the L2 projection of stresses)."""
-        values = self.vol[:, None, None] * reference_mass(self.order)[None]
-        data = _scatter_scalar(values, self.node_pos, int(self.node_indptr[-1]))
-        return sp.csr_matrix((data, self.node_indices, self.node_indptr), shape=(self.n_nodes, self.n_nodes))
-
     def vertex_stress(self, u, E, nu):
         """Stress at each element's vertices (nel, 4, 6), exact for the FE displacement u (ndofs,)."""
         lam, mu = lame_parameters(float(E), float(nu))
         return _vertex_stress(self.g, self.enodes, np.ascontiguousarray(u, dtype=float), lam, mu,
                               _vertex_grad_coeffs(self.order))
-
-    def projection_rhs(self, vertex_values):
-        """integral of (field) * phi_A for a field given linearly by its element-vertex values (nel, 4, c)."""
-        moments = reference_vertex_moments(self.order)                     # (4, nloc)
-        local = np.einsum("e,kA,ekc->eAc", self.vol, moments, vertex_values)
-        rhs = np.zeros((self.n_nodes, vertex_values.shape[2]))
-        np.add.at(rhs, self.enodes.T.ravel(), local.reshape(-1, vertex_values.shape[2]))
-        return rhs
 
     def locate(self, points, tol=1e-9):
         """Element (n,) and barycentric coordinates (n, 4) of each point; element -1 if outside the mesh."""
@@ -516,3 +484,15 @@ def assemble_elasticity(p, t, order, E, nu):
     E, nu: Young's modulus and Poisson ratio (scalars or per-element arrays).
     """
     return ElasticityAssembler(p, t, order).assemble(E, nu)
+
+
+def warm_up() -> None:
+    """Compiles (or loads from numba's cache) every kernel on a one-tet mesh. The FEM process does this before
+    it connects: a first compile takes seconds and holds the GIL, which would silence the heartbeat."""
+    p = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    t = np.arange(4, dtype=np.int64)[:, None]
+    for order in (1, 2):
+        a = ElasticityAssembler(p, t, order)
+        a.assemble(1.0, 0.3)
+        a.mass(1.0)
+        a.vertex_stress(np.zeros(a.ndofs), 1.0, 0.3)

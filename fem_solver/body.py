@@ -45,11 +45,15 @@ class ElasticBody:
             raise ValueError("fem.dynamics.enabled needs the coupling window as the time step")
         self.system = ElasticSystem(K, held, values, spec.solver, coords=self.node_coords, M=M, dt=window,
                                     damping=(dyn.damping_alpha, dyn.damping_beta))
-        self.stress = StressRecovery(self.assembler, material.E, material.nu, spec.solver)
+        self.stress = StressRecovery(self.assembler, material.E, material.nu)
         self.setup_time = time.perf_counter() - started
         self.solve_times: list[float] = []
         self.f = np.zeros(self.n_dofs)
-        self.u = self.system.solve(self.f) if len(values) and np.any(values) else np.zeros(self.n_dofs)
+        if self.system.dynamic:
+            # Prescribed displacements act from t = 0 (held at their values, the rest of the body at rest).
+            self.u = self.system.u.copy()
+        else:
+            self.u = self.system.solve(self.f) if np.any(values) else np.zeros(self.n_dofs)
         self._nodal_stress = None
 
     def surface(self, name: str) -> meshing.Surface:
@@ -82,6 +86,10 @@ class ElasticBody:
 
     def solve_interface_load(self, interface_force: np.ndarray) -> np.ndarray:
         """Solves under nodal forces on the interface nodes; returns their displacements."""
+        interface_force = np.asarray(interface_force, dtype=float)
+        if interface_force.shape != (len(self.interface.nodes), 3):
+            raise ValueError(f"interface force of shape {interface_force.shape}, expected "
+                             f"({len(self.interface.nodes)}, 3)")
         f = np.zeros(self.n_dofs)
         dofs = 3 * self.interface.nodes[:, None] + np.arange(3)
         f[dofs.ravel()] = np.asarray(interface_force, dtype=float).ravel()

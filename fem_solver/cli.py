@@ -18,6 +18,8 @@ def serve_main(argv: list[str]) -> int:
     from cosim.transport import SolverEndpoint, die_with_parent
     if args.die_with_parent:
         die_with_parent()
+    from .assembly import warm_up
+    warm_up()
     from .server import FemServer
     return SolverEndpoint(args.connect, "fem", args.timeout).serve(FemServer().handlers())
 

@@ -45,7 +45,10 @@ class FemServer:
         if window is not None and self.last_window is not None and window != self.last_window:
             body.commit()
         self.last_window = window
-        u = body.solve_interface_load(np.asarray(msg["interface_force"], dtype=float))
+        try:
+            u = body.solve_interface_load(np.asarray(msg["interface_force"], dtype=float))
+        except ValueError as exc:
+            raise CommandError(f"fem solve: {exc}") from None
         if not np.all(np.isfinite(u)):
             raise CommandError("non-finite displacement in the FE solution")
         return Message("ok", {"reaction_total": body.reaction_total().tolist()}, {"interface_displacement": u})

@@ -137,6 +137,9 @@ BACKENDS = {"superlu": (SuperLU, "scipy"), "cholmod": (Cholmod, "sksparse_minima
 
 
 def available(name: str) -> bool:
+    if name == "cholmod":
+        from .cholmod import library_path
+        return library_path() is not None
     modules = BACKENDS[name][1]
     return any(_installed(m) for m in ((modules,) if isinstance(modules, str) else modules))
 
@@ -145,7 +148,7 @@ def resolve(name: str) -> str:
     if name == "auto":
         return next(n for n in AUTO_ORDER if available(n))
     if not available(name):
-        raise SolverUnavailable(f"fem.solver = '{name}' is not installed (pip install "
+        raise SolverUnavailable(f"'{name}' is not installed (pip install "
                                 f"{ {'cholmod': 'sksparse-minimal', 'pardiso': 'pypardiso'}.get(name, name)}); "
                                 f"'auto' uses the best installed one")
     return name

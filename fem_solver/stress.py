@@ -1,5 +1,5 @@
-"""Stresses: exact element stresses of the FE solution, their L2 projection onto the nodes, von Mises and
-principal stresses.
+"""Stresses: exact element stresses of the FE solution, their volume-weighted average at the nodes, von Mises
+and principal stresses.
 
 The peak of a nodal stress under a concentrated (point or nodal) load grows without bound as the mesh is refined
 (the elastic solution is singular there): report it as a mesh-dependent number, and use probe points away from
@@ -9,32 +9,39 @@ from __future__ import annotations
 
 import numpy as np
 
-from .assembly import ElasticityAssembler, shape_functions
-from .solve import factorize
+from .assembly import TET_EDGES, ElasticityAssembler, shape_functions
 
 VOIGT = ("xx", "yy", "zz", "yz", "xz", "xy")
 
 
 class StressRecovery:
-    def __init__(self, assembler: ElasticityAssembler, E: float, nu: float, solver: str = "auto"):
+    def __init__(self, assembler: ElasticityAssembler, E: float, nu: float):
         self.assembler = assembler
         self.E, self.nu = E, nu
-        self.solver = solver
-        self._mass_factor = None
 
     def element_stress(self, u: np.ndarray) -> np.ndarray:
         """(nel, 4, 6): the FE stress at each element's vertices (linear inside a P2 element)."""
         return self.assembler.vertex_stress(u, self.E, self.nu)
 
     def nodal_stress(self, u: np.ndarray) -> np.ndarray:
-        """Six stress components (xx, yy, zz, yz, xz, xy) at each node, L2-projected, shape (n_nodes, 6)."""
-        rhs = self.assembler.projection_rhs(self.element_stress(u))
-        if self._mass_factor is None:
-            # Factorized on first use (results are asked for far less often than solves); the scalar mass
-            # matrix has a ninth of the stiffness's entries, so this is cheap next to the stiffness factor.
-            name = "superlu" if self.solver == "pyamg" else self.solver
-            self._mass_factor = factorize(self.assembler.scalar_mass(), name)
-        return np.column_stack([self._mass_factor.solve(rhs[:, c]) for c in range(6)])
+        """Six stress components (xx, yy, zz, yz, xz, xy) at each node, shape (n_nodes, 6): the exact element
+        stresses at the node averaged over the elements around it, weighted by their volumes.
+
+        Local and exact for a uniform stress; a global L2 projection costs a factorization of the mass matrix
+        (or a CG solve per component) for no gain in the values that matter (use probes for those)."""
+        a = self.assembler
+        at_vertices = self.element_stress(u)                                     # (nel, 4, 6)
+        if a.order == 2:
+            at_edges = 0.5 * (at_vertices[:, TET_EDGES[:, 0]] + at_vertices[:, TET_EDGES[:, 1]])
+            at_nodes = np.concatenate([at_vertices, at_edges], axis=1)          # (nel, 10, 6)
+        else:
+            at_nodes = at_vertices
+        weights = np.repeat(a.vol, at_nodes.shape[1])
+        nodes = a.enodes.T.ravel()
+        total = np.zeros((a.n_nodes, 6))
+        np.add.at(total, nodes, at_nodes.reshape(-1, 6) * weights[:, None])
+        volume = np.bincount(nodes, weights=weights, minlength=a.n_nodes)
+        return total / volume[:, None]
 
     def at_points(self, u: np.ndarray, points: np.ndarray):
         """Displacement (n, 3) and exact FE stress (n, 6) at points inside the body; NaN rows outside."""

@@ -32,4 +32,4 @@ def test_stiffness_and_mass_equal_scikit_fem(order):
     assert abs(a.mass(7850.0) - M_ref).max() <= 1e-12 * abs(M_ref).max()
     assert np.array_equal(a.element_dofs, basis.element_dofs)
     assert np.allclose(a.node_coords.T, meshing.node_coords(mesh, order), atol=0)
-    assert np.isclose(a.scalar_mass().sum(), a.vol.sum(), rtol=1e-13)
+    assert np.isclose(a.mass(1.0).sum(), 3 * a.vol.sum(), rtol=1e-13)

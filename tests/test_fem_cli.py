@@ -69,4 +69,4 @@ def test_one_way_run_with_the_footprint_mapping_carries_the_weight(tmp_path):
     assert summary["fem"]["probes"]["under"]["von_mises"] > 0
     bad = run_cli("cosim", "check", str(SCENE), "--set", "coupling.mapping=footprint",
                   "--set", "coupling.mode=two-way-explicit")
-    assert bad.returncode != 0 and "one-way only" in bad.stderr
+    assert bad.returncode != 0 and "'one-way' only" in bad.stderr

@@ -48,6 +48,10 @@ class Scene:
         if self.dem.dt is not None and self.dem.dt > self.coupling.window:
             raise SceneError(f"dem.dt = {self.dem.dt:g} s is longer than coupling.window "
                              f"= {self.coupling.window:g} s")
+        if (self.fem is not None and self.fem.dynamics.enabled and self.coupling.mode == "one-way"
+                and self.coupling.exchange_every != 1):
+            raise SceneError("fem.dynamics.enabled steps the FE body once per coupling window: set "
+                             "coupling.exchange_every = 1 (or use a two-way mode)")
         if self.fem is None and self.coupling.mode != "one-way":
             raise SceneError(f"coupling.mode = '{self.coupling.mode}' needs an FE body ([fem])")
 
