@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Optional
 
 from .core import SceneError, spec
 
@@ -35,11 +35,22 @@ class ConvergenceSpec:
 
 
 @dataclass(kw_only=True)
+class AutoSpec:
+    threshold: float = spec(0.01, doc="switch to two-way when feeding the FE displacement back would change the "
+                            "facet forces by more than this fraction", gt=0)
+    check_every: int = spec(10, doc="measure the feedback every k windows (each measurement costs an FE solve "
+                            "and a trial DEM window)", ge=1)
+    switch_to: Literal["two-way-implicit", "two-way-explicit"] = spec(
+        "two-way-implicit", doc="the two-way mode the run switches to")
+
+
+@dataclass(kw_only=True)
 class CouplingSpec:
-    mode: Literal["one-way", "two-way-explicit", "two-way-implicit"] = spec(
+    mode: Literal["one-way", "two-way-explicit", "two-way-implicit", "auto"] = spec(
         "one-way", doc="one-way: rigid facets, forces sent to the FEM at the exchange instants; two-way-explicit: "
         "one exchange per window, the facets move toward the FE displacement across the next window; "
-        "two-way-implicit: each window iterated until the particles and the deformed tool agree")
+        "two-way-implicit: each window iterated until the particles and the deformed tool agree; auto: one-way "
+        "until the measured feedback of the tool's deformation exceeds coupling.auto.threshold, then two-way")
     window: float = spec(doc="coupling window", unit="s", gt=0)
     mapping: Literal["vertex", "footprint"] = spec(
         "vertex", doc="forces DEM -> FE: vertex (facet-vertex forces through H^T, conservative with the "
@@ -47,6 +58,10 @@ class CouplingSpec:
         "circle: stresses under contacts converge; one-way only)")
     exchange_every: int = spec(0, doc="one-way: send the forces to the FEM every k windows (0: at the end only)",
                                ge=0)
+    load: Optional[Literal["window-end", "window-mean"]] = spec(
+        None, doc="two-way: the facet forces that load the FE body, those of the window's last step or their mean "
+        "over the window; left out: window-end for two-way-implicit (a converged window is in equilibrium at its "
+        "end), window-mean for two-way-explicit (a smoother load for a tool that lags a window behind)")
     predictor: Literal["constant", "linear"] = spec(
         "linear", doc="two-way-implicit: first guess of a window, the last window's displacement (constant) or "
         "extrapolated from the last two (linear)")
@@ -54,6 +69,13 @@ class CouplingSpec:
                                         factory=AcceleratorSpec)
     convergence: ConvergenceSpec = spec(doc="two-way-implicit: when a window has converged",
                                         factory=ConvergenceSpec)
+    auto: AutoSpec = spec(doc="auto: when to switch from one-way to two-way", factory=AutoSpec)
+
+    def load_for(self, mode: str) -> str:
+        """The facet-force choice of `load` for a two-way mode."""
+        if self.load is not None:
+            return self.load
+        return "window-end" if mode == "two-way-implicit" else "window-mean"
 
     def check(self, path: str) -> None:
         if self.mapping == "footprint" and self.mode != "one-way":
