@@ -10,7 +10,7 @@ import numpy as np
 
 from . import checkpoint, processes
 from . import scene as scene_mod
-from .mapping import VertexMapping
+from .mapping import FootprintMapping, VertexMapping
 from .results import ResultsDir
 from .scene import Scene
 from .schemes import SCHEMES
@@ -19,6 +19,8 @@ from .transport import MasterTransport, SolverFault
 
 ACCEPT_TIMEOUT_S = 60.0
 MAPPING_TOLERANCE = 1e-9
+# Contact points lie on the (moved) DEM facets, not exactly on the undeformed FE surface.
+FOOTPRINT_TOLERANCE = 1e-3
 
 
 @dataclass
@@ -53,6 +55,8 @@ class Coupling:
         self.window = 0
         self.time = 0.0
         self.mapping: VertexMapping | None = None
+        self.footprint: FootprintMapping | None = None
+        self.last_dem_reply = None
         self.last_exchange: Exchange | None = None
         self.exchanges = 0
         self.events = {"peak_facet_force": 0.0}
@@ -75,7 +79,8 @@ class Coupling:
         arrays = {}
         if self.has_fem:
             started = time.perf_counter()
-            reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem)})
+            reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem),
+                                                           "window": self.scene.coupling.window})
             self.fem_time += time.perf_counter() - started
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])
@@ -84,10 +89,14 @@ class Coupling:
             dem_vertices = coords[corner_nodes]
             self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
             self.n_facet_vertices = len(dem_vertices)
+            if self.scene.coupling.mapping == "footprint":
+                self.footprint = FootprintMapping.build(
+                    coords, triangles, FOOTPRINT_TOLERANCE * float(np.linalg.norm(np.ptp(coords, axis=0))))
             arrays = {"facet_vertices": dem_vertices,
                       "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
         reply = self.transport.request("dem", "init", {"dem": scene_mod.to_dict(self.scene.dem),
-                                                       "window": self.scene.coupling.window}, arrays)
+                                                       "window": self.scene.coupling.window,
+                                                       "contacts_output": self.footprint is not None}, arrays)
         self.dem_info = reply.fields
 
     # ---------------------------------------------------------------- steps the schemes use
@@ -97,6 +106,7 @@ class Coupling:
         arrays = {} if u_end is None else {"u_end": u_end}
         reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
         self.dem_time += time.perf_counter() - started
+        self.last_dem_reply = reply
         return reply
 
     def checkpoint_dem(self) -> None:
@@ -117,9 +127,18 @@ class Coupling:
             self.unconverged_windows.append(self.window + 1)
 
     def exchange(self, dem_force: np.ndarray) -> np.ndarray:
-        """Maps DEM vertex forces to the FE body, solves it, returns the displacement of the DEM vertices."""
-        fe_force = self.mapping.forces_to_fe(dem_force)
-        force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
+        """Maps DEM vertex forces (or, footprint mapping, the last step's contacts) to the FE body, solves it,
+        returns the displacement of the DEM vertices."""
+        if self.footprint is not None:
+            contacts = self.last_dem_reply
+            dem_force = np.array(contacts["contact_force"])
+            points = np.array(contacts["contact_point"])
+            fe_force = self.footprint.forces_to_fe(points, dem_force, np.array(contacts["contact_radius"]),
+                                                   np.array(contacts["contact_normal"]))
+            force_error, moment_error = self.footprint.conservation(points, dem_force, fe_force)
+        else:
+            fe_force = self.mapping.forces_to_fe(dem_force)
+            force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
         started = time.perf_counter()
         reply = self.transport.request("fem", "solve", {"window": self.window}, {"interface_force": fe_force})
         self.fem_time += time.perf_counter() - started

@@ -52,7 +52,10 @@ class CouplingSpec:
         "two-way-implicit: each window iterated until the particles and the deformed tool agree; auto: one-way "
         "until the measured feedback of the tool's deformation exceeds coupling.auto.threshold, then two-way")
     window: float = spec(doc="coupling window", unit="s", gt=0)
-    mapping: Literal["vertex"] = spec("vertex", doc="force/displacement mapping between facets and FE surface")
+    mapping: Literal["vertex", "footprint"] = spec(
+        "vertex", doc="forces DEM -> FE: vertex (facet-vertex forces through H^T, conservative with the "
+        "displacement mapping H) or footprint (each contact's force as a uniform traction over its contact "
+        "circle: stresses under contacts converge; one-way only)")
     exchange_every: int = spec(0, doc="one-way: send the forces to the FEM every k windows (0: at the end only)",
                                ge=0)
     load: Optional[Literal["window-end", "window-mean"]] = spec(
@@ -73,3 +76,8 @@ class CouplingSpec:
         if self.load is not None:
             return self.load
         return "window-end" if mode == "two-way-implicit" else "window-mean"
+
+    def check(self, path: str) -> None:
+        if self.mapping == "footprint" and self.mode != "one-way":
+            raise SceneError(f"{path}.mapping = 'footprint' works with {path}.mode = 'one-way' only (two-way "
+                             f"couplings exchange window-mean vertex forces: use 'vertex')")
