@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .mapping import MappingError
 from .scene import SceneError, load_scene
+from .schemes.two_way_implicit import CouplingDiverged
 from .transport import SolverFault
 
 
@@ -28,10 +29,20 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     run.add_argument("--bind", default="tcp://127.0.0.1:0", help="endpoint the master binds (default: loopback, "
                      "a free port)")
+    run.add_argument("--resume", type=Path, metavar="DIR", help="continue the interrupted run in DIR from its last "
+                     "checkpoint")
     run.add_argument("--wait-for-solvers", action="store_true",
                      help="do not start the solvers: wait for dem-solver/fem-solver started by hand")
     check = sub.add_parser("check", help="validate a scene and print its resolved pipeline")
     _common(check)
+    cmp = sub.add_parser("compare", help="run a scene under each coupling mode and compare the results")
+    _common(cmp)
+    cmp.add_argument("--modes", default="one-way,two-way-explicit,two-way-implicit",
+                     help="comma-separated coupling modes")
+    cmp.add_argument("--out", type=Path, help="results directory (default results/<scene stem>-compare/)")
+    cmp.add_argument("--threads", type=int, help="numba threads per solver")
+    cmp.add_argument("--quiet", action="store_true", help="no progress output")
+    cmp.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     return parser
 
 
@@ -44,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
             from .pipeline import describe
             print("\n".join(describe(scene)))
             return 0
+        if args.command == "compare":
+            return _compare(scene, args, argv)
         return _run(scene, args, argv)
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -54,20 +67,80 @@ def main(argv: list[str] | None = None) -> int:
     except SolverFault as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 3
+    except CouplingDiverged as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 4
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
 
 
-def _run(scene, args, argv) -> int:
-    from .master import RunOptions, run
-    out = args.out if args.out else Path("results") / Path(args.scene).stem
+def _results_dir(args, suffix: str = "") -> Path:
+    out = args.out if args.out else Path("results") / (Path(args.scene).stem + suffix)
     if out.exists() and any(out.iterdir()):
         if not args.overwrite:
             raise SceneError(f"results directory {str(out)!r} exists and is not empty (use --overwrite)")
         shutil.rmtree(out)
+    return out
+
+
+def _compare(scene, args, argv) -> int:
+    from .compare import compare, format_table
+    from .master import RunOptions
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    known = ("one-way", "two-way-explicit", "two-way-implicit")
+    for mode in modes:
+        if mode not in known:
+            raise SceneError(f"--modes: unknown mode {mode!r} (known: {', '.join(known)})")
+    out = _results_dir(args, "-compare")
+    options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, argv=["cosim"] + argv)
+    rows = compare(scene, modes, out, options)
+    print(format_table(rows))
+    print(f"table {out / 'compare.csv'}, plot {out / 'compare.png'}", file=sys.stderr)
+    return 0
+
+
+def _resume_point(scene, run_dir: Path) -> Path:
+    import tomllib
+
+    from . import checkpoint
+    from .scene import scene_from_dict, to_dict
+    resolved = run_dir / "scene.resolved.toml"
+    if not resolved.is_file():
+        raise SceneError(f"--resume {str(run_dir)!r}: not a results directory (no scene.resolved.toml)")
+    before = to_dict(scene_from_dict(tomllib.loads(resolved.read_text())))
+    now = to_dict(scene)
+    if before != now:
+        key = _first_difference(before, now)
+        raise SceneError(f"--resume {str(run_dir)!r}: the scene differs from the interrupted run's at '{key}'")
+    point = checkpoint.latest(run_dir)
+    if point is None:
+        raise SceneError(f"--resume {str(run_dir)!r}: no checkpoint in it (see output.checkpoint_every)")
+    return point
+
+
+def _first_difference(a, b, path=""):
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                return _first_difference(a.get(key), b.get(key), f"{path}.{key}" if path else key)
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            if x != y:
+                return _first_difference(x, y, f"{path}[{i}]")
+    return path
+
+
+def _run(scene, args, argv) -> int:
+    from .master import RunOptions, run
+    resume = None
+    if args.resume is not None:
+        resume = _resume_point(scene, args.resume)
+        out = args.resume
+    else:
+        out = _results_dir(args)
     options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
-                         wait_for_solvers=args.wait_for_solvers, argv=["cosim"] + argv)
+                         wait_for_solvers=args.wait_for_solvers, resume=resume, argv=["cosim"] + argv)
     summary = run(scene, options)
     if not args.quiet:
         brief = {k: summary[k] for k in ("scene", "mode", "wall_time_s")}

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.checkpoint import save_npz
 from cosim.scene import DemSpec
 
 from . import generate, stepper
@@ -196,8 +197,7 @@ class DemSolver:
             self.memory_checkpoint = arrays
             return
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb") as fh:
-            np.savez(fh, **arrays)
+        save_npz(path, arrays)
 
     def restore(self, path: str | None = None) -> None:
         if path is None:
@@ -238,6 +238,7 @@ class DemSolver:
         m, r = st["mass"], st["radius"]
         return float(0.5 * np.sum(m * np.einsum("ij,ij->i", st["vel"], st["vel"]))
                      + 0.5 * np.sum(0.4 * m * r ** 2 * np.einsum("ij,ij->i", st["omega"], st["omega"])))
+
 
     def facet_positions(self) -> np.ndarray:
         return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
