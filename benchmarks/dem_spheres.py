@@ -56,6 +56,57 @@ def scene(n: int, seed: int, box: float) -> dict:
             "spheres": spheres, "walls": walls}
 
 
+def profile(solver, repeats: int = 200) -> dict:
+    """CPU time per step of each kernel of a step, called alone on the settled state (the state moves on)."""
+    from dem_solver import collider, stepper
+    from dem_solver.contacts import sphere_sphere
+    st, f, w = solver.state, solver.facets, solver.walls
+    n = len(st["radius"])
+    pair_force = np.zeros((len(st["pair_i"]), 3))
+    ti, tj = np.zeros_like(pair_force), np.zeros_like(pair_force)
+    p_start, p_entries = collider.pairs_by_particle(n, st["pair_i"], st["pair_j"])
+    force, torque = np.zeros((n, 3)), np.zeros((n, 3))
+    inv_inertia = 1.0 / (0.4 * st["mass"] * st["radius"] ** 2)
+    verts = f.vertices + st["u_start"]
+    sw_force = np.zeros((len(st["wcand_wall"]), 3))
+    timings = {}
+
+    def timed(name, call):
+        call()
+        t0 = time.process_time()
+        for _ in range(repeats):
+            call()
+        timings[name] = 1e6 * (time.process_time() - t0) / repeats
+
+    timed("pair_forces", lambda: sphere_sphere.pair_forces(
+        st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], st["material"], solver.params, st["pair_i"],
+        st["pair_j"], st["hist_ss"], solver.dt, solver.rolling, pair_force, ti, tj))
+    timed("sphere_pass (gather, walls, facets, integrate)", lambda: stepper._sphere_pass(
+        st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
+        st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
+        solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
+        w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
+        f.triangles, f.material, f.vf_start, f.vf_list, solver.depth, st["cand_start"], st["cand_facet"],
+        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], force,
+        torque))
+    no_cand = np.zeros(n + 1, np.int64)
+    timed("  of which gather + integrate only", lambda: stepper._sphere_pass(
+        st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
+        st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
+        solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
+        w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
+        f.triangles, f.material, f.vf_start, f.vf_list, solver.depth, no_cand, st["cand_facet"],
+        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], force,
+        torque))
+    timings["facet candidates"] = int(st["cand_start"][-1])
+    timed("skin check", lambda: stepper._max_move2(st["pos"], st["ref_pos"]))
+    timed("list rebuild (when due)", lambda: (collider.build_pairs(st["pos"], st["radius"], solver.skin),
+                                              collider.build_facet_candidates(st["pos"], st["radius"], verts,
+                                                                              f.triangles, solver.depth,
+                                                                              solver.skin)))
+    return timings
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--n", type=int, default=8000)
@@ -65,6 +116,7 @@ def main(argv=None) -> int:
     parser.add_argument("--box", type=float, default=0.3, help="box side, m (scaled up for large --n runs)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--profile", action="store_true", help="also time the kernels separately")
+    parser.add_argument("--settled", help="checkpoint file of the settled bed: reused if present, else written")
     args = parser.parse_args(argv)
     import numba
     numba.set_num_threads(args.threads)
@@ -76,15 +128,26 @@ def main(argv=None) -> int:
     chunk = 500
     solver = DemSolver(spec, FacetMesh.build(*plate(20, args.box)), chunk * DT)
     started = time.perf_counter()
-    for _ in range(math.ceil(args.settle / chunk)):
-        solver.advance(None)
+    if args.settled and os.path.exists(args.settled):
+        solver.restore(args.settled)
+        solver.state["counters"][3] = 0  # neighbour lists rebuilt by the current code at the first step
+    else:
+        for _ in range(math.ceil(args.settle / chunk)):
+            solver.advance(None)
+        if args.settled:
+            solver.checkpoint(args.settled)
     settle_s = time.perf_counter() - started
     rebuilds_before = int(solver.state["counters"][1])
     timed = DemSolver(spec, solver.facets, args.steps * DT)
     timed.state = solver.state
-    started = time.perf_counter()
+    timed.checkpoint()  # a short untimed run compiles the kernels for this state, then the state is put back
+    short = DemSolver(spec, solver.facets, 10 * DT)
+    short.state = timed.state
+    short.advance(None)
+    timed.restore()
+    started, cpu_started = time.perf_counter(), time.process_time()
     timed.advance(None)
-    elapsed = time.perf_counter() - started
+    elapsed, cpu = time.perf_counter() - started, time.process_time() - cpu_started
     st = timed.state
     pi, pj = st["pair_i"], st["pair_j"]
     d = np.linalg.norm(st["pos"][pj] - st["pos"][pi], axis=1)
@@ -92,11 +155,14 @@ def main(argv=None) -> int:
                    + np.sum(np.abs(st["wall_force_last"]).sum(axis=1) > 0))
     weight = float(st["mass"].sum() * 9.81)
     result = {"particle_steps_per_s": args.n * args.steps / elapsed, "n": args.n, "steps": args.steps,
-              "threads": args.threads, "contacts": contacts, "seconds": elapsed,
+              "threads": args.threads, "contacts": contacts, "seconds": elapsed, "cpu_seconds": cpu,
+              "cpu_particle_steps_per_s": args.n * args.steps * args.threads / cpu, "load": os.getloadavg()[0],
               "us_per_step": 1e6 * elapsed / args.steps, "settle_s": settle_s,
               "rebuilds_timed": int(st["counters"][1]) - rebuilds_before, "pairs_listed": int(len(pi)),
               "facet_force_over_weight": float(-st["vertex_force_last"][:, 2].sum() / weight),
               "kinetic_energy": timed.kinetic_energy()}
+    if args.profile:
+        result["profile_us_per_step"] = profile(timed)
     print(json.dumps(result))
     return 0
 

@@ -205,8 +205,21 @@ def _facet_grid(verts, tri, reach, cell):
 
 
 @njit(cache=True, nogil=True)
+def _height(pos, i, verts, a, b, c):
+    """Signed distance of sphere i's centre from the plane of triangle abc (outward side positive)."""
+    e1 = verts[b] - verts[a]
+    e2 = verts[c] - verts[a]
+    nx = e1[1] * e2[2] - e1[2] * e2[1]
+    ny = e1[2] * e2[0] - e1[0] * e2[2]
+    nz = e1[0] * e2[1] - e1[1] * e2[0]
+    return ((pos[i, 0] - verts[a, 0]) * nx + (pos[i, 1] - verts[a, 1]) * ny
+            + (pos[i, 2] - verts[a, 2]) * nz) / math.sqrt(nx * nx + ny * ny + nz * nz)
+
+
+@njit(cache=True, nogil=True)
 def build_facet_candidates(pos, radius, verts, tri, depth, skin):
-    """Facets each sphere may touch before the next rebuild (CSR by sphere, facets in increasing order)."""
+    """Facets each sphere may touch before the next rebuild (CSR by sphere, facets in increasing order):
+    those within r + skin, and those whose plane the centre is (nearly) behind, within depth + skin."""
     n = pos.shape[0]
     start = np.zeros(n + 1, np.int64)
     if tri.shape[0] == 0:
@@ -227,7 +240,7 @@ def build_facet_candidates(pos, radius, verts, tri, depth, skin):
                 c += ck * stride
                 stride *= dims[k]
             if inside:
-                limit = max(radius[i], depth) + skin
+                limit = depth + skin
                 for slot in range(cell_start[c], cell_start[c + 1]):
                     f = members[slot]
                     a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
@@ -239,10 +252,14 @@ def build_facet_candidates(pos, radius, verts, tri, depth, skin):
                     for k in range(3):
                         d = pos[i, k] - (wa * verts[a, k] + wb * verts[b, k] + wc * verts[cc, k])
                         d2 += d * d
-                    if d2 < limit * limit:
-                        if sweep == 1:
-                            found[count] = f
-                        count += 1
+                    near = radius[i] + skin
+                    if d2 >= near * near:
+                        # only a centre at most skin in front of the plane can fall behind it in time
+                        if d2 >= limit * limit or _height(pos, i, verts, a, b, cc) >= skin:
+                            continue
+                    if sweep == 1:
+                        found[count] = f
+                    count += 1
             if sweep == 0:
                 start[i + 1] = count
         if sweep == 0:
