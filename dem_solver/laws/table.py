@@ -40,8 +40,9 @@ def build(dem) -> tuple[list[str], np.ndarray]:
                 ea, ga = _inverse_modulus(dem.material(a))
                 eb, gb = _inverse_modulus(dem.material(b))
                 row[LAW] = HERTZ
-                row[E_STAR] = 1.0 / (ea + eb)
-                row[G_STAR] = 1.0 / (ga + gb)
+                # two rigid materials (e.g. the implicit 'default' no particle uses) make no Hertz contact
+                row[E_STAR] = 1.0 / (ea + eb) if ea + eb > 0 else 0.0
+                row[G_STAR] = 1.0 / (ga + gb) if ga + gb > 0 else 0.0
                 row[DAMP] = damping_for_restitution(HERTZ, law.restitution)
             row[MU] = law.friction
             row[MU_ROLL] = law.rolling_friction
