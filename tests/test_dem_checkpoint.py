@@ -75,3 +75,21 @@ def test_restore_rejects_a_foreign_file(tmp_path):
         s.restore(str(path))
     with pytest.raises(ValueError, match="no checkpoint"):
         s.restore()
+
+
+def test_results_do_not_depend_on_the_thread_count():
+    import numba
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one numba thread only")
+    before = numba.get_num_threads()
+    runs = []
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            s = make()
+            for _ in range(30):
+                s.advance(None)
+            runs.append(state_of(s))
+    finally:
+        numba.set_num_threads(before)
+    assert_identical(*runs)
