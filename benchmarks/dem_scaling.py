@@ -35,8 +35,9 @@ def main() -> int:
                                  check=True).stdout.strip().splitlines()[-1]
             run = json.loads(out)
             runs.append(run)
-            print(f"n={n:6d} threads={t} us/step={run['us_per_step']:9.1f} wall M/s={run['particle_steps_per_s'] / 1e6:6.2f}"
-                  f" cpu us/step={1e6 * run['cpu_seconds'] / run['steps'] / t:9.1f} load={run['load']:.2f}",
+            print(f"n={n:6d} threads={t} us/step={run['us_per_step']:9.1f} "
+                  f"wall M/s={run['particle_steps_per_s'] / 1e6:6.2f} "
+                  f"cpu us/step (all threads)={1e6 * run['cpu_seconds'] / run['steps']:9.1f} load={run['load']:.2f}",
                   flush=True)
     print(json.dumps({"runs": runs}))
     return 0

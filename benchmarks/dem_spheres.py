@@ -68,6 +68,9 @@ def profile(solver, repeats: int = 200) -> dict:
     force, torque = np.zeros((n, 3)), np.zeros((n, 3))
     inv_inertia = 1.0 / (0.4 * st["mass"] * st["radius"] ** 2)
     verts = f.vertices + st["u_start"]
+    from dem_solver.contacts import sphere_facet
+    normals = np.empty((len(f.triangles), 3))
+    sphere_facet.unit_normals(verts, f.triangles, normals)
     sw_force = np.zeros((len(st["wcand_wall"]), 3))
     timings = {}
 
@@ -86,7 +89,7 @@ def profile(solver, repeats: int = 200) -> dict:
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
         w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
-        f.triangles, f.material, f.vf_start, f.vf_list, solver.depth, st["cand_start"], st["cand_facet"],
+        f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, st["cand_start"], st["cand_facet"],
         st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], force,
         torque))
     no_cand = np.zeros(n + 1, np.int64)
@@ -95,7 +98,7 @@ def profile(solver, repeats: int = 200) -> dict:
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
         w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
-        f.triangles, f.material, f.vf_start, f.vf_list, solver.depth, no_cand, st["cand_facet"],
+        f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, no_cand, st["cand_facet"],
         st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], force,
         torque))
     timings["facet candidates"] = int(st["cand_start"][-1])

@@ -25,8 +25,8 @@ STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kineti
 # arrays that change during a run; the rest follows from the scene
 STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphere_in_group", "wall_point",
          "kin_disp", "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
-         "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last", "sphere_force_last",
-         "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters")
+         "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last",
+         "sphere_force_last", "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters")
 
 
 class DemSolver:
@@ -179,8 +179,8 @@ class DemSolver:
             stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
             st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"])
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
-         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"], st["c_point"], st["c_normal"], st["c_weight"],
-         st["c_overlap"]) = out
+         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
+         st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
         frac = done / self.steps_per_window
         st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
         c[0] += done

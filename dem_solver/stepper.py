@@ -19,8 +19,8 @@ EQUILIBRIUM_CHECK_EVERY = 10
 def _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
                  cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
                  wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
-                 verts, vert_vel, tri, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
-                 c_force, c_point, c_normal, c_weight, c_overlap, force, torque):
+                 verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet,
+                 hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, force, torque):
     for i in prange(pos.shape[0]):
         sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
         if wcand_start[i + 1] > wcand_start[i]:
@@ -29,9 +29,9 @@ def _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kine
                                         force, torque, sw_force)
         if cand_start[i + 1] > cand_start[i]:
             sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
-                                         facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
-                                         dt, rolling, force, torque, c_force, c_point, c_normal, c_weight,
-                                         c_overlap)
+                                         facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
+                                         cand_facet, hist_sf, dt, rolling, force, torque, c_force, c_point, c_normal,
+                                         c_weight, c_overlap)
         integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
                                gravity, cundall, dt)
 
@@ -93,11 +93,15 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     torque = np.empty((n, 3))
     sw_force = np.zeros((wcand_wall.shape[0], 3))
     verts = np.empty_like(vert_ref)
+    facet_normal = np.empty((tri.shape[0], 3))
     vert_vel = np.empty_like(vert_ref)
     window = n_steps * dt
+    moving_facets = False
     for v in range(nv):
         for k in range(3):
             vert_vel[v, k] = (u_end[v, k] - u_start[v, k]) / window + kin_vel[v, k]
+            if vert_vel[v, k] != 0.0:
+                moving_facets = True
     p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
     pair_force = np.zeros((pair_i.shape[0], 3))
     torque_i = np.zeros((pair_i.shape[0], 3))
@@ -110,6 +114,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         for v in range(nv):
             for k in range(3):
                 verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k]) + kin_disp[v, k]
+        if step == 0 or moving_facets:
+            sphere_facet.unit_normals(verts, tri, facet_normal)
         move = np.sqrt(_max_move2(pos, ref_pos)) if built else np.inf
         if nv and built:
             move += np.sqrt(_max_move2(verts, ref_vert))
@@ -148,8 +154,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
                      cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
                      wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
-                     verts, vert_vel, tri, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
-                     c_force, c_point, c_normal, c_weight, c_overlap, force, torque)
+                     verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
+                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, force, torque)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += dt * wall_vel[w, k]

@@ -95,7 +95,7 @@ def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
 
 
 @njit(cache=True, nogil=True)
-def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri, facet_mat,
+def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri, facet_normal, facet_mat,
                     vf_start, vf_list, depth, cand_start, cand_facet, hist, dt, rolling, force, torque,
                     c_force, c_point, c_normal, c_weight, c_overlap):
     """Adds sphere i's facet contacts to its force and torque and records each candidate's contact."""
@@ -103,7 +103,7 @@ def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_v
     p = pos[i]
     for c in range(cand_start[i], cand_start[i + 1]):
         f = cand_facet[c]
-        overlap = _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c)
+        overlap = _overlap(p, r, f, verts, tri, facet_normal, vf_start, vf_list, depth, c_normal, c_weight, c)
         if overlap <= 0.0:
             for k in range(3):
                 c_force[c, k] = 0.0
@@ -146,16 +146,10 @@ def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_v
 
 
 @njit(cache=True, nogil=True)
-def _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c):
+def _overlap(p, r, f, verts, tri, facet_normal, vf_start, vf_list, depth, c_normal, c_weight, c):
     """Overlap of the sphere with facet f (<= 0: no contact of this facet); sets the normal and weights."""
     a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
-    e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
-    e2x, e2y, e2z = verts[cc, 0] - verts[a, 0], verts[cc, 1] - verts[a, 1], verts[cc, 2] - verts[a, 2]
-    nx = e1y * e2z - e1z * e2y
-    ny = e1z * e2x - e1x * e2z
-    nz = e1x * e2y - e1y * e2x
-    nlen = math.sqrt(nx * nx + ny * ny + nz * nz)
-    nx, ny, nz = nx / nlen, ny / nlen, nz / nlen
+    nx, ny, nz = facet_normal[f, 0], facet_normal[f, 1], facet_normal[f, 2]
     height = (p[0] - verts[a, 0]) * nx + (p[1] - verts[a, 1]) * ny + (p[2] - verts[a, 2]) * nz
     if height >= r or height <= -depth:
         return 0.0
@@ -180,6 +174,20 @@ def _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, 
     else:
         c_normal[c, 0], c_normal[c, 1], c_normal[c, 2] = nx, ny, nz
     return overlap
+
+
+@njit(cache=True, nogil=True)
+def unit_normals(verts, tri, out):
+    """Outward unit normals of the facets (counter-clockwise vertex order seen from outside)."""
+    for f in range(tri.shape[0]):
+        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
+        e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+        e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
+        nx = e1y * e2z - e1z * e2y
+        ny = e1z * e2x - e1x * e2z
+        nz = e1x * e2y - e1y * e2x
+        nlen = math.sqrt(nx * nx + ny * ny + nz * nz)
+        out[f, 0], out[f, 1], out[f, 2] = nx / nlen, ny / nlen, nz / nlen
 
 
 @njit(cache=True, nogil=True)

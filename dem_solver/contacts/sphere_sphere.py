@@ -39,9 +39,12 @@ def pair_forces(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist
         ai = radius[i] - 0.5 * overlap
         aj = radius[j] - 0.5 * overlap
         # velocity of i's contact point relative to j's: centres plus w x (arm along +-n)
-        vx = (vel[i, 0] - vel[j, 0]) + ai * (omega[i, 1] * nz - omega[i, 2] * ny) + aj * (omega[j, 1] * nz - omega[j, 2] * ny)
-        vy = (vel[i, 1] - vel[j, 1]) + ai * (omega[i, 2] * nx - omega[i, 0] * nz) + aj * (omega[j, 2] * nx - omega[j, 0] * nz)
-        vz = (vel[i, 2] - vel[j, 2]) + ai * (omega[i, 0] * ny - omega[i, 1] * nx) + aj * (omega[j, 0] * ny - omega[j, 1] * nx)
+        wx = ai * omega[i, 0] + aj * omega[j, 0]
+        wy = ai * omega[i, 1] + aj * omega[j, 1]
+        wz = ai * omega[i, 2] + aj * omega[j, 2]
+        vx = (vel[i, 0] - vel[j, 0]) + (wy * nz - wz * ny)
+        vy = (vel[i, 1] - vel[j, 1]) + (wz * nx - wx * nz)
+        vz = (vel[i, 2] - vel[j, 2]) + (wx * ny - wy * nx)
         rate = vx * nx + vy * ny + vz * nz
         m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
         r_eff = radius[i] * radius[j] / reach
