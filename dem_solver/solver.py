@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.checkpoint import save_npz
 from cosim.scene import DemSpec
 
 from . import generate, stepper
@@ -24,8 +25,8 @@ STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kineti
 # arrays that change during a run; the rest follows from the scene
 STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphere_in_group", "wall_point",
          "kin_disp", "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
-         "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last", "sphere_force_last",
-         "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters")
+         "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last",
+         "sphere_force_last", "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters")
 
 
 class DemSolver:
@@ -178,8 +179,8 @@ class DemSolver:
             stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
             st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"])
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
-         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"], st["c_point"], st["c_normal"], st["c_weight"],
-         st["c_overlap"]) = out
+         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
+         st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
         frac = done / self.steps_per_window
         st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
         c[0] += done
@@ -196,8 +197,7 @@ class DemSolver:
             self.memory_checkpoint = arrays
             return
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb") as fh:
-            np.savez(fh, **arrays)
+        save_npz(path, arrays)
 
     def restore(self, path: str | None = None) -> None:
         if path is None:

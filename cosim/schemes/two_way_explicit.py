@@ -16,7 +16,7 @@ class TwoWayExplicit:
 
     def run(self) -> None:
         c = self.coupling
-        while c.window < c.scene.n_windows:
+        while c.window < c.scene.n_windows and not c.stopped:
             reply = c.advance_dem(self.u_target)
             used = self.u_target
             self.u_target = np.ascontiguousarray(c.exchange(reply[self.force_key]))

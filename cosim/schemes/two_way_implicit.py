@@ -51,7 +51,7 @@ class TwoWayImplicit:
 
     def run(self) -> None:
         c = self.coupling
-        while c.window < c.scene.n_windows:
+        while c.window < c.scene.n_windows and not c.stopped:
             reply = self._window()
             c.end_window(reply, self)
             if c.stopped:
