@@ -4,7 +4,8 @@
 
 - transport: a round trip of the interface force array through our protocol (encode, send, the peer decodes and
   answers with the same arrays, decode) between two processes over tcp loopback, against a bare pyzmq round
-  trip of the same raw bytes (target: protocol <= 1.2x bare);
+  trip of the same raw bytes (target: protocol <= 1.2x bare), both the floor (the peer re-sends the frames it
+  received) and a peer that sends the bytes back as a new buffer, as a program sending its own array does;
 - mapping: H^T f and H u for a matching P2 plate with that many interface nodes, and the conservation check;
 - accelerator: one IQN-ILS update with 10 columns of history.
 Prints one JSON line per size; the last line holds them all.
@@ -25,51 +26,70 @@ from cosim.protocol import Message, decode, encode
 from cosim.scene.coupling import AcceleratorSpec
 
 
-def echo_peer(endpoint: str, mode: str, count: int) -> None:
+MODES = ("bare", "bare-buffer", "protocol")
+
+
+def echo_peer(endpoint: str, count: int) -> None:
+    """Answers each request in the way its first frame names: `bare` re-sends the received frames (the
+    floor: no buffer handed to zmq at all), `bare-buffer` sends the received bytes back as a new buffer (what
+    any program sending its own array pays), `protocol` decodes and encodes a Message."""
+    from cosim.transport import ZERO_COPY_ABOVE
     ctx = zmq.Context()
     sock = ctx.socket(zmq.DEALER)
+    sock.copy_threshold = ZERO_COPY_ABOVE
     sock.connect(endpoint)
     sock.send(b"hello")
     for _ in range(count):
         frames = sock.recv_multipart(copy=False)
+        mode = bytes(frames[0].buffer).decode()
+        frames = frames[1:]
         if mode == "protocol":
             msg = decode(frames)
-            sock.send_multipart(encode(Message("ok", arrays=dict(msg.arrays), seq=msg.seq)), copy=False)
+            reply = encode(Message("ok", arrays=dict(msg.arrays), seq=msg.seq))
+        elif mode == "bare-buffer":
+            reply = [b"{}", np.frombuffer(frames[1].buffer, dtype=float)]
         else:
-            sock.send_multipart(frames, copy=False)
+            reply = frames
+        sock.send_multipart(reply, copy=False)
     sock.close()
     ctx.term()
 
 
-def round_trip(n_nodes: int, mode: str, repeats: int) -> float:
+def round_trips(n_nodes: int, repeats: int) -> dict[str, float]:
+    """Median round trip of each mode, the modes interleaved so that a change of load hits all alike."""
+    from cosim.transport import ZERO_COPY_ABOVE
     ctx = zmq.Context()
     sock = ctx.socket(zmq.ROUTER)
+    sock.copy_threshold = ZERO_COPY_ABOVE
     port = sock.bind_to_random_port("tcp://127.0.0.1")
     warm = 5
-    peer = mp.get_context("spawn").Process(target=echo_peer, args=(f"tcp://127.0.0.1:{port}", mode, repeats + warm))
+    rounds = repeats + warm
+    peer = mp.get_context("spawn").Process(target=echo_peer,
+                                           args=(f"tcp://127.0.0.1:{port}", rounds * len(MODES)))
     peer.start()
     identity, _ = sock.recv_multipart()
     force = np.random.default_rng(0).standard_normal((n_nodes, 3))
-    times = []
-    for i in range(repeats + warm):
-        started = time.perf_counter()
-        if mode == "protocol":
-            frames = encode(Message("solve", {"window": i}, {"interface_force": force}, seq=i))
-        else:
-            frames = [b"{}", memoryview(force).cast("B")]
-        sock.send_multipart([identity] + frames, copy=False)
-        reply = sock.recv_multipart(copy=False)[1:]
-        if mode == "protocol":
-            out = decode(reply)["interface_force"]
-        else:
-            out = np.frombuffer(reply[1].buffer, dtype=float)
-        assert out.size == force.size
-        if i >= warm:
-            times.append(time.perf_counter() - started)
+    times = {mode: [] for mode in MODES}
+    for i in range(rounds):
+        for mode in MODES:
+            started = time.perf_counter()
+            if mode == "protocol":
+                frames = encode(Message("solve", {"window": i}, {"interface_force": force}, seq=i))
+            else:
+                frames = [b"{}", memoryview(force).cast("B")]
+            sock.send_multipart([identity, mode.encode()] + frames, copy=False)
+            reply = sock.recv_multipart(copy=False)[1:]
+            if mode == "protocol":
+                out = decode(reply)["interface_force"]
+            else:
+                out = np.frombuffer(reply[1].buffer, dtype=float)
+            assert out.size == force.size
+            if i >= warm:
+                times[mode].append(time.perf_counter() - started)
     peer.join()
     sock.close(linger=0)
     ctx.term()
-    return float(np.median(times))
+    return {mode: float(np.median(t)) for mode, t in times.items()}
 
 
 def plate(n_nodes: int):
@@ -122,11 +142,12 @@ def main() -> None:
         for _ in range(10):
             x = acc.update(x, x + 0.1 * rng.standard_normal(x.shape))
         accel = timed(lambda: acc.update(x, x + 0.01), max(3, args.repeats // 10))
-        bare = round_trip(len(coords), "bare", args.repeats)
-        ours = round_trip(len(coords), "protocol", args.repeats)
+        trips = round_trips(len(coords), args.repeats)
         row = {"interface_nodes": len(coords), "dem_vertices": len(dem_vertices),
-               "payload_bytes": coords.size * 8, "bare_round_trip_s": bare, "protocol_round_trip_s": ours,
-               "protocol_over_bare": ours / bare, "mapping_build_s": build, "map_forces_s": forces,
+               "payload_bytes": coords.size * 8, "bare_round_trip_s": trips["bare"],
+               "bare_buffer_round_trip_s": trips["bare-buffer"], "protocol_round_trip_s": trips["protocol"],
+               "protocol_over_bare": trips["protocol"] / trips["bare"],
+               "protocol_over_bare_buffer": trips["protocol"] / trips["bare-buffer"], "mapping_build_s": build, "map_forces_s": forces,
                "map_displacements_s": disps, "conservation_check_s": check, "iqn_ils_update_s": accel}
         print(json.dumps(row), flush=True)
         rows.append(row)

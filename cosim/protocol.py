@@ -7,6 +7,7 @@ oversized or wrong-dtype message raises `ProtocolError`, it never crashes the re
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,6 +17,10 @@ PROTOCOL_VERSION = 1
 MAX_HEADER_BYTES = 1 << 20
 MAX_ARRAY_BYTES = 1 << 31
 ALLOWED_DTYPES = {"float64", "float32", "int64", "int32", "uint8", "bool"}
+# Looked up by dtype object: `dtype.name` is built by a Python-level property, ~20x a dict lookup.
+_DTYPE_NAMES = {np.dtype(name): name for name in ALLOWED_DTYPES}
+_DTYPES = {name: np.dtype(name) for name in ALLOWED_DTYPES}
+_HEADER_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
 
 
 class ProtocolError(RuntimeError):
@@ -38,12 +43,13 @@ def encode(msg: Message) -> list:
     specs, frames = [], []
     for name, arr in msg.arrays.items():
         arr = np.ascontiguousarray(arr)
-        if arr.dtype.name not in ALLOWED_DTYPES:
+        dtype = _DTYPE_NAMES.get(arr.dtype)
+        if dtype is None:
             raise ProtocolError(f"array {name!r} has dtype {arr.dtype.name}, not one of {sorted(ALLOWED_DTYPES)}")
-        specs.append({"name": name, "dtype": arr.dtype.name, "shape": list(arr.shape)})
+        specs.append({"name": name, "dtype": dtype, "shape": list(arr.shape)})
         frames.append(memoryview(arr).cast("B") if arr.size else b"")
     header = {"protocol": PROTOCOL_VERSION, "type": msg.type, "seq": msg.seq, "arrays": specs, **msg.fields}
-    return [json.dumps(header, allow_nan=False).encode()] + frames
+    return [_HEADER_ENCODER.encode(header).encode()] + frames
 
 
 def decode(frames: list) -> Message:
@@ -81,9 +87,9 @@ def _array(spec: Any, frame: Any) -> tuple[str, np.ndarray]:
     if not isinstance(shape, list) or not all(isinstance(s, int) and s >= 0 for s in shape):
         raise ProtocolError(f"array {name!r}: bad shape {shape!r}")
     buf = frame.buffer if hasattr(frame, "buffer") else memoryview(frame)
-    expected = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+    expected = math.prod(shape) * _DTYPES[dtype].itemsize
     if expected > MAX_ARRAY_BYTES:
         raise ProtocolError(f"array {name!r}: {expected} bytes exceeds the limit")
     if buf.nbytes != expected:
         raise ProtocolError(f"array {name!r}: {buf.nbytes} bytes, expected {expected} for {dtype}{shape}")
-    return name, np.frombuffer(buf, dtype=dtype).reshape(shape)
+    return name, np.frombuffer(buf, dtype=_DTYPES[dtype]).reshape(shape)
