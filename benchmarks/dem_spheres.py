@@ -121,6 +121,7 @@ def main(argv=None) -> int:
     parser.add_argument("--profile", action="store_true", help="also time the kernels separately")
     parser.add_argument("--settled", help="checkpoint file of the settled bed: reused if present, else written")
     args = parser.parse_args(argv)
+    import dem_solver  # noqa: F401  (its thread settings must precede numba's thread start)
     import numba
     numba.set_num_threads(args.threads)
     from cosim.scene import DemSpec, build
