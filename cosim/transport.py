@@ -8,6 +8,7 @@ started, so a killed solver is reported within a poll interval.
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 import threading
 import time
@@ -24,6 +25,9 @@ HEARTBEAT_S = 0.5
 # Zero-copy sends hand the buffer's release to pyzmq's garbage-collector thread, which costs more than
 # copying up to about a megabyte (measured: 240 kB round trip 500 us zero-copy, 280 us copied).
 ZERO_COPY_ABOVE = 1 << 20
+# A peer the socket can no longer reach is most often a process that just died; its exit status, once the OS
+# has it, names the cause better than the socket error does.
+UNREACHABLE_GRACE_S = 1.0
 
 
 class SolverFault(RuntimeError):
@@ -166,7 +170,19 @@ class MasterTransport:
             self.sock.send_multipart([identity] + encode(msg), copy=False)
         except zmq.ZMQError as exc:
             peer = self._peer_of(identity)
-            raise SolverFault(peer.role if peer else "unknown", f"cannot be reached: {exc}") from None
+            role = peer.role if peer else "unknown"
+            self._report_exit(role)
+            raise SolverFault(role, f"cannot be reached: {exc}") from None
+
+    def _report_exit(self, role: str) -> None:
+        process = self.processes.get(role)
+        if process is None:
+            return
+        try:
+            process.wait(timeout=UNREACHABLE_GRACE_S)
+        except subprocess.TimeoutExpired:
+            return
+        self._check_processes()
 
     def close(self) -> None:
         self.sock.close(linger=0)
