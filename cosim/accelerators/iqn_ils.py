@@ -9,6 +9,7 @@ column (first iteration of the first window) it falls back to constant relaxatio
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 
 class IQNILS:
@@ -36,40 +37,48 @@ class IQNILS:
         self.last_r, self.last_xt = r.copy(), xt.copy()
         V = self.V + [v for pv, _ in self.past for v in pv]
         W = self.W + [w for _, pw in self.past for w in pw]
-        Q, R, kept = self._filtered_qr(V)
+        Qt, R, kept = self._filtered_qr(V)
         self.used_columns = len(kept)
         if not kept:
             return x + self.omega * (x_tilde - x)
-        c = np.linalg.solve(R, -(Q.T @ r))
-        step = np.column_stack([W[i] for i in kept]) @ c
+        c = solve_triangular(R, -(Qt @ r), check_finite=False)
+        step = c @ np.array([W[i] for i in kept])
         return (xt + step).reshape(x.shape)
 
     def _filtered_qr(self, columns: list[np.ndarray]):
-        """Modified Gram-Schmidt over the columns, newest first, dropping near-dependent ones."""
-        q_cols, r_rows, kept = [], [], []
-        for index, v in enumerate(columns):
-            norm = float(np.linalg.norm(v))
-            if norm == 0.0 or not np.isfinite(norm):
-                continue
-            w = v.copy()
-            coeffs = []
-            for q in q_cols:
-                coeff = float(q @ w)
-                w -= coeff * q
-                coeffs.append(coeff)
-            rest = float(np.linalg.norm(w))
-            if rest < self.filter * norm:
-                continue
-            q_cols.append(w / rest)
-            r_rows.append(coeffs + [rest])
-            kept.append(index)
+        """QR of the columns, newest first, without the near-dependent ones: (Qᵀ, R, kept indices).
+
+        The filter runs Gram-Schmidt on the small Gram matrix VᵀV: a column whose part orthogonal to the kept
+        newer ones is below `filter` times its norm is dropped. The kept columns are then factorized by
+        Cholesky-QR twice (orthogonal to rounding once the filter bounds their condition number). Both passes
+        are matrix products over the interface, where a Python Gram-Schmidt or LAPACK's Householder QR of a
+        tall, narrow matrix took seconds at 300k unknowns.
+        """
+        kept = [i for i, v in enumerate(columns) if np.isfinite(norm := float(np.linalg.norm(v))) and norm > 0.0]
         if not kept:
             return None, None, []
-        n = len(kept)
-        R = np.zeros((n, n))
-        for j, row in enumerate(r_rows):
-            R[:len(row), j] = row
-        return np.column_stack(q_cols), R, kept
+        Vt = np.array([columns[i] for i in kept])  # rows: a row-major stack is ~10x faster than column_stack
+        chosen, R = self._filter(Vt @ Vt.T)
+        kept = [kept[i] for i in chosen]
+        Qt = solve_triangular(R, Vt[chosen], trans="T", check_finite=False)
+        R2 = np.linalg.cholesky(Qt @ Qt.T).T
+        return solve_triangular(R2, Qt, trans="T", check_finite=False), R2 @ R, kept
+
+    def _filter(self, gram: np.ndarray) -> tuple[list[int], np.ndarray]:
+        """Columns kept in order, and the Cholesky factor R (RᵀR = their Gram matrix)."""
+        k = gram.shape[0]
+        R = np.zeros((k, k))
+        chosen: list[int] = []
+        for i in range(k):
+            j = len(chosen)
+            r = solve_triangular(R[:j, :j], gram[chosen, i], trans="T", check_finite=False) if j else np.zeros(0)
+            rest2 = gram[i, i] - float(r @ r)
+            if rest2 <= self.filter ** 2 * gram[i, i]:
+                continue
+            R[:j, j] = r
+            R[j, j] = np.sqrt(rest2)
+            chosen.append(i)
+        return chosen, R[:len(chosen), :len(chosen)]
 
     def end_window(self) -> None:
         if self.reuse > 0 and self.V:
