@@ -21,6 +21,9 @@ ACCEPT_TIMEOUT_S = 60.0
 MAPPING_TOLERANCE = 1e-9
 # Contact points lie on the (moved) DEM facets, not exactly on the undeformed FE surface.
 FOOTPRINT_TOLERANCE = 1e-3
+# The FE set-up (SuperLU's factorization above all) holds the GIL for up to minutes on a large mesh, and with
+# it the heartbeat thread: its silence then is not a hang. A killed FE process is still noticed at once.
+FEM_SETUP_PATIENCE_S = 900.0
 
 
 @dataclass
@@ -80,7 +83,8 @@ class Coupling:
         if self.has_fem:
             started = time.perf_counter()
             reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem),
-                                                           "window": self.scene.coupling.window})
+                                                           "window": self.scene.coupling.window},
+                                           patience=FEM_SETUP_PATIENCE_S)
             self.fem_time += time.perf_counter() - started
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])

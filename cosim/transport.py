@@ -113,16 +113,18 @@ class MasterTransport:
         self.peers[role].last_sent = time.monotonic()
         return self._seq
 
-    def wait(self, role: str, seq: int, timeout: float | None = None) -> Message:
-        """The reply to request `seq`; heartbeats keep it alive, silence past the hang timeout is a fault."""
+    def wait(self, role: str, seq: int, timeout: float | None = None, patience: float | None = None) -> Message:
+        """The reply to request `seq`; heartbeats keep it alive, silence past the hang timeout (or `patience`,
+        for a command whose library calls may hold the GIL and so silence the heartbeat thread) is a fault."""
         peer = self.peers[role]
         peer.last_seen = time.monotonic()
         started = time.monotonic()
+        silence = self.hang_timeout if patience is None else max(patience, self.hang_timeout)
         while True:
             self._check_processes()
             now = time.monotonic()
-            if now - peer.last_seen > self.hang_timeout:
-                raise SolverFault(role, f"stopped answering (no reply or heartbeat for {self.hang_timeout:g} s)")
+            if now - peer.last_seen > silence:
+                raise SolverFault(role, f"stopped answering (no reply or heartbeat for {silence:g} s)")
             if timeout is not None and now - started > timeout:
                 raise SolverFault(role, f"no reply within {timeout:g} s")
             self._heartbeat_idle(exclude=role)
@@ -146,8 +148,8 @@ class MasterTransport:
             raise SolverFault(sender.role, f"unexpected {msg.type!r} (seq {msg.seq}) while waiting for {role}")
 
     def request(self, role: str, mtype: str, fields: dict | None = None, arrays: dict | None = None,
-                timeout: float | None = None) -> Message:
-        return self.wait(role, self.send(role, mtype, fields, arrays), timeout)
+                timeout: float | None = None, patience: float | None = None) -> Message:
+        return self.wait(role, self.send(role, mtype, fields, arrays), timeout, patience)
 
     # ---------------------------------------------------------------- internals
     def _peer_of(self, identity: bytes) -> Peer | None:
