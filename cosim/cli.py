@@ -43,6 +43,17 @@ def _parser() -> argparse.ArgumentParser:
     cmp.add_argument("--threads", type=int, help="numba threads per solver")
     cmp.add_argument("--quiet", action="store_true", help="no progress output")
     cmp.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
+    study = sub.add_parser("study", help="accuracy against cost: run the variants, compare each with the finest")
+    _common(study)
+    study.add_argument("--vary", action="append", default=[], required=True, metavar="KEY=V1,V2,...",
+                       help="a scene key and its values (repeatable: the study runs the product)")
+    study.add_argument("--reference", metavar="KEY=V,...", help="the reference's settings (default: the finest: "
+                       "smallest dem.dt, coupling.window and tolerance, highest fem.order and fem.refine)")
+    study.add_argument("--jobs", type=int, default=1, help="variants run at once (default 1: honest timings)")
+    study.add_argument("--out", type=Path, help="results directory (default results/<scene stem>-study/)")
+    study.add_argument("--threads", type=int, help="numba threads per solver")
+    study.add_argument("--quiet", action="store_true", help="no progress output")
+    study.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     return parser
 
 
@@ -57,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "compare":
             return _compare(scene, args, argv)
+        if args.command == "study":
+            return _study(scene, args)
         return _run(scene, args, argv)
     except SceneError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -98,6 +111,35 @@ def _compare(scene, args, argv) -> int:
     print(format_table(rows))
     print(f"table {out / 'compare.csv'}, plot {out / 'compare.png'}", file=sys.stderr)
     return 0
+
+
+def _study(scene, args) -> int:
+    from . import study
+    if args.jobs < 1:
+        raise SceneError(f"--jobs must be >= 1, got {args.jobs}")
+    varied = study.parse_vary(args.vary)
+    variants, ref, notes = study.plan(args.scene, args.set, varied, study.parse_reference(args.reference))
+    out = _results_dir(args, "-study")
+    out.mkdir(parents=True, exist_ok=True)
+    counts = " x ".join(str(len(v)) for v in varied.values())
+    extra = " + 1 reference" if ref.name == "ref" else ""
+    print(f"study of {scene.name}: {counts} = {len(variants) - (ref.name == 'ref')} variants{extra}, "
+          f"reference [{ref.label}]", file=sys.stderr)
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    if args.jobs > 1:
+        print(f"note: {args.jobs} variants run at once: they share the cores, so the wall times are not honest "
+              "(use --jobs 1 for timings)", file=sys.stderr)
+    print("", file=sys.stderr, flush=True)
+    study.run_study(args.scene, args.set, variants, out, args.jobs, args.threads, args.quiet)
+    converging = study.evaluate(variants, ref, scene.coupling.mapping == "footprint")
+    front = study.pareto(variants)
+    table = study.rows(variants, list(varied), converging, front)
+    study.write_csv(table, out / "study.csv")
+    study.plot(variants, front, out / "study.png", scene.name)
+    print(study.format_table(table, list(varied), converging))
+    print(f"table {out / 'study.csv'}, plot {out / 'study.png'}", file=sys.stderr)
+    return 0 if not any(v.failure for v in variants) else 5
 
 
 def _resume_point(scene, run_dir: Path) -> Path:

@@ -1,0 +1,296 @@
+"""`cosim study`: accuracy against cost. Runs the product of the varied settings as `cosim run` subprocesses,
+compares each variant with the finest one and writes a table (CSV, printed) and a plot of error against wall time
+with the Pareto front marked."""
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .scene import SceneError, load_scene, parse_override
+
+# Settings with a direction of refinement: the reference takes the finest value of each.
+FINEST = {"dem.dt": min, "coupling.window": min, "coupling.convergence.tolerance": min,
+          "fem.order": max, "fem.refine": max}
+
+
+@dataclass
+class Variant:
+    name: str
+    settings: dict  # key -> value as typed on the command line
+    reference: bool = False
+    summary: dict | None = None
+    failure: str = ""
+    quantities: dict = field(default_factory=dict)
+    errors: dict = field(default_factory=dict)
+
+    def overrides(self) -> list[str]:
+        return [f"{k}={v}" for k, v in self.settings.items()]
+
+    @property
+    def label(self) -> str:
+        return ", ".join(f"{k.split('.')[-1]}={v}" for k, v in self.settings.items())
+
+
+def parse_vary(texts: list[str]) -> dict[str, list[str]]:
+    varied: dict[str, list[str]] = {}
+    for text in texts:
+        key, sep, values = text.partition("=")
+        key = key.strip()
+        items = [v.strip() for v in values.split(",")]
+        if not sep or not key or not all(items):
+            raise SceneError(f"--vary {text!r} must be KEY=V1,V2,... (no empty values)")
+        if key in varied:
+            raise SceneError(f"--vary {key}: the key is varied twice")
+        if len(set(items)) != len(items):
+            raise SceneError(f"--vary {text!r}: a value is listed twice")
+        varied[key] = items
+    return varied
+
+
+def parse_reference(text: str | None) -> dict[str, str]:
+    if not text:
+        return {}
+    out = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise SceneError(f"--reference {text!r} must be KEY=V,KEY=V,...")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _typed(value: str):
+    return parse_override(f"v={value}")[1]
+
+
+def plan(scene_path: str, base_sets: list[str], varied: dict[str, list[str]],
+         reference: dict[str, str]) -> tuple[list[Variant], Variant, list[str]]:
+    """The variants of the product and the reference (one of them, or an extra run); every scene is loaded
+    (validated) here, so a bad key or value stops the study before anything runs."""
+    notes = []
+    variants = [Variant(f"v{i + 1:02d}", dict(zip(varied, combo)))
+                for i, combo in enumerate(itertools.product(*varied.values()))]
+    for v in variants:
+        _validate(scene_path, base_sets, v)
+    ref_settings = {}
+    for key, values in varied.items():
+        if key in reference:
+            ref_settings[key] = reference[key]
+        elif key in FINEST:
+            ref_settings[key] = FINEST[key](values, key=_typed)
+        else:
+            ref_settings[key] = values[0]
+            notes.append(f"{key} has no finer direction: the reference takes its first value {values[0]} "
+                         "(name another with --reference)")
+    ref_settings.update({k: v for k, v in reference.items() if k not in varied})
+    ref = next((v for v in variants if v.settings == ref_settings), None)
+    if ref is None:
+        ref = Variant("ref", ref_settings)
+        _validate(scene_path, base_sets, ref)
+        variants.append(ref)
+        notes.append("the reference is not one of the variants: it runs as an extra variant 'ref'")
+    ref.reference = True
+    return variants, ref, notes
+
+
+def _validate(scene_path: str, base_sets: list[str], v: Variant) -> None:
+    try:
+        load_scene(scene_path, base_sets + v.overrides())
+    except SceneError as exc:
+        raise SceneError(f"variant {' '.join(v.overrides())}: {exc}") from None
+
+
+def _run_one(scene_path: str, base_sets: list[str], v: Variant, out: Path, threads: int | None) -> None:
+    cmd = [sys.executable, "-m", "cosim.cli", "run", scene_path, "--out", str(out / v.name), "--quiet",
+           "--overwrite"]
+    for s in base_sets + v.overrides():
+        cmd += ["--set", s]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    log = out / "logs" / f"{v.name}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "w") as f:
+        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    if proc.returncode != 0:
+        lines = log.read_text().strip().splitlines()
+        v.failure = f"exit {proc.returncode}: {lines[-1] if lines else ''}"
+        return
+    v.summary = json.loads((out / v.name / "summary.json").read_text())
+
+
+def run_study(scene_path: str, base_sets: list[str], variants: list[Variant], out: Path, jobs: int,
+              threads: int | None, quiet: bool) -> None:
+    def one(v: Variant) -> None:
+        started = time.perf_counter()
+        _run_one(scene_path, base_sets, v, out, threads)
+        if not quiet:
+            what = f"failed ({v.failure})" if v.failure else f"{v.summary['wall_time_s']:.1f} s"
+            print(f"  {v.name} [{v.label}]{' (reference)' if v.reference else ''}: {what} "
+                  f"(elapsed {time.perf_counter() - started:.1f} s)", file=sys.stderr, flush=True)
+    if jobs <= 1:
+        for v in variants:
+            one(v)
+    else:
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            list(pool.map(one, variants))
+
+
+def quantities(summary: dict, footprint: bool) -> dict[str, tuple[object, bool]]:
+    """Name -> (value, converges). Vector values are compared as vectors."""
+    fem, cpl = summary.get("fem", {}), summary.get("coupling", {})
+    q: dict[str, tuple[object, bool]] = {}
+    if "max_displacement" in fem:
+        q["max_displacement"] = (fem["max_displacement"], True)
+    if "reaction_total" in fem:
+        q["support_reaction"] = (fem["reaction_total"], True)
+    if "force_total" in cpl:
+        q["contact_force"] = (cpl["force_total"], True)
+    for name, probe in sorted(fem.get("probes", {}).items()):
+        if probe.get("inside"):
+            q[f"probe_{name}_von_mises"] = (probe["von_mises"], True)
+    if "max_von_mises" in fem:
+        # Under the footprint mapping the contact stress is a traction over the contact circle and converges;
+        # under point loads (vertex forces) the nodal peak grows with refinement.
+        q["max_von_mises" if footprint else "peak_von_mises"] = (fem["max_von_mises"], footprint)
+    return q
+
+
+def _relative(a, b) -> float:
+    a, b = np.atleast_1d(np.asarray(a, float)), np.atleast_1d(np.asarray(b, float))
+    scale = float(np.linalg.norm(b))
+    diff = float(np.linalg.norm(a - b))
+    return diff / scale if scale > 0 else (0.0 if diff == 0 else float("inf"))
+
+
+def evaluate(variants: list[Variant], ref: Variant, footprint: bool) -> list[str]:
+    """Fills each variant's quantities and errors against the reference; returns the converging names."""
+    if ref.summary is None:
+        raise SceneError(f"the reference run {ref.name} [{ref.label}] failed: {ref.failure}")
+    ref_q = quantities(ref.summary, footprint)
+    converging = [k for k, (_, conv) in ref_q.items() if conv]
+    for v in variants:
+        if v.summary is None:
+            continue
+        v.quantities = quantities(v.summary, footprint)
+        v.errors = {k: _relative(v.quantities[k][0], ref_q[k][0]) for k in converging if k in v.quantities}
+        v.errors["error"] = max(v.errors.values()) if v.errors else None
+    return converging
+
+
+def pareto(variants: list[Variant]) -> set[str]:
+    """Variants no other one beats in both wall time and error."""
+    done = [v for v in variants if v.summary is not None and v.errors.get("error") is not None]
+    front = set()
+    for v in done:
+        t, e = v.summary["wall_time_s"], v.errors["error"]
+        if not any(w is not v and w.summary["wall_time_s"] <= t and w.errors["error"] <= e
+                   and (w.summary["wall_time_s"] < t or w.errors["error"] < e) for w in done):
+            front.add(v.name)
+    return front
+
+
+def _scalar(value) -> float:
+    return float(np.linalg.norm(value)) if isinstance(value, list) else float(value)
+
+
+def rows(variants: list[Variant], varied: list[str], converging: list[str], front: set[str]) -> list[dict]:
+    out = []
+    for v in variants:
+        row = {"variant": v.name, **{k: v.settings.get(k, "") for k in varied},
+               "reference": int(v.reference), "pareto": int(v.name in front), "failed": v.failure}
+        s = v.summary or {}
+        row["wall_time_s"] = s.get("wall_time_s")
+        row["dem_steps"] = s.get("dem", {}).get("steps")
+        row["fem_dofs"] = s.get("fem", {}).get("dofs")
+        row["coupling_iterations"] = s.get("coupling", {}).get("iterations_total")
+        row["error"] = v.errors.get("error")
+        for k in converging:
+            row[f"err_{k}"] = v.errors.get(k)
+        for k, (value, _) in v.quantities.items():
+            row[k] = _scalar(value)
+        out.append(row)
+    return out
+
+
+def write_csv(table: list[dict], path: Path) -> None:
+    fields = list(dict.fromkeys(k for row in table for k in row))
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(table)
+
+
+def _fmt(value) -> str:
+    if value is None or value == "":
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
+def format_table(table: list[dict], varied: list[str], converging: list[str]) -> str:
+    cols = (["variant"] + varied + ["wall_time_s", "error"] + [f"err_{k}" for k in converging]
+            + (["peak_von_mises"] if any("peak_von_mises" in r for r in table) else []))
+    heads = [("peak_von_mises [Pa] (mesh-dependent, not in error)" if c == "peak_von_mises" else c)
+             for c in cols]
+    cells = []
+    for r in table:
+        line = [_fmt(r.get(c)) for c in cols]
+        line[0] += " (ref)" if r["reference"] else (" *" if r["pareto"] else "")
+        if r["failed"]:
+            line[len(varied) + 1:] = ["failed"] + [""] * (len(cols) - len(varied) - 2)
+        cells.append(line)
+    widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(heads, widths))]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(cell, widths)) for cell in cells]
+    lines.append("* on the Pareto front (no variant is both faster and more accurate); error = the largest "
+                 "relative error of " + ", ".join(converging) + " against the reference")
+    return "\n".join(lines)
+
+
+def plot(variants: list[Variant], front: set[str], path: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    done = [v for v in variants if v.summary is not None and v.errors.get("error") is not None]
+    others = [v for v in done if not v.reference]
+    positive = [v.errors["error"] for v in others if v.errors["error"] > 0]
+    floor = min(positive) / 10 if positive else 1e-12
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for v in others:
+        e = v.errors["error"]
+        on = v.name in front
+        ax.scatter(v.summary["wall_time_s"], max(e, floor), s=50 if on else 30, marker="o" if e > 0 else "v",
+                   color="#c44e52" if on else "#4c72b0", zorder=3)
+        ax.annotate(v.label, (v.summary["wall_time_s"], max(e, floor)), fontsize=6.5, xytext=(4, 3),
+                    textcoords="offset points")
+    line = sorted((v for v in others if v.name in front), key=lambda v: v.summary["wall_time_s"])
+    if line:
+        ax.step([v.summary["wall_time_s"] for v in line], [max(v.errors["error"], floor) for v in line],
+                where="post", color="#c44e52", lw=1.2, label="Pareto front")
+    ref = next(v for v in done if v.reference)
+    ax.axvline(ref.summary["wall_time_s"], color="0.4", ls="--", lw=1,
+               label=f"reference [{ref.label}] {ref.summary['wall_time_s']:.1f} s")
+    t_min = min(v.summary["wall_time_s"] for v in done)
+    for level, text in ((0.01, "1 %"), (0.05, "5 %")):
+        ax.axhline(level, color="0.75", lw=0.8)
+        ax.text(t_min, level, text, fontsize=7, color="0.4", va="bottom")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time [s]")
+    ax.set_ylabel("relative error against the reference")
+    ax.set_title(f"{title}: accuracy against cost", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(True, which="both", lw=0.3, alpha=0.5)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
