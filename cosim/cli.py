@@ -27,6 +27,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--threads", type=int, help="numba threads per solver")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
+    run.add_argument("--no-plots", action="store_true", help="no PNG plots in the results directory")
     run.add_argument("--bind", default="tcp://127.0.0.1:0", help="endpoint the master binds (default: loopback, "
                      "a free port)")
     run.add_argument("--resume", type=Path, metavar="DIR", help="continue the interrupted run in DIR from its last "
@@ -182,7 +183,7 @@ def _run(scene, args, argv) -> int:
     else:
         out = _results_dir(args)
     options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
-                         wait_for_solvers=args.wait_for_solvers, resume=resume, argv=["cosim"] + argv)
+                         wait_for_solvers=args.wait_for_solvers, resume=resume, plots=not args.no_plots, argv=["cosim"] + argv)
     summary = run(scene, options)
     if not args.quiet:
         brief = {k: summary[k] for k in ("scene", "mode", "wall_time_s")}

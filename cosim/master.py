@@ -31,6 +31,7 @@ class RunOptions:
     bind: str = "tcp://127.0.0.1:0"
     wait_for_solvers: bool = False
     resume: Path | None = None
+    plots: bool = True
     argv: list[str] = field(default_factory=list)
 
 
@@ -67,6 +68,8 @@ class Coupling:
         self.fault_context = "during start-up"
         self.stopped = False
         self.n_facet_vertices = 0
+        self.interface_nodes: np.ndarray | None = None
+        self.interface_triangles: np.ndarray | None = None
         self.iterations_total = 0
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
@@ -85,6 +88,7 @@ class Coupling:
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])
             triangles = np.array(reply["interface_triangles"])
+            self.interface_nodes, self.interface_triangles = np.array(reply["interface_nodes"]), triangles
             corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
             dem_vertices = coords[corner_nodes]
             self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
@@ -260,6 +264,19 @@ class Coupling:
         return summary
 
 
+def write_plots(c: Coupling) -> list[Path]:
+    from . import plots
+    path, name = c.results.path, c.scene.name
+    made = [plots.force_history(path, name)]
+    if c.scene.coupling.mode in ("two-way-implicit", "auto"):
+        made.append(plots.convergence(path, name, c.scene.coupling.convergence.tolerance))
+    fe_files = c.results.series("fe_body")
+    if fe_files:
+        made.append(plots.surface_von_mises(path, path / fe_files[-1], c.interface_nodes, c.interface_triangles,
+                                            name))
+    return [p for p in made if p is not None]
+
+
 def run(scene: Scene, options: RunOptions) -> dict:
     started = time.perf_counter()
     transport = MasterTransport(options.bind)
@@ -301,6 +318,9 @@ def run(scene: Scene, options: RunOptions) -> dict:
         coupling.write_outputs()
         summary = coupling.summary(time.perf_counter() - started)
         results.write_json("summary.json", summary)
+        if options.plots:
+            coupling.fault_context = "while drawing the plots"
+            write_plots(coupling)
         return summary
     except SolverFault as fault:
         faulted = (fault.role,)

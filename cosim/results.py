@@ -61,6 +61,9 @@ class ResultsDir:
     def outputs_state(self) -> dict:
         return {k: [list(e) for e in v] for k, v in self._pvd.items()}
 
+    def series(self, name: str) -> list[str]:
+        return [f for _, f in self._pvd.get(name, [])]
+
     def add_output(self, series: str, time: float, file_name: str) -> None:
         self._pvd.setdefault(series, []).append((time, file_name))
         self._write_pvd(series)

@@ -111,7 +111,7 @@ def _validate(scene_path: str, base_sets: list[str], v: Variant) -> None:
 
 def _run_one(scene_path: str, base_sets: list[str], v: Variant, out: Path, threads: int | None) -> None:
     cmd = [sys.executable, "-m", "cosim.cli", "run", scene_path, "--out", str(out / v.name), "--quiet",
-           "--overwrite"]
+           "--overwrite", "--no-plots"]
     for s in base_sets + v.overrides():
         cmd += ["--set", s]
     if threads:
