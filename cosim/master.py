@@ -60,6 +60,7 @@ class Coupling:
         self.last_dem_reply = None
         self.last_exchange: Exchange | None = None
         self.exchanges = 0
+        self.displacement_messages = 0
         self.events = {"peak_facet_force": 0.0}
         self.dem_info: dict = {}
         self.fem_info: dict = {}
@@ -108,6 +109,7 @@ class Coupling:
         self.fault_context = f"in window {self.window + 1} (t = {self.time:.6g} s)"
         started = time.perf_counter()
         arrays = {} if u_end is None else {"u_end": u_end}
+        self.displacement_messages += u_end is not None
         reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
         self.dem_time += time.perf_counter() - started
         self.last_dem_reply = reply
@@ -184,6 +186,7 @@ class Coupling:
         if ex is not None:
             arrays.update(exchange_dem_force=ex.dem_force, exchange_fe_force=ex.fe_force)
         state = {"window": self.window, "time": self.time, "exchanges": self.exchanges,
+                 "displacement_messages": self.displacement_messages,
                  "iterations_total": self.iterations_total,
                  "max_iterations_in_window": self.max_iterations_in_window,
                  "unconverged_windows": self.unconverged_windows, "events": self.events,
@@ -197,7 +200,7 @@ class Coupling:
         self.transport.request("dem", "restore", {"path": str(path / "dem.npz")})
         if self.has_fem:
             self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
-        for key in ("window", "time", "exchanges", "iterations_total", "max_iterations_in_window",
+        for key in ("window", "time", "exchanges", "displacement_messages", "iterations_total", "max_iterations_in_window",
                     "unconverged_windows", "events", "dem_time", "fem_time", "interface_residual"):
             setattr(self, key, state[key])
         if state["exchange_errors"] is not None:
@@ -241,8 +244,12 @@ class Coupling:
                    "dem": {"steps": self.window * info["steps_per_window"], "dt": info["dt"],
                            "critical_dt": info["critical_dt"], "particles": info["particles"],
                            "facets": info["facets"], "total_mass": info["total_mass"],
-                           "wall_time_s": self.dem_time}}
+                           "effects": info["effects"], "wall_time_s": self.dem_time},
+                   "processes": ["dem-solver"] + (["fem-solver"] if self.has_fem else [])}
+        if self.last_dem_reply is not None:
+            summary["dem"]["tangential_history_rows"] = self.last_dem_reply.fields["tangential_history_rows"]
         coupling = {"windows": self.window, "window": self.scene.coupling.window, "exchanges": self.exchanges,
+                    "displacement_messages": self.displacement_messages,
                     "iterations_total": self.iterations_total,
                     "max_iterations_in_window": self.max_iterations_in_window,
                     "converged": not self.unconverged_windows}

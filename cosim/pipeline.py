@@ -1,9 +1,27 @@
 """What a scene resolves to: processes, kernels and coupling, as `cosim check` prints it."""
 from __future__ import annotations
 
+from dem_solver.laws import table
 from dem_solver.timestep import critical_dt
 
 from .scene import Scene
+
+
+LABELS = {"gravity": "gravity", "friction": "friction", "rolling_resistance": "rolling resistance",
+          "damping": "damping (Cundall)", "rotation": "particle rotation", "deformable_tool": "deformable tool (FE body)",
+          "tool_inertia": "tool inertia (FE dynamics)", "two_way_feedback": "two-way feedback"}
+
+
+def resolved_effects(scene: Scene) -> dict[str, bool]:
+    """Which effects the scene calls for, decided the way the solvers decide them (the DEM from its per-pair
+    law table, so a law no material pair uses does not count)."""
+    dem, fem = scene.dem, scene.fem
+    _, params = table.build(dem)
+    return {"gravity": any(g != 0.0 for g in dem.gravity), "friction": table.friction_used(params),
+            "rolling_resistance": table.rolling_used(params), "damping": dem.cundall_damping > 0.0,
+            "rotation": dem.rotation, "deformable_tool": fem is not None,
+            "tool_inertia": fem is not None and fem.dynamics.enabled,
+            "two_way_feedback": fem is not None and scene.coupling.mode != "one-way"}
 
 
 def describe(scene: Scene) -> list[str]:
@@ -12,23 +30,32 @@ def describe(scene: Scene) -> list[str]:
     dt = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
     steps = max(1, -int(-cpl.window // dt))
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
-    laws = [dem.contact] + dem.contact_pairs
-    friction = any(law.friction > 0 for law in laws)
-    kernels = ["sphere-sphere (" + ", ".join(sorted({law.law for law in laws})) + (", Coulomb friction"
-               if friction else ", frictionless: no tangential history") + ")"]
+    effects = resolved_effects(scene)
+    laws = sorted({law.law for law in [dem.contact] + dem.contact_pairs})
+    kernels = ["sphere-sphere (" + ", ".join(laws)
+               + (", Coulomb friction with tangential history" if effects["friction"]
+                  else ", frictionless: no tangential history arrays")
+               + (", rolling resistance" if effects["rolling_resistance"] else "") + ")"]
     if dem.walls:
         kernels.append(f"sphere-wall x{len(dem.walls)}")
     if fem:
         kernels.append(f"sphere-facet (oriented, FE surface '{fem.interface}')")
     if dem.meshes:
         kernels.append(f"sphere-facet x{len(dem.meshes)} mesh files")
-    kernels.append("integrator: translation and rotation, symplectic Euler" + (", gravity" if any(dem.gravity)
-                   else "") + (f", Cundall damping {dem.cundall_damping:g}" if dem.cundall_damping else ""))
+    kernels.append("integrator: translation" + (" and rotation" if effects["rotation"] else " only (no rotation)")
+                   + ", symplectic Euler" + (", gravity" if effects["gravity"] else "")
+                   + (f", Cundall damping {dem.cundall_damping:g}" if effects["damping"] else ""))
+    on = [LABELS[k] for k, v in effects.items() if v]
+    off = [LABELS[k] for k, v in effects.items() if not v]
     lines = [f"scene: {scene.name}",
+             f"effects on: {', '.join(on) or 'none'}",
+             f"effects off: {', '.join(off) or 'none'}",
              f"processes: {', '.join(processes)}",
              f"coupling: {cpl.mode}, window {cpl.window:g} s x {scene.n_windows} windows, mapping {cpl.mapping}"
              + (f", exchange every {cpl.exchange_every} windows" if cpl.mode == "one-way" and cpl.exchange_every
-                else ", exchange at the end" if cpl.mode == "one-way" and fem else ""),
+                else ", exchange at the end" if cpl.mode == "one-way" and fem else "")
+             + ("; facets rigid: no displacement messages" if not effects["two_way_feedback"]
+                else "; FE displacements move the facets every window"),
              f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated, "
              f"{len(dem.walls)} walls, contact {dem.contact.law} (e = {dem.contact.restitution:g}"
              + (f", k = {dem.contact.stiffness:g} N/m" if dem.contact.stiffness else "")

@@ -35,7 +35,8 @@ class DemServer:
         return Message("ok", {"dt": s.dt, "critical_dt": s.critical_dt, "steps_per_window": s.steps_per_window,
                               "particles": int(len(s.state["radius"])), "facets": int(len(facets.triangles)),
                               "facets_total": int(len(s.facets.triangles)),
-                              "total_mass": float(s.state["mass"].sum()), "friction": s.friction})
+                              "total_mass": float(s.state["mass"].sum()), "friction": s.friction,
+                              "effects": s.effects()})
 
     def advance(self, msg: Message) -> Message:
         s = self._solver()
@@ -50,7 +51,7 @@ class DemServer:
         return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
                               "particles": int(len(s.state["radius"])),
-                              "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
+                              "tangential_history_rows": s.tangential_history_rows(), "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()

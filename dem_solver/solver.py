@@ -37,6 +37,7 @@ class DemSolver:
         self.material_index = {name: i for i, name in enumerate(names)}
         self.friction = table.friction_used(self.params)
         self.rolling = table.rolling_used(self.params)
+        self.rotation = spec.rotation
         self.n_fe_vertices = len(fe_facets.vertices)
         fe_facets.material[:] = self.material_index[spec.facet_material]
         meshes = [fe_facets]
@@ -165,7 +166,9 @@ class DemSolver:
         stop = sp.stop
         check_from = math.ceil(stop.min_time / self.dt)
         radius, mass = st["radius"], st["mass"]
-        inv_inertia = 1.0 / (0.4 * mass * radius ** 2)
+        # No rotation: a zero inverse inertia leaves the angular velocities at zero (the scene check makes sure
+        # they start there), so no torque turns a particle.
+        inv_inertia = 1.0 / (0.4 * mass * radius ** 2) if self.rotation else np.zeros_like(mass)
         out = stepper.advance_window(
             st["pos"], st["vel"], st["omega"], radius, mass, 1.0 / mass, inv_inertia, st["material"],
             st["kinematic"], self.params, self.gravity, sp.cundall_damping, self.dt, self.steps_per_window,
@@ -261,6 +264,16 @@ class DemSolver:
         loaded = np.unique(contacts["contact_facet"])
         centroid = self.facet_positions()[self.facets.triangles[loaded]].mean(axis=1)
         return loaded, centroid, total[loaded]
+
+    def effects(self) -> dict[str, bool]:
+        """The effects this solver built in, as it decided them from its own tables."""
+        return {"gravity": bool(np.any(self.gravity != 0.0)), "friction": self.friction,
+                "rolling_resistance": self.rolling, "damping": self.spec.cundall_damping > 0.0,
+                "rotation": self.rotation}
+
+    def tangential_history_rows(self) -> int:
+        st = self.state
+        return int(len(st["hist_ss"]) + len(st["hist_sf"]) + len(st["hist_sw"]))
 
     def check_finite(self) -> None:
         st = self.state

@@ -51,7 +51,8 @@ def _kinetic(vel, omega, mass, inv_inertia):
     e = 0.0
     for i in range(vel.shape[0]):
         e += 0.5 * mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
-        e += 0.5 / inv_inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
+        if inv_inertia[i] > 0.0:  # zero: rotation switched off (dem.rotation = false)
+            e += 0.5 / inv_inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
     return e
 
 

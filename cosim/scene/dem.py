@@ -123,6 +123,8 @@ class DemSpec:
     allow_unstable_dt: bool = spec(False, doc="accept a dt above the critical step (with a warning)")
     gravity: list[float] = spec(doc="gravitational acceleration", unit="m/s^2", length=3,
                                 factory=lambda: [0.0, 0.0, -9.81])
+    rotation: bool = spec(True, doc="integrate the particles' rotation (false: they only translate; torques "
+                          "from friction and rolling resistance are then without effect)")
     cundall_damping: float = spec(0.0, doc="Cundall non-viscous damping coefficient (0: off)", ge=0, lt=1)
     skin: Optional[float] = spec(None, doc="Verlet skin of the neighbour lists; left out: 0.2 x smallest "
                                  "radius", unit="m", gt=0)
@@ -163,6 +165,8 @@ class DemSpec:
             if name not in names:
                 raise SceneError(f"{key} = '{name}' is not a material (known: {', '.join(names)})")
         for i, s in enumerate(self.spheres):
+            if not self.rotation and any(s.angular_velocity):
+                raise SceneError(f"{path}.spheres[{i}].angular_velocity must be zero with {path}.rotation = false")
             if s.density is None and self.material(s.material).density is None:
                 raise SceneError(f"{path}.spheres[{i}].density is needed (material '{s.material}' has none)")
         for i, g in enumerate(self.generate):
