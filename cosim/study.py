@@ -271,7 +271,9 @@ def plot(variants: list[Variant], front: set[str], path: Path, title: str) -> No
         on = v.name in front
         ax.scatter(v.summary["wall_time_s"], max(e, floor), s=50 if on else 30, marker="o" if e > 0 else "v",
                    color="#c44e52" if on else "#4c72b0", zorder=3)
-        ax.annotate(v.label, (v.summary["wall_time_s"], max(e, floor)), fontsize=6.5, xytext=(4, 3),
+        # the front's points carry their settings, the others their variant name (the table has the rest)
+        ax.annotate(f"{v.name}: {v.label}" if on else v.name, (v.summary["wall_time_s"], max(e, floor)),
+                    fontsize=6.5 if on else 6, color="0.1" if on else "0.45", xytext=(4, 3),
                     textcoords="offset points")
     line = sorted((v for v in others if v.name in front), key=lambda v: v.summary["wall_time_s"])
     if line:
