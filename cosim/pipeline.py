@@ -74,7 +74,11 @@ def describe(scene: Scene) -> list[str]:
                      f"interface {fem.interface}" + (f", {len(fem.probes)} probes" if fem.probes else ""))
         from fem_solver.solve import resolve
         lines.append(f"fem solver: stiffness assembled and factorized once ({resolve(fem.solver)}"
-                     f"{', auto' if fem.solver == 'auto' else ''}), one solve per exchange")
+                     f"{', auto' if fem.solver == 'auto' else ''}), one "
+                     + ("solve per coupling iteration" if cpl.mode in ("two-way-implicit", "auto")
+                        else "solve per exchange")
+                     + (" (a Newmark step: the mass matrix is assembled)" if fem.dynamics.enabled
+                        else " (static: no mass matrix)"))
     else:
         lines.append("fem: none (no FE body: the FEM process is not started)")
     return lines

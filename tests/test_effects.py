@@ -180,7 +180,7 @@ def effects_printed(scene_path):
     assert proc.returncode == 0, proc.stderr
     lines = dict(line.split(": ", 1) for line in proc.stdout.splitlines() if ": " in line)
     on = [e.strip() for e in lines["effects on"].split(",")] if lines["effects on"] != "none" else []
-    return {key: LABELS[key] in on for key in LABELS}, lines["processes"]
+    return {key: LABELS[key] in on for key in LABELS}, lines["processes"], lines.get("fem solver", "")
 
 
 @pytest.fixture(scope="module")
@@ -231,7 +231,7 @@ def test_tool_inertia_off_is_a_static_analysis_and_changes_nothing_else(runs):
 
 def test_check_prints_the_effects_the_solvers_built(runs):
     for name, r in runs.items():
-        printed, processes = r["check"]
+        printed, processes, fem_solver = r["check"]
         s = r["summary"]
         assert processes == ", ".join(s["processes"]), name
         built = dict(s["dem"]["effects"])
@@ -241,3 +241,5 @@ def test_check_prints_the_effects_the_solvers_built(runs):
         assert printed == built, name
         assert printed == resolved_effects(load_scene(r["path"])), name
         assert s["dem"]["tangential_history_rows"] == 0  # frictionless scene
+        if "fem" in s:
+            assert ("the mass matrix is assembled" in fem_solver) == built["tool_inertia"], name
