@@ -183,7 +183,8 @@ def _run(scene, args, argv) -> int:
     else:
         out = _results_dir(args)
     options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
-                         wait_for_solvers=args.wait_for_solvers, resume=resume, plots=not args.no_plots, argv=["cosim"] + argv)
+                         wait_for_solvers=args.wait_for_solvers, resume=resume, plots=not args.no_plots,
+                         argv=["cosim"] + argv)
     summary = run(scene, options)
     if not args.quiet:
         brief = {k: summary[k] for k in ("scene", "mode", "wall_time_s")}

@@ -200,7 +200,8 @@ class Coupling:
         self.transport.request("dem", "restore", {"path": str(path / "dem.npz")})
         if self.has_fem:
             self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
-        for key in ("window", "time", "exchanges", "displacement_messages", "iterations_total", "max_iterations_in_window",
+        for key in ("window", "time", "exchanges", "displacement_messages", "iterations_total",
+                    "max_iterations_in_window",
                     "unconverged_windows", "events", "dem_time", "fem_time", "interface_residual"):
             setattr(self, key, state[key])
         if state["exchange_errors"] is not None:

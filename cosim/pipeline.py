@@ -8,7 +8,8 @@ from .scene import Scene
 
 
 LABELS = {"gravity": "gravity", "friction": "friction", "rolling_resistance": "rolling resistance",
-          "damping": "damping (Cundall)", "rotation": "particle rotation", "deformable_tool": "deformable tool (FE body)",
+          "damping": "damping (Cundall)", "rotation": "particle rotation",
+          "deformable_tool": "deformable tool (FE body)",
           "tool_inertia": "tool inertia (FE dynamics)", "two_way_feedback": "two-way feedback"}
 
 

@@ -238,7 +238,8 @@ def _fmt(value) -> str:
 
 
 def format_table(table: list[dict], varied: list[str], converging: list[str]) -> str:
-    cols = (["variant"] + varied + ["wall_time_s", "dem_steps", "fem_dofs", "coupling_iterations", "error"] + [f"err_{k}" for k in converging]
+    cols = (["variant"] + varied + ["wall_time_s", "dem_steps", "fem_dofs", "coupling_iterations", "error"]
+            + [f"err_{k}" for k in converging]
             + (["peak_von_mises"] if any("peak_von_mises" in r for r in table) else []))
     heads = [("peak_von_mises [Pa] (mesh-dependent, not in error)" if c == "peak_von_mises" else c)
              for c in cols]

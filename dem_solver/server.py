@@ -51,7 +51,8 @@ class DemServer:
         return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
                               "particles": int(len(s.state["radius"])),
-                              "tangential_history_rows": s.tangential_history_rows(), "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
+                              "tangential_history_rows": s.tangential_history_rows(),
+                              "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()
