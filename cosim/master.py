@@ -34,6 +34,7 @@ class RunOptions:
     bind: str = "tcp://127.0.0.1:0"
     wait_for_solvers: bool = False
     resume: Path | None = None
+    plots: bool = True
     argv: list[str] = field(default_factory=list)
 
 
@@ -62,6 +63,7 @@ class Coupling:
         self.last_dem_reply = None
         self.last_exchange: Exchange | None = None
         self.exchanges = 0
+        self.displacement_messages = 0
         self.events = {"peak_facet_force": 0.0}
         self.dem_info: dict = {}
         self.fem_info: dict = {}
@@ -70,6 +72,8 @@ class Coupling:
         self.fault_context = "during start-up"
         self.stopped = False
         self.n_facet_vertices = 0
+        self.interface_nodes: np.ndarray | None = None
+        self.interface_triangles: np.ndarray | None = None
         self.iterations_total = 0
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
@@ -89,6 +93,7 @@ class Coupling:
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])
             triangles = np.array(reply["interface_triangles"])
+            self.interface_nodes, self.interface_triangles = np.array(reply["interface_nodes"]), triangles
             corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
             dem_vertices = coords[corner_nodes]
             self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
@@ -108,6 +113,7 @@ class Coupling:
         self.fault_context = f"in window {self.window + 1} (t = {self.time:.6g} s)"
         started = time.perf_counter()
         arrays = {} if u_end is None else {"u_end": u_end}
+        self.displacement_messages += u_end is not None
         reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
         self.dem_time += time.perf_counter() - started
         self.last_dem_reply = reply
@@ -184,6 +190,7 @@ class Coupling:
         if ex is not None:
             arrays.update(exchange_dem_force=ex.dem_force, exchange_fe_force=ex.fe_force)
         state = {"window": self.window, "time": self.time, "exchanges": self.exchanges,
+                 "displacement_messages": self.displacement_messages,
                  "iterations_total": self.iterations_total,
                  "max_iterations_in_window": self.max_iterations_in_window,
                  "unconverged_windows": self.unconverged_windows, "events": self.events,
@@ -197,7 +204,8 @@ class Coupling:
         self.transport.request("dem", "restore", {"path": str(path / "dem.npz")})
         if self.has_fem:
             self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
-        for key in ("window", "time", "exchanges", "iterations_total", "max_iterations_in_window",
+        for key in ("window", "time", "exchanges", "displacement_messages", "iterations_total",
+                    "max_iterations_in_window",
                     "unconverged_windows", "events", "dem_time", "fem_time", "interface_residual"):
             setattr(self, key, state[key])
         if state["exchange_errors"] is not None:
@@ -241,8 +249,12 @@ class Coupling:
                    "dem": {"steps": self.window * info["steps_per_window"], "dt": info["dt"],
                            "critical_dt": info["critical_dt"], "particles": info["particles"],
                            "facets": info["facets"], "total_mass": info["total_mass"],
-                           "wall_time_s": self.dem_time}}
+                           "effects": info["effects"], "wall_time_s": self.dem_time},
+                   "processes": ["dem-solver"] + (["fem-solver"] if self.has_fem else [])}
+        if self.last_dem_reply is not None:
+            summary["dem"]["tangential_history_rows"] = self.last_dem_reply.fields["tangential_history_rows"]
         coupling = {"windows": self.window, "window": self.scene.coupling.window, "exchanges": self.exchanges,
+                    "displacement_messages": self.displacement_messages,
                     "iterations_total": self.iterations_total,
                     "max_iterations_in_window": self.max_iterations_in_window,
                     "converged": not self.unconverged_windows}
@@ -262,6 +274,19 @@ class Coupling:
         summary["coupling"] = coupling
         summary["events"] = dict(self.events)
         return summary
+
+
+def write_plots(c: Coupling) -> list[Path]:
+    from . import plots
+    path, name = c.results.path, c.scene.name
+    made = [plots.force_history(path, name)]
+    if c.scene.coupling.mode in ("two-way-implicit", "auto"):
+        made.append(plots.convergence(path, name, c.scene.coupling.convergence.tolerance))
+    fe_files = c.results.series("fe_body")
+    if fe_files:
+        made.append(plots.surface_von_mises(path, path / fe_files[-1], c.interface_nodes, c.interface_triangles,
+                                            name))
+    return [p for p in made if p is not None]
 
 
 def run(scene: Scene, options: RunOptions) -> dict:
@@ -305,6 +330,9 @@ def run(scene: Scene, options: RunOptions) -> dict:
         coupling.write_outputs()
         summary = coupling.summary(time.perf_counter() - started)
         results.write_json("summary.json", summary)
+        if options.plots:
+            coupling.fault_context = "while drawing the plots"
+            write_plots(coupling)
         return summary
     except SolverFault as fault:
         faulted = (fault.role,)
