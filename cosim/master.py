@@ -76,7 +76,7 @@ class Coupling:
 
     # ---------------------------------------------------------------- set-up
     def initialise(self) -> None:
-        arrays = {}
+        arrays, fields = {}, {}
         if self.has_fem:
             started = time.perf_counter()
             reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem),
@@ -85,19 +85,30 @@ class Coupling:
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])
             triangles = np.array(reply["interface_triangles"])
-            corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
-            dem_vertices = coords[corner_nodes]
-            self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
-            self.n_facet_vertices = len(dem_vertices)
-            if self.scene.coupling.mapping == "footprint":
-                self.footprint = FootprintMapping.build(
-                    coords, triangles, FOOTPRINT_TOLERANCE * float(np.linalg.norm(np.ptp(coords, axis=0))))
-            arrays = {"facet_vertices": dem_vertices,
-                      "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
+            if self.scene.dem.facet_mesh is None:
+                corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
+                arrays = {"facet_vertices": coords[corner_nodes],
+                          "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
+            fields["facet_velocity"] = self.scene.fem.motion.velocity
         reply = self.transport.request("dem", "init", {"dem": scene_mod.to_dict(self.scene.dem),
                                                        "window": self.scene.coupling.window,
-                                                       "contacts_output": self.footprint is not None}, arrays)
+                                                       "contacts_output": self.has_fem
+                                                       and self.scene.coupling.mapping == "footprint",
+                                                       **fields}, arrays)
         self.dem_info = reply.fields
+        if self.has_fem:
+            size = float(np.linalg.norm(np.ptp(coords, axis=0)))
+            # A facet mesh of its own (non-matching) lies on the FE surface only to the files' precision.
+            tolerance = MAPPING_TOLERANCE if self.scene.dem.facet_mesh is None else FOOTPRINT_TOLERANCE * size
+            dem_vertices = np.array(reply["facet_vertices"])
+            self.mapping = VertexMapping.build(dem_vertices, coords, triangles, tolerance)
+            self.n_facet_vertices = len(dem_vertices)
+            if self.scene.coupling.mapping == "footprint":
+                self.footprint = FootprintMapping.build(coords, triangles, FOOTPRINT_TOLERANCE * size)
+
+    def tool_displacement(self) -> list[float]:
+        """The FE body's rigid displacement now (zero for a body at rest)."""
+        return self.scene.fem.motion.displacement(self.time) if self.has_fem else [0.0, 0.0, 0.0]
 
     # ---------------------------------------------------------------- steps the schemes use
     def advance_dem(self, u_end: np.ndarray | None = None):
@@ -132,7 +143,8 @@ class Coupling:
         if self.footprint is not None:
             contacts = self.last_dem_reply
             dem_force = np.array(contacts["contact_force"])
-            points = np.array(contacts["contact_point"])
+            # The FE body is solved in its own frame: contact points without the rigid motion.
+            points = np.array(contacts["contact_point_body"])
             fe_force = self.footprint.forces_to_fe(points, dem_force, np.array(contacts["contact_radius"]),
                                                    np.array(contacts["contact_normal"]))
             force_error, moment_error = self.footprint.conservation(points, dem_force, fe_force)
@@ -206,7 +218,11 @@ class Coupling:
         index = self.results.output_count()
         for role in (["dem"] + (["fem"] if self.has_fem and self.exchanges else [])):
             name = "fe_body" if role == "fem" else "dem"
-            reply = self.transport.request(role, "output", {"path": str(self.results.path / f"{name}_{index:04d}")})
+            fields = {"path": str(self.results.path / f"{name}_{index:04d}")}
+            if role == "fem":
+                # Written where the body is now, so it lines up with the particles and facets.
+                fields["offset"] = self.tool_displacement()
+            reply = self.transport.request(role, "output", fields)
             for file_name in reply.fields["files"]:
                 series = "fe_body" if role == "fem" else file_name.split("_")[-1].removesuffix(".vtu")
                 self.results.add_output(series, self.time, file_name)
@@ -257,6 +273,8 @@ class Coupling:
                             force_conservation_error=ex.force_error, moment_conservation_error=ex.moment_error)
         summary["coupling"] = coupling
         summary["events"] = dict(self.events)
+        if self.has_fem and any(self.scene.fem.motion.velocity):
+            summary["events"]["tool_displacement"] = self.tool_displacement()
         return summary
 
 

@@ -3,12 +3,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from cosim.protocol import Message
 from cosim.scene import DemSpec, build
 from cosim.transport import CommandError
 
 from . import output
-from .shapes import FacetMesh
+from .shapes import FacetMesh, read_surface
 from .solver import DemSolver
 
 
@@ -22,11 +24,16 @@ class DemServer:
 
     def init(self, msg: Message) -> Message:
         spec = build(DemSpec, msg.fields["dem"], "dem")
-        if "facet_vertices" in msg.arrays:
-            facets = FacetMesh.build(msg["facet_vertices"], msg["facet_triangles"])
-        else:
-            facets = FacetMesh.empty()
         try:
+            if spec.facet_mesh is not None:
+                m = spec.facet_mesh
+                facets = FacetMesh.build(*read_surface(m.file, m.scale, m.offset, m.flip_normals))
+            elif "facet_vertices" in msg.arrays:
+                facets = FacetMesh.build(msg["facet_vertices"], msg["facet_triangles"])
+            else:
+                facets = FacetMesh.empty()
+            # The FE body's rigid motion: the stepper accumulates it per vertex, on top of the elastic part.
+            facets.velocity[:] = np.asarray(msg.fields.get("facet_velocity", [0.0, 0.0, 0.0]), dtype=float)
             self.solver = DemSolver(spec, facets, float(msg.fields["window"]),
                                     bool(msg.fields.get("contacts_output", False)))
         except (OSError, ValueError) as exc:
@@ -35,7 +42,8 @@ class DemServer:
         return Message("ok", {"dt": s.dt, "critical_dt": s.critical_dt, "steps_per_window": s.steps_per_window,
                               "particles": int(len(s.state["radius"])), "facets": int(len(facets.triangles)),
                               "facets_total": int(len(s.facets.triangles)),
-                              "total_mass": float(s.state["mass"].sum()), "friction": s.friction})
+                              "total_mass": float(s.state["mass"].sum()), "friction": s.friction},
+                       {"facet_vertices": facets.vertices, "facet_triangles": facets.triangles})
 
     def advance(self, msg: Message) -> Message:
         s = self._solver()

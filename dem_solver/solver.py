@@ -243,12 +243,18 @@ class DemSolver:
         return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
 
     def facet_contacts(self) -> dict[str, np.ndarray]:
-        """The last step's sphere-facet contacts: point, force on the facet, facet, contact radius, normal."""
+        """The last step's sphere-facet contacts: point, force on the facet, facet, contact radius, normal, and
+        the point in the frame of its facet mesh (its kinematic rigid motion taken off)."""
         st = self.state
         live = np.flatnonzero(st["c_overlap"] > 0.0)
         owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
-        return {"contact_point": st["c_point"][live], "contact_force": -st["c_force"][live],
-                "contact_facet": st["cand_facet"][live].astype(np.int64),
+        facet = st["cand_facet"][live].astype(np.int64)
+        corners = self.facets.triangles[facet]
+        # The stepper moves kinematic facets after a step's forces: the last contacts saw them one dt back.
+        rigid = st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]
+        point = st["c_point"][live]
+        return {"contact_point": point, "contact_force": -st["c_force"][live], "contact_facet": facet,
+                "contact_point_body": point - np.einsum("ck,ckj->cj", st["c_weight"][live], rigid),
                 "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
                 "contact_normal": st["c_normal"][live]}
 

@@ -165,7 +165,8 @@ class ElasticBody:
             out["probes"] = probes
         return out
 
-    def write_vtu(self, path) -> None:
+    def write_vtu(self, path, offset=(0.0, 0.0, 0.0)) -> None:
+        """The body's fields at its nodes, the mesh translated by `offset` (a moving body's rigid displacement)."""
         import meshio
         u = self.u.reshape(-1, 3)
         s = self.nodal_stress()
@@ -173,6 +174,7 @@ class ElasticBody:
         fixed[self.fixed_nodes] = 1.0
         cell_type = "tetra10" if self.order == 2 else "tetra"
         cells = np.ascontiguousarray(self.assembler.enodes.T)
-        meshio.write(path, meshio.Mesh(self.node_coords, [(cell_type, cells)], point_data={
+        points = self.node_coords + np.asarray(offset, dtype=float)
+        meshio.write(path, meshio.Mesh(points, [(cell_type, cells)], point_data={
             "displacement": u, "von_mises": von_mises(s), "applied_force": self.f.reshape(-1, 3), "fixed": fixed,
             "stress": s, "principal_stress": principal(s), "reaction_force": self.reactions()}))

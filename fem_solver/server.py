@@ -64,7 +64,7 @@ class FemServer:
     def output(self, msg: Message) -> Message:
         path = Path(msg.fields["path"] + ".vtu")
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._body().write_vtu(path)
+        self._body().write_vtu(path, msg.fields.get("offset", (0.0, 0.0, 0.0)))
         return Message("ok", {"files": [path.name]})
 
     def checkpoint(self, msg: Message) -> Message:

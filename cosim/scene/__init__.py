@@ -52,6 +52,8 @@ class Scene:
                 and self.coupling.exchange_every != 1):
             raise SceneError("fem.dynamics.enabled steps the FE body once per coupling window: set "
                              "coupling.exchange_every = 1 (or use a two-way mode)")
+        if self.fem is None and self.dem.facet_mesh is not None:
+            raise SceneError("dem.facet_mesh is the FE body's facet mesh: the scene needs an FE body ([fem])")
         if self.fem is None and self.coupling.mode != "one-way":
             raise SceneError(f"coupling.mode = '{self.coupling.mode}' needs an FE body ([fem])")
 
@@ -116,9 +118,20 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
 def resolve_paths(data: dict, base: Path) -> None:
     """Makes the scene's file paths absolute, relative ones taken from the scene file's folder (the solver
     processes run elsewhere)."""
-    mesh = data.get("fem", {}).get("mesh", {}) if isinstance(data.get("fem"), dict) else {}
-    if isinstance(mesh, dict) and isinstance(mesh.get("path"), str) and not Path(mesh["path"]).is_absolute():
-        mesh["path"] = str((base / mesh["path"]).resolve())
+    def absolute(table, key):
+        if isinstance(table, dict) and isinstance(table.get(key), str) and table[key] \
+                and not Path(table[key]).is_absolute():
+            table[key] = str((base / table[key]).resolve())
+
+    fem = data.get("fem")
+    if isinstance(fem, dict):
+        absolute(fem.get("mesh"), "path")
+    dem = data.get("dem")
+    if isinstance(dem, dict):
+        absolute(dem.get("facet_mesh"), "file")
+        for key in ("meshes", "generate"):
+            for table in dem.get(key, []) if isinstance(dem.get(key), list) else []:
+                absolute(table, "file")
 
 
 def scene_from_dict(data: dict) -> Scene:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal, Optional
 
 from .core import SceneError, spec
@@ -77,6 +78,20 @@ class MeshSpec:
 
 
 @dataclass(kw_only=True)
+class FacetMeshSpec:
+    file: str = spec(doc="surface mesh file meshio reads (STL, OBJ, VTU, ...): a triangulation of the FE body's "
+                     "coupling surface that need not match the FE mesh (relative paths: from the scene file's "
+                     "folder)")
+    scale: float = spec(1.0, doc="factor applied to the file's coordinates", gt=0)
+    offset: list[float] = spec(doc="translation after scaling", unit="m", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    flip_normals: bool = spec(False, doc="reverse the triangles' orientation (inward-facing files)")
+
+    def check(self, path: str) -> None:
+        if not Path(self.file).is_file():
+            raise SceneError(f"{path}.file: mesh file {self.file!r} does not exist")
+
+
+@dataclass(kw_only=True)
 class GenerateSpec:
     region: Literal["box", "mesh"] = spec("box", doc="fill a box, or the inside of a closed surface mesh")
     lo: list[float] = spec(doc="box lower corner (region box; for mesh: filled from the mesh's bounds)", unit="m",
@@ -129,6 +144,10 @@ class DemSpec:
     facet_depth: Optional[float] = spec(None, doc="depth behind each facet in which a particle is still "
                                         "pushed out; left out: the largest particle diameter", unit="m", gt=0)
     facet_material: str = spec(DEFAULT_MATERIAL, doc="material of the FE body's facets")
+    facet_mesh: Optional[FacetMeshSpec] = spec(None, doc="the FE body's facets from a surface mesh file "
+                                               "(non-matching meshes: its vertices are projected onto the FE "
+                                               "surface, coupling.mapping 'vertex' or 'footprint'); left out: "
+                                               "the corner triangles of the FE coupling surface")
     materials: list[MaterialSpec] = spec(doc="materials; 'default' exists unless listed", factory=list)
     contact: ContactSpec = spec(doc="contact law of every material pair not listed in contact_pairs")
     contact_pairs: list[ContactSpec] = spec(doc="contact laws of particular material pairs", factory=list)

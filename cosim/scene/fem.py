@@ -116,6 +116,19 @@ class DynamicsSpec:
 
 
 @dataclass(kw_only=True)
+class MotionSpec:
+    velocity: list[float] = spec(doc="constant velocity of the body's prescribed rigid motion (a tool dragged "
+                                 "through the bulk). The FE body is solved in its own frame, inertial at "
+                                 "constant velocity: the mesh, supports and loads stay put there; the DEM "
+                                 "facets follow the rigid motion plus the elastic displacement", unit="m/s",
+                                 length=3, factory=lambda: [0.0, 0.0, 0.0])
+
+    def displacement(self, time: float) -> list[float]:
+        """The rigid displacement at `time` (the body's frame origin in the world)."""
+        return [v * time for v in self.velocity]
+
+
+@dataclass(kw_only=True)
 class FemSpec:
     order: Literal[1, 2] = spec(2, doc="element order: 1 (4-node) or 2 (10-node tetrahedra)")
     refine: int = spec(0, doc="uniform refinements of the mesh", ge=0, le=4)
@@ -132,6 +145,7 @@ class FemSpec:
     solver: Literal["auto", "cholmod", "pardiso", "superlu", "pyamg"] = spec(
         "auto", doc="linear solver: auto picks the fastest installed (see BENCHMARKS.md)")
     dynamics: DynamicsSpec = spec(doc="inertia of the body (off by default)", factory=DynamicsSpec)
+    motion: MotionSpec = spec(doc="prescribed rigid motion of the body (at rest by default)", factory=MotionSpec)
 
     def check(self, path: str) -> None:
         if self.interface in self.fixed:
