@@ -162,6 +162,7 @@ class Coupling:
         """Bookkeeping after the DEM finished a window: history, events, outputs, progress."""
         self.window += 1
         self.time = float(reply.fields["time"])
+        self.dem_info["particles"] = reply.fields["particles"]     # an inflow adds particles as it runs
         facet_force = np.array(reply["vertex_force_last"]).sum(axis=0)
         self.events["peak_facet_force"] = max(self.events["peak_facet_force"], float(np.linalg.norm(facet_force)))
         if reply.fields.get("stopped"):

@@ -19,9 +19,9 @@ import meshio
 import numpy as np
 
 H, B = 0.012, 0.04                 # thickness (x at the top), width (y)
-TOP, L_STRAIGHT = 0.18, 0.12       # z of the mount, length of the straight part
+TOP, L_STRAIGHT = 0.185, 0.12      # z of the mount, length of the straight part
 R, ANGLE = 0.06, np.radians(50.0)  # bend radius of the centre line, bend angle
-X0, Y0 = -0.05, 0.075              # the centre line's x at the top, the shank's mid-width y
+X0, Y0 = -0.05, 0.06               # the centre line's x at the top, the shank's mid-width y
 N_STRAIGHT, N_ARC, N_THROUGH, N_ACROSS = 12, 8, 2, 4
 
 
