@@ -19,7 +19,11 @@ def describe(scene: Scene) -> list[str]:
     if dem.walls:
         kernels.append(f"sphere-wall x{len(dem.walls)}")
     if fem:
-        kernels.append(f"sphere-facet (oriented, FE surface '{fem.interface}')")
+        facets = (f"own facet mesh {dem.facet_mesh.file}, projected onto FE surface '{fem.interface}'"
+                  if dem.facet_mesh else f"FE surface '{fem.interface}'")
+        moving = (f", moving at {fem.motion.velocity} m/s plus the elastic displacement"
+                  if any(fem.motion.velocity) else "")
+        kernels.append(f"sphere-facet (oriented, {facets}{moving})")
     if dem.meshes:
         kernels.append(f"sphere-facet x{len(dem.meshes)} mesh files")
     kernels.append("integrator: translation and rotation, symplectic Euler" + (", gravity" if any(dem.gravity)

@@ -132,7 +132,7 @@ class DemSolver:
                 continue
             seed = g.seed + int(st["inflow_done"][k]) + 1
             centres, radii = self._generate(g, due, st["pos"], st["radius"], seed)
-            st["inflow_done"][k] += due
+            st["inflow_done"][k] += len(centres)
             if not len(centres):
                 continue
             m = len(centres)
