@@ -51,6 +51,22 @@ def test_contact_points_in_the_tool_frame():
     assert np.allclose(contacts["contact_point_body"][0], [*start[:2], 0.0], atol=1e-12)
 
 
+def test_an_inflow_box_without_room_inserts_the_rest_later():
+    """The chute's inflow: spheres due while the box is still full come in later windows, none is lost."""
+    dem = {"gravity": [0.0, 0.0, -9.81], "materials": [{"name": "grain", "density": 2600.0}],
+           "contact": {"law": "linear", "stiffness": 1e4, "restitution": 0.5},
+           "walls": [{"point": [0, 0, 0], "normal": [0, 0, 1]}],
+           "generate": [{"lo": [0, 0, 0.1], "hi": [0.012, 0.012, 0.112], "count": 12, "rate": 1e5,
+                         "radius_min": 0.0025, "radius_max": 0.003, "material": "grain",
+                         "velocity": [0, 0, -1.0]}]}
+    s = solver(dem, 5e-3)
+    counts = []
+    for _ in range(20):
+        s.advance(None)
+        counts.append(len(s.state["radius"]))
+    assert counts[0] < 12 and counts[-1] == 12
+
+
 FRAME_SCENE = """
 [run]
 end_time = 0.05
