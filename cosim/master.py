@@ -162,7 +162,8 @@ class Coupling:
         """Bookkeeping after the DEM finished a window: history, events, outputs, progress."""
         self.window += 1
         self.time = float(reply.fields["time"])
-        self.dem_info["particles"] = reply.fields["particles"]     # an inflow adds particles as it runs
+        for key in ("particles", "total_mass"):                    # an inflow adds particles as it runs
+            self.dem_info[key] = reply.fields[key]
         facet_force = np.array(reply["vertex_force_last"]).sum(axis=0)
         self.events["peak_facet_force"] = max(self.events["peak_facet_force"], float(np.linalg.norm(facet_force)))
         if reply.fields.get("stopped"):

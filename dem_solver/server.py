@@ -58,6 +58,7 @@ class DemServer:
         return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
                               "particles": int(len(s.state["radius"])),
+                              "total_mass": float(s.state["mass"].sum()),
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
 
     def output(self, msg: Message) -> Message:

@@ -154,7 +154,7 @@ def test_tine_in_soil_smoke(tmp_path):
     out = tmp_path / "tine"
     proc = run_cli("cosim", "run", str(CONFIGS / "tine_in_soil.toml"), "--out", str(out), "--quiet",
                    "--set", "dem.generate.0.count=700", "--set", "dem.generate.0.lo=[0.02, 0.0, 0.0]",
-                   "--set", "dem.generate.0.hi=[0.16, 0.15, 0.14]", "--set", "run.end_time=0.3")
+                   "--set", "dem.generate.0.hi=[0.16, 0.12, 0.12]", "--set", "run.end_time=0.3")
     assert proc.returncode == 0, proc.stderr
     s = read_summary(out)
     assert s["mode"] == "two-way-explicit" and s["dem"]["particles"] == 700
@@ -190,3 +190,16 @@ def test_chute_smoke(tmp_path):
     assert c["exchanges"] == 7 and c["force_conservation_error"] < 1e-9 and c["moment_conservation_error"] < 1e-9
     assert np.linalg.norm(c["force_total"]) > 0
     assert s["fem"]["probes"]["mid_span_bottom"]["von_mises"] > 0
+
+
+def test_a_facet_mesh_off_the_fe_surface_is_a_one_line_error(tmp_path):
+    verts, tri = plate(3, 3, (0.0, 0.0), (0.1, 0.1), z=0.012)
+    meshio.write(tmp_path / "facets.stl", meshio.Mesh(verts, [("triangle", tri)]))
+    scene = FRAME_SCENE.format(x=0.06, vx=0.0, vy=0.0, tx=0.0, ty=0.0, mode="one-way", mapping="vertex")
+    scene = scene.replace("[dem.contact]", '[dem.facet_mesh]\nfile = "facets.stl"\n\n[dem.contact]')
+    path = tmp_path / "scene.toml"
+    path.write_text(scene)
+    proc = run_cli("cosim", "run", str(path), "--out", str(tmp_path / "out"), "--quiet")
+    assert proc.returncode == 2
+    message = proc.stderr.strip()
+    assert "\n" not in message and "DEM facet vertex" in message and "0.002 m from the FE surface" in message
