@@ -68,7 +68,8 @@ class WallSpec:
 
 @dataclass(kw_only=True)
 class MeshSpec:
-    file: str = spec(doc="surface mesh file meshio reads (STL, OBJ, VTU, ...), triangles, outward normals")
+    file: str = spec(doc="surface mesh file meshio reads (STL, OBJ, VTU, ...), triangles, outward normals "
+                     "(relative paths: from the scene file's folder)")
     scale: float = spec(1.0, doc="factor applied to the file's coordinates", gt=0)
     offset: list[float] = spec(doc="translation after scaling", unit="m", length=3, factory=lambda: [0.0, 0.0, 0.0])
     flip_normals: bool = spec(False, doc="reverse the triangles' orientation (inward-facing files)")
@@ -97,7 +98,7 @@ class GenerateSpec:
     lo: list[float] = spec(doc="box lower corner (region box; for mesh: filled from the mesh's bounds)", unit="m",
                            length=3, factory=lambda: [0.0, 0.0, 0.0])
     hi: list[float] = spec(doc="box upper corner", unit="m", length=3, factory=lambda: [0.0, 0.0, 0.0])
-    file: str = spec("", doc="closed surface mesh (region mesh)")
+    file: str = spec("", doc="closed surface mesh (region mesh; relative paths: from the scene file's folder)")
     count: int = spec(doc="number of spheres wanted (fewer if they do not fit: a warning)", gt=0)
     radius_min: float = spec(doc="smallest radius (uniform distribution)", unit="m", gt=0)
     radius_max: float = spec(doc="largest radius", unit="m", gt=0)
