@@ -54,7 +54,7 @@ class DemServer:
             raise CommandError(str(exc)) from None
         arrays = {"vertex_force_mean": forces, "vertex_force_last": s.vertex_force_last}
         if s.contacts_output:
-            arrays.update(s.facet_contacts())
+            arrays.update(s.facet_contacts(fe_only=True))
         return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
                               "particles": int(len(s.state["radius"])),

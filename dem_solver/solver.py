@@ -38,6 +38,7 @@ class DemSolver:
         self.friction = table.friction_used(self.params)
         self.rolling = table.rolling_used(self.params)
         self.n_fe_vertices = len(fe_facets.vertices)
+        self.n_fe_facets = len(fe_facets.triangles)
         fe_facets.material[:] = self.material_index[spec.facet_material]
         meshes = [fe_facets]
         for m in spec.meshes:
@@ -242,11 +243,15 @@ class DemSolver:
     def facet_positions(self) -> np.ndarray:
         return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
 
-    def facet_contacts(self) -> dict[str, np.ndarray]:
-        """The last step's sphere-facet contacts: point, force on the facet, facet, contact radius, normal, and
-        the point in the frame of its facet mesh (its kinematic rigid motion taken off)."""
+    def facet_contacts(self, fe_only: bool = False) -> dict[str, np.ndarray]:
+        """The last step's sphere-facet contacts (with `fe_only`, those on the FE body's facets): point, force on
+        the facet, facet, contact radius, normal, and the point in the frame of its facet mesh (its kinematic
+        rigid motion taken off)."""
         st = self.state
-        live = np.flatnonzero(st["c_overlap"] > 0.0)
+        live = st["c_overlap"] > 0.0
+        if fe_only:
+            live &= st["cand_facet"] < self.n_fe_facets
+        live = np.flatnonzero(live)
         owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
         facet = st["cand_facet"][live].astype(np.int64)
         corners = self.facets.triangles[facet]

@@ -51,6 +51,22 @@ def test_contact_points_in_the_tool_frame():
     assert np.allclose(contacts["contact_point_body"][0], [*start[:2], 0.0], atol=1e-12)
 
 
+def test_only_contacts_on_the_fe_body_go_to_the_footprint_mapping(tmp_path):
+    """A chute (a mesh file) and the FE body's facets both touched: the coupling gets the FE body's contact."""
+    verts, tri = plate(2, 2, (0.0, 0.0), (0.1, 0.1))
+    meshio.write(tmp_path / "chute.stl", meshio.Mesh(verts + [0.5, 0.0, 0.0], [("triangle", tri)]), binary=True)
+    dem = {"gravity": [0.0, 0.0, 0.0], "dt": 1e-4, "meshes": [{"file": str(tmp_path / "chute.stl")}],
+           "contact": {"law": "linear", "stiffness": 1e3, "restitution": 0.5},
+           "spheres": [sphere(0.005, (0.03, 0.04, 0.0049), kinematic=True),
+                       sphere(0.005, (0.53, 0.04, 0.0049), kinematic=True)]}
+    s = solver(dem, 1e-3, (verts, tri), contacts_output=True)
+    s.advance(None)
+    assert len(s.facet_contacts()["contact_facet"]) == 2
+    fe = s.facet_contacts(fe_only=True)
+    assert len(fe["contact_facet"]) == 1 and fe["contact_facet"][0] < len(tri)
+    assert np.allclose(fe["contact_point"][0], [0.03, 0.04, 0.0])
+
+
 def test_an_inflow_box_without_room_inserts_the_rest_later():
     """The chute's inflow: spheres due while the box is still full come in later windows, none is lost."""
     dem = {"gravity": [0.0, 0.0, -9.81], "materials": [{"name": "grain", "density": 2600.0}],
@@ -175,12 +191,14 @@ def test_tine_in_soil_smoke(tmp_path):
     assert gap.max() <= 2 * s["fem"]["max_displacement"] + 1e-12
 
 
-def test_chute_smoke(tmp_path):
+@pytest.mark.parametrize("mapping", ["vertex", "footprint"])
+def test_chute_smoke(tmp_path, mapping):
     """configs/chute.toml as it is but with fewer particles and a shorter run: the grains reach the plate through
     its own (non-matching) facet mesh, the load reaches the FE plate with force and moment conserved."""
     out = tmp_path / "chute"
     proc = run_cli("cosim", "run", str(CONFIGS / "chute.toml"), "--out", str(out), "--quiet",
-                   "--set", "dem.generate.0.count=250", "--set", "run.end_time=0.35")
+                   "--set", "dem.generate.0.count=250", "--set", "run.end_time=0.35",
+                   "--set", f"coupling.mapping={mapping}")
     assert proc.returncode == 0, proc.stderr
     s = read_summary(out)
     assert s["dem"]["facets"] == 70 and s["dem"]["particles"] == 250
@@ -194,7 +212,7 @@ def test_chute_smoke(tmp_path):
 
 def test_a_facet_mesh_off_the_fe_surface_is_a_one_line_error(tmp_path):
     verts, tri = plate(3, 3, (0.0, 0.0), (0.1, 0.1), z=0.012)
-    meshio.write(tmp_path / "facets.stl", meshio.Mesh(verts, [("triangle", tri)]))
+    meshio.write(tmp_path / "facets.stl", meshio.Mesh(verts, [("triangle", tri)]), binary=True)
     scene = FRAME_SCENE.format(x=0.06, vx=0.0, vy=0.0, tx=0.0, ty=0.0, mode="one-way", mapping="vertex")
     scene = scene.replace("[dem.contact]", '[dem.facet_mesh]\nfile = "facets.stl"\n\n[dem.contact]')
     path = tmp_path / "scene.toml"
