@@ -39,6 +39,7 @@ class DemSolver:
         self.rolling = table.rolling_used(self.params)
         self.rotation = spec.rotation
         self.n_fe_vertices = len(fe_facets.vertices)
+        self.n_fe_facets = len(fe_facets.triangles)
         fe_facets.material[:] = self.material_index[spec.facet_material]
         meshes = [fe_facets]
         for m in spec.meshes:
@@ -133,7 +134,7 @@ class DemSolver:
                 continue
             seed = g.seed + int(st["inflow_done"][k]) + 1
             centres, radii = self._generate(g, due, st["pos"], st["radius"], seed)
-            st["inflow_done"][k] += due
+            st["inflow_done"][k] += len(centres)
             if not len(centres):
                 continue
             m = len(centres)
@@ -245,13 +246,23 @@ class DemSolver:
     def facet_positions(self) -> np.ndarray:
         return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
 
-    def facet_contacts(self) -> dict[str, np.ndarray]:
-        """The last step's sphere-facet contacts: point, force on the facet, facet, contact radius, normal."""
+    def facet_contacts(self, fe_only: bool = False) -> dict[str, np.ndarray]:
+        """The last step's sphere-facet contacts (with `fe_only`, those on the FE body's facets): point, force on
+        the facet, facet, contact radius, normal, and the point in the frame of its facet mesh (its kinematic
+        rigid motion taken off)."""
         st = self.state
-        live = np.flatnonzero(st["c_overlap"] > 0.0)
+        live = st["c_overlap"] > 0.0
+        if fe_only:
+            live &= st["cand_facet"] < self.n_fe_facets
+        live = np.flatnonzero(live)
         owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
-        return {"contact_point": st["c_point"][live], "contact_force": -st["c_force"][live],
-                "contact_facet": st["cand_facet"][live].astype(np.int64),
+        facet = st["cand_facet"][live].astype(np.int64)
+        corners = self.facets.triangles[facet]
+        # The stepper moves kinematic facets after a step's forces: the last contacts saw them one dt back.
+        rigid = st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]
+        point = st["c_point"][live]
+        return {"contact_point": point, "contact_force": -st["c_force"][live], "contact_facet": facet,
+                "contact_point_body": point - np.einsum("ck,ckj->cj", st["c_weight"][live], rigid),
                 "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
                 "contact_normal": st["c_normal"][live]}
 
