@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -101,12 +102,33 @@ class FacetMesh:
                          np.concatenate([m.velocity for m in meshes]), sum((m.group for m in meshes), []))
 
 
+class SurfaceError(ValueError):
+    """A surface mesh file the DEM cannot use as facets; the message is one line for the user."""
+
+
 def read_surface(path: str, scale: float = 1.0, offset=(0.0, 0.0, 0.0), flip: bool = False):
-    """Vertices and triangles of a surface mesh file (meshio), duplicate vertices merged (STL repeats them)."""
+    """Vertices and triangles of a surface mesh file (meshio), duplicate vertices merged (STL repeats them).
+
+    A facet of zero area (collinear corners, or corners that merge) has no normal, and two facets that run
+    through their shared edge the same way have normals on opposite sides: a particle would be pushed into the
+    body at one of them. Both are errors, naming the facet by its number in the file (from 0).
+    """
     import meshio
-    mesh = meshio.read(path)
-    tri = np.concatenate([c.data for c in mesh.cells if c.type == "triangle"]).astype(np.int64)
+    if not Path(path).is_file():
+        raise SurfaceError(f"surface mesh file {path!r} does not exist")
+    try:
+        mesh = meshio.read(path)
+    except Exception as exc:  # meshio raises many types for unreadable files
+        text = str(exc).splitlines()[0] if str(exc) else repr(exc)
+        raise SurfaceError(f"cannot read surface mesh file {path!r}: {text}") from None
+    blocks = [c.data for c in mesh.cells if c.type == "triangle"]
+    if not blocks:
+        raise SurfaceError(f"surface mesh file {path!r} has no triangles (cell types: "
+                           f"{', '.join(sorted({c.type for c in mesh.cells})) or 'none'})")
+    tri = np.concatenate(blocks).astype(np.int64)
     pts = np.asarray(mesh.points, dtype=float)[:, :3] * scale + np.asarray(offset, dtype=float)
+    if not np.all(np.isfinite(pts)):
+        raise SurfaceError(f"surface mesh file {path!r} has non-finite coordinates")
     span = max(float(np.ptp(pts, axis=0).max()), 1e-300)
     keys = np.round(pts / (span * 1e-9)).astype(np.int64)
     _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
@@ -115,5 +137,31 @@ def read_surface(path: str, scale: float = 1.0, offset=(0.0, 0.0, 0.0), flip: bo
     rank[order] = np.arange(len(order))
     verts = pts[first[order]]
     tri = rank[inverse.ravel()[tri]]
-    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 0] != tri[:, 2])]
+    _check_facets(path, verts, tri)
     return verts, (tri[:, ::-1].copy() if flip else tri)
+
+
+def _check_facets(path: str, verts: np.ndarray, tri: np.ndarray) -> None:
+    a, b, c = verts[tri[:, 0]], verts[tri[:, 1]], verts[tri[:, 2]]
+    twice_area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    longest = np.max([np.linalg.norm(e, axis=1) for e in (b - a, c - b, a - c)], axis=0)
+    flat = np.flatnonzero(twice_area <= 1e-9 * longest ** 2)
+    if len(flat):
+        raise SurfaceError(f"surface mesh file {path!r}: {len(flat)} facets of zero area, the first is facet "
+                           f"{flat[0]} (counting from 0)")
+    # Each directed edge of a consistently oriented surface is run through once; the same direction twice
+    # on an edge of two facets means one of them is flipped.
+    directed = np.stack([tri, np.roll(tri, -1, axis=1)], axis=2).reshape(-1, 2)
+    owner = np.repeat(np.arange(len(tri)), 3)
+    undirected = np.sort(directed, axis=1)
+    _, edge_id, count = np.unique(undirected, axis=0, return_inverse=True, return_counts=True)
+    edge_id = edge_id.ravel()
+    forward = directed[:, 0] < directed[:, 1]
+    shared = count[edge_id] == 2
+    order = np.argsort(edge_id, kind="stable")
+    pairs = order[shared[order]].reshape(-1, 2)
+    same = forward[pairs[:, 0]] == forward[pairs[:, 1]]
+    if np.any(same):
+        i, j = owner[pairs[np.argmax(same)]]
+        raise SurfaceError(f"surface mesh file {path!r}: facets {i} and {j} have inconsistent orientation (they "
+                           f"run through their shared edge the same way; {int(same.sum())} such edges)")

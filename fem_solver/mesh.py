@@ -15,6 +15,12 @@ class MeshError(ValueError):
     """A mesh file or a boundary selection the solver cannot use; the message is one line for the user."""
 
 
+# Tetrahedron quality 6 sqrt(2) V / l_rms^3: 1 for the regular one; a Kuhn tet of a 100:100:1 cell is ~0.01.
+SLIVER_QUALITY = 0.01
+# Below this the element is flat to rounding: its stiffness is singular, no solver can use it.
+DEGENERATE_QUALITY = 1e-6
+
+
 @dataclass
 class FeMesh:
     """The body's tetrahedral mesh plus the named boundary groups its file carried.
@@ -24,6 +30,15 @@ class FeMesh:
     """
     mesh: MeshTet
     groups: dict[str, np.ndarray] = field(default_factory=dict)   # name -> (k, 3, 3) triangle corner coords
+    slivers: int = 0                 # tetrahedra of the file below SLIVER_QUALITY
+    worst_quality: float = 1.0
+    worst_element: int = -1          # the file's tetrahedron number (from 0) of the worst quality
+
+    def sliver_warning(self) -> str:
+        if not self.slivers:
+            return ""
+        return (f"{self.slivers} sliver tetrahedra (quality 6*sqrt(2)*V/l_rms^3 below {SLIVER_QUALITY:g}; worst "
+                f"{self.worst_quality:.3g} at tetrahedron {self.worst_element}): stresses near them are poor")
 
 
 def block_tets(size, divisions, origin) -> MeshTet:
@@ -61,6 +76,36 @@ def _positive_mesh(points: np.ndarray, t: np.ndarray) -> MeshTet:
     return MeshTet(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(t, dtype=np.int64))
 
 
+def tet_quality(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Signed quality 6 sqrt(2) V / l_rms^3 of tetrahedra (m, 4) on points (n, 3): 1 regular, 0 flat,
+    negative for the opposite corner order."""
+    a, b, c, d = (points[tets[:, r]] for r in range(4))
+    volume = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
+    edges = (b - a, c - a, d - a, c - b, d - b, d - c)
+    l_rms = np.sqrt(sum(np.einsum("ij,ij->i", e, e) for e in edges) / 6.0)
+    return 6.0 * np.sqrt(2.0) * volume / np.maximum(l_rms, 1e-300) ** 3
+
+
+def _check_tets(path: str, points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Qualities of the file's tetrahedra in its own corner order; degenerate and inverted ones are errors.
+
+    Files may use either corner order (a mirrored convention is flipped as a whole); a tetrahedron against the
+    order of the majority is turned inside out: the mesh folds over itself there.
+    """
+    q = tet_quality(points, tets)
+    if np.sum(q < 0) > np.sum(q > 0):
+        q = -q
+    flat = np.flatnonzero(np.abs(q) < DEGENERATE_QUALITY)
+    if len(flat):
+        raise MeshError(f"mesh file {path!r}: {len(flat)} degenerate (zero-volume) tetrahedra, the first is "
+                        f"tetrahedron {flat[0]} (counting from 0): its corners lie in one plane")
+    inverted = np.flatnonzero(q < 0)
+    if len(inverted):
+        raise MeshError(f"mesh file {path!r}: {len(inverted)} inverted tetrahedra (corner order opposite to the "
+                        f"other {len(q) - len(inverted)}), the first is tetrahedron {inverted[0]} (counting from 0)")
+    return q
+
+
 def read_mesh_file(path: str, scale: float) -> FeMesh:
     """Tetrahedra (4- or 10-node: P2 mid-nodes are rebuilt straight) and boundary groups from a meshio file.
 
@@ -77,11 +122,19 @@ def read_mesh_file(path: str, scale: float) -> FeMesh:
         raise MeshError(f"mesh file {path!r} has no tetrahedra (cell types: "
                         f"{', '.join(sorted({b.type for b in m.cells})) or 'none'})")
     tets = np.vstack([b.data[:, :4] for _, b in blocks]).astype(np.int64)
+    if tets.min() < 0 or tets.max() >= len(m.points):
+        raise MeshError(f"mesh file {path!r}: tetrahedra refer to nodes it does not have")
     used, compact = np.unique(tets, return_inverse=True)
     points = np.asarray(m.points, dtype=float)[used] * scale
-    if points.shape[1] != 3:
+    if points.ndim != 2 or points.shape[1] != 3:
         raise MeshError(f"mesh file {path!r} is not three-dimensional")
-    mesh = _positive_mesh(points.T, compact.reshape(tets.shape).T)
+    bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
+    if len(bad):
+        raise MeshError(f"mesh file {path!r}: node {used[bad[0]]} has non-finite coordinates "
+                        f"({len(bad)} such nodes)")
+    compact = compact.reshape(tets.shape)
+    quality = _check_tets(path, points, compact)
+    mesh = _positive_mesh(points.T, compact.T)
     renumber = np.full(len(m.points), -1, dtype=np.int64)
     renumber[used] = np.arange(len(used))
 
@@ -113,7 +166,9 @@ def read_mesh_file(path: str, scale: float) -> FeMesh:
             triangle_sets.setdefault(name, []).append(chosen)
     p = mesh.p.T
     groups = {name: p[np.vstack(parts)] for name, parts in triangle_sets.items()}
-    return FeMesh(mesh, groups)
+    slivers = quality < SLIVER_QUALITY
+    worst = int(np.argmin(quality))
+    return FeMesh(mesh, groups, int(slivers.sum()), float(quality[worst]), worst)
 
 
 def build_mesh(spec: MeshSpec, refine: int) -> FeMesh:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
 import tomllib
 from pathlib import Path
@@ -16,6 +17,7 @@ import numpy as np
 from cosim.mapping import FootprintMapping, MappingError, PointLoads
 from cosim.scene import FemSpec, SceneError, build
 from cosim.scene import apply_override, parse_override, resolve_paths
+from cosim.scene.inputs import check_fem
 
 from .body import ElasticBody
 from .mesh import MeshError
@@ -45,6 +47,8 @@ def load_fem_spec(scene_path: str | Path, overrides: list[str]) -> FemSpec:
         resolve_paths(data, path.parent)
         spec = build(FemSpec, data["fem"], "fem")
         spec.check("fem")
+        for text in check_fem(spec):
+            print(f"warning: {text}", file=sys.stderr, flush=True)
         return spec
     except SceneError as exc:
         raise OneWayError(str(exc)) from None

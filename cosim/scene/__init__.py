@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from .core import SceneError, build, spec, to_dict
 from .coupling import CouplingSpec
 from .dem import ContactSpec, DemSpec, SphereSpec, WallSpec
 from .fem import BlockMeshSpec, FemSpec, MaterialSpec, MeshSpec
+from .inputs import check_inputs
 
 __all__ = ["SceneError", "build", "spec", "to_dict", "CouplingSpec", "ContactSpec", "DemSpec", "SphereSpec",
            "WallSpec", "BlockMeshSpec", "MeshSpec", "FemSpec", "MaterialSpec", "RunSpec", "OutputSpec", "Scene", "load_scene",
@@ -110,15 +112,28 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     scene = build(Scene, data)
     if not scene.name:
         scene.name = path.stem
+    for text in check_inputs(scene):
+        print(f"warning: {text}", file=sys.stderr, flush=True)
     return scene
 
 
 def resolve_paths(data: dict, base: Path) -> None:
     """Makes the scene's file paths absolute, relative ones taken from the scene file's folder (the solver
     processes run elsewhere)."""
-    mesh = data.get("fem", {}).get("mesh", {}) if isinstance(data.get("fem"), dict) else {}
-    if isinstance(mesh, dict) and isinstance(mesh.get("path"), str) and not Path(mesh["path"]).is_absolute():
-        mesh["path"] = str((base / mesh["path"]).resolve())
+    def table(parent, key):
+        value = parent.get(key) if isinstance(parent, dict) else None
+        return value if isinstance(value, (dict, list)) else {}
+
+    def resolve(item, key):
+        if isinstance(item, dict) and isinstance(item.get(key), str) and item[key] \
+                and not Path(item[key]).is_absolute():
+            item[key] = str((base / item[key]).resolve())
+
+    resolve(table(table(data, "fem"), "mesh"), "path")
+    for key in ("meshes", "generate"):
+        items = table(table(data, "dem"), key)
+        for item in items if isinstance(items, list) else []:
+            resolve(item, "file")
 
 
 def scene_from_dict(data: dict) -> Scene:

@@ -121,6 +121,8 @@ class DemSpec:
     dt: Optional[float] = spec(None, doc="time step; left out: automatic from the critical step", unit="s", gt=0)
     dt_safety: float = spec(0.2, doc="automatic time step = dt_safety x critical step", gt=0, le=1)
     allow_unstable_dt: bool = spec(False, doc="accept a dt above the critical step (with a warning)")
+    max_initial_overlap: float = spec(0.05, doc="largest overlap of two placed spheres, or of a sphere and a "
+                                      "wall, at the start: a fraction of the smaller radius", ge=0)
     gravity: list[float] = spec(doc="gravitational acceleration", unit="m/s^2", length=3,
                                 factory=lambda: [0.0, 0.0, -9.81])
     cundall_damping: float = spec(0.0, doc="Cundall non-viscous damping coefficient (0: off)", ge=0, lt=1)
