@@ -113,14 +113,13 @@ def read_surface(path: str, scale: float = 1.0, offset=(0.0, 0.0, 0.0), flip: bo
     through their shared edge the same way have normals on opposite sides: a particle would be pushed into the
     body at one of them. Both are errors, naming the facet by its number in the file (from 0).
     """
-    import meshio
+    from cosim.meshfiles import MeshFileError, read
     if not Path(path).is_file():
         raise SurfaceError(f"surface mesh file {path!r} does not exist")
     try:
-        mesh = meshio.read(path)
-    except Exception as exc:  # meshio raises many types for unreadable files
-        text = str(exc).splitlines()[0] if str(exc) else repr(exc)
-        raise SurfaceError(f"cannot read surface mesh file {path!r}: {text}") from None
+        mesh = read(path)
+    except MeshFileError as exc:
+        raise SurfaceError(f"cannot read surface mesh file {path!r}: {exc}") from None
     blocks = [c.data for c in mesh.cells if c.type == "triangle"]
     if not blocks:
         raise SurfaceError(f"surface mesh file {path!r} has no triangles (cell types: "

@@ -112,11 +112,11 @@ def read_mesh_file(path: str, scale: float) -> FeMesh:
     Groups: Gmsh physical surfaces, triangle cell sets, and node sets (Abaqus/CalculiX NSET: the boundary
     triangles whose three corners are all in the set).
     """
-    import meshio
+    from cosim.meshfiles import MeshFileError, read
     try:
-        m = meshio.read(path)
-    except Exception as exc:  # meshio raises many types for unreadable files
-        raise MeshError(f"cannot read mesh file {path!r}: {str(exc).splitlines()[0] if str(exc) else exc!r}")
+        m = read(path)
+    except MeshFileError as exc:
+        raise MeshError(f"cannot read mesh file {path!r}: {exc}") from None
     blocks = [(i, b) for i, b in enumerate(m.cells) if b.type in ("tetra", "tetra10")]
     if not blocks:
         raise MeshError(f"mesh file {path!r} has no tetrahedra (cell types: "

@@ -60,16 +60,17 @@ def read_forces(csv_path: str | Path) -> dict[str, np.ndarray]:
     path = Path(csv_path)
     if not path.is_file():
         raise OneWayError(f"force file {str(path)!r} does not exist")
-    lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [(number, ln) for number, ln in enumerate(path.read_text(errors="replace").splitlines(), start=1)
+             if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise OneWayError(f"{path}: empty force file (header x,y,z,fx,fy,fz expected)")
-    header = [h.strip() for h in lines[0].split(",")]
+    header = [h.strip() for h in lines[0][1].split(",")]
     missing = [k for k in ("x", "y", "z", "fx", "fy", "fz") if k not in header]
     if missing:
         raise OneWayError(f"{path}: header must name x,y,z,fx,fy,fz (missing {','.join(missing)}; got "
                           f"{','.join(header)})")
     rows = []
-    for number, line in enumerate(lines[1:], start=2):
+    for number, line in lines[1:]:
         cells = line.split(",")
         if len(cells) != len(header):
             raise OneWayError(f"{path}: line {number} has {len(cells)} values, the header {len(header)}")
@@ -78,8 +79,9 @@ def read_forces(csv_path: str | Path) -> dict[str, np.ndarray]:
         except ValueError:
             raise OneWayError(f"{path}: line {number} is not numeric: {line.strip()!r}") from None
     table = np.array(rows, dtype=float).reshape(-1, len(header))
-    if not np.all(np.isfinite(table)):
-        raise OneWayError(f"{path}: non-finite values")
+    bad = np.flatnonzero(~np.all(np.isfinite(table), axis=1))
+    if len(bad):
+        raise OneWayError(f"{path}: non-finite value at line {lines[1 + bad[0]][0]} ({len(bad)} such rows)")
     col = {h: table[:, i] for i, h in enumerate(header)}
     out = {"points": np.column_stack([col["x"], col["y"], col["z"]]),
            "forces": np.column_stack([col["fx"], col["fy"], col["fz"]])}
