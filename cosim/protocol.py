@@ -7,6 +7,7 @@ oversized or wrong-dtype message raises `ProtocolError`, it never crashes the re
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,7 +44,22 @@ def encode(msg: Message) -> list:
         specs.append({"name": name, "dtype": arr.dtype.name, "shape": list(arr.shape)})
         frames.append(memoryview(arr).cast("B") if arr.size else b"")
     header = {"protocol": PROTOCOL_VERSION, "type": msg.type, "seq": msg.seq, "arrays": specs, **msg.fields}
-    return [json.dumps(header, allow_nan=False).encode()] + frames
+    try:
+        text = json.dumps(header, allow_nan=False)
+    except ValueError:
+        bad = [k for k, v in msg.fields.items() if not _json_finite(v)]
+        raise ProtocolError(f"{msg.type}: field {', '.join(map(repr, bad)) or '?'} is NaN or infinite") from None
+    return [text.encode()] + frames
+
+
+def _json_finite(value) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, dict):
+        return all(_json_finite(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return all(_json_finite(v) for v in value)
+    return True
 
 
 def decode(frames: list) -> Message:

@@ -15,13 +15,13 @@ from . import scene as scene_mod
 PACKAGES = ["dem-fem-cosim", "numpy", "scipy", "numba", "scikit-fem", "meshio", "pyzmq"]
 
 
-def _finite(value):
+def json_safe(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
+        return [json_safe(v) for v in value]
     return value
 
 
@@ -35,7 +35,7 @@ class ResultsDir:
     def write_json(self, name: str, data: dict) -> None:
         """Atomically; a non-finite number is written as null, never as a NaN that reads like a value."""
         tmp = self.path / (name + ".tmp")
-        tmp.write_text(json.dumps(_finite(data), indent=2, allow_nan=False) + "\n")
+        tmp.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
         os.replace(tmp, self.path / name)
 
     def write_scene(self, scene) -> None:

@@ -231,7 +231,10 @@ class SolverEndpoint:
                     continue
                 reply = self._run_with_heartbeats(handler, msg)
                 reply.seq = msg.seq
-                self._send(reply)
+                try:
+                    self._send(reply)
+                except ProtocolError as exc:
+                    self._send(Message("error", {"message": f"cannot send the reply: {exc}"}, seq=msg.seq))
                 last_heard = time.monotonic()
         finally:
             self.sock.close(linger=0)

@@ -263,10 +263,24 @@ class DemSolver:
         return loaded, centroid, total[loaded]
 
     def check_finite(self) -> None:
+        """NaN or infinity anywhere in the evolving state ends the run, naming the first body that has it."""
         st = self.state
-        for name, arr in (("position", st["pos"]), ("velocity", st["vel"]),
-                          ("facet force", st["vertex_force_last"])):
-            bad = np.argwhere(~np.isfinite(arr))
+        for name, what, arr in (("position", "particle", st["pos"]), ("velocity", "particle", st["vel"]),
+                                ("angular velocity", "particle", st["omega"]),
+                                ("contact force", "particle", st["sphere_force_last"]),
+                                ("position", "wall", st["wall_point"]),
+                                ("contact force", "wall", st["wall_force_last"]),
+                                ("displacement", "facet vertex", st["u_start"]),
+                                ("contact force", "facet vertex", st["vertex_force_last"])):
+            finite = np.isfinite(arr)
+            bad = np.flatnonzero(~(finite.all(axis=1) if arr.ndim > 1 else finite))
             if len(bad):
-                what = "particle" if name != "facet force" else "facet vertex"
-                raise FloatingPointError(f"non-finite {name} of {what} {bad[0][0]} at t = {self.time:.6g} s")
+                raise FloatingPointError(f"non-finite {name} of {what} {bad[0]} ({len(bad)} {what}s) at "
+                                         f"t = {self.time:.6g} s")
+        with np.errstate(over="ignore"):
+            energy = st["mass"] * np.einsum("ij,ij->i", st["vel"], st["vel"])
+        bad = np.flatnonzero(~np.isfinite(energy))
+        if len(bad):
+            raise FloatingPointError(f"non-finite kinetic energy of particle {bad[0]} (velocity component "
+                                     f"{np.abs(st['vel'][bad[0]]).max():.3g} m/s; {len(bad)} particles) at "
+                                     f"t = {self.time:.6g} s")

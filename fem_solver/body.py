@@ -22,6 +22,10 @@ def peak_memory_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+class NonFiniteSolution(ValueError):
+    """A solve gave NaN or infinity; the message names the first such node."""
+
+
 def support_dofs(fe_mesh: meshing.FeMesh, spec: FemSpec, order: int) -> tuple[np.ndarray, np.ndarray]:
     """Held DOFs and their prescribed values, from `fixed` (all components, zero) and `supports`."""
     def nodes(name):
@@ -123,7 +127,13 @@ class ElasticBody:
     def solve_nodal(self, f: np.ndarray) -> np.ndarray:
         """Solves under nodal forces f (n_dofs,) and returns the full displacement (n_dofs,)."""
         self.f = np.asarray(f, dtype=float).copy()
-        self.u = self.system.solve(self.f)
+        u = self.system.solve(self.f)
+        bad = np.flatnonzero(~np.all(np.isfinite(u.reshape(-1, 3)), axis=1))
+        if len(bad):
+            x = self.node_coords[bad[0]]
+            raise NonFiniteSolution(f"non-finite displacement at FE node {bad[0]} (at {x[0]:.6g}, {x[1]:.6g}, "
+                                    f"{x[2]:.6g} m; {len(bad)} of {self.n_nodes} nodes)")
+        self.u = u
         self.solve_times.append(self.system.last_solve_time)
         self._nodal_stress = None
         return self.u

@@ -15,11 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from cosim.mapping import FootprintMapping, MappingError, PointLoads
+from cosim.results import json_safe
 from cosim.scene import FemSpec, SceneError, build
 from cosim.scene import apply_override, parse_override, resolve_paths
 from cosim.scene.inputs import check_fem
 
-from .body import ElasticBody
+from .body import ElasticBody, NonFiniteSolution
 from .mesh import MeshError
 from .solve import SolverUnavailable
 
@@ -109,6 +110,14 @@ def run(scene_path, forces_path, out, overrides=(), tolerance=None, overwrite=Fa
         raise OneWayError(str(exc).splitlines()[0]) from None
     s = body.interface
     tol = tolerance if tolerance is not None else 1e-6 * float(np.linalg.norm(np.ptp(s.coords, axis=0)))
+    # Absurd forces overflow in the checks below; the solution itself is checked for NaN/inf, and numpy's
+    # warnings would only add lines to a one-line error.
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _solve_and_write(body, loads, tol, forces_path, out, scene_path, started)
+
+
+def _solve_and_write(body, loads, tol, forces_path, out, scene_path, started) -> dict:
+    s = body.interface
     points, forces = loads["points"], loads["forces"]
     try:
         if "radii" in loads:
@@ -125,7 +134,10 @@ def run(scene_path, forces_path, out, overrides=(), tolerance=None, overwrite=Fa
         _, _, distance = mapping.surface.project(points) if len(points) else (None, None, np.zeros(0))
     except MappingError as exc:
         raise OneWayError(f"{forces_path}: {exc} (data rows counted from 0; --tolerance sets the limit)") from None
-    body.solve_interface_load(fe_force)
+    try:
+        body.solve_interface_load(fe_force)
+    except NonFiniteSolution as exc:
+        raise OneWayError(f"{forces_path}: {exc}") from None
     out.mkdir(parents=True, exist_ok=True)
     body.write_vtu(out / "fe_body.vtu")
     fem = body.results()
@@ -138,6 +150,6 @@ def run(scene_path, forces_path, out, overrides=(), tolerance=None, overwrite=Fa
                             "moment_conservation_error": conservation[1],
                             "max_projection_distance": float(distance.max()) if len(distance) else 0.0,
                             "tolerance": tol}}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     summary["out"] = str(out)
     return summary

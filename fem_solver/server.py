@@ -13,7 +13,7 @@ from cosim.transport import CommandError
 
 from .body import ElasticBody
 from .mesh import MeshError
-from .solve import SolverUnavailable
+from .solve import SingularStiffness, SolverUnavailable
 
 
 class FemServer:
@@ -28,7 +28,7 @@ class FemServer:
     def init(self, msg: Message) -> Message:
         try:
             self.body = ElasticBody(build(FemSpec, msg.fields["fem"], "fem"), msg.fields.get("window"))
-        except (MeshError, SolverUnavailable, SceneError) as exc:
+        except (MeshError, SolverUnavailable, SceneError, SingularStiffness) as exc:
             raise CommandError(str(exc)) from None
         s = self.body.interface
         return Message("ok", {"nodes": int(self.body.n_nodes), "dofs": int(self.body.n_dofs),
@@ -45,12 +45,17 @@ class FemServer:
         if window is not None and self.last_window is not None and window != self.last_window:
             body.commit()
         self.last_window = window
+        force = np.asarray(msg["interface_force"], dtype=float)
+        finite = np.isfinite(force)
+        bad = np.flatnonzero(~(finite.all(axis=1) if force.ndim > 1 else finite))
+        if len(bad):
+            raise CommandError(f"non-finite interface force at interface node {bad[0]} (FE node "
+                               f"{body.interface.nodes[bad[0]] if bad[0] < len(body.interface.nodes) else '?'}; "
+                               f"{len(bad)} nodes)")
         try:
-            u = body.solve_interface_load(np.asarray(msg["interface_force"], dtype=float))
+            u = body.solve_interface_load(force)
         except ValueError as exc:
             raise CommandError(f"fem solve: {exc}") from None
-        if not np.all(np.isfinite(u)):
-            raise CommandError("non-finite displacement in the FE solution")
         return Message("ok", {"reaction_total": body.reaction_total().tolist()}, {"interface_displacement": u})
 
     def accept(self, msg: Message) -> Message:

@@ -25,6 +25,11 @@ class SolverUnavailable(RuntimeError):
     """The scene asked for a back-end whose package is not installed."""
 
 
+class SingularStiffness(ValueError):
+    """The back-end could not factorize the reduced stiffness (a material constant at the end of the float
+    range, or a mesh the checks at load did not catch); one line for the user."""
+
+
 def _installed(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
@@ -206,7 +211,14 @@ class ElasticSystem:
         A_ff.sort_indices()
         self.A_fh = A[self.free][:, self.held].tocsr()
         near_null = rigid_body_modes(coords)[self.free] if coords is not None else None
-        self.backend = factorize(A_ff, solver, near_null)
+        try:
+            self.backend = factorize(A_ff, solver, near_null)
+        except SolverUnavailable:
+            raise
+        except Exception as exc:  # noqa: BLE001 - each back-end has its own error types
+            raise SingularStiffness(f"the stiffness matrix cannot be factorized ({resolve(solver)}: "
+                                    f"{' '.join(str(exc).split()) or type(exc).__name__}); check fem.material.E "
+                                    f"and the supports") from None
         self.solver_name = self.backend.name
         self.setup_time = time.perf_counter() - started
         self._previous = None
