@@ -33,6 +33,13 @@ def _parser() -> argparse.ArgumentParser:
                      "checkpoint")
     run.add_argument("--wait-for-solvers", action="store_true",
                      help="do not start the solvers: wait for dem-solver/fem-solver started by hand")
+    run.add_argument("--curve-keys", type=Path, metavar="DIR",
+                     help="CURVE: encrypt, and let in only solvers with a key authorized in DIR (see `cosim keys`)")
+    keys = sub.add_parser("keys", help="make CURVE keys for solvers on other hosts",
+                          description="Writes a master and a solver key pair into DIR and authorizes the solver's "
+                          "public key (DIR/authorized/). Give the master `--curve-keys DIR`; copy master.key and "
+                          "solver.key_secret to each solver host and give the solvers `--curve-keys DIR`.")
+    keys.add_argument("dir", type=Path, help="directory for the keys (created)")
     check = sub.add_parser("check", help="validate a scene and print its resolved pipeline")
     _common(check)
     cmp = sub.add_parser("compare", help="run a scene under each coupling mode and compare the results")
@@ -50,6 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(argv)
     try:
+        if args.command == "keys":
+            from .transport import make_keys
+            for path in make_keys(args.dir):
+                print(path)
+            return 0
         scene = load_scene(args.scene, args.set)
         if args.command == "check":
             from .pipeline import describe
@@ -140,7 +152,8 @@ def _run(scene, args, argv) -> int:
     else:
         out = _results_dir(args)
     options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
-                         wait_for_solvers=args.wait_for_solvers, resume=resume, argv=["cosim"] + argv)
+                         wait_for_solvers=args.wait_for_solvers, resume=resume, curve_keys=args.curve_keys,
+                         argv=["cosim"] + argv)
     summary = run(scene, options)
     if not args.quiet:
         brief = {k: summary[k] for k in ("scene", "mode", "wall_time_s")}

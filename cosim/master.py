@@ -31,6 +31,7 @@ class RunOptions:
     bind: str = "tcp://127.0.0.1:0"
     wait_for_solvers: bool = False
     resume: Path | None = None
+    curve_keys: Path | None = None
     argv: list[str] = field(default_factory=list)
 
 
@@ -262,7 +263,7 @@ class Coupling:
 
 def run(scene: Scene, options: RunOptions) -> dict:
     started = time.perf_counter()
-    transport = MasterTransport(options.bind)
+    transport = MasterTransport(options.bind, curve_keys=options.curve_keys)
     results = ResultsDir(options.out)
     if options.resume is None:
         results.write_scene(scene)
@@ -276,7 +277,7 @@ def run(scene: Scene, options: RunOptions) -> dict:
         else:
             for role in roles:
                 proc = processes.start_solver(role, transport.endpoint, options.out / "logs" / f"{role}.log",
-                                              options.threads)
+                                              options.threads, options.curve_keys)
                 started_procs[role] = proc
                 transport.watch_process(role, proc)
         transport.accept(roles, timeout=ACCEPT_TIMEOUT_S * (10 if options.wait_for_solvers else 1))

@@ -8,10 +8,13 @@ from pathlib import Path
 MODULES = {"dem": "dem_solver", "fem": "fem_solver"}
 
 
-def start_solver(role: str, endpoint: str, log_path: Path, threads: int | None) -> subprocess.Popen:
+def start_solver(role: str, endpoint: str, log_path: Path, threads: int | None,
+                 curve_keys: Path | None = None) -> subprocess.Popen:
     cmd = [sys.executable, "-m", MODULES[role], "--connect", endpoint, "--die-with-parent"]
     if threads:
         cmd += ["--threads", str(threads)]
+    if curve_keys is not None:
+        cmd += ["--curve-keys", str(curve_keys)]
     log_path.parent.mkdir(parents=True, exist_ok=True)
     with open(log_path, "wb") as log:
         return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)

@@ -4,6 +4,11 @@ Every receive polls with a timeout. While a solver works on a command it sends h
 master waits on one solver it sends heartbeats to the others, so that a long DEM window is never taken for a
 hang and a solver that lost its master notices. The master also watches the exit status of the processes it
 started, so a killed solver is reported within a poll interval.
+
+Optional CURVE (`--curve-keys DIR`, keys made by `cosim keys DIR`): the master is a CURVE server with
+DIR/master.key_secret and lets in only clients whose public key is in DIR/authorized/; a solver uses
+DIR/solver.key_secret and the master's DIR/master.key. Traffic is then encrypted, and a process without an
+authorized key cannot join the run (its handshake is refused before any message is read).
 """
 from __future__ import annotations
 
@@ -13,6 +18,7 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import zmq
@@ -21,6 +27,41 @@ from .protocol import Message, ProtocolError, decode, encode
 
 POLL_S = 0.1
 HEARTBEAT_S = 0.5
+MASTER_KEY = "master"
+SOLVER_KEY = "solver"
+AUTHORIZED = "authorized"
+
+
+def make_keys(directory: Path) -> list[Path]:
+    """A master and a solver key pair in `directory`, the solver's public key authorized; returns the files."""
+    import zmq.auth
+    directory.mkdir(parents=True, exist_ok=True)
+    for name in (MASTER_KEY, SOLVER_KEY):
+        for suffix in (".key", ".key_secret"):
+            if (directory / (name + suffix)).exists():
+                raise EndpointError(f"{directory / (name + suffix)} exists: keys are never overwritten")
+    files = []
+    for name in (MASTER_KEY, SOLVER_KEY):
+        public, secret = zmq.auth.create_certificates(str(directory), name)
+        os.chmod(secret, 0o600)
+        files += [Path(public), Path(secret)]
+    (directory / AUTHORIZED).mkdir(exist_ok=True)
+    authorized = directory / AUTHORIZED / (SOLVER_KEY + ".key")
+    authorized.write_bytes((directory / (SOLVER_KEY + ".key")).read_bytes())
+    return files + [authorized]
+
+
+def _load_key(path: Path, secret: bool) -> tuple[bytes, bytes | None]:
+    import zmq.auth
+    if not path.is_file():
+        raise EndpointError(f"CURVE key file {str(path)!r} does not exist (make keys with `cosim keys DIR`)")
+    try:
+        public, private = zmq.auth.load_certificate(str(path))
+    except (ValueError, OSError) as exc:
+        raise EndpointError(f"CURVE key file {str(path)!r} is not a key: {exc}") from None
+    if secret and private is None:
+        raise EndpointError(f"CURVE key file {str(path)!r} has no secret key")
+    return public, private
 
 
 class SolverFault(RuntimeError):
@@ -43,17 +84,31 @@ class Peer:
 
 
 class MasterTransport:
-    def __init__(self, bind: str = "tcp://127.0.0.1:0", hang_timeout: float = 6.0):
+    def __init__(self, bind: str = "tcp://127.0.0.1:0", hang_timeout: float = 6.0, curve_keys: Path | None = None):
+        if curve_keys is not None:
+            public, secret = _load_key(Path(curve_keys) / (MASTER_KEY + ".key_secret"), secret=True)
+            authorized = Path(curve_keys) / AUTHORIZED
+            if not authorized.is_dir() or not any(authorized.glob("*.key")):
+                raise EndpointError(f"no authorized solver keys in {str(authorized)!r} (make keys with "
+                                    f"`cosim keys DIR`)")
         self.ctx = zmq.Context()
+        self.auth = None
         self.sock = self.ctx.socket(zmq.ROUTER)
         self.sock.setsockopt(zmq.LINGER, 0)
         self.sock.setsockopt(zmq.ROUTER_MANDATORY, 1)
+        if curve_keys is not None:
+            from zmq.auth.thread import ThreadAuthenticator
+            self.auth = ThreadAuthenticator(self.ctx)
+            self.auth.start()
+            self.auth.configure_curve(domain="*", location=str(authorized))
+            self.sock.curve_secretkey = secret
+            self.sock.curve_publickey = public
+            self.sock.curve_server = True
         # zmq spells "any free port" as '*'; users and our defaults say 0 like everyone else.
         try:
             self.sock.bind(bind[:-2] + ":*" if bind.endswith(":0") else bind)
         except zmq.ZMQError as exc:
-            self.sock.close(linger=0)
-            self.ctx.term()
+            self.close()
             raise EndpointError(f"cannot bind {bind}: {exc}") from None
         self.endpoint = self.sock.getsockopt_string(zmq.LAST_ENDPOINT)
         self.hang_timeout = hang_timeout
@@ -165,6 +220,8 @@ class MasterTransport:
             raise SolverFault(peer.role if peer else "unknown", f"cannot be reached: {exc}") from None
 
     def close(self) -> None:
+        if self.auth is not None:
+            self.auth.stop()
         self.sock.close(linger=0)
         self.ctx.term()
 
@@ -180,12 +237,23 @@ class CommandError(Exception):
 class SolverEndpoint:
     """The solver side: connects, says hello, and serves commands until shutdown or until the master is gone."""
 
-    def __init__(self, endpoint: str, role: str, idle_timeout: float = 30.0):
+    def __init__(self, endpoint: str, role: str, idle_timeout: float = 30.0, curve_keys: Path | None = None):
         self.role = role
         self.idle_timeout = idle_timeout
+        if curve_keys is not None:
+            public, secret = _load_key(Path(curve_keys) / (SOLVER_KEY + ".key_secret"), secret=True)
+            server, _ = _load_key(Path(curve_keys) / (MASTER_KEY + ".key"), secret=False)
         self.ctx = zmq.Context()
         self.sock = self.ctx.socket(zmq.DEALER)
         self.sock.setsockopt(zmq.LINGER, 0)
+        # Whatever the mechanism, a refused handshake is reported instead of waiting out the timeout.
+        self.monitor = self.sock.get_monitor_socket(zmq.EVENT_HANDSHAKE_FAILED_AUTH
+                                                    | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
+                                                    | zmq.EVENT_HANDSHAKE_FAILED_NO_DETAIL)
+        if curve_keys is not None:
+            self.sock.curve_secretkey = secret
+            self.sock.curve_publickey = public
+            self.sock.curve_serverkey = server
         self.sock.connect(endpoint)
         self._parent = os.getppid()
 
@@ -203,8 +271,9 @@ class SolverEndpoint:
     def serve(self, handlers: dict[str, Callable[[Message], Message]]) -> int:
         """Serves until `shutdown`; returns the process exit code."""
         try:
-            self._send(Message("hello", {"role": self.role, "pid": os.getpid()}))
-            reply = self._recv(self.idle_timeout)
+            reply, refused = self._hello()
+            if refused:
+                return self._fail(f"the master refused the connection ({refused}): check --curve-keys")
             if reply is None:
                 return self._fail(f"no answer from the master within {self.idle_timeout:g} s")
             if reply.type != "welcome":
@@ -237,8 +306,34 @@ class SolverEndpoint:
                     self._send(Message("error", {"message": f"cannot send the reply: {exc}"}, seq=msg.seq))
                 last_heard = time.monotonic()
         finally:
+            self.sock.disable_monitor()
+            self.monitor.close(linger=0)
             self.sock.close(linger=0)
             self.ctx.term()
+
+    def _hello(self) -> tuple[Message | None, str]:
+        """Says hello and waits for the answer, both within the timeout: a DEALER's send blocks until a
+        handshake has completed, which a refused one never does."""
+        from zmq.utils.monitor import recv_monitor_message
+        poller = zmq.Poller()
+        poller.register(self.sock, zmq.POLLOUT)
+        poller.register(self.monitor, zmq.POLLIN)
+        deadline = time.monotonic() + self.idle_timeout
+        sent = False
+        while time.monotonic() < deadline:
+            ready = dict(poller.poll(POLL_S * 1000))
+            if self.sock in ready and not sent:
+                self._send(Message("hello", {"role": self.role, "pid": os.getpid()}))
+                sent = True
+                poller.modify(self.sock, zmq.POLLIN)
+            elif self.sock in ready:
+                return decode(self.sock.recv_multipart(copy=False)), ""
+            if self.monitor in ready:
+                event = recv_monitor_message(self.monitor)
+                if event["event"] == zmq.EVENT_HANDSHAKE_FAILED_AUTH:
+                    return None, "authentication failed: our key is not authorized"
+                return None, "handshake failed: CURVE on one side only, or another master's key"
+        return None, ""
 
     def _run_with_heartbeats(self, handler, msg: Message) -> Message:
         result: dict = {}

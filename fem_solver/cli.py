@@ -13,15 +13,22 @@ def serve_main(argv: list[str]) -> int:
     parser.add_argument("--connect", required=True, help="the master's endpoint, e.g. tcp://127.0.0.1:5555")
     parser.add_argument("--threads", type=int, default=None, help="numba threads")
     parser.add_argument("--timeout", type=float, default=30.0, help="exit when the master is silent this long, s")
+    parser.add_argument("--curve-keys", metavar="DIR", help="CURVE keys (DIR/solver.key_secret and the master's "
+                        "DIR/master.key, from `cosim keys DIR`) for a master started with --curve-keys")
     parser.add_argument("--die-with-parent", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    from cosim.transport import SolverEndpoint, die_with_parent
+    from cosim.transport import EndpointError, SolverEndpoint, die_with_parent
     if args.die_with_parent:
         die_with_parent()
+    try:
+        endpoint = SolverEndpoint(args.connect, "fem", args.timeout, args.curve_keys)
+    except EndpointError as exc:
+        print(f"fem-solver: {exc}", file=sys.stderr)
+        return 2
     from .assembly import warm_up
     warm_up()
     from .server import FemServer
-    return SolverEndpoint(args.connect, "fem", args.timeout).serve(FemServer().handlers())
+    return endpoint.serve(FemServer().handlers())
 
 
 def solve_main(argv: list[str]) -> int:
