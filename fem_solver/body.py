@@ -13,7 +13,6 @@ from .assembly import ElasticityAssembler
 from .solve import ElasticSystem
 from .stress import StressRecovery, principal, von_mises
 
-COMPONENT = {"x": 0, "y": 1, "z": 2}
 PEAK_STRESS_NOTE = ("max_von_mises is the largest nodal value; under a concentrated load it grows without bound "
                     "as the mesh is refined (singular elastic solution): use probes or the footprint mapping")
 
@@ -24,57 +23,6 @@ def peak_memory_mb() -> float:
 
 class NonFiniteSolution(ValueError):
     """A solve gave NaN or infinity; the message names the first such node."""
-
-
-def support_dofs(fe_mesh: meshing.FeMesh, spec: FemSpec, order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Held DOFs and their prescribed values, from `fixed` (all components, zero) and `supports`."""
-    def nodes(name):
-        return meshing.surface(fe_mesh.mesh, meshing.select_facets(fe_mesh, name, spec.boundaries), order).nodes
-
-    value_of: dict[int, float] = {}
-    for name in spec.fixed:
-        for dof in (3 * nodes(name)[:, None] + np.arange(3)).ravel():
-            value_of[int(dof)] = 0.0
-    for support in spec.supports:
-        on = nodes(support.on)
-        for comp in support.components:
-            c = COMPONENT[comp]
-            for dof in 3 * on + c:
-                value_of[int(dof)] = support.displacement[c]
-    held = np.array(sorted(value_of), dtype=np.int64)
-    return held, np.array([value_of[d] for d in held], dtype=float)
-
-
-RIGID_MOTIONS = ("translation x", "translation y", "translation z", "rotation about x", "rotation about y",
-                 "rotation about z")
-
-
-def free_motions(coords: np.ndarray, held: np.ndarray) -> list[str]:
-    """The rigid-body motions the held DOFs do not prevent (empty: the body is supported).
-
-    A motion is prevented when it moves some held DOF: the rigid motions restricted to the held DOFs must
-    have full rank 6. A free combination is named by the pure motions it is made of.
-    """
-    node, comp = held // 3, held % 3
-    x = coords[node] - coords.mean(axis=0)
-    size = max(float(np.ptp(coords, axis=0).max()), 1e-300)
-    x = x / size
-    modes = np.zeros((len(held), 6))
-    modes[np.arange(len(held)), comp] = 1.0
-    # component c of (e_k x x) for rotation about axis k
-    rot = {0: (np.zeros(len(held)), -x[:, 2], x[:, 1]), 1: (x[:, 2], np.zeros(len(held)), -x[:, 0]),
-           2: (-x[:, 1], x[:, 0], np.zeros(len(held)))}
-    for k in range(3):
-        modes[:, 3 + k] = np.choose(comp, rot[k])
-    if len(held) == 0:
-        return list(RIGID_MOTIONS)
-    _, sv, vt = np.linalg.svd(modes, full_matrices=True)
-    rank = int(np.sum(sv > 1e-9 * sv[0])) if len(sv) and sv[0] > 0 else 0
-    if rank == 6:
-        return []
-    null = vt[rank:]
-    involved = np.flatnonzero(np.abs(null).max(axis=0) > 1e-6)
-    return [RIGID_MOTIONS[i] for i in involved]
 
 
 class ElasticBody:
@@ -116,8 +64,8 @@ class ElasticBody:
         return meshing.surface(self.mesh, facets, self.order)
 
     def _supports(self):
-        held, values = support_dofs(self.fe_mesh, self.spec, self.order)
-        free = free_motions(self.node_coords, held)
+        held, values = meshing.support_dofs(self.fe_mesh, self.spec, self.order)
+        free = meshing.free_motions(self.node_coords, held)
         if free:
             raise meshing.MeshError(f"the supports (fem.fixed, fem.supports) leave the body free to move "
                                     f"({', '.join(free)}): its stiffness is singular")

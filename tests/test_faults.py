@@ -103,3 +103,23 @@ def test_a_solver_with_another_protocol_version_is_refused(tmp_path):
             master.kill()
         sock.close()
         ctx.term()
+
+
+@pytest.mark.parametrize("victim", ["dem", "fem"])
+def test_a_killed_solver_is_named_and_the_other_one_is_stopped(tmp_path, victim):
+    master, pids = _start_long_run(tmp_path / "run")
+    os.kill(pids[victim], signal.SIGKILL)
+    killed_at = time.monotonic()
+    try:
+        _, stderr = master.communicate(timeout=30)
+    finally:
+        for pid in pids.values():
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+    assert master.returncode != 0
+    assert time.monotonic() - killed_at < 10.0
+    assert f"{victim} solver: process {pids[victim]} was killed by signal 9" in stderr
+    assert "in window" in stderr and "last good state: window" in stderr
+    time.sleep(0.2)
+    assert not any(_alive(pid) for pid in pids.values())
+    assert not (tmp_path / "run" / "summary.json").exists()

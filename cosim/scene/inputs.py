@@ -70,8 +70,7 @@ def _check_overlaps(dem, path: str) -> None:
 def check_fem(fem, path: str = "fem") -> list[str]:
     """Reads the mesh (a file's, or the block) and selects every boundary the scene names, so that a bad file,
     an empty selection or supports that leave the body free are reported at load with their key."""
-    from fem_solver.body import free_motions, support_dofs
-    from fem_solver.mesh import MeshError, build_mesh, select_facets
+    from fem_solver.mesh import MeshError, build_mesh, free_motions, select_facets, support_dofs
     try:
         body = build_mesh(fem.mesh, 0)
     except MeshError as exc:
