@@ -17,6 +17,10 @@ PROTOCOL_VERSION = 1
 MAX_HEADER_BYTES = 1 << 20
 MAX_ARRAY_BYTES = 1 << 31
 ALLOWED_DTYPES = {"float64", "float32", "int64", "int32", "uint8", "bool"}
+# Looked up by dtype object: `dtype.name` is built by a Python-level property, ~20x a dict lookup.
+_DTYPE_NAMES = {np.dtype(name): name for name in ALLOWED_DTYPES}
+_DTYPES = {name: np.dtype(name) for name in ALLOWED_DTYPES}
+_HEADER_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
 
 
 class ProtocolError(RuntimeError):
@@ -39,13 +43,14 @@ def encode(msg: Message) -> list:
     specs, frames = [], []
     for name, arr in msg.arrays.items():
         arr = np.ascontiguousarray(arr)
-        if arr.dtype.name not in ALLOWED_DTYPES:
+        dtype = _DTYPE_NAMES.get(arr.dtype)
+        if dtype is None:
             raise ProtocolError(f"array {name!r} has dtype {arr.dtype.name}, not one of {sorted(ALLOWED_DTYPES)}")
-        specs.append({"name": name, "dtype": arr.dtype.name, "shape": list(arr.shape)})
+        specs.append({"name": name, "dtype": dtype, "shape": list(arr.shape)})
         frames.append(memoryview(arr).cast("B") if arr.size else b"")
     header = {"protocol": PROTOCOL_VERSION, "type": msg.type, "seq": msg.seq, "arrays": specs, **msg.fields}
     try:
-        text = json.dumps(header, allow_nan=False)
+        text = _HEADER_ENCODER.encode(header)
     except ValueError:
         bad = [k for k, v in msg.fields.items() if not _json_finite(v)]
         raise ProtocolError(f"{msg.type}: field {', '.join(map(repr, bad)) or '?'} is NaN or infinite") from None
@@ -97,9 +102,9 @@ def _array(spec: Any, frame: Any) -> tuple[str, np.ndarray]:
     if not isinstance(shape, list) or not all(isinstance(s, int) and s >= 0 for s in shape):
         raise ProtocolError(f"array {name!r}: bad shape {shape!r}")
     buf = frame.buffer if hasattr(frame, "buffer") else memoryview(frame)
-    expected = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+    expected = math.prod(shape) * _DTYPES[dtype].itemsize
     if expected > MAX_ARRAY_BYTES:
         raise ProtocolError(f"array {name!r}: {expected} bytes exceeds the limit")
     if buf.nbytes != expected:
         raise ProtocolError(f"array {name!r}: {buf.nbytes} bytes, expected {expected} for {dtype}{shape}")
-    return name, np.frombuffer(buf, dtype=dtype).reshape(shape)
+    return name, np.frombuffer(buf, dtype=_DTYPES[dtype]).reshape(shape)
