@@ -69,7 +69,14 @@ def _check_overlaps(dem, path: str) -> None:
 
 def check_fem(fem, path: str = "fem") -> list[str]:
     """Reads the mesh (a file's, or the block) and selects every boundary the scene names, so that a bad file,
-    an empty selection or supports that leave the body free are reported at load with their key."""
+    an empty selection or supports that leave the body free are reported at load with their key.
+
+    A block whose boundaries are all its faces, with a whole face fixed, needs none of that (a face always
+    selects triangles, and a face held in x, y, z stops every rigid motion): the master then does not load
+    the FE modules at all.
+    """
+    if fem.mesh.type == "block" and not fem.boundaries and fem.fixed:
+        return []
     from fem_solver.mesh import MeshError, build_mesh, free_motions, select_facets, support_dofs
     try:
         body = build_mesh(fem.mesh, 0)
