@@ -49,7 +49,22 @@ def encode(msg: Message) -> list:
         specs.append({"name": name, "dtype": dtype, "shape": list(arr.shape)})
         frames.append(memoryview(arr).cast("B") if arr.size else b"")
     header = {"protocol": PROTOCOL_VERSION, "type": msg.type, "seq": msg.seq, "arrays": specs, **msg.fields}
-    return [_HEADER_ENCODER.encode(header).encode()] + frames
+    try:
+        text = _HEADER_ENCODER.encode(header)
+    except ValueError:
+        bad = [k for k, v in msg.fields.items() if not _json_finite(v)]
+        raise ProtocolError(f"{msg.type}: field {', '.join(map(repr, bad)) or '?'} is NaN or infinite") from None
+    return [text.encode()] + frames
+
+
+def _json_finite(value) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, dict):
+        return all(_json_finite(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return all(_json_finite(v) for v in value)
+    return True
 
 
 def decode(frames: list) -> Message:

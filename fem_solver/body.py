@@ -13,13 +13,16 @@ from .assembly import ElasticityAssembler
 from .solve import ElasticSystem
 from .stress import StressRecovery, principal, von_mises
 
-COMPONENT = {"x": 0, "y": 1, "z": 2}
 PEAK_STRESS_NOTE = ("max_von_mises is the largest nodal value; under a concentrated load it grows without bound "
                     "as the mesh is refined (singular elastic solution): use probes or the footprint mapping")
 
 
 def peak_memory_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+class NonFiniteSolution(ValueError):
+    """A solve gave NaN or infinity; the message names the first such node."""
 
 
 class ElasticBody:
@@ -61,25 +64,24 @@ class ElasticBody:
         return meshing.surface(self.mesh, facets, self.order)
 
     def _supports(self):
-        """Held DOFs and their prescribed values, from `fixed` (all components, zero) and `supports`."""
-        value_of: dict[int, float] = {}
-        for name in self.spec.fixed:
-            for dof in (3 * self.surface(name).nodes[:, None] + np.arange(3)).ravel():
-                value_of[int(dof)] = 0.0
-        for support in self.spec.supports:
-            nodes = self.surface(support.on).nodes
-            for comp in support.components:
-                c = COMPONENT[comp]
-                for dof in 3 * nodes + c:
-                    value_of[int(dof)] = support.displacement[c]
-        held = np.array(sorted(value_of), dtype=np.int64)
-        return held, np.array([value_of[d] for d in held], dtype=float)
+        held, values = meshing.support_dofs(self.fe_mesh, self.spec, self.order)
+        free = meshing.free_motions(self.node_coords, held)
+        if free:
+            raise meshing.MeshError(f"the supports (fem.fixed, fem.supports) leave the body free to move "
+                                    f"({', '.join(free)}): its stiffness is singular")
+        return held, values
 
     # ---------------------------------------------------------------- loads
     def solve_nodal(self, f: np.ndarray) -> np.ndarray:
         """Solves under nodal forces f (n_dofs,) and returns the full displacement (n_dofs,)."""
         self.f = np.asarray(f, dtype=float).copy()
-        self.u = self.system.solve(self.f)
+        u = self.system.solve(self.f)
+        bad = np.flatnonzero(~np.all(np.isfinite(u.reshape(-1, 3)), axis=1))
+        if len(bad):
+            x = self.node_coords[bad[0]]
+            raise NonFiniteSolution(f"non-finite displacement at FE node {bad[0]} (at {x[0]:.6g}, {x[1]:.6g}, "
+                                    f"{x[2]:.6g} m; {len(bad)} of {self.n_nodes} nodes)")
+        self.u = u
         self.solve_times.append(self.system.last_solve_time)
         self._nodal_stress = None
         return self.u

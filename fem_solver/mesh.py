@@ -15,6 +15,12 @@ class MeshError(ValueError):
     """A mesh file or a boundary selection the solver cannot use; the message is one line for the user."""
 
 
+# Tetrahedron quality 6 sqrt(2) V / l_rms^3: 1 for the regular one; a Kuhn tet of a 100:100:1 cell is ~0.01.
+SLIVER_QUALITY = 0.01
+# Below this the element is flat to rounding: its stiffness is singular, no solver can use it.
+DEGENERATE_QUALITY = 1e-6
+
+
 @dataclass
 class FeMesh:
     """The body's tetrahedral mesh plus the named boundary groups its file carried.
@@ -24,6 +30,15 @@ class FeMesh:
     """
     mesh: MeshTet
     groups: dict[str, np.ndarray] = field(default_factory=dict)   # name -> (k, 3, 3) triangle corner coords
+    slivers: int = 0                 # tetrahedra of the file below SLIVER_QUALITY
+    worst_quality: float = 1.0
+    worst_element: int = -1          # the file's tetrahedron number (from 0) of the worst quality
+
+    def sliver_warning(self) -> str:
+        if not self.slivers:
+            return ""
+        return (f"{self.slivers} sliver tetrahedra (quality 6*sqrt(2)*V/l_rms^3 below {SLIVER_QUALITY:g}; worst "
+                f"{self.worst_quality:.3g} at tetrahedron {self.worst_element}): stresses near them are poor")
 
 
 def block_tets(size, divisions, origin) -> MeshTet:
@@ -61,27 +76,65 @@ def _positive_mesh(points: np.ndarray, t: np.ndarray) -> MeshTet:
     return MeshTet(np.ascontiguousarray(points, dtype=float), np.ascontiguousarray(t, dtype=np.int64))
 
 
+def tet_quality(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Signed quality 6 sqrt(2) V / l_rms^3 of tetrahedra (m, 4) on points (n, 3): 1 regular, 0 flat,
+    negative for the opposite corner order."""
+    a, b, c, d = (points[tets[:, r]] for r in range(4))
+    volume = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
+    edges = (b - a, c - a, d - a, c - b, d - b, d - c)
+    l_rms = np.sqrt(sum(np.einsum("ij,ij->i", e, e) for e in edges) / 6.0)
+    return 6.0 * np.sqrt(2.0) * volume / np.maximum(l_rms, 1e-300) ** 3
+
+
+def _check_tets(path: str, points: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Qualities of the file's tetrahedra in its own corner order; degenerate and inverted ones are errors.
+
+    Files may use either corner order (a mirrored convention is flipped as a whole); a tetrahedron against the
+    order of the majority is turned inside out: the mesh folds over itself there.
+    """
+    q = tet_quality(points, tets)
+    if np.sum(q < 0) > np.sum(q > 0):
+        q = -q
+    flat = np.flatnonzero(np.abs(q) < DEGENERATE_QUALITY)
+    if len(flat):
+        raise MeshError(f"mesh file {path!r}: {len(flat)} degenerate (zero-volume) tetrahedra, the first is "
+                        f"tetrahedron {flat[0]} (counting from 0): its corners lie in one plane")
+    inverted = np.flatnonzero(q < 0)
+    if len(inverted):
+        raise MeshError(f"mesh file {path!r}: {len(inverted)} inverted tetrahedra (corner order opposite to the "
+                        f"other {len(q) - len(inverted)}), the first is tetrahedron {inverted[0]} (counting from 0)")
+    return q
+
+
 def read_mesh_file(path: str, scale: float) -> FeMesh:
     """Tetrahedra (4- or 10-node: P2 mid-nodes are rebuilt straight) and boundary groups from a meshio file.
 
     Groups: Gmsh physical surfaces, triangle cell sets, and node sets (Abaqus/CalculiX NSET: the boundary
     triangles whose three corners are all in the set).
     """
-    import meshio
+    from cosim.meshfiles import MeshFileError, read
     try:
-        m = meshio.read(path)
-    except Exception as exc:  # meshio raises many types for unreadable files
-        raise MeshError(f"cannot read mesh file {path!r}: {str(exc).splitlines()[0] if str(exc) else exc!r}")
+        m = read(path)
+    except MeshFileError as exc:
+        raise MeshError(f"cannot read mesh file {path!r}: {exc}") from None
     blocks = [(i, b) for i, b in enumerate(m.cells) if b.type in ("tetra", "tetra10")]
     if not blocks:
         raise MeshError(f"mesh file {path!r} has no tetrahedra (cell types: "
                         f"{', '.join(sorted({b.type for b in m.cells})) or 'none'})")
     tets = np.vstack([b.data[:, :4] for _, b in blocks]).astype(np.int64)
+    if tets.min() < 0 or tets.max() >= len(m.points):
+        raise MeshError(f"mesh file {path!r}: tetrahedra refer to nodes it does not have")
     used, compact = np.unique(tets, return_inverse=True)
     points = np.asarray(m.points, dtype=float)[used] * scale
-    if points.shape[1] != 3:
+    if points.ndim != 2 or points.shape[1] != 3:
         raise MeshError(f"mesh file {path!r} is not three-dimensional")
-    mesh = _positive_mesh(points.T, compact.reshape(tets.shape).T)
+    bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
+    if len(bad):
+        raise MeshError(f"mesh file {path!r}: node {used[bad[0]]} has non-finite coordinates "
+                        f"({len(bad)} such nodes)")
+    compact = compact.reshape(tets.shape)
+    quality = _check_tets(path, points, compact)
+    mesh = _positive_mesh(points.T, compact.T)
     renumber = np.full(len(m.points), -1, dtype=np.int64)
     renumber[used] = np.arange(len(used))
 
@@ -113,7 +166,9 @@ def read_mesh_file(path: str, scale: float) -> FeMesh:
             triangle_sets.setdefault(name, []).append(chosen)
     p = mesh.p.T
     groups = {name: p[np.vstack(parts)] for name, parts in triangle_sets.items()}
-    return FeMesh(mesh, groups)
+    slivers = quality < SLIVER_QUALITY
+    worst = int(np.argmin(quality))
+    return FeMesh(mesh, groups, int(slivers.sum()), float(quality[worst]), worst)
 
 
 def build_mesh(spec: MeshSpec, refine: int) -> FeMesh:
@@ -236,3 +291,57 @@ def node_coords(mesh: MeshTet, order: int) -> np.ndarray:
     if order == 1:
         return mesh.p.T.copy()
     return np.vstack([mesh.p.T, mesh.p[:, mesh.edges].mean(axis=1).T])
+
+
+COMPONENT = {"x": 0, "y": 1, "z": 2}
+
+
+def support_dofs(fe_mesh: FeMesh, spec, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Held DOFs and their prescribed values, from `fixed` (all components, zero) and `supports`."""
+    def nodes(name):
+        return surface(fe_mesh.mesh, select_facets(fe_mesh, name, spec.boundaries), order).nodes
+
+    value_of: dict[int, float] = {}
+    for name in spec.fixed:
+        for dof in (3 * nodes(name)[:, None] + np.arange(3)).ravel():
+            value_of[int(dof)] = 0.0
+    for support in spec.supports:
+        on = nodes(support.on)
+        for comp in support.components:
+            c = COMPONENT[comp]
+            for dof in 3 * on + c:
+                value_of[int(dof)] = support.displacement[c]
+    held = np.array(sorted(value_of), dtype=np.int64)
+    return held, np.array([value_of[d] for d in held], dtype=float)
+
+
+RIGID_MOTIONS = ("translation x", "translation y", "translation z", "rotation about x", "rotation about y",
+                 "rotation about z")
+
+
+def free_motions(coords: np.ndarray, held: np.ndarray) -> list[str]:
+    """The rigid-body motions the held DOFs do not prevent (empty: the body is supported).
+
+    A motion is prevented when it moves some held DOF: the rigid motions restricted to the held DOFs must
+    have full rank 6. A free combination is named by the pure motions it is made of.
+    """
+    node, comp = held // 3, held % 3
+    x = coords[node] - coords.mean(axis=0)
+    size = max(float(np.ptp(coords, axis=0).max()), 1e-300)
+    x = x / size
+    modes = np.zeros((len(held), 6))
+    modes[np.arange(len(held)), comp] = 1.0
+    # component c of (e_k x x) for rotation about axis k
+    rot = {0: (np.zeros(len(held)), -x[:, 2], x[:, 1]), 1: (x[:, 2], np.zeros(len(held)), -x[:, 0]),
+           2: (-x[:, 1], x[:, 0], np.zeros(len(held)))}
+    for k in range(3):
+        modes[:, 3 + k] = np.choose(comp, rot[k])
+    if len(held) == 0:
+        return list(RIGID_MOTIONS)
+    _, sv, vt = np.linalg.svd(modes, full_matrices=True)
+    rank = int(np.sum(sv > 1e-9 * sv[0])) if len(sv) and sv[0] > 0 else 0
+    if rank == 6:
+        return []
+    null = vt[rank:]
+    involved = np.flatnonzero(np.abs(null).max(axis=0) > 1e-6)
+    return [RIGID_MOTIONS[i] for i in involved]

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
 import tomllib
 from pathlib import Path
@@ -14,10 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from cosim.mapping import FootprintMapping, MappingError, PointLoads
+from cosim.results import json_safe
 from cosim.scene import FemSpec, SceneError, build
 from cosim.scene import apply_override, parse_override, resolve_paths
+from cosim.scene.inputs import check_fem
 
-from .body import ElasticBody
+from .body import ElasticBody, NonFiniteSolution
 from .mesh import MeshError
 from .solve import SolverUnavailable
 
@@ -45,6 +48,8 @@ def load_fem_spec(scene_path: str | Path, overrides: list[str]) -> FemSpec:
         resolve_paths(data, path.parent)
         spec = build(FemSpec, data["fem"], "fem")
         spec.check("fem")
+        for text in check_fem(spec):
+            print(f"warning: {text}", file=sys.stderr, flush=True)
         return spec
     except SceneError as exc:
         raise OneWayError(str(exc)) from None
@@ -56,16 +61,17 @@ def read_forces(csv_path: str | Path) -> dict[str, np.ndarray]:
     path = Path(csv_path)
     if not path.is_file():
         raise OneWayError(f"force file {str(path)!r} does not exist")
-    lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [(number, ln) for number, ln in enumerate(path.read_text(errors="replace").splitlines(), start=1)
+             if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise OneWayError(f"{path}: empty force file (header x,y,z,fx,fy,fz expected)")
-    header = [h.strip() for h in lines[0].split(",")]
+    header = [h.strip() for h in lines[0][1].split(",")]
     missing = [k for k in ("x", "y", "z", "fx", "fy", "fz") if k not in header]
     if missing:
         raise OneWayError(f"{path}: header must name x,y,z,fx,fy,fz (missing {','.join(missing)}; got "
                           f"{','.join(header)})")
     rows = []
-    for number, line in enumerate(lines[1:], start=2):
+    for number, line in lines[1:]:
         cells = line.split(",")
         if len(cells) != len(header):
             raise OneWayError(f"{path}: line {number} has {len(cells)} values, the header {len(header)}")
@@ -74,8 +80,9 @@ def read_forces(csv_path: str | Path) -> dict[str, np.ndarray]:
         except ValueError:
             raise OneWayError(f"{path}: line {number} is not numeric: {line.strip()!r}") from None
     table = np.array(rows, dtype=float).reshape(-1, len(header))
-    if not np.all(np.isfinite(table)):
-        raise OneWayError(f"{path}: non-finite values")
+    bad = np.flatnonzero(~np.all(np.isfinite(table), axis=1))
+    if len(bad):
+        raise OneWayError(f"{path}: non-finite value at line {lines[1 + bad[0]][0]} ({len(bad)} such rows)")
     col = {h: table[:, i] for i, h in enumerate(header)}
     out = {"points": np.column_stack([col["x"], col["y"], col["z"]]),
            "forces": np.column_stack([col["fx"], col["fy"], col["fz"]])}
@@ -103,6 +110,14 @@ def run(scene_path, forces_path, out, overrides=(), tolerance=None, overwrite=Fa
         raise OneWayError(str(exc).splitlines()[0]) from None
     s = body.interface
     tol = tolerance if tolerance is not None else 1e-6 * float(np.linalg.norm(np.ptp(s.coords, axis=0)))
+    # Absurd forces overflow in the checks below; the solution itself is checked for NaN/inf, and numpy's
+    # warnings would only add lines to a one-line error.
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _solve_and_write(body, loads, tol, forces_path, out, scene_path, started)
+
+
+def _solve_and_write(body, loads, tol, forces_path, out, scene_path, started) -> dict:
+    s = body.interface
     points, forces = loads["points"], loads["forces"]
     try:
         if "radii" in loads:
@@ -119,7 +134,10 @@ def run(scene_path, forces_path, out, overrides=(), tolerance=None, overwrite=Fa
         _, _, distance = mapping.surface.project(points) if len(points) else (None, None, np.zeros(0))
     except MappingError as exc:
         raise OneWayError(f"{forces_path}: {exc} (data rows counted from 0; --tolerance sets the limit)") from None
-    body.solve_interface_load(fe_force)
+    try:
+        body.solve_interface_load(fe_force)
+    except NonFiniteSolution as exc:
+        raise OneWayError(f"{forces_path}: {exc}") from None
     out.mkdir(parents=True, exist_ok=True)
     body.write_vtu(out / "fe_body.vtu")
     fem = body.results()
@@ -132,6 +150,6 @@ def run(scene_path, forces_path, out, overrides=(), tolerance=None, overwrite=Fa
                             "moment_conservation_error": conservation[1],
                             "max_projection_distance": float(distance.max()) if len(distance) else 0.0,
                             "tolerance": tol}}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     summary["out"] = str(out)
     return summary

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from .core import SceneError, build, spec, to_dict
 from .coupling import CouplingSpec
 from .dem import ContactSpec, DemSpec, SphereSpec, WallSpec
 from .fem import BlockMeshSpec, FemSpec, MaterialSpec, MeshSpec
+from .inputs import check_inputs
 
 __all__ = ["SceneError", "build", "spec", "to_dict", "CouplingSpec", "ContactSpec", "DemSpec", "SphereSpec",
            "WallSpec", "BlockMeshSpec", "MeshSpec", "FemSpec", "MaterialSpec", "RunSpec", "OutputSpec", "Scene", "load_scene",
@@ -112,6 +114,8 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     scene = build(Scene, data)
     if not scene.name:
         scene.name = path.stem
+    for text in check_inputs(scene):
+        print(f"warning: {text}", file=sys.stderr, flush=True)
     return scene
 
 
