@@ -1,0 +1,361 @@
+"""Half-space clipping of a convex polytope, and its volume, centroid and face area vectors.
+
+The polytope lives in a caller-owned workspace with two buffers (source and destination of a clip): shared
+vertex coordinates and faces as CSR lists of vertex indices, counter-clockwise seen from outside. Each face
+carries a tag that says which surface it lies on, so that a contact can tell the overlap's faces on one
+body from those on the other:
+    FACE_OF_A (-1)        a face of the clipped body A
+    k >= 0                the cap cut by clipping plane k (a face of body B)
+    -2 - k                a face of A lying in clipping plane k (on both surfaces: coplanar faces)
+
+Robustness: a vertex within `tol` of a plane counts as lying on it, so touching faces, coplanar faces and a
+vertex exactly on a face give a clean topology (the cut never creates slivers thinner than tol); a cut point
+is only computed on an edge whose ends are more than tol on either side, so the division is always safe.
+"""
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+FACE_OF_A = -1
+UNCHANGED, CLIPPED, EMPTY, OVERFLOW = 0, 1, 2, 3
+
+Workspace = namedtuple("Workspace", "vx fstart fidx ftag dist cls vmap cut_a cut_b cut_new cap key")
+
+
+def make_workspace(max_vertices: int = 512, max_faces: int = 256) -> Workspace:
+    """Scratch arrays for one thread; a clip needing more reports OVERFLOW instead of writing past them."""
+    max_index = 4 * (max_vertices + max_faces)
+    return Workspace(vx=np.zeros((2, max_vertices, 3)),
+                     fstart=np.zeros((2, max_faces + 1), dtype=np.int64),
+                     fidx=np.zeros((2, max_index), dtype=np.int64),
+                     ftag=np.zeros((2, max_faces), dtype=np.int64),
+                     dist=np.zeros(max_vertices), cls=np.zeros(max_vertices, dtype=np.int64),
+                     vmap=np.zeros(max_vertices, dtype=np.int64),
+                     cut_a=np.zeros(max_vertices, dtype=np.int64), cut_b=np.zeros(max_vertices, dtype=np.int64),
+                     cut_new=np.zeros(max_vertices, dtype=np.int64),
+                     cap=np.zeros(max_vertices, dtype=np.int64), key=np.zeros(max_vertices))
+
+
+@njit(cache=True, nogil=True)
+def load(ws, buf, verts, face_start, face_index):
+    """Copies a polytope into buffer `buf`; returns (n_vertices, n_faces), or (-1, -1) if it does not fit."""
+    nv = verts.shape[0]
+    nf = face_start.shape[0] - 1
+    ni = face_start[nf]
+    if nv > ws.vx.shape[1] or nf >= ws.fstart.shape[1] or ni > ws.fidx.shape[1]:
+        return -1, -1
+    for i in range(nv):
+        ws.vx[buf, i, 0] = verts[i, 0]
+        ws.vx[buf, i, 1] = verts[i, 1]
+        ws.vx[buf, i, 2] = verts[i, 2]
+    for f in range(nf + 1):
+        ws.fstart[buf, f] = face_start[f]
+    for p in range(ni):
+        ws.fidx[buf, p] = face_index[p]
+    for f in range(nf):
+        ws.ftag[buf, f] = FACE_OF_A
+    return nv, nf
+
+
+@njit(cache=True, nogil=True)
+def _pseudo_angle(x, y):
+    """Monotone in the polar angle of (x, y), in [0, 4): orders points around a centre without atan2."""
+    s = abs(x) + abs(y)
+    if s == 0.0:
+        return 0.0
+    p = x / s
+    return 1.0 - p if y >= 0.0 else 3.0 + p
+
+
+@njit(cache=True, nogil=True)
+def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
+    """Keeps the part of the polytope in buffer `src` where n.x <= d.
+
+    Returns (status, n_vertices, n_faces): UNCHANGED (result still in src: nothing lies outside), CLIPPED
+    (result in 1 - src, the cap face tagged `tag`), EMPTY (nothing strictly inside: the parts only touch), or
+    OVERFLOW (the workspace is too small).
+    """
+    dst = 1 - src
+    any_in = False
+    any_out = False
+    for i in range(nv):
+        s = ws.vx[src, i, 0] * nx + ws.vx[src, i, 1] * ny + ws.vx[src, i, 2] * nz - d
+        if s < -tol:
+            ws.cls[i] = -1
+            any_in = True
+        elif s > tol:
+            ws.cls[i] = 1
+            any_out = True
+        else:
+            ws.cls[i] = 0
+            s = 0.0
+        ws.dist[i] = s
+    if not any_in:
+        return EMPTY, 0, 0
+    if not any_out:
+        for f in range(nf):
+            if ws.ftag[src, f] != FACE_OF_A:
+                continue
+            on_plane = True
+            for p in range(ws.fstart[src, f], ws.fstart[src, f + 1]):
+                if ws.cls[ws.fidx[src, p]] != 0:
+                    on_plane = False
+                    break
+            if on_plane:
+                ws.ftag[src, f] = -2 - tag
+        return UNCHANGED, nv, nf
+
+    max_v = ws.vx.shape[1]
+    max_f = ws.fstart.shape[1] - 1
+    max_i = ws.fidx.shape[1]
+    k = 0
+    for i in range(nv):
+        if ws.cls[i] <= 0:
+            ws.vx[dst, k, 0] = ws.vx[src, i, 0]
+            ws.vx[dst, k, 1] = ws.vx[src, i, 1]
+            ws.vx[dst, k, 2] = ws.vx[src, i, 2]
+            ws.vmap[i] = k
+            k += 1
+        else:
+            ws.vmap[i] = -1
+    ncut = 0
+    nfo = 0
+    nio = 0
+    ws.fstart[dst, 0] = 0
+    for f in range(nf):
+        a0 = ws.fstart[src, f]
+        a1 = ws.fstart[src, f + 1]
+        has_in = False
+        has_out = False
+        for p in range(a0, a1):
+            c = ws.cls[ws.fidx[src, p]]
+            if c < 0:
+                has_in = True
+            elif c > 0:
+                has_out = True
+        if not has_in:
+            continue
+        if nfo >= max_f - 1 or nio + 2 * (a1 - a0) > max_i:
+            return OVERFLOW, 0, 0
+        first = nio
+        for p in range(a0, a1):
+            i = ws.fidx[src, p]
+            ci = ws.cls[i]
+            if ci <= 0:
+                ws.fidx[dst, nio] = ws.vmap[i]
+                nio += 1
+            if not has_out:
+                continue
+            j = ws.fidx[src, p + 1] if p + 1 < a1 else ws.fidx[src, a0]
+            cj = ws.cls[j]
+            if ci * cj != -1:
+                continue
+            a, b = (i, j) if ci < 0 else (j, i)
+            new = -1
+            for c in range(ncut):
+                if ws.cut_a[c] == a and ws.cut_b[c] == b:
+                    new = ws.cut_new[c]
+                    break
+            if new < 0:
+                if k >= max_v or ncut >= ws.cut_a.shape[0]:
+                    return OVERFLOW, 0, 0
+                t = ws.dist[a] / (ws.dist[a] - ws.dist[b])
+                for q in range(3):
+                    ws.vx[dst, k, q] = ws.vx[src, a, q] + t * (ws.vx[src, b, q] - ws.vx[src, a, q])
+                ws.cut_a[ncut] = a
+                ws.cut_b[ncut] = b
+                ws.cut_new[ncut] = k
+                ncut += 1
+                new = k
+                k += 1
+            ws.fidx[dst, nio] = new
+            nio += 1
+        if nio - first >= 3:
+            ws.ftag[dst, nfo] = ws.ftag[src, f]
+            nfo += 1
+            ws.fstart[dst, nfo] = nio
+        else:
+            nio = first
+
+    # The cap is the convex polygon of every vertex now lying in the plane, ordered by angle around their mean.
+    m = 0
+    for i in range(nv):
+        if ws.cls[i] == 0:
+            ws.cap[m] = ws.vmap[i]
+            m += 1
+    for c in range(ncut):
+        ws.cap[m] = ws.cut_new[c]
+        m += 1
+    if m >= 3:
+        if nfo >= max_f or nio + m > max_i:
+            return OVERFLOW, 0, 0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        for q in range(m):
+            cx += ws.vx[dst, ws.cap[q], 0]
+            cy += ws.vx[dst, ws.cap[q], 1]
+            cz += ws.vx[dst, ws.cap[q], 2]
+        cx /= m
+        cy /= m
+        cz /= m
+        # u, w span the plane with u x w = n, so increasing angle is counter-clockwise seen from outside.
+        if abs(nx) < 0.6:
+            ux, uy, uz = 0.0, nz, -ny
+        else:
+            ux, uy, uz = -nz, 0.0, nx
+        ulen = (ux * ux + uy * uy + uz * uz) ** 0.5
+        ux /= ulen
+        uy /= ulen
+        uz /= ulen
+        wx = ny * uz - nz * uy
+        wy = nz * ux - nx * uz
+        wz = nx * uy - ny * ux
+        for q in range(m):
+            v = ws.cap[q]
+            rx = ws.vx[dst, v, 0] - cx
+            ry = ws.vx[dst, v, 1] - cy
+            rz = ws.vx[dst, v, 2] - cz
+            ws.key[q] = _pseudo_angle(rx * ux + ry * uy + rz * uz, rx * wx + ry * wy + rz * wz)
+        for q in range(1, m):
+            kq = ws.key[q]
+            vq = ws.cap[q]
+            r = q - 1
+            while r >= 0 and ws.key[r] > kq:
+                ws.key[r + 1] = ws.key[r]
+                ws.cap[r + 1] = ws.cap[r]
+                r -= 1
+            ws.key[r + 1] = kq
+            ws.cap[r + 1] = vq
+        for q in range(m):
+            ws.fidx[dst, nio] = ws.cap[q]
+            nio += 1
+        ws.ftag[dst, nfo] = tag
+        nfo += 1
+        ws.fstart[dst, nfo] = nio
+    return CLIPPED, k, nfo
+
+
+@njit(cache=True, nogil=True)
+def clip_by_planes(ws, nv, nf, normals, offsets, tol):
+    """Clips buffer 0 (filled by `load`) by every plane n_k.x <= d_k; the k-th cap is tagged k.
+
+    Returns (status, buffer holding the result, n_vertices, n_faces); on EMPTY or OVERFLOW there is no overlap.
+    """
+    src = 0
+    for p in range(normals.shape[0]):
+        status, nv2, nf2 = clip(ws, src, nv, nf, normals[p, 0], normals[p, 1], normals[p, 2], offsets[p], p, tol)
+        if status == EMPTY or status == OVERFLOW:
+            return status, src, 0, 0
+        if status == CLIPPED:
+            src = 1 - src
+            nv = nv2
+            nf = nf2
+    return CLIPPED, src, nv, nf
+
+
+@njit(cache=True, nogil=True)
+def volume_centroid(ws, buf, nv, nf):
+    """Volume and centroid by a fan of tetrahedra from the vertex mean (divergence theorem, exact for planar faces).
+
+    A degenerate (flat or empty) polytope gives volume 0 and the vertex mean, never a division by zero.
+    """
+    rx = 0.0
+    ry = 0.0
+    rz = 0.0
+    for i in range(nv):
+        rx += ws.vx[buf, i, 0]
+        ry += ws.vx[buf, i, 1]
+        rz += ws.vx[buf, i, 2]
+    if nv > 0:
+        rx /= nv
+        ry /= nv
+        rz /= nv
+    six_v = 0.0
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for f in range(nf):
+        a0 = ws.fstart[buf, f]
+        a1 = ws.fstart[buf, f + 1]
+        v0 = ws.fidx[buf, a0]
+        ax = ws.vx[buf, v0, 0] - rx
+        ay = ws.vx[buf, v0, 1] - ry
+        az = ws.vx[buf, v0, 2] - rz
+        for p in range(a0 + 1, a1 - 1):
+            v1 = ws.fidx[buf, p]
+            v2 = ws.fidx[buf, p + 1]
+            bx = ws.vx[buf, v1, 0] - rx
+            by = ws.vx[buf, v1, 1] - ry
+            bz = ws.vx[buf, v1, 2] - rz
+            cx = ws.vx[buf, v2, 0] - rx
+            cy = ws.vx[buf, v2, 1] - ry
+            cz = ws.vx[buf, v2, 2] - rz
+            det = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
+            six_v += det
+            sx += det * (ax + bx + cx)
+            sy += det * (ay + by + cy)
+            sz += det * (az + bz + cz)
+    if not six_v > 0.0:
+        return 0.0, rx, ry, rz
+    return six_v / 6.0, rx + sx / (4.0 * six_v), ry + sy / (4.0 * six_v), rz + sz / (4.0 * six_v)
+
+
+@njit(cache=True, nogil=True)
+def face_area_vector(ws, buf, f):
+    """Outward area vector of face f (its normal times its area)."""
+    a0 = ws.fstart[buf, f]
+    a1 = ws.fstart[buf, f + 1]
+    v0 = ws.fidx[buf, a0]
+    x0 = ws.vx[buf, v0, 0]
+    y0 = ws.vx[buf, v0, 1]
+    z0 = ws.vx[buf, v0, 2]
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for p in range(a0 + 1, a1 - 1):
+        v1 = ws.fidx[buf, p]
+        v2 = ws.fidx[buf, p + 1]
+        bx = ws.vx[buf, v1, 0] - x0
+        by = ws.vx[buf, v1, 1] - y0
+        bz = ws.vx[buf, v1, 2] - z0
+        cx = ws.vx[buf, v2, 0] - x0
+        cy = ws.vx[buf, v2, 1] - y0
+        cz = ws.vx[buf, v2, 2] - z0
+        sx += by * cz - bz * cy
+        sy += bz * cx - bx * cz
+        sz += bx * cy - by * cx
+    return 0.5 * sx, 0.5 * sy, 0.5 * sz
+
+
+@njit(cache=True, nogil=True)
+def surface_normal(ws, buf, nf):
+    """Contact normal from the overlap's faces, pointing out of B into A, and the contact area.
+
+    N = (sum of area vectors of faces on B only - sum over faces on A only) / 2. For a closed polytope both sums
+    are equal, so N is the area-weighted normal of B's part of the overlap surface, i.e. minus the gradient of
+    the overlap volume with respect to a translation of A: continuous wherever the volume is differentiable,
+    exactly the plate normal on a flat plate. Faces on both surfaces (coplanar faces) drop out, which gives
+    the mean of the two one-sided gradients there. Returns (nx, ny, nz, |N|); |N| = 0 for an empty overlap.
+    """
+    nx = 0.0
+    ny = 0.0
+    nz = 0.0
+    for f in range(nf):
+        tag = ws.ftag[buf, f]
+        if tag < -1:
+            continue
+        ax, ay, az = face_area_vector(ws, buf, f)
+        if tag >= 0:
+            nx += 0.5 * ax
+            ny += 0.5 * ay
+            nz += 0.5 * az
+        else:
+            nx -= 0.5 * ax
+            ny -= 0.5 * ay
+            nz -= 0.5 * az
+    area = (nx * nx + ny * ny + nz * nz) ** 0.5
+    if area > 0.0:
+        return nx / area, ny / area, nz / area, area
+    return 0.0, 0.0, 0.0, 0.0
