@@ -1,0 +1,106 @@
+"""Convex polyhedron against oriented facets, each a triangle with a fixed depth of material behind it.
+
+A facet is the convex region under its triangle: below the top plane (the triangle's plane, normal outward by
+vertex order), above a bottom plane `depth` behind it, and inside three side planes, each through one edge and
+that edge's direction `edge_dir` (the facet normal, or on a mesh the mean normal of the two facets sharing the
+edge, so that neighbouring facets share their side plane exactly and partition the layer under the surface:
+on a flat plate the overlaps over all facets add up to the volume under the plate, however it is cut into
+triangles). The side is fixed by the facet's orientation, never by where the particle is, so a particle whose
+centre crosses the plane is still pushed out (no tunnelling).
+
+Planes per facet: 0 top, 1 bottom, 2..4 the sides of edges (a, b), (b, c), (c, a).
+"""
+import numpy as np
+from numba import njit
+
+from ..polyhedra.clip import CLIPPED, face_area_vector, clip_by_planes, load, volume_centroid
+
+TOP = 0
+PLANES_PER_FACET = 5
+
+
+@njit(cache=True, nogil=True)
+def facet_planes(verts, tri, edge_dir, depth, normals, offsets):
+    """Fills normals (nf, 5, 3) and offsets (nf, 5) of every facet's region, from its current vertices."""
+    for f in range(tri.shape[0]):
+        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
+        e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+        e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
+        nx = e1y * e2z - e1z * e2y
+        ny = e1z * e2x - e1x * e2z
+        nz = e1x * e2y - e1y * e2x
+        length = (nx * nx + ny * ny + nz * nz) ** 0.5
+        nx, ny, nz = nx / length, ny / length, nz / length
+        top = nx * verts[a, 0] + ny * verts[a, 1] + nz * verts[a, 2]
+        normals[f, 0, 0], normals[f, 0, 1], normals[f, 0, 2] = nx, ny, nz
+        offsets[f, 0] = top
+        normals[f, 1, 0], normals[f, 1, 1], normals[f, 1, 2] = -nx, -ny, -nz
+        offsets[f, 1] = depth - top
+        for e in range(3):
+            p = tri[f, e]
+            q = tri[f, (e + 1) % 3]
+            ex, ey, ez = verts[q, 0] - verts[p, 0], verts[q, 1] - verts[p, 1], verts[q, 2] - verts[p, 2]
+            dx, dy, dz = edge_dir[f, e, 0], edge_dir[f, e, 1], edge_dir[f, e, 2]
+            sx = ey * dz - ez * dy
+            sy = ez * dx - ex * dz
+            sz = ex * dy - ey * dx
+            length = (sx * sx + sy * sy + sz * sz) ** 0.5
+            sx, sy, sz = sx / length, sy / length, sz / length
+            normals[f, 2 + e, 0], normals[f, 2 + e, 1], normals[f, 2 + e, 2] = sx, sy, sz
+            offsets[f, 2 + e] = sx * verts[p, 0] + sy * verts[p, 1] + sz * verts[p, 2]
+
+
+def edge_directions(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(nf, 3, 3): per facet edge, the mean unit normal of the facets sharing it (its own normal on a border)."""
+    e1 = verts[tri[:, 1]] - verts[tri[:, 0]]
+    e2 = verts[tri[:, 2]] - verts[tri[:, 0]]
+    n = np.cross(e1, e2)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    sums: dict[tuple[int, int], np.ndarray] = {}
+    for f, t in enumerate(tri):
+        for e in range(3):
+            key = tuple(sorted((int(t[e]), int(t[(e + 1) % 3]))))
+            sums[key] = sums.get(key, 0.0) + n[f]
+    out = np.empty((len(tri), 3, 3))
+    for f, t in enumerate(tri):
+        for e in range(3):
+            s = sums[tuple(sorted((int(t[e]), int(t[(e + 1) % 3]))))]
+            out[f, e] = s / np.linalg.norm(s)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint):
+    """The polyhedron's part inside one facet region (normals (5, 3), offsets (5,) from facet_planes).
+
+    Returns (volume, cx, cy, cz, area, n_footprint): the force acts along the facet normal normals[0] at the
+    centroid (cx, cy, cz); footprint[:n_footprint] (rows of xyz) is the polygon where the overlap meets the facet
+    plane, counter-clockwise about the outward normal, and area its area. No overlap gives zeros.
+    """
+    nv, nf = load(ws, 0, verts, face_start, face_index)
+    if nv < 0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0
+    status, buf, nv, nf = clip_by_planes(ws, nv, nf, normals, offsets, tol)
+    if status != CLIPPED:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0
+    volume, cx, cy, cz = volume_centroid(ws, buf, nv, nf)
+    if volume <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0
+    area = 0.0
+    count = 0
+    for f in range(nf):
+        tag = ws.ftag[buf, f]
+        if tag != TOP and tag != -2 - TOP:
+            continue
+        ax, ay, az = face_area_vector(ws, buf, f)
+        area = ax * normals[0, 0] + ay * normals[0, 1] + az * normals[0, 2]
+        a0 = ws.fstart[buf, f]
+        a1 = ws.fstart[buf, f + 1]
+        for p in range(a0, min(a1, a0 + footprint.shape[0])):
+            v = ws.fidx[buf, p]
+            footprint[count, 0] = ws.vx[buf, v, 0]
+            footprint[count, 1] = ws.vx[buf, v, 1]
+            footprint[count, 2] = ws.vx[buf, v, 2]
+            count += 1
+        break
+    return volume, cx, cy, cz, area, count

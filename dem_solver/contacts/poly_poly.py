@@ -1,0 +1,71 @@
+"""Convex polyhedron against convex polyhedron: the common volume by half-space clipping.
+
+A is clipped by B's face planes; the common polytope gives the overlap volume V_c and its centroid (the contact
+point), and its faces give the normal (clip.surface_normal: out of B into A, the direction in which moving A
+shrinks the overlap fastest). A separating face plane found when the bodies are apart is cached per contact
+(owned by the caller), so a pair that stays apart costs one pass over one body's vertices:
+    cache[slot] = 0 nothing cached, k + 1 face k of B separates, -(k + 1) face k of A separates.
+"""
+from numba import njit
+
+from ..polyhedra.clip import CLIPPED, clip_by_planes, load, surface_normal, volume_centroid
+
+
+@njit(cache=True, nogil=True)
+def _all_outside(verts, nx, ny, nz, d, tol):
+    for i in range(verts.shape[0]):
+        if verts[i, 0] * nx + verts[i, 1] * ny + verts[i, 2] * nz - d < -tol:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _cached_separation(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol, code):
+    if code > 0:
+        k = code - 1
+        return _all_outside(verts_a, normals_b[k, 0], normals_b[k, 1], normals_b[k, 2], offsets_b[k], tol)
+    if code < 0:
+        k = -code - 1
+        return _all_outside(verts_b, normals_a[k, 0], normals_a[k, 1], normals_a[k, 2], offsets_a[k], tol)
+    return False
+
+
+@njit(cache=True, nogil=True)
+def find_separating_face(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol):
+    """Cache code of a face plane of either body that has the other wholly outside, or 0 if none does
+    (then only an edge-edge axis separates them, or they touch)."""
+    for k in range(normals_b.shape[0]):
+        if _all_outside(verts_a, normals_b[k, 0], normals_b[k, 1], normals_b[k, 2], offsets_b[k], tol):
+            return k + 1
+    for k in range(normals_a.shape[0]):
+        if _all_outside(verts_b, normals_a[k, 0], normals_a[k, 1], normals_a[k, 2], offsets_a[k], tol):
+            return -(k + 1)
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def overlap(ws, verts_a, face_start_a, face_index_a, normals_a, offsets_a, verts_b, normals_b, offsets_b,
+            tol, cache, slot):
+    """Common volume of A and B (world frame) -> (volume, cx, cy, cz, nx, ny, nz, area).
+
+    (cx, cy, cz) is the centroid of the common volume, n the unit normal out of B into A (force on A is +F n),
+    area the magnitude of B's part of the overlap surface projected on n (the contact's cross-section, for the
+    tangent stiffness k_n * area). tol is a length (about 1e-12 of the bodies' size): a vertex nearer a plane
+    than tol lies on it. No overlap gives all zeros.
+    """
+    code = cache[slot]
+    if code != 0 and _cached_separation(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol, code):
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nv, nf = load(ws, 0, verts_a, face_start_a, face_index_a)
+    status = -1
+    if nv > 0:
+        status, buf, nv, nf = clip_by_planes(ws, nv, nf, normals_b, offsets_b, tol)
+    if status == CLIPPED:
+        volume, cx, cy, cz = volume_centroid(ws, buf, nv, nf)
+        if volume > 0.0:
+            nx, ny, nz, area = surface_normal(ws, buf, nf)
+            if area > 0.0:
+                cache[slot] = 0
+                return volume, cx, cy, cz, nx, ny, nz, area
+    cache[slot] = find_separating_face(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol)
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0

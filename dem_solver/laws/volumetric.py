@@ -1,0 +1,84 @@
+"""Volumetric contact law of polyhedra (Eliáš 2014): F_n = k_n V_c at the overlap's centroid, elastic-plastic shear.
+
+The shear force is the contact's own history (arrays owned by the solver, one row per contact), carried from
+step to step by rotating it with the contact frame: first by the rotation taking the previous normal to the
+current one, then by the twist of the two bodies about the normal; it then grows by -k_s v_t dt and is capped
+by Coulomb, |F_s| <= F_n tan(phi). A contact that opens forgets its history.
+"""
+import math
+
+from numba import njit
+
+
+@njit(cache=True, nogil=True)
+def normal_force(volume, kn):
+    """Without friction only the normal force is needed (no history arrays)."""
+    return kn * volume if volume > 0.0 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt, shear, prev_normal, slot):
+    """Force on body A (-force on B) of one contact; returns (fx, fy, fz).
+
+    n out of B into A, rv the velocity of A's material point at the contact point minus B's, twist the mean
+    angular velocity of the two bodies about n (rad/s). shear (m, 3) and prev_normal (m, 3) are the history of
+    contact `slot` (a zero prev_normal marks a new contact); both are updated.
+    """
+    if volume <= 0.0:
+        for k in range(3):
+            shear[slot, k] = 0.0
+            prev_normal[slot, k] = 0.0
+        return 0.0, 0.0, 0.0
+    fn = kn * volume
+    sx, sy, sz = shear[slot, 0], shear[slot, 1], shear[slot, 2]
+    px, py, pz = prev_normal[slot, 0], prev_normal[slot, 1], prev_normal[slot, 2]
+    if px != 0.0 or py != 0.0 or pz != 0.0:
+        # Minimal rotation p -> n (Rodrigues with v = p x n, c = p.n).
+        vx = py * nz - pz * ny
+        vy = pz * nx - px * nz
+        vz = px * ny - py * nx
+        c = px * nx + py * ny + pz * nz
+        if c > -0.999999:
+            vs = vx * sx + vy * sy + vz * sz
+            wx = vy * sz - vz * sy
+            wy = vz * sx - vx * sz
+            wz = vx * sy - vy * sx
+            scale = vs / (1.0 + c)
+            sx, sy, sz = c * sx + wx + scale * vx, c * sy + wy + scale * vy, c * sz + wz + scale * vz
+        else:
+            sx, sy, sz = 0.0, 0.0, 0.0
+        angle = twist * dt
+        if angle != 0.0:
+            ca, sa = math.cos(angle), math.sin(angle)
+            wx = ny * sz - nz * sy
+            wy = nz * sx - nx * sz
+            wz = nx * sy - ny * sx
+            sx, sy, sz = ca * sx + sa * wx, ca * sy + sa * wy, ca * sz + sa * wz
+    along = sx * nx + sy * ny + sz * nz
+    sx -= along * nx
+    sy -= along * ny
+    sz -= along * nz
+    vn = rvx * nx + rvy * ny + rvz * nz
+    sx -= ks * (rvx - vn * nx) * dt
+    sy -= ks * (rvy - vn * ny) * dt
+    sz -= ks * (rvz - vn * nz) * dt
+    limit = fn * tan_phi
+    magnitude = math.sqrt(sx * sx + sy * sy + sz * sz)
+    if magnitude > limit:
+        ratio = limit / magnitude
+        sx, sy, sz = sx * ratio, sy * ratio, sz * ratio
+    shear[slot, 0], shear[slot, 1], shear[slot, 2] = sx, sy, sz
+    prev_normal[slot, 0], prev_normal[slot, 1], prev_normal[slot, 2] = nx, ny, nz
+    return fn * nx + sx, fn * ny + sy, fn * nz + sz
+
+
+def critical_time_step(mass: float, inertia_min: float, radius: float, kn: float, area: float) -> float:
+    """Stability limit 2/omega of the stiffest mode of one polyhedron on a rigid obstacle.
+
+    The volumetric law's tangent stiffness is k_n A (A the contact's cross-section). Its translational mode has
+    omega^2 = k_n A / m; a contact at the lever arm r (at most the bounding radius) rocks the body with
+    omega^2 = k_n A r^2 / I, so the effective mass is min(m, I_min / r^2). Pass for A the largest cross-section
+    the scene can reach (pi r^2 bounds any), and multiply by a safety factor of 0.1-0.3.
+    """
+    effective_mass = min(mass, inertia_min / radius ** 2)
+    return 2.0 * math.sqrt(effective_mass / (kn * area))
