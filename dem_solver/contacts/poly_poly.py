@@ -44,6 +44,26 @@ def find_separating_face(verts_a, normals_a, offsets_a, verts_b, normals_b, offs
 
 
 @njit(cache=True, nogil=True)
+def _centre_line(verts_a, verts_b):
+    """Fallback normal when every face of the overlap lies on both bodies (A and B coincide there)."""
+    dx = 0.0
+    dy = 0.0
+    dz = 0.0
+    for i in range(verts_a.shape[0]):
+        dx += verts_a[i, 0] / verts_a.shape[0]
+        dy += verts_a[i, 1] / verts_a.shape[0]
+        dz += verts_a[i, 2] / verts_a.shape[0]
+    for i in range(verts_b.shape[0]):
+        dx -= verts_b[i, 0] / verts_b.shape[0]
+        dy -= verts_b[i, 1] / verts_b.shape[0]
+        dz -= verts_b[i, 2] / verts_b.shape[0]
+    length = (dx * dx + dy * dy + dz * dz) ** 0.5
+    if length > 0.0:
+        return dx / length, dy / length, dz / length
+    return 0.0, 0.0, 1.0
+
+
+@njit(cache=True, nogil=True)
 def overlap(ws, verts_a, face_start_a, face_index_a, normals_a, offsets_a, verts_b, normals_b, offsets_b,
             tol, cache, slot):
     """Common volume of A and B (world frame) -> (volume, cx, cy, cz, nx, ny, nz, area).
@@ -63,9 +83,11 @@ def overlap(ws, verts_a, face_start_a, face_index_a, normals_a, offsets_a, verts
     if status == CLIPPED:
         volume, cx, cy, cz = volume_centroid(ws, buf, nv, nf)
         if volume > 0.0:
+            cache[slot] = 0
             nx, ny, nz, area = surface_normal(ws, buf, nf)
             if area > 0.0:
-                cache[slot] = 0
                 return volume, cx, cy, cz, nx, ny, nz, area
+            nx, ny, nz = _centre_line(verts_a, verts_b)
+            return volume, cx, cy, cz, nx, ny, nz, 0.0
     cache[slot] = find_separating_face(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol)
     return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0

@@ -42,6 +42,13 @@ class Polyhedron:
         pos = self.centroid if position is None else np.asarray(position, dtype=float)
         return self.vertices @ rot.T + pos
 
+    def world_planes(self, position=None, quaternion=None) -> tuple[np.ndarray, np.ndarray]:
+        rot = np.empty((3, 3))
+        rotation_matrix(np.asarray(self.orientation if quaternion is None else quaternion, dtype=float), rot)
+        pos = self.centroid if position is None else np.asarray(position, dtype=float)
+        normals = self.face_normal @ rot.T
+        return normals, self.face_offset + normals @ pos
+
     @classmethod
     def from_vertices(cls, points, coplanar_tol: float = 1e-9) -> "Polyhedron":
         """The convex hull of the points (coplanar hull triangles merged into polygon faces)."""
