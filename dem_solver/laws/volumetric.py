@@ -72,13 +72,16 @@ def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt,
     return fn * nx + sx, fn * ny + sy, fn * nz + sz
 
 
-def critical_time_step(mass: float, inertia_min: float, radius: float, kn: float, area: float) -> float:
+def critical_time_step(mass: float, inertia_min: float, radius: float, kn: float, area: float,
+                       shear_stiffness: float = 0.0) -> float:
     """Stability limit 2/omega of the stiffest mode of one polyhedron on a rigid obstacle.
 
     The volumetric law's tangent stiffness is k_n A (A the contact's cross-section). Its translational mode has
     omega^2 = k_n A / m; a contact at the lever arm r (at most the bounding radius) rocks the body with
     omega^2 = k_n A r^2 / I, so the effective mass is min(m, I_min / r^2). Pass for A the largest cross-section
-    the scene can reach (pi r^2 bounds any), and multiply by a safety factor of 0.1-0.3.
+    the scene can reach (pi r^2 bounds any), and multiply by a safety factor of 0.1-0.3. With friction, the
+    shear springs (k_s each, in parallel over the body's simultaneous contacts) add shear_stiffness; they
+    often dominate: k_s = 1e10 N/m against k_n A = 5e10 N/m^3 x 1e-4 m^2.
     """
     effective_mass = min(mass, inertia_min / radius ** 2)
-    return 2.0 * math.sqrt(effective_mass / (kn * area))
+    return 2.0 * math.sqrt(effective_mass / (kn * area + shear_stiffness))

@@ -1,0 +1,210 @@
+"""A standalone driver: one polyhedron under gravity on a facet plate and/or walls (volumetric law, Cundall
+damping), stepped by numba kernels. It checks the polyhedron kernels as the DEM stepper will use them, and
+times them; it is not the solver (dem_solver/stepper.py is).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ..contacts import poly_facet, poly_wall
+from ..laws.volumetric import contact_force, critical_time_step
+from .clip import make_workspace
+from .rotation import step_rotation, world_omega
+from .shape import Polyhedron, update_world
+
+
+@njit(cache=True, nogil=True)
+def _cundall(force, velocity, alpha):
+    """Local non-viscous damping: each component loses alpha |F| against its velocity."""
+    for k in range(3):
+        if velocity[k] > 0.0:
+            force[k] -= alpha * abs(force[k])
+        elif velocity[k] < 0.0:
+            force[k] += alpha * abs(force[k])
+
+
+@njit(cache=True, nogil=True)
+def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, body_normals, body_offsets,
+            face_start, face_index, vbeg, fbeg, world_verts, world_normals, world_offsets,
+            facet_normals, facet_offsets, facet_lo, facet_hi, wall_point, wall_normal,
+            kn, ks, tan_phi, damping, gravity, dt, ws, shear, prev_normal, contact_force_out, tol):
+    """n_steps of one body; contact slots: facets first, then walls. contact_force_out gets each slot's force
+    on the body at the last step. Returns the number of steps that had a contact."""
+    n_facets = facet_normals.shape[0]
+    footprint = np.empty((64, 3))
+    omega = np.empty((1, 3))
+    force = np.empty(3)
+    torque = np.empty((1, 3))
+    touching = 0
+    for _ in range(n_steps):
+        update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
+                     world_verts, world_normals, world_offsets)
+        world_omega(quat, ang_mom, inv_inertia, omega)
+        lo = np.empty(3)
+        hi = np.empty(3)
+        for k in range(3):
+            lo[k] = world_verts[:, k].min()
+            hi[k] = world_verts[:, k].max()
+        for k in range(3):
+            force[k] = mass * gravity[k]
+            torque[0, k] = 0.0
+        any_contact = False
+        for slot in range(n_facets + wall_point.shape[0]):
+            contact_force_out[slot, 0] = 0.0
+            contact_force_out[slot, 1] = 0.0
+            contact_force_out[slot, 2] = 0.0
+            if slot < n_facets:
+                if (lo[0] > facet_hi[slot, 0] or hi[0] < facet_lo[slot, 0] or lo[1] > facet_hi[slot, 1]
+                        or hi[1] < facet_lo[slot, 1] or lo[2] > facet_hi[slot, 2] or hi[2] < facet_lo[slot, 2]):
+                    volume = 0.0
+                else:
+                    volume, cx, cy, cz, area, _ = poly_facet.overlap(ws, world_verts, face_start, face_index,
+                                                                     facet_normals[slot], facet_offsets[slot],
+                                                                     tol, footprint)
+                nx, ny, nz = facet_normals[slot, 0, 0], facet_normals[slot, 0, 1], facet_normals[slot, 0, 2]
+            else:
+                w = slot - n_facets
+                volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts, face_start, face_index,
+                                                             wall_point[w], wall_normal[w], tol)
+                nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
+            if volume <= 0.0:
+                contact_force(0.0, nx, ny, nz, 0.0, 0.0, 0.0, 0.0, kn, ks, tan_phi, dt, shear, prev_normal, slot)
+                continue
+            any_contact = True
+            rx, ry, rz = cx - pos[0, 0], cy - pos[0, 1], cz - pos[0, 2]
+            vx = vel[0, 0] + omega[0, 1] * rz - omega[0, 2] * ry
+            vy = vel[0, 1] + omega[0, 2] * rx - omega[0, 0] * rz
+            vz = vel[0, 2] + omega[0, 0] * ry - omega[0, 1] * rx
+            twist = 0.5 * (omega[0, 0] * nx + omega[0, 1] * ny + omega[0, 2] * nz)
+            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt,
+                                       shear, prev_normal, slot)
+            contact_force_out[slot, 0] = fx
+            contact_force_out[slot, 1] = fy
+            contact_force_out[slot, 2] = fz
+            force[0] += fx
+            force[1] += fy
+            force[2] += fz
+            torque[0, 0] += ry * fz - rz * fy
+            torque[0, 1] += rz * fx - rx * fz
+            torque[0, 2] += rx * fy - ry * fx
+        if any_contact:
+            touching += 1
+        if damping > 0.0:
+            _cundall(force, vel[0], damping)
+            _cundall(torque[0], omega[0], damping)
+        for k in range(3):
+            vel[0, k] += dt * force[k] / mass
+            pos[0, k] += dt * vel[0, k]
+        step_rotation(quat, ang_mom, torque, inv_inertia, dt)
+    return touching
+
+
+def square_plate(side=0.3, n=10, z=0.0):
+    """The seed's plate: n x n squares, each cut into two triangles, normals +z."""
+    g = np.linspace(-side / 2, side / 2, n + 1)
+    x, y = np.meshgrid(g, g, indexing="ij")
+    verts = np.stack([x.ravel(), y.ravel(), np.full(x.size, z)], axis=1)
+    tri = []
+    for i in range(n):
+        for j in range(n):
+            a, b, c, d = i * (n + 1) + j, (i + 1) * (n + 1) + j, (i + 1) * (n + 1) + j + 1, i * (n + 1) + j + 1
+            tri += [[a, b, c], [a, c, d]]
+    return verts, np.array(tri, dtype=np.int64)
+
+
+@dataclass
+class Drop:
+    """One polyhedron (density rho) over a facet plate and/or walls; all state in arrays."""
+    shape: Polyhedron
+    density: float = 2700.0
+    kn: float = 5e10
+    ks: float = 1e10
+    friction_angle: float = 0.5
+    damping: float = 0.3
+    gravity: tuple = (0.0, 0.0, -9.81)
+    plate: tuple | None = None           # (vertices, triangles)
+    facet_depth: float = 0.05
+    walls: list = field(default_factory=list)   # [(point, normal)]
+    safety: float = 0.2
+
+    def __post_init__(self):
+        s = self.shape
+        self.mass = self.density * s.volume
+        inertia = self.density * s.inertia
+        self.inv_inertia = np.linalg.inv(inertia).reshape(1, 3, 3)
+        self.pos = s.centroid.reshape(1, 3).copy()
+        self.vel = np.zeros((1, 3))
+        self.quat = s.orientation.reshape(1, 4).copy()
+        self.ang_mom = np.zeros((1, 3))
+        self._arrays = (s.vertices, s.face_normal, s.face_offset, s.face_start, s.face_index,
+                        np.array([0, len(s.vertices)]), np.array([0, s.n_faces]))
+        self.world = (s.vertices.copy(), s.face_normal.copy(), s.face_offset.copy())
+        if self.plate is not None:
+            verts, tri = self.plate
+            self.facet_normals = np.empty((len(tri), 5, 3))
+            self.facet_offsets = np.empty((len(tri), 5))
+            poly_facet.facet_planes(verts, tri, poly_facet.edge_directions(verts, tri), self.facet_depth,
+                                    self.facet_normals, self.facet_offsets)
+            corners = verts[tri]                                   # (nf, 3, 3)
+            n = self.facet_normals[:, 0]
+            self.facet_lo = np.minimum(corners.min(axis=1), (corners - self.facet_depth * n[:, None]).min(axis=1))
+            self.facet_hi = np.maximum(corners.max(axis=1), (corners - self.facet_depth * n[:, None]).max(axis=1))
+        else:
+            self.facet_normals = np.zeros((0, 5, 3))
+            self.facet_offsets = np.zeros((0, 5))
+            self.facet_lo = self.facet_hi = np.zeros((0, 3))
+        self.wall_point = np.array([w[0] for w in self.walls], dtype=float).reshape(-1, 3)
+        self.wall_normal = np.array([w[1] for w in self.walls], dtype=float).reshape(-1, 3)
+        n_slots = len(self.facet_normals) + len(self.wall_point)
+        self.shear = np.zeros((n_slots, 3))
+        self.prev_normal = np.zeros((n_slots, 3))
+        self.contact_forces = np.zeros((n_slots, 3))
+        self.ws = make_workspace(4 * len(s.vertices) + 64, 2 * s.n_faces + 32)
+        self.tol = 1e-12 * s.radius
+        r = s.radius
+        shear_stiffness = 3.0 * self.ks if self.friction_angle > 0 else 0.0
+        self.dt = self.safety * critical_time_step(self.mass, float(np.min(np.diag(inertia))), r, self.kn,
+                                                   math.pi * r * r, shear_stiffness)
+
+    def place(self, position, quaternion=None, velocity=(0.0, 0.0, 0.0)):
+        self.pos[0] = position
+        if quaternion is not None:
+            self.quat[0] = quaternion
+        self.vel[0] = velocity
+
+    def lowest_point(self) -> float:
+        return float(self.shape.world_vertices(self.pos[0], self.quat[0])[:, 2].min())
+
+    def run(self, n_steps: int) -> int:
+        g = np.asarray(self.gravity, dtype=float)
+        return advance(n_steps, self.pos, self.vel, self.quat, self.ang_mom, self.mass, self.inv_inertia,
+                       *self._arrays, *self.world, self.facet_normals, self.facet_offsets, self.facet_lo,
+                       self.facet_hi, self.wall_point, self.wall_normal, self.kn, self.ks,
+                       math.tan(self.friction_angle), self.damping, g, self.dt, self.ws, self.shear,
+                       self.prev_normal, self.contact_forces, self.tol)
+
+    def omega(self) -> np.ndarray:
+        out = np.empty((1, 3))
+        world_omega(self.quat, self.ang_mom, self.inv_inertia, out)
+        return out[0]
+
+    def energy(self) -> float:
+        """Kinetic plus gravitational energy (the contact's elastic energy is zero out of contact)."""
+        w = self.omega()
+        kinetic = 0.5 * self.mass * float(self.vel[0] @ self.vel[0]) + 0.5 * float(w @ self.ang_mom[0])
+        return kinetic - self.mass * float(np.asarray(self.gravity) @ self.pos[0])
+
+    def settle(self, speed=1e-4, max_steps=2_000_000, chunk=2000) -> int:
+        """Steps until the centre and every vertex move slower than `speed`; returns the steps taken."""
+        steps = 0
+        r = self.shape.radius
+        while steps < max_steps:
+            self.run(chunk)
+            steps += chunk
+            if np.linalg.norm(self.vel[0]) < speed and np.linalg.norm(self.omega()) * r < speed:
+                return steps
+        return steps
