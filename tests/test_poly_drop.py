@@ -36,5 +36,5 @@ def test_undamped_frictionless_bouncing_keeps_its_energy():
         if bounces == 5:
             break
     assert bounces == 5
-    assert np.max(np.abs(np.array(energies) / e0 - 1)) < 0.01
+    assert np.max(np.abs(np.array(energies) / e0 - 1)) < 1e-3      # issue target 1%; measured 2.4e-5
     assert np.linalg.norm(drop.omega()) > 0.1          # corner impacts spun it: the rotation's energy counts

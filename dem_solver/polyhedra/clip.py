@@ -20,7 +20,7 @@ from numba import njit
 FACE_OF_A = -1
 UNCHANGED, CLIPPED, EMPTY, OVERFLOW = 0, 1, 2, 3
 
-Workspace = namedtuple("Workspace", "vx fstart fidx ftag dist cls vmap cut_a cut_b cut_new cap key")
+Workspace = namedtuple("Workspace", "vx fstart fidx ftag dist cls vmap cut_a cut_b cut_new cap key order reach")
 
 
 def make_workspace(max_vertices: int = 512, max_faces: int = 256) -> Workspace:
@@ -34,7 +34,8 @@ def make_workspace(max_vertices: int = 512, max_faces: int = 256) -> Workspace:
                      vmap=np.zeros(max_vertices, dtype=np.int64),
                      cut_a=np.zeros(max_vertices, dtype=np.int64), cut_b=np.zeros(max_vertices, dtype=np.int64),
                      cut_new=np.zeros(max_vertices, dtype=np.int64),
-                     cap=np.zeros(max_vertices, dtype=np.int64), key=np.zeros(max_vertices))
+                     cap=np.zeros(max_vertices, dtype=np.int64), key=np.zeros(max_vertices),
+                     order=np.zeros(max_faces, dtype=np.int64), reach=np.zeros(max_faces))
 
 
 @njit(cache=True, nogil=True)
@@ -241,10 +242,38 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
 def clip_by_planes(ws, nv, nf, normals, offsets, tol):
     """Clips buffer 0 (filled by `load`) by every plane n_k.x <= d_k; the k-th cap is tagged k.
 
+    Planes that have the whole polytope more than tol inside are skipped (no clipped part of it can cross
+    them), and the others are applied starting with the one that leaves least of it (whose deepest vertex is
+    least deep inside), so that the first cut throws away most of it and later passes work on a small polytope.
     Returns (status, buffer holding the result, n_vertices, n_faces); on EMPTY or OVERFLOW there is no overlap.
     """
+    n_planes = normals.shape[0]
+    if n_planes > ws.order.shape[0]:
+        return OVERFLOW, 0, 0, 0
+    m = 0
+    for p in range(n_planes):
+        nx, ny, nz, d = normals[p, 0], normals[p, 1], normals[p, 2], offsets[p]
+        reach = -np.inf
+        deepest = np.inf
+        for i in range(nv):
+            s = ws.vx[0, i, 0] * nx + ws.vx[0, i, 1] * ny + ws.vx[0, i, 2] * nz - d
+            reach = max(reach, s)
+            deepest = min(deepest, s)
+        if reach < -tol:
+            continue
+        if deepest >= -tol:
+            return EMPTY, 0, 0, 0
+        q = m - 1
+        while q >= 0 and ws.reach[q] < deepest:
+            ws.reach[q + 1] = ws.reach[q]
+            ws.order[q + 1] = ws.order[q]
+            q -= 1
+        ws.reach[q + 1] = deepest
+        ws.order[q + 1] = p
+        m += 1
     src = 0
-    for p in range(normals.shape[0]):
+    for r in range(m):
+        p = ws.order[r]
         status, nv2, nf2 = clip(ws, src, nv, nf, normals[p, 0], normals[p, 1], normals[p, 2], offsets[p], p, tol)
         if status == EMPTY or status == OVERFLOW:
             return status, src, 0, 0
