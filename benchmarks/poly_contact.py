@@ -1,8 +1,9 @@
 """Micro-benchmark: microseconds per polyhedron-facet and polyhedron-polyhedron contact evaluation (one thread).
 
-Random 100 mm Voronoi rocks (seeded). Facet: a rock pressed into the seed's 200-facet plate, timing each facet
-whose region it overlaps. Polyhedron: pairs of rocks at random orientations and offsets chosen so that they
-overlap (about 0.1-5 % of a rock's volume), and the same pairs pulled apart (the cached separating plane).
+Random 100 mm Voronoi rocks (seeded). Facet: a rock pressed 5 mm into the seed's 200-facet plate, timing each
+facet whose region it overlaps. Polyhedron: pairs of rocks at random orientations and distances chosen so that
+they share 0.001-0.1 % ("shallow", typical DEM overlaps) or 0.1-5 % ("deep") of a rock's volume, and the deep
+pairs pulled apart (answered by the cached separating plane).
 Prints one JSON object on its last line.
 """
 from __future__ import annotations
@@ -55,6 +56,64 @@ def best_of(fn, runs=5):
     return min(times)
 
 
+def make_pairs(rng, rocks, ws, tol, n_pairs, lo, hi):
+    """Pairs of rocks placed so that their common volume is between lo and hi of the smaller rock's."""
+    placed_v, placed_n, placed_d, fs, fi, ratios = [], [], [], [], [], []
+    while len(ratios) < n_pairs:
+        i, j = rng.choice(len(rocks), 2, replace=False)
+        qa, qb = random_quaternion(rng), random_quaternion(rng)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        va, (na, da) = rocks[i].world_vertices(np.zeros(3), qa), rocks[i].world_planes(np.zeros(3), qa)
+        gap_lo, gap_hi = 0.0, 0.2
+        for _ in range(60):                       # bisect the distance for an overlap inside [lo, hi]
+            gap = 0.5 * (gap_lo + gap_hi)
+            vb = rocks[j].world_vertices(direction * gap, qb)
+            nb, db = rocks[j].world_planes(direction * gap, qb)
+            v = poly_poly.overlap(ws, va, rocks[i].face_start, rocks[i].face_index, na, da, vb, nb, db, tol,
+                                  np.zeros(1, dtype=np.int64), 0)[0]
+            ratio = v / min(rocks[i].volume, rocks[j].volume)
+            if ratio > hi:
+                gap_lo = gap
+            elif ratio < lo:
+                gap_hi = gap
+            else:
+                break
+        else:
+            continue
+        ratios.append(ratio)
+        for shape, vv, nn, dd in ((rocks[i], va, na, da), (rocks[j], vb, nb, db)):
+            placed_v.append(vv)
+            placed_n.append(nn)
+            placed_d.append(dd)
+            fs.append(shape.face_start)
+            fi.append(shape.face_index)
+    begin = lambda counts: np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return (np.concatenate(placed_v), np.concatenate(placed_n), np.concatenate(placed_d),
+            np.concatenate(fs).astype(np.int64), np.concatenate(fi).astype(np.int64),
+            begin([len(v) for v in placed_v]), begin([len(n) for n in placed_n]), begin([len(i) for i in fi]),
+            np.arange(2 * n_pairs, dtype=np.int64).reshape(-1, 2), float(np.median(ratios)))
+
+
+def time_pairs(ws, tol, V, N, D, FS, FI, vbeg, fbeg, ibeg, pairs, ratio_median, repeats=200):
+    cache = np.zeros(len(pairs), dtype=np.int64)
+    pair_loop(1, ws, V, FS, FI, N, D, V, N, D, vbeg, fbeg, ibeg, pairs, tol, cache)
+    t = best_of(lambda: pair_loop(repeats, ws, V, FS, FI, N, D, V, N, D, vbeg, fbeg, ibeg, pairs, tol, cache))
+    return t / (repeats * len(pairs)) * 1e6, ratio_median
+
+
+def time_apart(ws, tol, V, N, D, FS, FI, vbeg, fbeg, ibeg, pairs, _ratio, repeats=200):
+    """The same pairs with the second rock moved 0.3 m along x: after one pass the cached plane says "no"."""
+    V, D = V.copy(), D.copy()
+    for b in pairs[:, 1]:
+        V[vbeg[b]:vbeg[b + 1], 0] += 0.3
+        D[fbeg[b]:fbeg[b + 1]] += 0.3 * N[fbeg[b]:fbeg[b + 1], 0]
+    cache = np.zeros(len(pairs), dtype=np.int64)
+    pair_loop(1, ws, V, FS, FI, N, D, V, N, D, vbeg, fbeg, ibeg, pairs, tol, cache)
+    t = best_of(lambda: pair_loop(repeats, ws, V, FS, FI, N, D, V, N, D, vbeg, fbeg, ibeg, pairs, tol, cache))
+    return t / (repeats * len(pairs)) * 1e6, int(np.count_nonzero(cache))
+
+
 def main():
     rng = np.random.default_rng(2026)
     rocks = [voronoi_polyhedron(rng) for _ in range(8)]
@@ -78,71 +137,23 @@ def main():
                                          hit, tol))
     us_facet = t_facet / (repeats * len(hit)) * 1e6
 
-    # Pairs of rocks.
-    n_pairs = 200
-    placed_v, placed_n, placed_d, fs, fi = [], [], [], [], []
-    pairs, ratios = [], []
-    for p in range(n_pairs):
-        i, j = rng.choice(len(rocks), 2, replace=False)
-        for _attempt in range(100):
-            qa, qb = random_quaternion(rng), random_quaternion(rng)
-            direction = rng.normal(size=3)
-            direction /= np.linalg.norm(direction)
-            gap = rng.uniform(0.05, 0.09)
-            va = rocks[i].world_vertices(np.zeros(3), qa)
-            vb = rocks[j].world_vertices(direction * gap, qb)
-            na, da = rocks[i].world_planes(np.zeros(3), qa)
-            nb, db = rocks[j].world_planes(direction * gap, qb)
-            v = poly_poly.overlap(ws, va, rocks[i].face_start, rocks[i].face_index, na, da, vb, nb, db, tol,
-                                  np.zeros(1, dtype=np.int64), 0)[0]
-            ratio = v / min(rocks[i].volume, rocks[j].volume)
-            if 1e-3 < ratio < 0.05:
-                break
-        ratios.append(ratio)
-        for shape, vv, nn, dd in ((rocks[i], va, na, da), (rocks[j], vb, nb, db)):
-            placed_v.append(vv)
-            placed_n.append(nn)
-            placed_d.append(dd)
-            fs.append(shape.face_start)
-            fi.append(shape.face_index)
-        pairs.append((2 * p, 2 * p + 1))
-    begin = lambda counts: np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    vbeg = begin([len(v) for v in placed_v])
-    fbeg = begin([len(n) for n in placed_n])
-    ibeg = begin([len(i) for i in fi])
-    V, N, D = np.concatenate(placed_v), np.concatenate(placed_n), np.concatenate(placed_d)
-    FS, FI = np.concatenate(fs).astype(np.int64), np.concatenate(fi).astype(np.int64)
-    pairs = np.array(pairs, dtype=np.int64)
-    cache = np.zeros(n_pairs, dtype=np.int64)
-    repeats = 200
-    pair_loop(1, ws, V, FS, FI, N, D, V, N, D, vbeg, fbeg, ibeg, pairs, tol, cache)
-    t_pair = best_of(lambda: pair_loop(repeats, ws, V, FS, FI, N, D, V, N, D, vbeg, fbeg, ibeg, pairs, tol, cache))
-    us_pair = t_pair / (repeats * n_pairs) * 1e6
-
-    # Same pairs pulled 0.3 m apart: after the first pass, the cached plane answers "no" (or SAT finds none).
-    shift = np.zeros(len(V))
-    shift[np.concatenate([np.arange(vbeg[b], vbeg[b + 1]) for b in range(1, 2 * n_pairs, 2)])] = 0.3
-    V_apart = V.copy()
-    V_apart[:, 0] += shift
-    D_apart = D.copy()
-    for b in range(1, 2 * n_pairs, 2):
-        D_apart[fbeg[b]:fbeg[b + 1]] += 0.3 * N[fbeg[b]:fbeg[b + 1], 0]
-    cache[:] = 0
-    pair_loop(1, ws, V_apart, FS, FI, N, D_apart, V_apart, N, D_apart, vbeg, fbeg, ibeg, pairs, tol, cache)
-    cached = int(np.count_nonzero(cache))
-    t_apart = best_of(lambda: pair_loop(repeats, ws, V_apart, FS, FI, N, D_apart, V_apart, N, D_apart, vbeg, fbeg,
-                                        ibeg, pairs, tol, cache))
-    us_apart = t_apart / (repeats * n_pairs) * 1e6
+    us_pair, ratio_median, us_apart, cached, n_pairs = {}, {}, None, None, 200
+    for label, (lo, hi) in {"shallow": (1e-5, 1e-3), "deep": (1e-3, 5e-2)}.items():
+        pairs_data = make_pairs(rng, rocks, ws, tol, n_pairs, lo, hi)
+        us_pair[label], ratio_median[label] = time_pairs(ws, tol, *pairs_data)
+        if label == "deep":
+            us_apart, cached = time_apart(ws, tol, *pairs_data)
 
     result = {
         "benchmark": "poly_contact",
         "us_per_poly_facet_contact": round(us_facet, 3),
         "facets_overlapped": int(len(hit)),
-        "us_per_poly_poly_contact": round(us_pair, 3),
+        "us_per_poly_poly_contact_shallow": round(us_pair["shallow"], 3),
+        "us_per_poly_poly_contact_deep": round(us_pair["deep"], 3),
+        "overlap_volume_ratio_median": ratio_median,
         "us_per_poly_poly_separated_cached": round(us_apart, 3),
         "separated_pairs_with_cached_plane": cached,
         "pairs": n_pairs,
-        "overlap_volume_ratio_median": float(np.median(ratios)),
         "rock_vertices_mean": float(np.mean([len(r.vertices) for r in rocks])),
         "rock_faces_mean": float(np.mean([r.n_faces for r in rocks])),
         "target_us": 5.0,

@@ -69,7 +69,7 @@ def _pseudo_angle(x, y):
     return 1.0 - p if y >= 0.0 else 3.0 + p
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
     """Keeps the part of the polytope in buffer `src` where n.x <= d.
 
@@ -78,33 +78,51 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
     OVERFLOW (the workspace is too small).
     """
     dst = 1 - src
+    # Views of the two buffers: 2-D indexing in the loops below is markedly faster than 3-D.
+    vx_s = ws.vx[src]
+    vx_d = ws.vx[dst]
+    fstart_s = ws.fstart[src]
+    fstart_d = ws.fstart[dst]
+    fidx_s = ws.fidx[src]
+    fidx_d = ws.fidx[dst]
+    ftag_s = ws.ftag[src]
+    ftag_d = ws.ftag[dst]
+    dist = ws.dist
+    cls = ws.cls
+    vmap = ws.vmap
+    cut_a = ws.cut_a
+    cut_b = ws.cut_b
+    cut_new = ws.cut_new
+    cap = ws.cap
+    key = ws.key
+
     any_in = False
     any_out = False
     for i in range(nv):
-        s = ws.vx[src, i, 0] * nx + ws.vx[src, i, 1] * ny + ws.vx[src, i, 2] * nz - d
+        s = vx_s[i, 0] * nx + vx_s[i, 1] * ny + vx_s[i, 2] * nz - d
         if s < -tol:
-            ws.cls[i] = -1
+            cls[i] = -1
             any_in = True
         elif s > tol:
-            ws.cls[i] = 1
+            cls[i] = 1
             any_out = True
         else:
-            ws.cls[i] = 0
+            cls[i] = 0
             s = 0.0
-        ws.dist[i] = s
+        dist[i] = s
     if not any_in:
         return EMPTY, 0, 0
     if not any_out:
         for f in range(nf):
-            if ws.ftag[src, f] != FACE_OF_A:
+            if ftag_s[f] != FACE_OF_A:
                 continue
             on_plane = True
-            for p in range(ws.fstart[src, f], ws.fstart[src, f + 1]):
-                if ws.cls[ws.fidx[src, p]] != 0:
+            for p in range(fstart_s[f], fstart_s[f + 1]):
+                if cls[fidx_s[p]] != 0:
                     on_plane = False
                     break
             if on_plane:
-                ws.ftag[src, f] = -2 - tag
+                ftag_s[f] = -2 - tag
         return UNCHANGED, nv, nf
 
     max_v = ws.vx.shape[1]
@@ -112,25 +130,25 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
     max_i = ws.fidx.shape[1]
     k = 0
     for i in range(nv):
-        if ws.cls[i] <= 0:
-            ws.vx[dst, k, 0] = ws.vx[src, i, 0]
-            ws.vx[dst, k, 1] = ws.vx[src, i, 1]
-            ws.vx[dst, k, 2] = ws.vx[src, i, 2]
-            ws.vmap[i] = k
+        if cls[i] <= 0:
+            vx_d[k, 0] = vx_s[i, 0]
+            vx_d[k, 1] = vx_s[i, 1]
+            vx_d[k, 2] = vx_s[i, 2]
+            vmap[i] = k
             k += 1
         else:
-            ws.vmap[i] = -1
+            vmap[i] = -1
     ncut = 0
     nfo = 0
     nio = 0
-    ws.fstart[dst, 0] = 0
+    fstart_d[0] = 0
     for f in range(nf):
-        a0 = ws.fstart[src, f]
-        a1 = ws.fstart[src, f + 1]
+        a0 = fstart_s[f]
+        a1 = fstart_s[f + 1]
         has_in = False
         has_out = False
         for p in range(a0, a1):
-            c = ws.cls[ws.fidx[src, p]]
+            c = cls[fidx_s[p]]
             if c < 0:
                 has_in = True
             elif c > 0:
@@ -141,52 +159,52 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
             return OVERFLOW, 0, 0
         first = nio
         for p in range(a0, a1):
-            i = ws.fidx[src, p]
-            ci = ws.cls[i]
+            i = fidx_s[p]
+            ci = cls[i]
             if ci <= 0:
-                ws.fidx[dst, nio] = ws.vmap[i]
+                fidx_d[nio] = vmap[i]
                 nio += 1
             if not has_out:
                 continue
-            j = ws.fidx[src, p + 1] if p + 1 < a1 else ws.fidx[src, a0]
-            cj = ws.cls[j]
+            j = fidx_s[p + 1] if p + 1 < a1 else fidx_s[a0]
+            cj = cls[j]
             if ci * cj != -1:
                 continue
             a, b = (i, j) if ci < 0 else (j, i)
             new = -1
             for c in range(ncut):
-                if ws.cut_a[c] == a and ws.cut_b[c] == b:
-                    new = ws.cut_new[c]
+                if cut_a[c] == a and cut_b[c] == b:
+                    new = cut_new[c]
                     break
             if new < 0:
-                if k >= max_v or ncut >= ws.cut_a.shape[0]:
+                if k >= max_v or ncut >= cut_a.shape[0]:
                     return OVERFLOW, 0, 0
-                t = ws.dist[a] / (ws.dist[a] - ws.dist[b])
+                t = dist[a] / (dist[a] - dist[b])
                 for q in range(3):
-                    ws.vx[dst, k, q] = ws.vx[src, a, q] + t * (ws.vx[src, b, q] - ws.vx[src, a, q])
-                ws.cut_a[ncut] = a
-                ws.cut_b[ncut] = b
-                ws.cut_new[ncut] = k
+                    vx_d[k, q] = vx_s[a, q] + t * (vx_s[b, q] - vx_s[a, q])
+                cut_a[ncut] = a
+                cut_b[ncut] = b
+                cut_new[ncut] = k
                 ncut += 1
                 new = k
                 k += 1
-            ws.fidx[dst, nio] = new
+            fidx_d[nio] = new
             nio += 1
         if nio - first >= 3:
-            ws.ftag[dst, nfo] = ws.ftag[src, f]
+            ftag_d[nfo] = ftag_s[f]
             nfo += 1
-            ws.fstart[dst, nfo] = nio
+            fstart_d[nfo] = nio
         else:
             nio = first
 
     # The cap is the convex polygon of every vertex now lying in the plane, ordered by angle around their mean.
     m = 0
     for i in range(nv):
-        if ws.cls[i] == 0:
-            ws.cap[m] = ws.vmap[i]
+        if cls[i] == 0:
+            cap[m] = vmap[i]
             m += 1
     for c in range(ncut):
-        ws.cap[m] = ws.cut_new[c]
+        cap[m] = cut_new[c]
         m += 1
     if m >= 3:
         if nfo >= max_f or nio + m > max_i:
@@ -195,9 +213,9 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
         cy = 0.0
         cz = 0.0
         for q in range(m):
-            cx += ws.vx[dst, ws.cap[q], 0]
-            cy += ws.vx[dst, ws.cap[q], 1]
-            cz += ws.vx[dst, ws.cap[q], 2]
+            cx += vx_d[cap[q], 0]
+            cy += vx_d[cap[q], 1]
+            cz += vx_d[cap[q], 2]
         cx /= m
         cy /= m
         cz /= m
@@ -214,27 +232,27 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
         wy = nz * ux - nx * uz
         wz = nx * uy - ny * ux
         for q in range(m):
-            v = ws.cap[q]
-            rx = ws.vx[dst, v, 0] - cx
-            ry = ws.vx[dst, v, 1] - cy
-            rz = ws.vx[dst, v, 2] - cz
-            ws.key[q] = _pseudo_angle(rx * ux + ry * uy + rz * uz, rx * wx + ry * wy + rz * wz)
+            v = cap[q]
+            rx = vx_d[v, 0] - cx
+            ry = vx_d[v, 1] - cy
+            rz = vx_d[v, 2] - cz
+            key[q] = _pseudo_angle(rx * ux + ry * uy + rz * uz, rx * wx + ry * wy + rz * wz)
         for q in range(1, m):
-            kq = ws.key[q]
-            vq = ws.cap[q]
+            kq = key[q]
+            vq = cap[q]
             r = q - 1
-            while r >= 0 and ws.key[r] > kq:
-                ws.key[r + 1] = ws.key[r]
-                ws.cap[r + 1] = ws.cap[r]
+            while r >= 0 and key[r] > kq:
+                key[r + 1] = key[r]
+                cap[r + 1] = cap[r]
                 r -= 1
-            ws.key[r + 1] = kq
-            ws.cap[r + 1] = vq
+            key[r + 1] = kq
+            cap[r + 1] = vq
         for q in range(m):
-            ws.fidx[dst, nio] = ws.cap[q]
+            fidx_d[nio] = cap[q]
             nio += 1
-        ws.ftag[dst, nfo] = tag
+        ftag_d[nfo] = tag
         nfo += 1
-        ws.fstart[dst, nfo] = nio
+        fstart_d[nfo] = nio
     return CLIPPED, k, nfo
 
 
@@ -247,6 +265,7 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
     least deep inside), so that the first cut throws away most of it and later passes work on a small polytope.
     Returns (status, buffer holding the result, n_vertices, n_faces); on EMPTY or OVERFLOW there is no overlap.
     """
+    vx = ws.vx[0]
     n_planes = normals.shape[0]
     if n_planes > ws.order.shape[0]:
         return OVERFLOW, 0, 0, 0
@@ -256,7 +275,7 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
         reach = -np.inf
         deepest = np.inf
         for i in range(nv):
-            s = ws.vx[0, i, 0] * nx + ws.vx[0, i, 1] * ny + ws.vx[0, i, 2] * nz - d
+            s = vx[i, 0] * nx + vx[i, 1] * ny + vx[i, 2] * nz - d
             reach = max(reach, s)
             deepest = min(deepest, s)
         if reach < -tol:
@@ -290,13 +309,16 @@ def volume_centroid(ws, buf, nv, nf):
 
     A degenerate (flat or empty) polytope gives volume 0 and the vertex mean, never a division by zero.
     """
+    vx = ws.vx[buf]
+    fstart = ws.fstart[buf]
+    fidx = ws.fidx[buf]
     rx = 0.0
     ry = 0.0
     rz = 0.0
     for i in range(nv):
-        rx += ws.vx[buf, i, 0]
-        ry += ws.vx[buf, i, 1]
-        rz += ws.vx[buf, i, 2]
+        rx += vx[i, 0]
+        ry += vx[i, 1]
+        rz += vx[i, 2]
     if nv > 0:
         rx /= nv
         ry /= nv
@@ -306,21 +328,21 @@ def volume_centroid(ws, buf, nv, nf):
     sy = 0.0
     sz = 0.0
     for f in range(nf):
-        a0 = ws.fstart[buf, f]
-        a1 = ws.fstart[buf, f + 1]
-        v0 = ws.fidx[buf, a0]
-        ax = ws.vx[buf, v0, 0] - rx
-        ay = ws.vx[buf, v0, 1] - ry
-        az = ws.vx[buf, v0, 2] - rz
+        a0 = fstart[f]
+        a1 = fstart[f + 1]
+        v0 = fidx[a0]
+        ax = vx[v0, 0] - rx
+        ay = vx[v0, 1] - ry
+        az = vx[v0, 2] - rz
         for p in range(a0 + 1, a1 - 1):
-            v1 = ws.fidx[buf, p]
-            v2 = ws.fidx[buf, p + 1]
-            bx = ws.vx[buf, v1, 0] - rx
-            by = ws.vx[buf, v1, 1] - ry
-            bz = ws.vx[buf, v1, 2] - rz
-            cx = ws.vx[buf, v2, 0] - rx
-            cy = ws.vx[buf, v2, 1] - ry
-            cz = ws.vx[buf, v2, 2] - rz
+            v1 = fidx[p]
+            v2 = fidx[p + 1]
+            bx = vx[v1, 0] - rx
+            by = vx[v1, 1] - ry
+            bz = vx[v1, 2] - rz
+            cx = vx[v2, 0] - rx
+            cy = vx[v2, 1] - ry
+            cz = vx[v2, 2] - rz
             det = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
             six_v += det
             sx += det * (ax + bx + cx)
@@ -334,24 +356,27 @@ def volume_centroid(ws, buf, nv, nf):
 @njit(cache=True, nogil=True)
 def face_area_vector(ws, buf, f):
     """Outward area vector of face f (its normal times its area)."""
-    a0 = ws.fstart[buf, f]
-    a1 = ws.fstart[buf, f + 1]
-    v0 = ws.fidx[buf, a0]
-    x0 = ws.vx[buf, v0, 0]
-    y0 = ws.vx[buf, v0, 1]
-    z0 = ws.vx[buf, v0, 2]
+    vx = ws.vx[buf]
+    fstart = ws.fstart[buf]
+    fidx = ws.fidx[buf]
+    a0 = fstart[f]
+    a1 = fstart[f + 1]
+    v0 = fidx[a0]
+    x0 = vx[v0, 0]
+    y0 = vx[v0, 1]
+    z0 = vx[v0, 2]
     sx = 0.0
     sy = 0.0
     sz = 0.0
     for p in range(a0 + 1, a1 - 1):
-        v1 = ws.fidx[buf, p]
-        v2 = ws.fidx[buf, p + 1]
-        bx = ws.vx[buf, v1, 0] - x0
-        by = ws.vx[buf, v1, 1] - y0
-        bz = ws.vx[buf, v1, 2] - z0
-        cx = ws.vx[buf, v2, 0] - x0
-        cy = ws.vx[buf, v2, 1] - y0
-        cz = ws.vx[buf, v2, 2] - z0
+        v1 = fidx[p]
+        v2 = fidx[p + 1]
+        bx = vx[v1, 0] - x0
+        by = vx[v1, 1] - y0
+        bz = vx[v1, 2] - z0
+        cx = vx[v2, 0] - x0
+        cy = vx[v2, 1] - y0
+        cz = vx[v2, 2] - z0
         sx += by * cz - bz * cy
         sy += bz * cx - bx * cz
         sz += bx * cy - by * cx
