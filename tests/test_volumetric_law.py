@@ -48,3 +48,28 @@ def test_shear_turns_with_the_contact_frame():
 def test_critical_time_step_uses_the_softer_of_translation_and_rocking():
     assert critical_time_step(1.0, 1.0, 0.5, 4.0, 1.0) == pytest.approx(1.0)          # translation governs
     assert critical_time_step(1.0, 0.01, 0.5, 4.0, 1.0) == pytest.approx(2 * math.sqrt(0.04 / 4))
+
+
+def test_tangent_stiffness_kn_area_sets_the_stability_limit():
+    """A cube resting flat on a wall oscillates on the linear spring k_n a^2: stable just below
+    2 sqrt(m / (k_n a^2)), unstable just above it (leapfrog's limit)."""
+    from dem_solver.polyhedra.drop import Drop
+    from poly_helpers import box
+
+    def amplitude_after(dt_factor):
+        cube = box([-0.05, -0.05, -0.05], [0.05, 0.05, 0.05])
+        drop = Drop(cube, walls=[((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))], damping=0.0, friction_angle=0.0, ks=0.0)
+        limit = critical_time_step(drop.mass, 1e9, 1.0, drop.kn, 0.01)   # translation only: flat face
+        drop.dt = dt_factor * limit
+        rest = drop.mass * 9.81 / (drop.kn * 0.01)
+        # A small push (0.1 x the resting depth): near the limit leapfrog's discrete orbit stretches the
+        # amplitude by 1/sqrt(1 - (w dt / 2)^2), about 3x at 0.95, and the cube must stay in contact.
+        drop.pos[0] = [0.0, 0.0, 0.05 - 1.1 * rest]
+        heights = []
+        for _ in range(200):
+            drop.run(5)
+            heights.append(drop.pos[0, 2])
+        return np.ptp(heights[-50:]) / rest
+
+    assert amplitude_after(0.95) < 1.0          # bounded: peak to peak about 0.6 x resting depth
+    assert amplitude_after(1.05) > 10.0         # grows until it jumps off the wall

@@ -24,7 +24,12 @@ Workspace = namedtuple("Workspace", "vx fstart fidx ftag dist cls vmap cut_a cut
 
 
 def make_workspace(max_vertices: int = 512, max_faces: int = 256) -> Workspace:
-    """Scratch arrays for one thread; a clip needing more reports OVERFLOW instead of writing past them."""
+    """Scratch arrays for one thread; a clip needing more reports OVERFLOW instead of writing past them.
+
+    A clipped polytope has at most n_A + n_B faces (the two bodies' face counts) and, from Euler's formula, at
+    most 2 (n_A + n_B) vertices besides A's own, so max_vertices = v_A + 2 (n_A + n_B) and max_faces =
+    n_A + n_B + 1 always suffice (the defaults cover Voronoi grains of up to ~60 faces).
+    """
     max_index = 4 * (max_vertices + max_faces)
     return Workspace(vx=np.zeros((2, max_vertices, 3)),
                      fstart=np.zeros((2, max_faces + 1), dtype=np.int64),
