@@ -20,7 +20,7 @@ from numba import njit
 FACE_OF_A = -1
 UNCHANGED, CLIPPED, EMPTY, OVERFLOW = 0, 1, 2, 3
 
-Workspace = namedtuple("Workspace", "vx fstart fidx ftag dist cls vmap cut_a cut_b cut_new cap key order reach")
+Workspace = namedtuple("Workspace", "vx fstart fidx ftag dist cls vmap cut_a cut_b cut_new cap key order rank")
 
 
 def make_workspace(max_vertices: int = 512, max_faces: int = 256) -> Workspace:
@@ -40,7 +40,7 @@ def make_workspace(max_vertices: int = 512, max_faces: int = 256) -> Workspace:
                      cut_a=np.zeros(max_vertices, dtype=np.int64), cut_b=np.zeros(max_vertices, dtype=np.int64),
                      cut_new=np.zeros(max_vertices, dtype=np.int64),
                      cap=np.zeros(max_vertices, dtype=np.int64), key=np.zeros(max_vertices),
-                     order=np.zeros(max_faces, dtype=np.int64), reach=np.zeros(max_faces))
+                     order=np.zeros(max_faces, dtype=np.int64), rank=np.zeros(max_faces))
 
 
 @njit(cache=True, nogil=True)
@@ -266,8 +266,9 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
     """Clips buffer 0 (filled by `load`) by every plane n_k.x <= d_k; the k-th cap is tagged k.
 
     Planes that have the whole polytope more than tol inside are skipped (no clipped part of it can cross
-    them), and the others are applied starting with the one that leaves least of it (whose deepest vertex is
-    least deep inside), so that the first cut throws away most of it and later passes work on a small polytope.
+    them), and the others are applied starting with the one that has most vertices outside, so that the first
+    cut throws away most of the polytope and later passes work on a small one (measured faster than ordering by
+    how deep the deepest vertex lies).
     Returns (status, buffer holding the result, n_vertices, n_faces); on EMPTY or OVERFLOW there is no overlap.
     """
     vx = ws.vx[0]
@@ -279,20 +280,24 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
         nx, ny, nz, d = normals[p, 0], normals[p, 1], normals[p, 2], offsets[p]
         reach = -np.inf
         deepest = np.inf
+        outside = 0
         for i in range(nv):
             s = vx[i, 0] * nx + vx[i, 1] * ny + vx[i, 2] * nz - d
             reach = max(reach, s)
             deepest = min(deepest, s)
+            if s > tol:
+                outside += 1
         if reach < -tol:
             continue
         if deepest >= -tol:
             return EMPTY, 0, 0, 0
         q = m - 1
-        while q >= 0 and ws.reach[q] < deepest:
-            ws.reach[q + 1] = ws.reach[q]
+        key = float(outside)
+        while q >= 0 and ws.rank[q] < key:
+            ws.rank[q + 1] = ws.rank[q]
             ws.order[q + 1] = ws.order[q]
             q -= 1
-        ws.reach[q + 1] = deepest
+        ws.rank[q + 1] = key
         ws.order[q + 1] = p
         m += 1
     src = 0
