@@ -19,7 +19,7 @@ from numba import njit
 from dem_solver.contacts import poly_facet, poly_poly
 from dem_solver.polyhedra.clip import make_workspace
 from dem_solver.polyhedra.drop import square_plate
-from dem_solver.polyhedra.rotation import matrix_from_quaternion, quaternion_from_matrix, random_quaternion
+from dem_solver.polyhedra.rotation import random_quaternion
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
 
 
@@ -88,7 +88,8 @@ def make_pairs(rng, rocks, ws, tol, n_pairs, lo, hi):
             placed_d.append(dd)
             fs.append(shape.face_start)
             fi.append(shape.face_index)
-    begin = lambda counts: np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    def begin(counts):
+        return np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     return (np.concatenate(placed_v), np.concatenate(placed_n), np.concatenate(placed_d),
             np.concatenate(fs).astype(np.int64), np.concatenate(fi).astype(np.int64),
             begin([len(v) for v in placed_v]), begin([len(n) for n in placed_n]), begin([len(i) for i in fi]),

@@ -7,6 +7,7 @@ import pytest
 from dem_solver.contacts import poly_facet, poly_poly, poly_sphere, poly_wall
 from dem_solver.laws.volumetric import contact_force
 from dem_solver.polyhedra.clip import make_workspace
+from dem_solver.polyhedra.rotation import matrix_from_quaternion, random_quaternion
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
 from poly_helpers import box, placed, rotation
 
@@ -170,7 +171,8 @@ def test_degenerate_vertex_on_face_and_edge_on_edge():
     # along y); sunk by delta, the overlap is the tetrahedron spanned by the two crossing edges, 2 delta^3 / 3.
     half_diag = math.sqrt(0.5)
     lower = body(cube, rotation([1, 0, 0], math.pi / 4), [0.0, 0.0, 0.0])
-    upper = lambda delta: body(cube, rotation([0, 1, 0], math.pi / 4), [0.0, 0.0, 2 * half_diag - delta])
+    def upper(delta):
+        return body(cube, rotation([0, 1, 0], math.pi / 4), [0.0, 0.0, 2 * half_diag - delta])
     assert _finite_contact(pair(lower, upper(0.0))) == 0.0
     for delta in (1e-3, 1e-6):
         result = pair(lower, upper(delta))
@@ -206,7 +208,6 @@ def test_random_pairs_are_symmetric_and_bounded():
     hits = 0
     for trial in range(60):
         i, j = rng.choice(4, 2, replace=False)
-        from dem_solver.polyhedra.rotation import random_quaternion, matrix_from_quaternion
         a = body(rocks[i], matrix_from_quaternion(random_quaternion(rng)), [0, 0, 0])
         b = body(rocks[j], matrix_from_quaternion(random_quaternion(rng)), rng.uniform(-0.08, 0.08, 3))
         ab, ba = pair(a, b), pair(b, a)

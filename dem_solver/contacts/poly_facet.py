@@ -13,7 +13,8 @@ Planes per facet: 0 top, 1 bottom, 2..4 the sides of edges (a, b), (b, c), (c, a
 import numpy as np
 from numba import njit
 
-from ..polyhedra.clip import CLIPPED, face_area_vector, clip_by_planes, load, volume_centroid
+from ..laws.volumetric import contact_force
+from ..polyhedra.clip import CLIPPED, clip_by_planes, face_area_vector, load, volume_centroid
 
 TOP = 0
 PLANES_PER_FACET = 5
@@ -104,3 +105,77 @@ def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint)
             count += 1
         break
     return volume, cx, cy, cz, area, count
+
+
+@njit(cache=True, nogil=True)
+def add_forces(candidates, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega,
+               facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol, shear, prev_normal,
+               force, torque, vertex_force, footprints, footprint_count, ws):
+    """Volumetric forces of candidate (body, facet) rows (m, 2) along each facet's normal, with their reactions
+    on the facet vertices (barycentric weights of the contact point projected on the facet).
+
+    Row p of shear, prev_normal (m, 3) is the history of candidates[p] (0 rows: no friction). footprints
+    (m, k, 3) and footprint_count (m,) receive each contact's footprint polygon (count 0: no contact).
+    Returns the number of touching rows.
+    """
+    touching = 0
+    friction = shear.shape[0] > 0
+    for p in range(candidates.shape[0]):
+        body, f = candidates[p, 0], candidates[p, 1]
+        volume, cx, cy, cz, area, count = overlap(ws, world_vertices[vbeg[body]:vbeg[body + 1]],
+                                                  face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
+                                                  face_index[ibeg[body]:ibeg[body + 1]], facet_normals[f],
+                                                  facet_offsets[f], tol, footprints[p])
+        footprint_count[p] = count
+        nx, ny, nz = facet_normals[f, 0, 0], facet_normals[f, 0, 1], facet_normals[f, 0, 2]
+        if volume <= 0.0:
+            if friction:
+                contact_force(0.0, nx, ny, nz, 0.0, 0.0, 0.0, 0.0, kn, ks, tan_phi, dt, shear, prev_normal, p)
+            continue
+        touching += 1
+        wa, wb, wc = _barycentric(cx, cy, cz, verts, tri[f, 0], tri[f, 1], tri[f, 2], nx, ny, nz)
+        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
+        rx, ry, rz = cx - pos[body, 0], cy - pos[body, 1], cz - pos[body, 2]
+        if friction:
+            vx = vel[body, 0] + omega[body, 1] * rz - omega[body, 2] * ry
+            vy = vel[body, 1] + omega[body, 2] * rx - omega[body, 0] * rz
+            vz = vel[body, 2] + omega[body, 0] * ry - omega[body, 1] * rx
+            vx -= wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[c, 0]
+            vy -= wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[c, 1]
+            vz -= wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[c, 2]
+            twist = 0.5 * (omega[body, 0] * nx + omega[body, 1] * ny + omega[body, 2] * nz)
+            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt,
+                                       shear, prev_normal, p)
+        else:
+            fn = kn * volume
+            fx, fy, fz = fn * nx, fn * ny, fn * nz
+        force[body, 0] += fx
+        force[body, 1] += fy
+        force[body, 2] += fz
+        torque[body, 0] += ry * fz - rz * fy
+        torque[body, 1] += rz * fx - rx * fz
+        torque[body, 2] += rx * fy - ry * fx
+        for v, w in ((a, wa), (b, wb), (c, wc)):
+            vertex_force[v, 0] -= w * fx
+            vertex_force[v, 1] -= w * fy
+            vertex_force[v, 2] -= w * fz
+    return touching
+
+
+@njit(cache=True, nogil=True)
+def _barycentric(px, py, pz, verts, a, b, c, nx, ny, nz):
+    """Barycentric weights of p projected on triangle abc along n, clamped to the triangle (weights >= 0)."""
+    wa = ((verts[b, 1] - py) * (verts[c, 2] - pz) - (verts[b, 2] - pz) * (verts[c, 1] - py)) * nx \
+        + ((verts[b, 2] - pz) * (verts[c, 0] - px) - (verts[b, 0] - px) * (verts[c, 2] - pz)) * ny \
+        + ((verts[b, 0] - px) * (verts[c, 1] - py) - (verts[b, 1] - py) * (verts[c, 0] - px)) * nz
+    wb = ((verts[c, 1] - py) * (verts[a, 2] - pz) - (verts[c, 2] - pz) * (verts[a, 1] - py)) * nx \
+        + ((verts[c, 2] - pz) * (verts[a, 0] - px) - (verts[c, 0] - px) * (verts[a, 2] - pz)) * ny \
+        + ((verts[c, 0] - px) * (verts[a, 1] - py) - (verts[c, 1] - py) * (verts[a, 0] - px)) * nz
+    wc = ((verts[a, 1] - py) * (verts[b, 2] - pz) - (verts[a, 2] - pz) * (verts[b, 1] - py)) * nx \
+        + ((verts[a, 2] - pz) * (verts[b, 0] - px) - (verts[a, 0] - px) * (verts[b, 2] - pz)) * ny \
+        + ((verts[a, 0] - px) * (verts[b, 1] - py) - (verts[a, 1] - py) * (verts[b, 0] - px)) * nz
+    wa, wb, wc = max(wa, 0.0), max(wb, 0.0), max(wc, 0.0)
+    total = wa + wb + wc
+    if total <= 0.0:
+        return 1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0
+    return wa / total, wb / total, wc / total

@@ -155,7 +155,8 @@ class PolyhedronSet:
         nv = np.array([len(s.vertices) for s in shapes])
         nf = np.array([s.n_faces for s in shapes])
         ni = np.array([len(s.face_index) for s in shapes])
-        begin = lambda counts: np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        def begin(counts):
+            return np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         verts = np.concatenate([s.vertices for s in shapes])
         normals = np.concatenate([s.face_normal for s in shapes])
         offsets = np.concatenate([s.face_offset for s in shapes])
