@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from dem_solver.contacts import poly_facet, poly_poly
-from dem_solver.polyhedra.clip import make_workspace
+from dem_solver.laws.volumetric import HISTORY_COLUMNS
+from dem_solver.polyhedra.clip import workspace_for
 from dem_solver.polyhedra.drop import square_plate
 from dem_solver.polyhedra.rotation import random_quaternion
 from dem_solver.polyhedra.shape import PolyhedronSet
@@ -27,23 +28,30 @@ def test_pair_forces_balance_and_keep_history_per_row(friction):
     bodies.update(pos, quat)
     vel = rng.normal(size=(3, 3)) * 0.1
     omega = rng.normal(size=(3, 3))
-    pairs = np.array([[0, 1], [0, 2], [1, 2]], dtype=np.int64)
-    rows = 3 if friction else 0
-    shear, prev = np.zeros((rows, 3)), np.zeros((rows, 3))
+    pi, pj = np.array([0, 0, 1], dtype=np.int64), np.array([1, 2, 2], dtype=np.int64)
+    hist = np.zeros((3 if friction else 0, HISTORY_COLUMNS))
     cache = np.zeros(3, dtype=np.int64)
+    pair_force, torque_i, torque_j = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3))
+    contact = np.zeros((3, 8))
+    poly_poly.pair_forces(pi, pj, bodies.world_vertices, bodies.world_normals, bodies.world_offsets,
+                          bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
+                          pos, vel, omega, bodies.radius, KN, KS, TAN_PHI, DT, 1e-12, hist, cache,
+                          pair_force, torque_i, torque_j, contact,
+                          workspace_for(bodies.vbeg, bodies.fbeg, int(np.diff(bodies.fbeg).max())))
+    assert np.count_nonzero(contact[:, 0]) == 1 and contact[0, 0] > 0
     force, torque = np.zeros((3, 3)), np.zeros((3, 3))
-    touching = poly_poly.add_forces(pairs, bodies.world_vertices, bodies.world_normals, bodies.world_offsets,
-                                    bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
-                                    pos, vel, omega, bodies.radius, KN, KS, TAN_PHI, DT, 1e-12, shear, prev,
-                                    cache, force, torque, make_workspace())
-    assert touching == 1
+    for p in range(3):
+        force[pi[p]] += pair_force[p]
+        force[pj[p]] -= pair_force[p]
+        torque[pi[p]] += torque_i[p]
+        torque[pj[p]] += torque_j[p]
     assert np.all(force[2] == 0) and np.all(torque[2] == 0)
-    np.testing.assert_allclose(force.sum(axis=0), 0.0, atol=1e-9 * np.abs(force).max())
     # Both forces act at one point: the total moment about the origin vanishes.
     moment = np.cross(pos, force).sum(axis=0) + torque.sum(axis=0)
     np.testing.assert_allclose(moment, 0.0, atol=1e-9 * np.abs(force).max())
     assert force[0] @ (pos[0] - pos[1]) > 0          # pushes the bodies apart
     if friction:
+        shear, prev = hist[:, 0:3], hist[:, 3:6]
         assert np.any(shear[0] != 0) and not shear[1:].any()
         assert abs(shear[0] @ prev[0]) < 1e-9 * np.linalg.norm(shear[0])   # tangential
 
@@ -58,23 +66,33 @@ def test_facet_forces_and_their_vertex_reactions():
     pos[0, 2] -= lowest + 0.004                         # 4 mm into the plate
     bodies.update(pos, quat)
     verts, tri = square_plate()
-    normals, offsets = np.empty((len(tri), 5, 3)), np.empty((len(tri), 5))
+    m = len(tri)
+    normals, offsets = np.empty((m, 5, 3)), np.empty((m, 5))
     poly_facet.facet_planes(verts, tri, poly_facet.edge_directions(verts, tri), 0.05, normals, offsets)
-    candidates = np.array([[0, f] for f in range(len(tri))], dtype=np.int64)
-    shear, prev = np.zeros((len(tri), 3)), np.zeros((len(tri), 3))
-    force, torque = np.zeros((1, 3)), np.zeros((1, 3))
-    vertex_force = np.zeros((len(verts), 3))
-    footprints = np.zeros((len(tri), 32, 3))
-    counts = np.zeros(len(tri), dtype=np.int64)
-    touching = poly_facet.add_forces(candidates, bodies.world_vertices, bodies.face_start, bodies.face_index,
-                                     bodies.vbeg, bodies.fbeg, bodies.ibeg, pos, np.zeros((1, 3)),
-                                     np.zeros((1, 3)), normals, offsets, verts, tri, np.zeros_like(verts), KN, KS,
-                                     TAN_PHI, DT, 1e-14, shear, prev, force, torque, vertex_force, footprints,
-                                     counts, make_workspace())
+    owner, cand = np.zeros(m, dtype=np.int64), np.arange(m, dtype=np.int64)
+    hist = np.zeros((m, HISTORY_COLUMNS))
+    c_force, c_weight, c_torque = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3))
+    footprints = np.zeros((m, 32, 3))
+    counts = np.zeros(m, dtype=np.int64)
+    contact = np.zeros((m, 8))
+    poly_facet.facet_forces(owner, cand, bodies.world_vertices, bodies.face_start, bodies.face_index,
+                            bodies.vbeg, bodies.fbeg, bodies.ibeg, pos, np.zeros((1, 3)), np.zeros((1, 3)),
+                            bodies.radius, normals, offsets, verts, tri, np.zeros_like(verts), KN, KS, TAN_PHI,
+                            DT, 1e-14, hist, c_force, c_weight, c_torque, footprints, counts, contact,
+                            workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET))
+    touching = np.count_nonzero(contact[:, 0])
     assert touching >= 2 and np.count_nonzero(counts) == touching
+    force, torque = np.zeros((1, 3)), np.zeros((1, 3))
+    poly_facet.gather(np.array([0, m], dtype=np.int64), c_force, c_torque, force, torque)
+    vertex_force = np.zeros((len(verts), 3))
+    for c in range(m):
+        for k in range(3):
+            vertex_force[tri[c, k]] -= c_weight[c, k] * c_force[c]
     np.testing.assert_allclose(vertex_force.sum(axis=0), -force[0], rtol=1e-12)
     assert force[0, 2] > 0 and abs(force[0, 0]) < 1e-9 * force[0, 2]   # at rest: normal forces only
     # Reactions act at the contact points' projections: their moment about the rock balances its torque.
     moment = np.cross(verts, vertex_force).sum(axis=0)
     arm = np.cross(pos[0], force[0]) + torque[0]
     np.testing.assert_allclose(moment[:2], -arm[:2], rtol=1e-9, atol=1e-9 * force[0, 2])
+    # The footprints lie in the plate's plane and cover the contact areas.
+    assert np.allclose(footprints[counts > 0][:, :, 2][np.arange(32)[None, :] < counts[counts > 0][:, None]], 0.0)

@@ -4,44 +4,52 @@ import math
 import numpy as np
 import pytest
 
-from dem_solver.laws.volumetric import contact_force, critical_time_step, normal_force
+from dem_solver.laws.volumetric import HISTORY_COLUMNS, contact_force, critical_time_step, normal_force, reset_history
 
 KN, KS, TAN_PHI, DT = 5e10, 1e10, math.tan(0.5), 1e-6
+
+
+def history(rows):
+    """History rows and views of their shear force and previous-normal columns."""
+    hist = np.zeros((rows, HISTORY_COLUMNS))
+    return hist, hist[:, 0:3], hist[:, 3:6]
 
 
 def test_normal_force_is_kn_times_volume():
     assert normal_force(2e-9, KN) == pytest.approx(100.0)
     assert normal_force(0.0, KN) == 0.0
-    shear, prev = np.zeros((1, 3)), np.zeros((1, 3))
-    f = contact_force(2e-9, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, KN, KS, TAN_PHI, DT, shear, prev, 0)
+    hist, _, _ = history(1)
+    f = contact_force(2e-9, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
     np.testing.assert_allclose(f, [0, 0, 100.0])
+    f = contact_force(2e-9, 0.0, 0.0, 1.0, 5.0, 0.0, 0.0, 0.0, KN, KS, TAN_PHI, DT, np.zeros((0, 6)), 0)
+    np.testing.assert_allclose(f, [0, 0, 100.0])          # no history rows: no friction
 
 
 def test_shear_history_is_per_contact_and_capped_by_coulomb():
-    shear, prev = np.zeros((2, 3)), np.zeros((2, 3))
+    hist, shear, prev = history(2)
     volume = 1e-8                                          # F_n = 500 N, Coulomb limit 273 N
     for _ in range(10):                                    # contact 0 slides along +x at 1 mm/s
-        contact_force(volume, 0, 0, 1.0, 1e-3, 0, 0, 0.0, KN, KS, TAN_PHI, DT, shear, prev, 0)
+        contact_force(volume, 0, 0, 1.0, 1e-3, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
     np.testing.assert_allclose(shear[0], [-KS * 1e-3 * DT * 10, 0, 0], rtol=1e-12)
-    f1 = contact_force(volume, 0, 0, 1.0, 0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, shear, prev, 1)
+    f1 = contact_force(volume, 0, 0, 1.0, 0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 1)
     np.testing.assert_allclose(f1, [0, 0, 500.0])          # a new contact starts with no shear
     for _ in range(100):                                   # slides fast: the cap holds
-        contact_force(volume, 0, 0, 1.0, 1.0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, shear, prev, 0)
+        contact_force(volume, 0, 0, 1.0, 1.0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
     assert np.linalg.norm(shear[0]) == pytest.approx(500.0 * TAN_PHI, rel=1e-12)
-    contact_force(0.0, 0, 0, 1.0, 0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, shear, prev, 0)
+    reset_history(hist, 0)
     assert not shear[0].any() and not prev[0].any()         # an opened contact forgets
 
 
 def test_shear_turns_with_the_contact_frame():
-    shear, prev = np.zeros((1, 3)), np.zeros((1, 3))
+    hist, shear, prev = history(1)
     shear[0] = [10.0, 0, 0]
     prev[0] = [0, 0, 1.0]
     angle = 0.1                                            # the normal tips towards +x about y
     n = np.array([math.sin(angle), 0, math.cos(angle)])
-    contact_force(1e-6, *n, 0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, shear, prev, 0)
+    contact_force(1e-6, *n, 0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
     np.testing.assert_allclose(shear[0], [10 * math.cos(angle), 0, -10 * math.sin(angle)], atol=1e-12)
     # A twist about the normal turns it in the tangent plane.
-    contact_force(1e-6, *n, 0, 0, 0, (math.pi / 2) / DT, KN, KS, TAN_PHI, DT, shear, prev, 0)
+    contact_force(1e-6, *n, 0, 0, 0, (math.pi / 2) / DT, KN, KS, TAN_PHI, DT, hist, 0)
     np.testing.assert_allclose(shear[0], [0, 10.0, 0], atol=1e-9)
 
 

@@ -13,7 +13,7 @@ Planes per facet: 0 top, 1 bottom, 2..4 the sides of edges (a, b), (b, c), (c, a
 import numpy as np
 from numba import njit
 
-from ..laws.volumetric import contact_force
+from ..laws.volumetric import contact_force, reset_history
 from ..polyhedra.clip import CLIPPED, clip_by_planes, face_area_vector, load, volume_centroid
 
 TOP = 0
@@ -108,58 +108,74 @@ def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint)
 
 
 @njit(cache=True, nogil=True)
-def add_forces(candidates, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega,
-               facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol, shear, prev_normal,
-               force, torque, vertex_force, footprints, footprint_count, ws):
-    """Volumetric forces of candidate (body, facet) rows (m, 2) along each facet's normal, with their reactions
-    on the facet vertices (barycentric weights of the contact point projected on the facet).
+def facet_forces(owner, cand_facet, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega,
+                 radius, facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol_rel, hist,
+                 c_force, c_weight, c_torque, footprints, footprint_count, contact, ws):
+    """Volumetric force of each candidate row (body owner[c], facet cand_facet[c]), e.g. from the collider's
+    build_facet_candidates with the bodies' bounding radii and candidate_owner.
 
-    Row p of shear, prev_normal (m, 3) is the history of candidates[p] (0 rows: no friction). footprints
-    (m, k, 3) and footprint_count (m,) receive each contact's footprint polygon (count 0: no contact).
-    Returns the number of touching rows.
+    c_force[c] is the force on the body (its reaction goes to the facet's vertices with the barycentric
+    weights c_weight[c] of the contact point: sphere_facet.reduce_to_vertices), c_torque[c] its torque about
+    the body's centroid, footprints[c, :footprint_count[c]] the footprint polygon, contact[c] = (volume,
+    centroid xyz, normal xyz, footprint area); zeros for a row not touching. hist (m, 6): the rows' history
+    (0 rows: no friction). ws: a clip workspace (clip.workspace_for the set and PLANES_PER_FACET). Rows are
+    independent, so the result does not depend on the order they are evaluated in.
     """
-    touching = 0
-    friction = shear.shape[0] > 0
-    for p in range(candidates.shape[0]):
-        body, f = candidates[p, 0], candidates[p, 1]
-        volume, cx, cy, cz, area, count = overlap(ws, world_vertices[vbeg[body]:vbeg[body + 1]],
-                                                  face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
-                                                  face_index[ibeg[body]:ibeg[body + 1]], facet_normals[f],
-                                                  facet_offsets[f], tol, footprints[p])
-        footprint_count[p] = count
-        nx, ny, nz = facet_normals[f, 0, 0], facet_normals[f, 0, 1], facet_normals[f, 0, 2]
-        if volume <= 0.0:
-            if friction:
-                contact_force(0.0, nx, ny, nz, 0.0, 0.0, 0.0, 0.0, kn, ks, tan_phi, dt, shear, prev_normal, p)
-            continue
-        touching += 1
-        wa, wb, wc = _barycentric(cx, cy, cz, verts, tri[f, 0], tri[f, 1], tri[f, 2], nx, ny, nz)
-        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
-        rx, ry, rz = cx - pos[body, 0], cy - pos[body, 1], cz - pos[body, 2]
-        if friction:
-            vx = vel[body, 0] + omega[body, 1] * rz - omega[body, 2] * ry
-            vy = vel[body, 1] + omega[body, 2] * rx - omega[body, 0] * rz
-            vz = vel[body, 2] + omega[body, 0] * ry - omega[body, 1] * rx
-            vx -= wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[c, 0]
-            vy -= wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[c, 1]
-            vz -= wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[c, 2]
-            twist = 0.5 * (omega[body, 0] * nx + omega[body, 1] * ny + omega[body, 2] * nz)
-            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt,
-                                       shear, prev_normal, p)
-        else:
-            fn = kn * volume
-            fx, fy, fz = fn * nx, fn * ny, fn * nz
-        force[body, 0] += fx
-        force[body, 1] += fy
-        force[body, 2] += fz
-        torque[body, 0] += ry * fz - rz * fy
-        torque[body, 1] += rz * fx - rx * fz
-        torque[body, 2] += rx * fy - ry * fx
-        for v, w in ((a, wa), (b, wb), (c, wc)):
-            vertex_force[v, 0] -= w * fx
-            vertex_force[v, 1] -= w * fy
-            vertex_force[v, 2] -= w * fz
-    return touching
+    for c in range(owner.shape[0]):
+        _row(c, owner[c], cand_facet[c], world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel,
+             omega, radius, facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol_rel,
+             hist, c_force, c_weight, c_torque, footprints, footprint_count, contact, ws)
+
+
+@njit(cache=True, nogil=True)
+def _row(c, body, f, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius,
+         facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol_rel, hist, c_force,
+         c_weight, c_torque, footprints, footprint_count, contact, ws):
+    for k in range(3):
+        c_force[c, k] = 0.0
+        c_weight[c, k] = 0.0
+        c_torque[c, k] = 0.0
+    for k in range(8):
+        contact[c, k] = 0.0
+    volume, cx, cy, cz, area, count = overlap(ws, world_vertices[vbeg[body]:vbeg[body + 1]],
+                                              face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
+                                              face_index[ibeg[body]:ibeg[body + 1]], facet_normals[f],
+                                              facet_offsets[f], tol_rel * radius[body], footprints[c])
+    footprint_count[c] = count
+    if volume <= 0.0:
+        reset_history(hist, c)
+        return
+    nx, ny, nz = facet_normals[f, 0, 0], facet_normals[f, 0, 1], facet_normals[f, 0, 2]
+    a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
+    wa, wb, wc = _barycentric(cx, cy, cz, verts, a, b, cc, nx, ny, nz)
+    rx, ry, rz = cx - pos[body, 0], cy - pos[body, 1], cz - pos[body, 2]
+    vx = vel[body, 0] + omega[body, 1] * rz - omega[body, 2] * ry
+    vy = vel[body, 1] + omega[body, 2] * rx - omega[body, 0] * rz
+    vz = vel[body, 2] + omega[body, 0] * ry - omega[body, 1] * rx
+    vx -= wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[cc, 0]
+    vy -= wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[cc, 1]
+    vz -= wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[cc, 2]
+    twist = 0.5 * (omega[body, 0] * nx + omega[body, 1] * ny + omega[body, 2] * nz)
+    fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt, hist, c)
+    c_force[c, 0], c_force[c, 1], c_force[c, 2] = fx, fy, fz
+    c_weight[c, 0], c_weight[c, 1], c_weight[c, 2] = wa, wb, wc
+    c_torque[c, 0] = ry * fz - rz * fy
+    c_torque[c, 1] = rz * fx - rx * fz
+    c_torque[c, 2] = rx * fy - ry * fx
+    contact[c, 0] = volume
+    contact[c, 1], contact[c, 2], contact[c, 3] = cx, cy, cz
+    contact[c, 4], contact[c, 5], contact[c, 6] = nx, ny, nz
+    contact[c, 7] = area
+
+
+@njit(cache=True, nogil=True)
+def gather(start, c_force, c_torque, force, torque):
+    """Adds each body's candidate rows (CSR start by body) to its force and torque, in row order."""
+    for body in range(start.shape[0] - 1):
+        for c in range(start[body], start[body + 1]):
+            for k in range(3):
+                force[body, k] += c_force[c, k]
+                torque[body, k] += c_torque[c, k]
 
 
 @njit(cache=True, nogil=True)

@@ -8,7 +8,7 @@ shrinks the overlap fastest). A separating face plane found when the bodies are 
 """
 from numba import njit
 
-from ..laws.volumetric import contact_force
+from ..laws.volumetric import contact_force, reset_history
 from ..polyhedra.clip import CLIPPED, clip_by_planes, load, surface_normal, volume_centroid
 
 
@@ -95,56 +95,61 @@ def overlap(ws, verts_a, face_start_a, face_index_a, normals_a, offsets_a, verts
 
 
 @njit(cache=True, nogil=True)
-def add_forces(pairs, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-               pos, vel, omega, radius, kn, ks, tan_phi, dt, tol_rel, shear, prev_normal, cache, force, torque,
-               ws):
-    """Volumetric forces of the candidate pairs (m, 2) of bodies (a PolyhedronSet's world arrays).
+def pair_forces(pair_i, pair_j, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg,
+                fbeg, ibeg, pos, vel, omega, radius, kn, ks, tan_phi, dt, tol_rel, hist, cache,
+                pair_force, torque_i, torque_j, contact, ws):
+    """Volumetric force of each candidate pair (i, j) of a PolyhedronSet's bodies, one output row per pair.
 
-    Row p of shear, prev_normal (m, 3) and cache (m,) is the history of pairs[p]: the caller keeps it aligned
-    with the pair list from step to step. Without friction pass shear and prev_normal with 0 rows: only the
-    normal force is computed. Adds to force and torque (n, 3); returns the number of touching pairs.
+    pair_force[p] is the force on i (-pair_force[p] on j), torque_i / torque_j the torques on each about its
+    centroid; contact[p] = (volume, centroid xyz, normal xyz, area), all zero for a pair not touching.
+    hist (m, 6) and cache (m,) are the pairs' history (laws.volumetric; separating plane), rows aligned with
+    the pairs: carry hist over a rebuild with the collider's carry_history; cache may be reset to 0.
+    ws: a clip workspace (clip.workspace_for the set and its largest face count).
     """
-    touching = 0
-    friction = shear.shape[0] > 0
-    for p in range(pairs.shape[0]):
-        a, b = pairs[p, 0], pairs[p, 1]
-        dx, dy, dz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
-        reach = radius[a] + radius[b]
-        volume = 0.0
-        if dx * dx + dy * dy + dz * dz < reach * reach:
-            volume, cx, cy, cz, nx, ny, nz, area = overlap(
-                ws, world_vertices[vbeg[a]:vbeg[a + 1]], face_start[fbeg[a] + a:fbeg[a + 1] + a + 1],
-                face_index[ibeg[a]:ibeg[a + 1]], world_normals[fbeg[a]:fbeg[a + 1]],
-                world_offsets[fbeg[a]:fbeg[a + 1]], world_vertices[vbeg[b]:vbeg[b + 1]],
-                world_normals[fbeg[b]:fbeg[b + 1]], world_offsets[fbeg[b]:fbeg[b + 1]], tol_rel * reach, cache, p)
-        if volume <= 0.0:
-            if friction:
-                contact_force(0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, kn, ks, tan_phi, dt, shear, prev_normal, p)
-            continue
-        touching += 1
-        rax, ray, raz = cx - pos[a, 0], cy - pos[a, 1], cz - pos[a, 2]
-        rbx, rby, rbz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
-        if friction:
-            vx = vel[a, 0] + omega[a, 1] * raz - omega[a, 2] * ray - (vel[b, 0] + omega[b, 1] * rbz - omega[b, 2] * rby)
-            vy = vel[a, 1] + omega[a, 2] * rax - omega[a, 0] * raz - (vel[b, 1] + omega[b, 2] * rbx - omega[b, 0] * rbz)
-            vz = vel[a, 2] + omega[a, 0] * ray - omega[a, 1] * rax - (vel[b, 2] + omega[b, 0] * rby - omega[b, 1] * rbx)
-            twist = 0.5 * ((omega[a, 0] + omega[b, 0]) * nx + (omega[a, 1] + omega[b, 1]) * ny
-                           + (omega[a, 2] + omega[b, 2]) * nz)
-            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt,
-                                       shear, prev_normal, p)
-        else:
-            fn = kn * volume
-            fx, fy, fz = fn * nx, fn * ny, fn * nz
-        force[a, 0] += fx
-        force[a, 1] += fy
-        force[a, 2] += fz
-        force[b, 0] -= fx
-        force[b, 1] -= fy
-        force[b, 2] -= fz
-        torque[a, 0] += ray * fz - raz * fy
-        torque[a, 1] += raz * fx - rax * fz
-        torque[a, 2] += rax * fy - ray * fx
-        torque[b, 0] -= rby * fz - rbz * fy
-        torque[b, 1] -= rbz * fx - rbx * fz
-        torque[b, 2] -= rbx * fy - rby * fx
-    return touching
+    for p in range(pair_i.shape[0]):
+        _pair(p, pair_i[p], pair_j[p], world_vertices, world_normals, world_offsets, face_start, face_index,
+              vbeg, fbeg, ibeg, pos, vel, omega, radius, kn, ks, tan_phi, dt, tol_rel, hist, cache,
+              pair_force, torque_i, torque_j, contact, ws)
+
+
+@njit(cache=True, nogil=True)
+def _pair(p, a, b, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
+          pos, vel, omega, radius, kn, ks, tan_phi, dt, tol_rel, hist, cache, pair_force, torque_i, torque_j,
+          contact, ws):
+    for k in range(3):
+        pair_force[p, k] = 0.0
+        torque_i[p, k] = 0.0
+        torque_j[p, k] = 0.0
+    for k in range(8):
+        contact[p, k] = 0.0
+    dx, dy, dz = pos[b, 0] - pos[a, 0], pos[b, 1] - pos[a, 1], pos[b, 2] - pos[a, 2]
+    reach = radius[a] + radius[b]
+    volume = 0.0
+    if dx * dx + dy * dy + dz * dz < reach * reach:
+        volume, cx, cy, cz, nx, ny, nz, area = overlap(
+            ws, world_vertices[vbeg[a]:vbeg[a + 1]], face_start[fbeg[a] + a:fbeg[a + 1] + a + 1],
+            face_index[ibeg[a]:ibeg[a + 1]], world_normals[fbeg[a]:fbeg[a + 1]],
+            world_offsets[fbeg[a]:fbeg[a + 1]], world_vertices[vbeg[b]:vbeg[b + 1]],
+            world_normals[fbeg[b]:fbeg[b + 1]], world_offsets[fbeg[b]:fbeg[b + 1]], tol_rel * reach, cache, p)
+    if volume <= 0.0:
+        reset_history(hist, p)
+        return
+    rax, ray, raz = cx - pos[a, 0], cy - pos[a, 1], cz - pos[a, 2]
+    rbx, rby, rbz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
+    vx = vel[a, 0] + omega[a, 1] * raz - omega[a, 2] * ray - (vel[b, 0] + omega[b, 1] * rbz - omega[b, 2] * rby)
+    vy = vel[a, 1] + omega[a, 2] * rax - omega[a, 0] * raz - (vel[b, 1] + omega[b, 2] * rbx - omega[b, 0] * rbz)
+    vz = vel[a, 2] + omega[a, 0] * ray - omega[a, 1] * rax - (vel[b, 2] + omega[b, 0] * rby - omega[b, 1] * rbx)
+    twist = 0.5 * ((omega[a, 0] + omega[b, 0]) * nx + (omega[a, 1] + omega[b, 1]) * ny
+                   + (omega[a, 2] + omega[b, 2]) * nz)
+    fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt, hist, p)
+    pair_force[p, 0], pair_force[p, 1], pair_force[p, 2] = fx, fy, fz
+    torque_i[p, 0] = ray * fz - raz * fy
+    torque_i[p, 1] = raz * fx - rax * fz
+    torque_i[p, 2] = rax * fy - ray * fx
+    torque_j[p, 0] = -(rby * fz - rbz * fy)
+    torque_j[p, 1] = -(rbz * fx - rbx * fz)
+    torque_j[p, 2] = -(rbx * fy - rby * fx)
+    contact[p, 0] = volume
+    contact[p, 1], contact[p, 2], contact[p, 3] = cx, cy, cz
+    contact[p, 4], contact[p, 5], contact[p, 6] = nx, ny, nz
+    contact[p, 7] = area

@@ -1,9 +1,10 @@
 """Volumetric contact law of polyhedra (Eliáš 2014): F_n = k_n V_c at the overlap's centroid, elastic-plastic shear.
 
-The shear force is the contact's own history (arrays owned by the solver, one row per contact), carried from
-step to step by rotating it with the contact frame: first by the rotation taking the previous normal to the
-current one, then by the twist of the two bodies about the normal; it then grows by -k_s v_t dt and is capped
-by Coulomb, |F_s| <= F_n tan(phi). A contact that opens forgets its history.
+The shear force is the contact's own history (an array owned by the solver, one row per contact, which the
+collider's `carry_history` keeps across pair-list rebuilds), carried from step to step by rotating it with the
+contact frame: first by the rotation taking the previous normal to the current one, then by the twist of the
+two bodies about the normal; it then grows by -k_s v_t dt and is capped by Coulomb, |F_s| <= F_n tan(phi).
+A contact that opens forgets its history (reset_history).
 """
 import math
 
@@ -16,22 +17,30 @@ def normal_force(volume, kn):
     return kn * volume if volume > 0.0 else 0.0
 
 
+SHEAR, NORMAL = 0, 3   # columns of a contact's history row: shear force (3), the normal it was built in (3)
+HISTORY_COLUMNS = 6
+
+
 @njit(cache=True, nogil=True)
-def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt, shear, prev_normal, slot):
-    """Force on body A (-force on B) of one contact; returns (fx, fy, fz).
+def reset_history(hist, row):
+    if hist.shape[0]:
+        for k in range(HISTORY_COLUMNS):
+            hist[row, k] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt, hist, row):
+    """Force on body A (-force on B) of one touching contact (volume > 0); returns (fx, fy, fz).
 
     n out of B into A, rv the velocity of A's material point at the contact point minus B's, twist the mean
-    angular velocity of the two bodies about n (rad/s). shear (m, 3) and prev_normal (m, 3) are the history of
-    contact `slot` (a zero prev_normal marks a new contact); both are updated.
+    angular velocity of the two bodies about n (rad/s). hist (m, 6) holds every contact's history (row `row`
+    is updated; a zero normal marks a new contact); with 0 rows there is no friction, only k_n V n.
     """
-    if volume <= 0.0:
-        for k in range(3):
-            shear[slot, k] = 0.0
-            prev_normal[slot, k] = 0.0
-        return 0.0, 0.0, 0.0
     fn = kn * volume
-    sx, sy, sz = shear[slot, 0], shear[slot, 1], shear[slot, 2]
-    px, py, pz = prev_normal[slot, 0], prev_normal[slot, 1], prev_normal[slot, 2]
+    if hist.shape[0] == 0:
+        return fn * nx, fn * ny, fn * nz
+    sx, sy, sz = hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2]
+    px, py, pz = hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2]
     if px != 0.0 or py != 0.0 or pz != 0.0:
         # Minimal rotation p -> n (Rodrigues with v = p x n, c = p.n).
         vx = py * nz - pz * ny
@@ -67,8 +76,8 @@ def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt,
     if magnitude > limit:
         ratio = limit / magnitude
         sx, sy, sz = sx * ratio, sy * ratio, sz * ratio
-    shear[slot, 0], shear[slot, 1], shear[slot, 2] = sx, sy, sz
-    prev_normal[slot, 0], prev_normal[slot, 1], prev_normal[slot, 2] = nx, ny, nz
+    hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2] = sx, sy, sz
+    hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2] = nx, ny, nz
     return fn * nx + sx, fn * ny + sy, fn * nz + sz
 
 

@@ -23,24 +23,34 @@ UNCHANGED, CLIPPED, EMPTY, OVERFLOW = 0, 1, 2, 3
 Workspace = namedtuple("Workspace", "vx fstart fidx ftag dist cls vmap cut_a cut_b cut_new cap key order rank")
 
 
-def make_workspace(max_vertices: int = 512, max_faces: int = 256) -> Workspace:
+@njit(cache=True, nogil=True)
+def make_workspace(max_vertices=512, max_faces=256):
     """Scratch arrays for one thread; a clip needing more reports OVERFLOW instead of writing past them.
 
     A clipped polytope has at most n_A + n_B faces (the two bodies' face counts) and, from Euler's formula, at
     most 2 (n_A + n_B) vertices besides A's own, so max_vertices = v_A + 2 (n_A + n_B) and max_faces =
-    n_A + n_B + 1 always suffice (the defaults cover Voronoi grains of up to ~60 faces).
+    n_A + n_B + 1 always suffice (the defaults cover Voronoi grains of up to ~60 faces). Callable from numba,
+    so a parallel kernel gives each of its threads its own.
     """
     max_index = 4 * (max_vertices + max_faces)
-    return Workspace(vx=np.zeros((2, max_vertices, 3)),
-                     fstart=np.zeros((2, max_faces + 1), dtype=np.int64),
-                     fidx=np.zeros((2, max_index), dtype=np.int64),
-                     ftag=np.zeros((2, max_faces), dtype=np.int64),
-                     dist=np.zeros(max_vertices), cls=np.zeros(max_vertices, dtype=np.int64),
-                     vmap=np.zeros(max_vertices, dtype=np.int64),
-                     cut_a=np.zeros(max_vertices, dtype=np.int64), cut_b=np.zeros(max_vertices, dtype=np.int64),
-                     cut_new=np.zeros(max_vertices, dtype=np.int64),
-                     cap=np.zeros(max_vertices, dtype=np.int64), key=np.zeros(max_vertices),
-                     order=np.zeros(max_faces, dtype=np.int64), rank=np.zeros(max_faces))
+    return Workspace(np.zeros((2, max_vertices, 3)), np.zeros((2, max_faces + 1), dtype=np.int64),
+                     np.zeros((2, max_index), dtype=np.int64), np.zeros((2, max_faces), dtype=np.int64),
+                     np.zeros(max_vertices), np.zeros(max_vertices, dtype=np.int64),
+                     np.zeros(max_vertices, dtype=np.int64), np.zeros(max_vertices, dtype=np.int64),
+                     np.zeros(max_vertices, dtype=np.int64), np.zeros(max_vertices, dtype=np.int64),
+                     np.zeros(max_vertices, dtype=np.int64), np.zeros(max_vertices),
+                     np.zeros(max_faces, dtype=np.int64), np.zeros(max_faces))
+
+
+@njit(cache=True, nogil=True)
+def workspace_for(vbeg, fbeg, other_faces):
+    """A workspace for clipping any body of a set (vertex and face offsets) by up to `other_faces` planes."""
+    most_v = 0
+    most_f = 0
+    for b in range(vbeg.shape[0] - 1):
+        most_v = max(most_v, vbeg[b + 1] - vbeg[b])
+        most_f = max(most_f, fbeg[b + 1] - fbeg[b])
+    return make_workspace(most_v + 2 * (most_f + other_faces) + 16, most_f + other_faces + 8)
 
 
 @njit(cache=True, nogil=True)

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from ..contacts import poly_facet, poly_wall
-from ..laws.volumetric import contact_force, critical_time_step
+from ..laws.volumetric import HISTORY_COLUMNS, contact_force, critical_time_step, reset_history
 from .clip import make_workspace
 from .rotation import step_rotation, world_omega
 from .shape import Polyhedron, update_world
@@ -31,7 +31,7 @@ def _cundall(force, velocity, alpha):
 def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, body_normals, body_offsets,
             face_start, face_index, vbeg, fbeg, world_verts, world_normals, world_offsets,
             facet_normals, facet_offsets, facet_lo, facet_hi, wall_point, wall_normal,
-            kn, ks, tan_phi, damping, gravity, dt, ws, shear, prev_normal, contact_force_out, tol):
+            kn, ks, tan_phi, damping, gravity, dt, ws, hist, contact_force_out, tol):
     """n_steps of one body; contact slots: facets first, then walls. contact_force_out gets each slot's force
     on the body at the last step. Returns the number of steps that had a contact."""
     n_facets = facet_normals.shape[0]
@@ -72,7 +72,7 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
                                                              wall_point[w], wall_normal[w], tol)
                 nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
             if volume <= 0.0:
-                contact_force(0.0, nx, ny, nz, 0.0, 0.0, 0.0, 0.0, kn, ks, tan_phi, dt, shear, prev_normal, slot)
+                reset_history(hist, slot)
                 continue
             any_contact = True
             rx, ry, rz = cx - pos[0, 0], cy - pos[0, 1], cz - pos[0, 2]
@@ -80,8 +80,7 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
             vy = vel[0, 1] + omega[0, 2] * rx - omega[0, 0] * rz
             vz = vel[0, 2] + omega[0, 0] * ry - omega[0, 1] * rx
             twist = 0.5 * (omega[0, 0] * nx + omega[0, 1] * ny + omega[0, 2] * nz)
-            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt,
-                                       shear, prev_normal, slot)
+            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt, hist, slot)
             contact_force_out[slot, 0] = fx
             contact_force_out[slot, 1] = fy
             contact_force_out[slot, 2] = fz
@@ -160,8 +159,7 @@ class Drop:
         self.wall_point = np.array([w[0] for w in self.walls], dtype=float).reshape(-1, 3)
         self.wall_normal = np.array([w[1] for w in self.walls], dtype=float).reshape(-1, 3)
         n_slots = len(self.facet_normals) + len(self.wall_point)
-        self.shear = np.zeros((n_slots, 3))
-        self.prev_normal = np.zeros((n_slots, 3))
+        self.hist = np.zeros((n_slots if self.friction_angle > 0 and self.ks > 0 else 0, HISTORY_COLUMNS))
         self.contact_forces = np.zeros((n_slots, 3))
         self.ws = make_workspace(4 * len(s.vertices) + 64, 2 * s.n_faces + 32)
         self.tol = 1e-12 * s.radius
@@ -184,8 +182,8 @@ class Drop:
         return advance(n_steps, self.pos, self.vel, self.quat, self.ang_mom, self.mass, self.inv_inertia,
                        *self._arrays, *self.world, self.facet_normals, self.facet_offsets, self.facet_lo,
                        self.facet_hi, self.wall_point, self.wall_normal, self.kn, self.ks,
-                       math.tan(self.friction_angle), self.damping, g, self.dt, self.ws, self.shear,
-                       self.prev_normal, self.contact_forces, self.tol)
+                       math.tan(self.friction_angle), self.damping, g, self.dt, self.ws, self.hist,
+                       self.contact_forces, self.tol)
 
     def omega(self) -> np.ndarray:
         out = np.empty((1, 3))
