@@ -10,7 +10,7 @@ import numpy as np
 
 from . import checkpoint, processes
 from . import scene as scene_mod
-from .mapping import VertexMapping
+from .mapping import FootprintMapping, VertexMapping
 from .results import ResultsDir
 from .scene import Scene
 from .schemes import SCHEMES
@@ -19,6 +19,8 @@ from .transport import MasterTransport, SolverFault
 
 ACCEPT_TIMEOUT_S = 60.0
 MAPPING_TOLERANCE = 1e-9
+# Contact points lie on the (moved) DEM facets, not exactly on the undeformed FE surface.
+FOOTPRINT_TOLERANCE = 1e-3
 
 
 @dataclass
@@ -53,6 +55,8 @@ class Coupling:
         self.window = 0
         self.time = 0.0
         self.mapping: VertexMapping | None = None
+        self.footprint: FootprintMapping | None = None
+        self.last_dem_reply = None
         self.last_exchange: Exchange | None = None
         self.exchanges = 0
         self.events = {"peak_facet_force": 0.0}
@@ -66,6 +70,7 @@ class Coupling:
         self.iterations_total = 0
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
+        self.interface_residual: float | None = None
         self._started = time.perf_counter()
         self._last_progress = 0.0
 
@@ -74,7 +79,8 @@ class Coupling:
         arrays = {}
         if self.has_fem:
             started = time.perf_counter()
-            reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem)})
+            reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem),
+                                                           "window": self.scene.coupling.window})
             self.fem_time += time.perf_counter() - started
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])
@@ -83,10 +89,14 @@ class Coupling:
             dem_vertices = coords[corner_nodes]
             self.mapping = VertexMapping.build(dem_vertices, coords, triangles, MAPPING_TOLERANCE)
             self.n_facet_vertices = len(dem_vertices)
+            if self.scene.coupling.mapping == "footprint":
+                self.footprint = FootprintMapping.build(
+                    coords, triangles, FOOTPRINT_TOLERANCE * float(np.linalg.norm(np.ptp(coords, axis=0))))
             arrays = {"facet_vertices": dem_vertices,
                       "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
         reply = self.transport.request("dem", "init", {"dem": scene_mod.to_dict(self.scene.dem),
-                                                       "window": self.scene.coupling.window}, arrays)
+                                                       "window": self.scene.coupling.window,
+                                                       "contacts_output": self.footprint is not None}, arrays)
         self.dem_info = reply.fields
 
     # ---------------------------------------------------------------- steps the schemes use
@@ -96,6 +106,7 @@ class Coupling:
         arrays = {} if u_end is None else {"u_end": u_end}
         reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
         self.dem_time += time.perf_counter() - started
+        self.last_dem_reply = reply
         return reply
 
     def checkpoint_dem(self) -> None:
@@ -116,9 +127,18 @@ class Coupling:
             self.unconverged_windows.append(self.window + 1)
 
     def exchange(self, dem_force: np.ndarray) -> np.ndarray:
-        """Maps DEM vertex forces to the FE body, solves it, returns the displacement of the DEM vertices."""
-        fe_force = self.mapping.forces_to_fe(dem_force)
-        force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
+        """Maps DEM vertex forces (or, footprint mapping, the last step's contacts) to the FE body, solves it,
+        returns the displacement of the DEM vertices."""
+        if self.footprint is not None:
+            contacts = self.last_dem_reply
+            dem_force = np.array(contacts["contact_force"])
+            points = np.array(contacts["contact_point"])
+            fe_force = self.footprint.forces_to_fe(points, dem_force, np.array(contacts["contact_radius"]),
+                                                   np.array(contacts["contact_normal"]))
+            force_error, moment_error = self.footprint.conservation(points, dem_force, fe_force)
+        else:
+            fe_force = self.mapping.forces_to_fe(dem_force)
+            force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
         started = time.perf_counter()
         reply = self.transport.request("fem", "solve", {"window": self.window}, {"interface_force": fe_force})
         self.fem_time += time.perf_counter() - started
@@ -163,6 +183,7 @@ class Coupling:
                  "iterations_total": self.iterations_total,
                  "max_iterations_in_window": self.max_iterations_in_window,
                  "unconverged_windows": self.unconverged_windows, "events": self.events,
+                 "interface_residual": self.interface_residual,
                  "outputs": self.results.outputs_state(), "dem_time": self.dem_time, "fem_time": self.fem_time,
                  "exchange_errors": None if ex is None else [ex.force_error, ex.moment_error]}
         checkpoint.commit(self.results.path, tmp, state, arrays)
@@ -173,7 +194,7 @@ class Coupling:
         if self.has_fem:
             self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
         for key in ("window", "time", "exchanges", "iterations_total", "max_iterations_in_window",
-                    "unconverged_windows", "events", "dem_time", "fem_time"):
+                    "unconverged_windows", "events", "dem_time", "fem_time", "interface_residual"):
             setattr(self, key, state[key])
         if state["exchange_errors"] is not None:
             self.last_exchange = Exchange(arrays["exchange_dem_force"], arrays["exchange_fe_force"],
@@ -223,6 +244,8 @@ class Coupling:
                     "converged": not self.unconverged_windows}
         if self.unconverged_windows:
             coupling["unconverged_windows"] = self.unconverged_windows
+        if self.interface_residual is not None:
+            coupling["interface_residual"] = self.interface_residual
         if self.has_fem and self.exchanges:
             started = time.perf_counter()
             fem = self.transport.request("fem", "results").fields
@@ -239,10 +262,11 @@ class Coupling:
 
 def run(scene: Scene, options: RunOptions) -> dict:
     started = time.perf_counter()
-    results = ResultsDir(options.out)
-    results.write_scene(scene)
-    roles = ["dem"] + (["fem"] if scene.fem is not None else [])
     transport = MasterTransport(options.bind)
+    results = ResultsDir(options.out)
+    if options.resume is None:
+        results.write_scene(scene)
+    roles = ["dem"] + (["fem"] if scene.fem is not None else [])
     started_procs: dict = {}
     coupling = None
     faulted: tuple[str, ...] = ()

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Optional
 
 from .core import SceneError, spec
 
@@ -52,9 +52,16 @@ class CouplingSpec:
         "two-way-implicit: each window iterated until the particles and the deformed tool agree; auto: one-way "
         "until the measured feedback of the tool's deformation exceeds coupling.auto.threshold, then two-way")
     window: float = spec(doc="coupling window", unit="s", gt=0)
-    mapping: Literal["vertex"] = spec("vertex", doc="force/displacement mapping between facets and FE surface")
+    mapping: Literal["vertex", "footprint"] = spec(
+        "vertex", doc="forces DEM -> FE: vertex (facet-vertex forces through H^T, conservative with the "
+        "displacement mapping H) or footprint (each contact's force as a uniform traction over its contact "
+        "circle: stresses under contacts converge; one-way only)")
     exchange_every: int = spec(0, doc="one-way: send the forces to the FEM every k windows (0: at the end only)",
                                ge=0)
+    load: Optional[Literal["window-end", "window-mean"]] = spec(
+        None, doc="two-way: the facet forces that load the FE body, those of the window's last step or their mean "
+        "over the window; left out: window-end for two-way-implicit (a converged window is in equilibrium at its "
+        "end), window-mean for two-way-explicit (a smoother load for a tool that lags a window behind)")
     predictor: Literal["constant", "linear"] = spec(
         "linear", doc="two-way-implicit: first guess of a window, the last window's displacement (constant) or "
         "extrapolated from the last two (linear)")
@@ -63,3 +70,14 @@ class CouplingSpec:
     convergence: ConvergenceSpec = spec(doc="two-way-implicit: when a window has converged",
                                         factory=ConvergenceSpec)
     auto: AutoSpec = spec(doc="auto: when to switch from one-way to two-way", factory=AutoSpec)
+
+    def load_for(self, mode: str) -> str:
+        """The facet-force choice of `load` for a two-way mode."""
+        if self.load is not None:
+            return self.load
+        return "window-end" if mode == "two-way-implicit" else "window-mean"
+
+    def check(self, path: str) -> None:
+        if self.mapping == "footprint" and self.mode != "one-way":
+            raise SceneError(f"{path}.mapping = 'footprint' works with {path}.mode = 'one-way' only (two-way "
+                             f"couplings exchange window-mean vertex forces: use 'vertex')")

@@ -9,7 +9,7 @@ class OneWay:
         c = self.coupling
         every = c.scene.coupling.exchange_every
         total = c.scene.n_windows
-        while c.window < total:
+        while c.window < total and not c.stopped:
             reply = c.advance_dem()
             w = c.window + 1
             if c.has_fem and ((every and w % every == 0) or w == total or reply.fields.get("stopped")):

@@ -6,7 +6,9 @@ out along the facet normal, so a fast particle cannot tunnel through a thin plat
 
 A sphere touching an edge or a vertex shared by several facets of a surface gets one contact: an edge or
 vertex contact counts only where it is a local minimum of the distance to the surface (no facet around that
-feature is nearer), and then only for the lowest-numbered facet that reports it.
+feature is nearer), and then only for the lowest-numbered facet that reports it. Contacts of one sphere whose
+normals lie within 30 degrees of each other are one contact, the deepest (a shallow crease of a deformed
+tool surface is not two contacts).
 
 The contacts of a sphere are its candidates from the facet grid (`collider.build_facet_candidates`); each
 candidate row keeps its tangential history and, every step, its force, point, normal, overlap and the
@@ -21,6 +23,7 @@ from ..laws.pair import contact_force
 from ..laws.table import MU_ROLL
 
 FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = 0, 1, 2, 3, 4, 5, 6
+COS_MERGE_ANGLE = math.cos(math.radians(30.0))
 
 
 @njit(cache=True, nogil=True)
@@ -95,15 +98,20 @@ def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
 
 
 @njit(cache=True, nogil=True)
-def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri, facet_mat,
+def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri, facet_normal, facet_mat,
                     vf_start, vf_list, depth, cand_start, cand_facet, hist, dt, rolling, force, torque,
                     c_force, c_point, c_normal, c_weight, c_overlap):
     """Adds sphere i's facet contacts to its force and torque and records each candidate's contact."""
     r = radius[i]
     p = pos[i]
-    for c in range(cand_start[i], cand_start[i + 1]):
+    first, last = cand_start[i], cand_start[i + 1]
+    for c in range(first, last):
+        c_overlap[c] = _overlap(p, r, cand_facet[c], verts, tri, facet_normal, vf_start, vf_list, depth, c_normal,
+                                c_weight, c)
+    _merge_near_parallel(first, last, c_overlap, c_normal, hist)
+    for c in range(first, last):
         f = cand_facet[c]
-        overlap = _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c)
+        overlap = c_overlap[c]
         if overlap <= 0.0:
             for k in range(3):
                 c_force[c, k] = 0.0
@@ -146,16 +154,47 @@ def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_v
 
 
 @njit(cache=True, nogil=True)
-def _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, c):
+def _merge_near_parallel(first, last, c_overlap, c_normal, hist):
+    """Keeps one contact per contact direction: the deepest, greedily, dropping the others whose normal is
+    within MERGE_ANGLE of a kept one.
+
+    On a tool surface that deforms, neighbouring facets are almost coplanar and a sphere in a shallow crease
+    overlaps two or three of them by nearly the same amount; counting each would multiply its force, and
+    which of them count would flip as the surface moves, making the force jump. A dropped contact hands its
+    tangential history to the kept one that replaces it, so friction survives a change of the deepest facet.
+    Accepted contacts are marked by a negative overlap while the selection runs.
+    """
+    while True:
+        best = -1
+        for c in range(first, last):
+            if c_overlap[c] > 0.0 and (best < 0 or c_overlap[c] > c_overlap[best]):
+                best = c
+        if best < 0:
+            break
+        keeper = -1
+        for c in range(first, last):
+            if c_overlap[c] < 0.0 and (c_normal[c, 0] * c_normal[best, 0] + c_normal[c, 1] * c_normal[best, 1]
+                                       + c_normal[c, 2] * c_normal[best, 2]) > COS_MERGE_ANGLE:
+                keeper = c
+                break
+        if keeper < 0:
+            c_overlap[best] = -c_overlap[best]
+            continue
+        c_overlap[best] = 0.0
+        if hist.shape[0]:
+            if hist[keeper, 0] == 0.0 and hist[keeper, 1] == 0.0 and hist[keeper, 2] == 0.0:
+                for k in range(3):
+                    hist[keeper, k] = hist[best, k]
+    for c in range(first, last):
+        if c_overlap[c] < 0.0:
+            c_overlap[c] = -c_overlap[c]
+
+
+@njit(cache=True, nogil=True)
+def _overlap(p, r, f, verts, tri, facet_normal, vf_start, vf_list, depth, c_normal, c_weight, c):
     """Overlap of the sphere with facet f (<= 0: no contact of this facet); sets the normal and weights."""
     a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
-    e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
-    e2x, e2y, e2z = verts[cc, 0] - verts[a, 0], verts[cc, 1] - verts[a, 1], verts[cc, 2] - verts[a, 2]
-    nx = e1y * e2z - e1z * e2y
-    ny = e1z * e2x - e1x * e2z
-    nz = e1x * e2y - e1y * e2x
-    nlen = math.sqrt(nx * nx + ny * ny + nz * nz)
-    nx, ny, nz = nx / nlen, ny / nlen, nz / nlen
+    nx, ny, nz = facet_normal[f, 0], facet_normal[f, 1], facet_normal[f, 2]
     height = (p[0] - verts[a, 0]) * nx + (p[1] - verts[a, 1]) * ny + (p[2] - verts[a, 2]) * nz
     if height >= r or height <= -depth:
         return 0.0
@@ -180,6 +219,20 @@ def _overlap(p, r, f, verts, tri, vf_start, vf_list, depth, c_normal, c_weight, 
     else:
         c_normal[c, 0], c_normal[c, 1], c_normal[c, 2] = nx, ny, nz
     return overlap
+
+
+@njit(cache=True, nogil=True)
+def unit_normals(verts, tri, out):
+    """Outward unit normals of the facets (counter-clockwise vertex order seen from outside)."""
+    for f in range(tri.shape[0]):
+        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
+        e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+        e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
+        nx = e1y * e2z - e1z * e2y
+        ny = e1z * e2x - e1x * e2z
+        nz = e1x * e2y - e1y * e2x
+        nlen = math.sqrt(nx * nx + ny * ny + nz * nz)
+        out[f, 0], out[f, 1], out[f, 2] = nx / nlen, ny / nlen, nz / nlen
 
 
 @njit(cache=True, nogil=True)
