@@ -152,6 +152,9 @@ class Coupling:
         self.time = float(reply.fields["time"])
         facet_force = np.array(reply["vertex_force_last"]).sum(axis=0)
         self.events["peak_facet_force"] = max(self.events["peak_facet_force"], float(np.linalg.norm(facet_force)))
+        if "max_penetration" in reply.fields:
+            self.events["max_penetration"] = max(self.events.get("max_penetration", 0.0),
+                                                 float(reply.fields["max_penetration"]))
         if reply.fields.get("stopped"):
             self.stopped = True
             self.events["stop_reason"] = reply.fields["stop_reason"]

@@ -16,6 +16,26 @@ def write_particles(path, state) -> None:
         "mass": state["mass"], "force": state["sphere_force_last"]}))
 
 
+def write_polyhedra(path, bodies, state) -> None:
+    """Each polyhedron's surface, its faces fanned into triangles; per vertex the body's velocity, per cell the
+    body index and the body's contact force."""
+    verts = bodies.world_vertices
+    owner = np.repeat(np.arange(len(bodies.vbeg) - 1), np.diff(bodies.vbeg))
+    triangles = []
+    for b in range(len(bodies.vbeg) - 1):
+        starts = bodies.face_start[bodies.fbeg[b] + b:bodies.fbeg[b + 1] + b + 1]
+        index = bodies.face_index[bodies.ibeg[b]:bodies.ibeg[b + 1]] + bodies.vbeg[b]
+        for f in range(len(starts) - 1):
+            face = index[starts[f]:starts[f + 1]]
+            triangles += [(face[0], face[k], face[k + 1]) for k in range(1, len(face) - 1)]
+    triangles = np.array(triangles, dtype=np.int64).reshape(-1, 3)
+    body = owner[triangles[:, 0]]
+    rel = verts - state["p_pos"][owner]
+    velocity = state["p_vel"][owner] + np.cross(state["p_omega"][owner], rel)
+    meshio.write(path, meshio.Mesh(verts, [("triangle", triangles)], point_data={"velocity": velocity},
+                                   cell_data={"body": [body], "force": [state["p_force_last"][body]]}))
+
+
 def write_facets(path, positions, triangles, vertex_force) -> None:
     meshio.write(path, meshio.Mesh(positions, [("triangle", triangles)], point_data={"force": vertex_force}))
 

@@ -33,9 +33,9 @@ class DemServer:
             raise CommandError(f"dem init: {exc}") from None
         s = self.solver
         return Message("ok", {"dt": s.dt, "critical_dt": s.critical_dt, "steps_per_window": s.steps_per_window,
-                              "particles": int(len(s.state["radius"])), "facets": int(len(facets.triangles)),
+                              "particles": s.n_particles, "facets": int(len(facets.triangles)),
                               "facets_total": int(len(s.facets.triangles)),
-                              "total_mass": float(s.state["mass"].sum()), "friction": s.friction})
+                              "total_mass": s.total_mass, "friction": s.friction})
 
     def advance(self, msg: Message) -> Message:
         s = self._solver()
@@ -49,20 +49,24 @@ class DemServer:
             arrays.update(s.facet_contacts())
         return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
-                              "particles": int(len(s.state["radius"])),
+                              "particles": s.n_particles, "max_penetration": s.max_penetration,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()
         stem = Path(msg.fields["path"])
         stem.parent.mkdir(parents=True, exist_ok=True)
-        particles = stem.with_name(stem.name + "_particles.vtu")
-        output.write_particles(particles, s.state)
+        if s.poly:
+            particles = stem.with_name(stem.name + "_polyhedra.vtu")
+            output.write_polyhedra(particles, s.poly, s.state)
+        else:
+            particles = stem.with_name(stem.name + "_particles.vtu")
+            output.write_particles(particles, s.state)
         files = [particles.name]
         csv_files = []
         if len(s.facets.triangles):
             facets = stem.with_name(stem.name + "_facets.vtu")
-            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.state["vertex_force_last"])
+            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.vertex_force_last_all)
             files.append(facets.name)
             instant = stem.name.rsplit("_", 1)[-1]
             csv_files = output.write_force_csvs(stem.parent, instant, s.facet_contacts(), s.facet_forces())

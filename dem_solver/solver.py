@@ -15,18 +15,30 @@ import numpy as np
 from cosim.checkpoint import save_npz
 from cosim.scene import DemSpec
 
-from . import generate, stepper
+from . import generate, poly_stepper, stepper
+from .contacts import poly_facet
 from .laws import table
+from .laws.volumetric import HISTORY_COLUMNS
+from .polyhedra.bodies import shapes_of
+from .polyhedra.clip import workspace_for
+from .polyhedra.rotation import rotation_matrix
+from .polyhedra.shape import PolyhedronSet
 from .shapes import FacetMesh, Spheres, Walls, read_surface
 from .timestep import critical_dt
 
 STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kinetic_energy",
-                stepper.STOP_UNBALANCED: "unbalanced_force"}
+                stepper.STOP_UNBALANCED: "unbalanced_force", poly_stepper.STOP_REST: "at_rest",
+                poly_stepper.STOP_PEAK: "penetration_peak"}
 # arrays that change during a run; the rest follows from the scene
 STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphere_in_group", "wall_point",
          "kin_disp", "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
          "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last",
-         "sphere_force_last", "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters")
+         "sphere_force_last", "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters",
+         # polyhedra: centroid, velocity, orientation, angular momentum (world, half a step behind), contacts
+         "p_pos", "p_vel", "p_quat", "p_angmom", "p_omega", "p_ref_pos", "pp_i", "pp_j", "hist_pp", "pp_cache", "pf_start",
+         "pf_facet", "hist_pf", "hist_pw", "p_force_last", "pf_force", "pf_weight", "pf_contact", "pf_footprint",
+         "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "wall_active")
+FOOTPRINT_SLACK = 8
 
 
 class DemSolver:
@@ -49,8 +61,9 @@ class DemSolver:
         self.spheres = self._initial_spheres()
         self.inflows = [g for g in spec.generate if g.rate > 0.0]
         self.gravity = np.array(spec.gravity, dtype=float)
+        self._init_polyhedra()
         r_all = np.concatenate([self.spheres.radius, [g.radius_min for g in spec.generate],
-                                [g.radius_max for g in spec.generate]])
+                                [g.radius_max for g in spec.generate], self.poly.radius if self.poly else []])
         self.skin = spec.skin if spec.skin is not None else 0.2 * r_all.min()
         self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * r_all.max()
         self.critical_dt = critical_dt(spec)
@@ -87,10 +100,65 @@ class DemSolver:
             "inflow_done": np.zeros(len(self.inflows), np.int64),
             # steps, rebuilds, stop reason, lists built
             "counters": np.zeros(4, np.int64),
+            "wall_active": np.array([0.0 if w.start == "at_rest" else 1.0 for w in spec.walls]).reshape(-1),
         }
+        self.state.update(self._polyhedra_state(nv, nw))
         self.memory_checkpoint: dict | None = None
 
     # ------------------------------------------------------------------ set-up
+    def _init_polyhedra(self) -> None:
+        """Static arrays of the polyhedra (geometry, mass properties); their state is in _polyhedra_state."""
+        spec = self.spec
+        self.poly = None
+        if not spec.polyhedra:
+            return
+        placed = shapes_of(spec)
+        shapes = [p[0] for p in placed]
+        self.poly = PolyhedronSet.build(shapes)
+        density = np.array([spec.material(p.material).density for p in spec.polyhedra])
+        self.p_mass = density * self.poly.volume
+        inertia = density[:, None, None] * self.poly.inertia
+        self.p_inv_inertia = np.ascontiguousarray(np.linalg.inv(inertia))
+        self.p_material = np.array([self.material_index[p.material] for p in spec.polyhedra], np.int64)
+        self.p_in_group = np.array([p.group == spec.stop.force_group and (spec.stop.force_limit or 0.0) > 0
+                                    for p in spec.polyhedra], bool)
+        self.p_initial = placed
+        self.p_friction = table.volumetric_friction_used(self.params)
+        most_faces = int(np.diff(self.poly.fbeg).max())
+        self.ws_facet = workspace_for(self.poly.vbeg, self.poly.fbeg, poly_facet.PLANES_PER_FACET)
+        self.ws_pair = workspace_for(self.poly.vbeg, self.poly.fbeg, most_faces)
+        self.footprint_size = most_faces + FOOTPRINT_SLACK
+        self.edge_dir = (poly_facet.edge_directions(self.facets.vertices, self.facets.triangles)
+                         if len(self.facets.triangles) else np.zeros((0, 3, 3)))
+        self.wall_waits = np.array([w.start == "at_rest" for w in spec.walls], bool).reshape(-1)
+        self.wall_gap = np.array([-1.0 if w.start_gap is None else w.start_gap for w in spec.walls]).reshape(-1)
+
+    def _polyhedra_state(self, nv: int, nw: int) -> dict:
+        n = len(self.spec.polyhedra)
+        k = self.footprint_size if self.poly else 1
+        st = {"p_pos": np.zeros((n, 3)), "p_vel": np.zeros((n, 3)), "p_quat": np.zeros((n, 4)),
+              "p_angmom": np.zeros((n, 3)), "p_omega": np.zeros((n, 3)), "p_ref_pos": np.zeros((n, 3)),
+              "pp_i": np.zeros(0, np.int64), "pp_j": np.zeros(0, np.int64),
+              "hist_pp": np.zeros((0, HISTORY_COLUMNS)), "pp_cache": np.zeros(0, np.int64),
+              "pf_start": np.zeros(n + 1, np.int64), "pf_facet": np.zeros(0, np.int64),
+              "hist_pf": np.zeros((0, HISTORY_COLUMNS)),
+              "hist_pw": np.zeros((n * nw if self.poly and self.p_friction else 0, HISTORY_COLUMNS)),
+              "p_force_last": np.zeros((n, 3)), "pf_force": np.zeros((0, 3)), "pf_weight": np.zeros((0, 3)),
+              "pf_contact": np.zeros((0, 8)), "pf_footprint": np.zeros((0, k, 3)), "pf_count": np.zeros(0, np.int64),
+              "pen": np.zeros(3), "vertex_force_peak": np.zeros((nv, 3)), "pk_facet": np.zeros(0, np.int64),
+              "pk_contact": np.zeros((0, 8)), "pk_force": np.zeros((0, 3))}
+        rot = np.empty((3, 3))
+        for b, (p, (shape, pos, quat)) in enumerate(zip(self.spec.polyhedra, self.p_initial if self.poly else [])):
+            st["p_pos"][b], st["p_quat"][b], st["p_vel"][b] = pos, quat, p.velocity
+            rotation_matrix(quat, rot)
+            # L = R I_b R^T omega, the state the rotation integrator carries
+            st["p_angmom"][b] = rot @ (self.spec.material(p.material).density * shape.inertia) @ rot.T \
+                @ np.array(p.angular_velocity, dtype=float)
+            st["p_omega"][b] = p.angular_velocity
+        if self.poly:
+            self.poly.update(st["p_pos"], st["p_quat"])
+        return st
+
     def _initial_spheres(self) -> Spheres:
         spec = self.spec
         rows = [(s.position, s.velocity, s.angular_velocity, s.radius,
@@ -161,6 +229,8 @@ class DemSolver:
         force_sum = np.zeros((nv, 3))
         if st["counters"][2] != 0:
             return st["vertex_force_last"][:self.n_fe_vertices].copy()
+        if self.poly:
+            return self._advance_polyhedra(target, force_sum)
         sp, f, w, c = self.spec, self.facets, self.walls, st["counters"]
         stop = sp.stop
         check_from = math.ceil(stop.min_time / self.dt)
@@ -181,6 +251,37 @@ class DemSolver:
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
          st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
          st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
+        frac = done / self.steps_per_window
+        st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
+        c[0] += done
+        c[1] += rebuilds
+        c[2] = reason
+        c[3] = int(built)
+        return force_sum[:self.n_fe_vertices] / max(done, 1)
+
+    def _advance_polyhedra(self, target: np.ndarray, force_sum: np.ndarray) -> np.ndarray:
+        st, sp, f, w, c, b = self.state, self.spec, self.facets, self.walls, self.state["counters"], self.poly
+        stop = sp.stop
+        out = poly_stepper.advance_window(
+            st["p_pos"], st["p_vel"], st["p_quat"], st["p_angmom"], st["p_omega"], self.p_mass, self.p_inv_inertia,
+            self.p_material, self.params, self.gravity, sp.cundall_damping, self.dt, self.steps_per_window,
+            self.skin, self.p_friction, b.body_vertices, b.body_normals, b.body_offsets, b.face_start,
+            b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
+            st["wall_point"], w.normal, w.velocity, w.material, st["wall_active"], self.wall_waits, self.wall_gap,
+            f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, self.edge_dir,
+            self.depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
+            st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
+            st["vertex_force_last"], st["wall_force_last"], st["p_force_last"], self.p_in_group, self.wall_in_group,
+            self.facet_in_group, self.force_limit, stop.rest_speed, stop.at_rest, stop.penetration_peak,
+            math.ceil(stop.min_time / self.dt), int(c[0]), st["pf_force"], st["pf_weight"], st["pf_contact"],
+            st["pf_footprint"], st["pf_count"], st["pen"], st["vertex_force_peak"], st["pk_facet"],
+            st["pk_contact"], st["pk_force"], self.ws_facet, self.ws_pair)
+        (done, reason, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
+         st["hist_pf"], built, rebuilds, st["pf_force"], st["pf_weight"], st["pf_contact"], st["pf_footprint"],
+         st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"]) = out
+        if started:
+            print(f"dem: particles at rest at t = {(c[0] + done) * self.dt:.6g} s; the waiting walls start",
+                  file=sys.stderr, flush=True)
         frac = done / self.steps_per_window
         st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
         c[0] += done
@@ -230,21 +331,67 @@ class DemSolver:
         return STOP_REASONS.get(int(self.state["counters"][2]), "")
 
     @property
+    def at_peak(self) -> bool:
+        return int(self.state["counters"][2]) == poly_stepper.STOP_PEAK
+
+    @property
     def vertex_force_last(self) -> np.ndarray:
-        return self.state["vertex_force_last"][:self.n_fe_vertices]
+        """The last step's facet vertex forces; after a penetration_peak stop, those of the deepest step."""
+        key = "vertex_force_peak" if self.at_peak else "vertex_force_last"
+        return self.state[key][:self.n_fe_vertices]
+
+    @property
+    def vertex_force_last_all(self) -> np.ndarray:
+        """vertex_force_last over every facet (FE and rigid meshes)."""
+        return self.state["vertex_force_peak" if self.at_peak else "vertex_force_last"]
+
+    @property
+    def n_particles(self) -> int:
+        return int(len(self.state["radius"]) + len(self.state["p_pos"]))
+
+    @property
+    def total_mass(self) -> float:
+        return float(self.state["mass"].sum() + (self.p_mass.sum() if self.poly else 0.0))
+
+    @property
+    def max_penetration(self) -> float:
+        """Deepest penetration into a facet so far (polyhedra), or the largest sphere-facet overlap now."""
+        st = self.state
+        if self.poly:
+            return float(st["pen"][poly_stepper.PEN_MAX])
+        return float(st["c_overlap"].max()) if len(st["c_overlap"]) else 0.0
 
     def kinetic_energy(self) -> float:
         st = self.state
         m, r = st["mass"], st["radius"]
-        return float(0.5 * np.sum(m * np.einsum("ij,ij->i", st["vel"], st["vel"]))
-                     + 0.5 * np.sum(0.4 * m * r ** 2 * np.einsum("ij,ij->i", st["omega"], st["omega"])))
+        spheres = float(0.5 * np.sum(m * np.einsum("ij,ij->i", st["vel"], st["vel"]))
+                        + 0.5 * np.sum(0.4 * m * r ** 2 * np.einsum("ij,ij->i", st["omega"], st["omega"])))
+        if not self.poly:
+            return spheres
+        return spheres + float(0.5 * np.sum(self.p_mass * np.einsum("ij,ij->i", st["p_vel"], st["p_vel"]))
+                               + 0.5 * np.sum(np.einsum("ij,ij->i", st["p_omega"], st["p_angmom"])))
 
     def facet_positions(self) -> np.ndarray:
         return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
 
     def facet_contacts(self) -> dict[str, np.ndarray]:
-        """The last step's sphere-facet contacts: point, force on the facet, facet, contact radius, normal."""
+        """The last step's facet contacts: point, force on the facet, facet, contact radius, normal.
+
+        A polyhedron's contact point is its overlap's centroid projected on the facet plane, its radius that of
+        the disc as large as its footprint (the polygon is in polyhedron_footprints)."""
         st = self.state
+        if self.poly:
+            facet, contact, force = ((st["pk_facet"], st["pk_contact"], st["pk_force"]) if self.at_peak
+                                     else (st["pf_facet"], st["pf_contact"], st["pf_force"]))
+            live = np.flatnonzero(contact[:, 0] > 0.0)
+            normal = contact[live, 4:7]
+            on_plane = self.facet_positions()[self.facets.triangles[facet[live], 0]]
+            centroid = contact[live, 1:4]
+            point = centroid - np.einsum("ij,ij->i", centroid - on_plane, normal)[:, None] * normal
+            return {"contact_point": point, "contact_force": -force[live],
+                    "contact_facet": facet[live].astype(np.int64),
+                    "contact_radius": np.sqrt(np.maximum(contact[live, 7], 0.0) / math.pi),
+                    "contact_normal": normal}
         live = np.flatnonzero(st["c_overlap"] > 0.0)
         owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
         return {"contact_point": st["c_point"][live], "contact_force": -st["c_force"][live],
@@ -264,8 +411,8 @@ class DemSolver:
 
     def check_finite(self) -> None:
         st = self.state
-        for name, arr in (("position", st["pos"]), ("velocity", st["vel"]),
-                          ("facet force", st["vertex_force_last"])):
+        for name, arr in (("position", st["pos"]), ("velocity", st["vel"]), ("position", st["p_pos"]),
+                          ("velocity", st["p_vel"]), ("facet force", st["vertex_force_last"])):
             bad = np.argwhere(~np.isfinite(arr))
             if len(bad):
                 what = "particle" if name != "facet force" else "facet vertex"

@@ -3,7 +3,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .laws import table
+from .laws.volumetric import critical_time_step
 from .laws.restitution import LINEAR
 
 
@@ -37,6 +40,8 @@ def critical_dt(dem) -> float:
         m_eff = mass / (2.0 if several else 1.0)
         for j, b in enumerate(names):
             p = params[names.index(a), j]
+            if p[table.LAW] == table.VOLUMETRIC:
+                continue
             if p[table.LAW] == LINEAR:
                 omega = math.sqrt(max(p[table.KN], 3.5 * p[table.KS] if p[table.MU] > 0 else 0.0) / m_eff)
                 zeta = p[table.DAMP]
@@ -47,4 +52,22 @@ def critical_dt(dem) -> float:
                     continue
                 shear = mat.young / (2.0 * (1.0 + mat.poisson))
                 best = min(best, math.pi * radius * math.sqrt(density / shear) / (0.1631 * mat.poisson + 0.8766))
+    return min(best, _polyhedra_dt(dem, names, params))
+
+
+def _polyhedra_dt(dem, names, params) -> float:
+    """Volumetric law: tangent stiffness k_n A with A = pi r^2 (bounds any cross-section), plus the shear
+    springs of three simultaneous contacts, on the body's smaller effective mass (translation or rocking)."""
+    from .polyhedra.bodies import shapes_of
+    best = math.inf
+    for p, (shape, _, _) in zip(dem.polyhedra, shapes_of(dem)):
+        density = dem.material(p.material).density
+        row = params[names.index(p.material)]
+        laws = row[row[:, table.LAW] == table.VOLUMETRIC]
+        if not len(laws):
+            continue
+        r = shape.radius
+        best = min(best, critical_time_step(density * shape.volume, density * float(np.diag(shape.inertia).min()),
+                                            r, float(laws[:, table.KN].max()), math.pi * r * r,
+                                            3.0 * float(laws[:, table.KS].max())))
     return best

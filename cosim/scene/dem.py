@@ -22,11 +22,17 @@ class MaterialSpec:
 class ContactSpec:
     materials: list[str] = spec(doc="the material pair this law applies to (in [dem.contact]: every pair not "
                                 "listed in [[dem.contact_pairs]])", factory=list)
-    law: Literal["linear", "hertz_mindlin"] = spec(
-        "linear", doc="normal law: linear spring-dashpot, or Hertz-Mindlin (no-slip) from the materials' E, nu")
+    law: Literal["linear", "hertz_mindlin", "volumetric"] = spec(
+        "linear", doc="normal law: linear spring-dashpot, Hertz-Mindlin (no-slip) from the materials' E, nu, or "
+        "the volumetric law of polyhedra, F_n = k_n V (Elias 2014; contacts of polyhedra need it)")
     stiffness: Optional[float] = spec(None, doc="normal spring stiffness (linear)", unit="N/m", gt=0)
-    tangential_stiffness: Optional[float] = spec(None, doc="tangential spring stiffness (linear); left out: "
-                                                 "2/7 of the normal one", unit="N/m", gt=0)
+    volumetric_stiffness: Optional[float] = spec(None, doc="k_n of the volumetric law: normal force per "
+                                                 "overlap volume", unit="N/m^3", gt=0)
+    tangential_stiffness: Optional[float] = spec(None, doc="tangential spring stiffness (linear; left out: 2/7 "
+                                                 "of the normal one), k_s of the volumetric law (left out: no "
+                                                 "friction)", unit="N/m", gt=0)
+    friction_angle: float = spec(0.0, doc="friction angle of the volumetric law, |F_s| <= F_n tan(angle) (0: no "
+                                 "friction, no shear history)", unit="rad", ge=0, lt=math.pi / 2)
     restitution: float = spec(0.5, doc="coefficient of normal restitution", gt=0, le=1)
     friction: float = spec(0.0, doc="Coulomb friction coefficient (0: no friction, no tangential history)", ge=0)
     rolling_friction: float = spec(0.0, doc="rolling resistance coefficient (torque = mu_r R* F_n)", ge=0)
@@ -34,6 +40,10 @@ class ContactSpec:
     def check(self, path: str) -> None:
         if self.law == "linear" and self.stiffness is None:
             raise SceneError(f"{path}.stiffness is needed by the linear law")
+        if self.law == "volumetric" and self.volumetric_stiffness is None:
+            raise SceneError(f"{path}.volumetric_stiffness is needed by the volumetric law")
+        if self.law == "volumetric" and self.friction_angle > 0 and self.tangential_stiffness is None:
+            raise SceneError(f"{path}.tangential_stiffness is needed by the volumetric law's friction_angle")
         if self.materials and len(self.materials) != 2:
             raise SceneError(f"{path}.materials must name two materials, got {len(self.materials)}")
 
@@ -52,6 +62,36 @@ class SphereSpec:
 
 
 @dataclass(kw_only=True)
+class VoronoiSpec:
+    size: list[float] = spec(doc="bounding box of the grain along x, y, z", unit="m", length=3)
+    aspect: float = spec(1.0, doc="elongation: the x extent times aspect, y and z divided by sqrt(aspect) "
+                         "(the box's volume kept)", gt=0)
+    seed: int = spec(0, doc="random seed of the nuclei and the orientation", ge=0)
+
+
+@dataclass(kw_only=True)
+class PolyhedronSpec:
+    voronoi: Optional[VoronoiSpec] = spec(None, doc="a random convex grain (Voronoi cell), or give vertices")
+    vertices: list[list[float]] = spec(doc="the grain as the convex hull of these points, placed as given "
+                                       "(position then moves its centroid)", unit="m", factory=list)
+    position: Optional[list[float]] = spec(None, doc="centroid; left out: the centroid of the vertices (a "
+                                           "Voronoi grain: the origin)", unit="m", length=3)
+    lowest_z: Optional[float] = spec(None, doc="if given, the body is moved along z so that its lowest vertex "
+                                     "is at this height", unit="m")
+    velocity: list[float] = spec(doc="initial velocity", unit="m/s", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    angular_velocity: list[float] = spec(doc="initial angular velocity", unit="rad/s", length=3,
+                                         factory=lambda: [0.0, 0.0, 0.0])
+    material: str = spec(DEFAULT_MATERIAL, doc="material name (its density is needed)")
+    group: str = spec("", doc="body group for forces and stop conditions")
+
+    def check(self, path: str) -> None:
+        if (self.voronoi is None) == (not self.vertices):
+            raise SceneError(f"{path} needs exactly one of voronoi or vertices")
+        if self.vertices and (len(self.vertices) < 4 or any(len(v) != 3 for v in self.vertices)):
+            raise SceneError(f"{path}.vertices must be at least 4 points [x, y, z]")
+
+
+@dataclass(kw_only=True)
 class WallSpec:
     point: list[float] = spec(doc="a point of the plane", unit="m", length=3)
     normal: list[float] = spec(doc="outward normal (towards the particles)", length=3)
@@ -59,6 +99,11 @@ class WallSpec:
                                  factory=lambda: [0.0, 0.0, 0.0])
     material: str = spec(DEFAULT_MATERIAL, doc="material name")
     group: str = spec("", doc="body group for forces and stop conditions")
+    start: Literal["now", "at_rest"] = spec("now", doc="when it starts moving: at once, or once every "
+                                            "particle is at rest (stop.rest_speed), e.g. a press after settling")
+    start_gap: Optional[float] = spec(None, doc="when it starts, it is put this far in front of the particles' "
+                                      "extreme point along its normal (a press plate just above the rock)",
+                                      unit="m", ge=0)
 
     def check(self, path: str) -> None:
         if math.hypot(*self.normal) == 0.0:
@@ -110,6 +155,12 @@ class StopSpec:
     unbalanced_force_below: Optional[float] = spec(None, doc="stop when mean |net force| / mean |contact force| "
                                                    "is below this", gt=0)
     min_time: float = spec(0.0, doc="equilibrium checks start after this time", unit="s", ge=0)
+    rest_speed: float = spec(1e-4, doc="a particle is at rest when its centre and every point of it move "
+                             "slower than this (the rest stop, walls that start at_rest)", unit="m/s", gt=0)
+    at_rest: bool = spec(False, doc="stop when every particle is at rest")
+    penetration_peak: bool = spec(False, doc="stop once the deepest penetration of a polyhedron into a facet "
+                                  "has passed (fallen to half its maximum, or contact lost); the facet forces "
+                                  "reported are those of the step of deepest penetration")
 
     def check(self, path: str) -> None:
         if self.force_limit is not None and not self.force_group:
@@ -133,10 +184,38 @@ class DemSpec:
     contact: ContactSpec = spec(doc="contact law of every material pair not listed in contact_pairs")
     contact_pairs: list[ContactSpec] = spec(doc="contact laws of particular material pairs", factory=list)
     spheres: list[SphereSpec] = spec(doc="explicitly placed spheres", factory=list)
+    polyhedra: list[PolyhedronSpec] = spec(doc="convex polyhedral particles (volumetric contact law)",
+                                           factory=list)
     generate: list[GenerateSpec] = spec(doc="spheres generated in regions (fill or inflow)", factory=list)
     walls: list[WallSpec] = spec(doc="infinite rigid planes", factory=list)
     meshes: list[MeshSpec] = spec(doc="rigid facet surfaces from mesh files", factory=list)
     stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
+
+    def law_for(self, a: str, b: str) -> ContactSpec:
+        for pair in self.contact_pairs:
+            if sorted(pair.materials) == sorted([a, b]):
+                return pair
+        return self.contact
+
+    def _check_volumetric(self, path: str) -> None:
+        """Polyhedra touch only through the volumetric law, spheres never through it."""
+        poly = {p.material for p in self.polyhedra}
+        others = {self.facet_material} | {w.material for w in self.walls} | {m.material for m in self.meshes}
+        for a in sorted(poly):
+            for b in sorted(poly | others):
+                law = self.law_for(a, b)
+                if law.law != "volumetric":
+                    where = "contact" if law is self.contact else f"contact_pairs[{self.contact_pairs.index(law)}]"
+                    raise SceneError(f"{path}.{where}.law = '{law.law}' applies to polyhedra of '{a}' against "
+                                     f"'{b}': polyhedra need the volumetric law")
+        spheres = {s.material for s in self.spheres} | {g.material for g in self.generate}
+        for a in sorted(spheres):
+            for b in sorted(spheres | others):
+                law = self.law_for(a, b)
+                if law.law == "volumetric":
+                    where = "contact" if law is self.contact else f"contact_pairs[{self.contact_pairs.index(law)}]"
+                    raise SceneError(f"{path}.{where}.law = 'volumetric' applies to spheres of '{a}' against "
+                                     f"'{b}': it is a law of polyhedra")
 
     def material(self, name: str) -> MaterialSpec:
         for m in self.materials:
@@ -149,10 +228,15 @@ class DemSpec:
         return names if DEFAULT_MATERIAL in names else [DEFAULT_MATERIAL] + names
 
     def check(self, path: str) -> None:
-        if not self.spheres and not self.generate:
-            raise SceneError(f"{path}.spheres must name at least one particle (or use {path}.generate)")
+        if not self.spheres and not self.generate and not self.polyhedra:
+            raise SceneError(f"{path}.spheres must name at least one particle (or use {path}.generate or "
+                             f"{path}.polyhedra)")
+        if self.polyhedra and (self.spheres or self.generate):
+            raise SceneError(f"{path}.polyhedra: spheres and polyhedra in one scene are not supported yet (no "
+                             "polyhedron-sphere contacts in the stepper)")
         names = self.material_names()
         used = [(f"{path}.spheres[{i}].material", s.material) for i, s in enumerate(self.spheres)]
+        used += [(f"{path}.polyhedra[{i}].material", p.material) for i, p in enumerate(self.polyhedra)]
         used += [(f"{path}.walls[{i}].material", w.material) for i, w in enumerate(self.walls)]
         used += [(f"{path}.meshes[{i}].material", m.material) for i, m in enumerate(self.meshes)]
         used += [(f"{path}.generate[{i}].material", g.material) for i, g in enumerate(self.generate)]
@@ -168,15 +252,22 @@ class DemSpec:
         for i, g in enumerate(self.generate):
             if self.material(g.material).density is None:
                 raise SceneError(f"{path}.generate[{i}]: material '{g.material}' needs a density")
+        for i, p in enumerate(self.polyhedra):
+            if self.material(p.material).density is None:
+                raise SceneError(f"{path}.polyhedra[{i}]: material '{p.material}' needs a density")
+        self._check_volumetric(path)
         for law in [self.contact] + self.contact_pairs:
             if law.law == "hertz_mindlin":
                 mats = law.materials or names
                 if all(self.material(m).young is None for m in mats):
                     raise SceneError(f"{path}: the Hertz-Mindlin law needs materials.young")
         stop = self.stop
-        groups = {s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
+        groups = ({s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
+                  | {p.group for p in self.polyhedra})
         if stop.force_limit is not None and stop.force_group not in groups:
             raise SceneError(f"{path}.stop.force_group = '{stop.force_group}' is not a group of a body")
+        if stop.penetration_peak and not self.polyhedra:
+            raise SceneError(f"{path}.stop.penetration_peak needs polyhedra")
         from dem_solver.timestep import critical_dt
         dt_crit = critical_dt(self)
         if self.dt is not None and self.dt > dt_crit and not self.allow_unstable_dt:

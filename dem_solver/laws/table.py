@@ -1,12 +1,16 @@
 """The scene's materials and per-pair laws as one array params[material_a, material_b, column]."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .restitution import HERTZ, LINEAR, damping_for_restitution
 
 LAW, KN, KS, DAMP, MU, MU_ROLL, E_STAR, G_STAR = range(8)
 N_COLUMNS = 8
+# The volumetric law of polyhedra: KN is k_n in N/m^3, KS k_s in N/m (0: no friction), MU tan(friction angle).
+VOLUMETRIC = 2
 
 
 def _inverse_modulus(material) -> tuple[float, float]:
@@ -31,6 +35,13 @@ def build(dem) -> tuple[list[str], np.ndarray]:
         for j, b in enumerate(names):
             law = law_for(dem, a, b)
             row = params[i, j]
+            if law.law == "volumetric":
+                row[LAW] = VOLUMETRIC
+                row[KN] = law.volumetric_stiffness
+                if law.friction_angle > 0.0:
+                    row[KS] = law.tangential_stiffness
+                    row[MU] = math.tan(law.friction_angle)
+                continue
             if law.law == "linear":
                 row[LAW] = LINEAR
                 row[KN] = law.stiffness
@@ -50,7 +61,11 @@ def build(dem) -> tuple[list[str], np.ndarray]:
 
 
 def friction_used(params: np.ndarray) -> bool:
-    return bool(np.any(params[:, :, MU] > 0.0))
+    return bool(np.any((params[:, :, MU] > 0.0) & (params[:, :, LAW] != VOLUMETRIC)))
+
+
+def volumetric_friction_used(params: np.ndarray) -> bool:
+    return bool(np.any((params[:, :, MU] > 0.0) & (params[:, :, KS] > 0.0) & (params[:, :, LAW] == VOLUMETRIC)))
 
 
 def rolling_used(params: np.ndarray) -> bool:

@@ -1,0 +1,320 @@
+"""One coupling window of DEM steps for polyhedra (volumetric law), entirely in compiled code.
+
+A step: world vertices and planes of every body; rebuild the neighbour lists (bounding spheres, as for spheres)
+if a centroid or a facet moved more than skin/2 since the last build; polyhedron-polyhedron pairs, polyhedron-
+facet rows and polyhedron-wall rows, each row with its own shear history; gather per body in row order,
+Cundall damping, integrate (translation: symplectic Euler; rotation: the full inertia tensor, rotation.py).
+Facet reactions go to the facet vertices by the barycentric weights of each contact point. Every sum is
+taken in a fixed order, so a run continued from a checkpoint repeats the original bit for bit.
+"""
+import numpy as np
+from numba import njit
+
+from . import collider
+from .contacts import poly_facet, poly_poly, poly_wall, sphere_facet
+from .laws import table
+from .laws.volumetric import contact_force, reset_history
+from .polyhedra.rotation import step_rotation, world_omega
+from .polyhedra.shape import update_world
+
+NO_STOP, STOP_FORCE, STOP_REST, STOP_PEAK = 0, 1, 4, 5
+# pen[]: deepest penetration so far, this step's, the step it happened at
+PEN_MAX, PEN_NOW, PEN_STEP = 0, 1, 2
+TOL_REL = 1e-12
+
+
+@njit(cache=True, nogil=True)
+def _cundall(force, velocity, alpha):
+    """Local non-viscous damping: each component loses alpha |F| against its velocity."""
+    for k in range(3):
+        if velocity[k] > 0.0:
+            force[k] -= alpha * abs(force[k])
+        elif velocity[k] < 0.0:
+            force[k] += alpha * abs(force[k])
+
+
+@njit(cache=True, nogil=True)
+def _at_rest(vel, omega, radius, rest_speed):
+    for b in range(vel.shape[0]):
+        v = np.sqrt(vel[b, 0] ** 2 + vel[b, 1] ** 2 + vel[b, 2] ** 2)
+        w = np.sqrt(omega[b, 0] ** 2 + omega[b, 1] ** 2 + omega[b, 2] ** 2) * radius[b]
+        if v >= rest_speed or w >= rest_speed:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
+               wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, ws):
+    """Row b * nw + w: body b against wall w."""
+    nw = wall_point.shape[0]
+    for b in range(pos.shape[0]):
+        for w in range(nw):
+            row = b * nw + w
+            for k in range(3):
+                w_force[row, k] = 0.0
+                w_torque[row, k] = 0.0
+            nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
+            gap = ((pos[b, 0] - wall_point[w, 0]) * nx + (pos[b, 1] - wall_point[w, 1]) * ny
+                   + (pos[b, 2] - wall_point[w, 2]) * nz)
+            volume = 0.0
+            if gap < radius[b]:
+                volume, cx, cy, cz, _ = poly_wall.overlap(ws, world_verts[vbeg[b]:vbeg[b + 1]],
+                                                          face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
+                                                          face_index[ibeg[b]:ibeg[b + 1]], wall_point[w],
+                                                          wall_normal[w], TOL_REL * radius[b])
+            if volume <= 0.0:
+                reset_history(hist_pw, row)
+                continue
+            p = params[mat[b], wall_mat[w]]
+            rx, ry, rz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
+            vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_active[w] * wall_vel[w, 0]
+            vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
+            vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
+            twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
+            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
+                                       p[table.MU], dt, hist_pw, row)
+            w_force[row, 0], w_force[row, 1], w_force[row, 2] = fx, fy, fz
+            w_torque[row, 0] = ry * fz - rz * fy
+            w_torque[row, 1] = rz * fx - rx * fz
+            w_torque[row, 2] = rx * fy - ry * fx
+
+
+@njit(cache=True, nogil=True)
+def _penetration(owner, cand_facet, pf_contact, world_verts, vbeg, facet_normals, facet_offsets):
+    """Deepest point of any body behind the plane of a facet it overlaps."""
+    deepest = 0.0
+    for c in range(owner.shape[0]):
+        if pf_contact[c, 0] <= 0.0:
+            continue
+        b, f = owner[c], cand_facet[c]
+        nx, ny, nz = facet_normals[f, 0, 0], facet_normals[f, 0, 1], facet_normals[f, 0, 2]
+        for i in range(vbeg[b], vbeg[b + 1]):
+            d = facet_offsets[f, 0] - (nx * world_verts[i, 0] + ny * world_verts[i, 1] + nz * world_verts[i, 2])
+            if d > deepest:
+                deepest = d
+    return deepest
+
+
+@njit(cache=True, nogil=True)
+def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, params, gravity, cundall, dt, n_steps,
+                   skin, friction, body_verts, body_normals, body_offsets, face_start, face_index, vbeg, fbeg, ibeg,
+                   radius, world_verts, world_normals, world_offsets,
+                   wall_point, wall_normal, wall_vel, wall_mat, wall_active, wall_waits, wall_gap,
+                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, depth,
+                   pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ref_vert, built,
+                   vertex_force_sum, vertex_force_last, wall_force_last, body_force_last,
+                   body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_stop, peak_stop,
+                   check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
+                   pen, vertex_force_peak, pk_facet, pk_contact, pk_force, ws_facet, ws_pair):
+    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
+
+    Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
+    rebuild count, whether a wall started, the peak copies).
+    """
+    n = pos.shape[0]
+    nv = vert_ref.shape[0]
+    nw = wall_point.shape[0]
+    nf = tri.shape[0]
+    force = np.empty((n, 3))
+    torque = np.empty((n, 3))
+    verts = np.empty_like(vert_ref)
+    vert_vel = np.empty_like(vert_ref)
+    facet_normals = np.empty((nf, poly_facet.PLANES_PER_FACET, 3))
+    facet_offsets = np.empty((nf, poly_facet.PLANES_PER_FACET))
+    w_force = np.zeros((n * nw, 3))
+    w_torque = np.zeros((n * nw, 3))
+    window = n_steps * dt
+    moving_facets = False
+    for v in range(nv):
+        for k in range(3):
+            vert_vel[v, k] = (u_end[v, k] - u_start[v, k]) / window + kin_vel[v, k]
+            if vert_vel[v, k] != 0.0:
+                moving_facets = True
+    pf_owner = collider.candidate_owner(pf_start)
+    pair_force = np.zeros((pp_i.shape[0], 3))
+    torque_i = np.zeros((pp_i.shape[0], 3))
+    torque_j = np.zeros((pp_i.shape[0], 3))
+    pp_contact = np.zeros((pp_i.shape[0], 8))
+    pf_torque = np.zeros((pf_facet.shape[0], 3))
+    rebuilds = 0
+    done = 0
+    reason = NO_STOP
+    started = False
+    for step in range(n_steps):
+        frac = step / n_steps
+        for v in range(nv):
+            for k in range(3):
+                verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k]) + kin_disp[v, k]
+        if step == 0 or moving_facets:
+            poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
+        update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
+                     world_verts, world_normals, world_offsets)
+        world_omega(quat, ang_mom, inv_inertia, omega)
+        move = 0.0
+        if built:
+            for b in range(n):
+                d2 = (pos[b, 0] - ref_pos[b, 0]) ** 2 + (pos[b, 1] - ref_pos[b, 1]) ** 2 \
+                    + (pos[b, 2] - ref_pos[b, 2]) ** 2
+                move = max(move, np.sqrt(d2))
+            vmove = 0.0
+            for v in range(nv):
+                d2 = (verts[v, 0] - ref_vert[v, 0]) ** 2 + (verts[v, 1] - ref_vert[v, 1]) ** 2 \
+                    + (verts[v, 2] - ref_vert[v, 2]) ** 2
+                vmove = max(vmove, np.sqrt(d2))
+            move += vmove
+        if not built or move > 0.5 * skin:
+            new_i, new_j = collider.build_pairs(pos, radius, skin)
+            new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
+            if friction:
+                hist_pp = collider.carry_history(pp_i, pp_j, hist_pp, new_i, new_j)
+                hist_pf = collider.carry_history(pf_owner, pf_facet, hist_pf,
+                                                 collider.candidate_owner(new_start), new_facet)
+            pp_i, pp_j, pf_start, pf_facet = new_i, new_j, new_start, new_facet
+            pf_owner = collider.candidate_owner(pf_start)
+            pp_cache = np.zeros(pp_i.shape[0], np.int64)
+            m = pp_i.shape[0]
+            pair_force = np.zeros((m, 3))
+            torque_i = np.zeros((m, 3))
+            torque_j = np.zeros((m, 3))
+            pp_contact = np.zeros((m, 8))
+            nc = pf_facet.shape[0]
+            pf_force = np.zeros((nc, 3))
+            pf_weight = np.zeros((nc, 3))
+            pf_torque = np.zeros((nc, 3))
+            pf_contact = np.zeros((nc, 8))
+            footprints = np.zeros((nc, footprints.shape[1], 3))
+            fp_count = np.zeros(nc, np.int64)
+            ref_pos[:] = pos
+            ref_vert[:] = verts
+            built = True
+            rebuilds += 1
+        for p in range(pp_i.shape[0]):
+            a, b = pp_i[p], pp_j[p]
+            law = params[mat[a], mat[b]]
+            poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg, fbeg,
+                            ibeg, pos, vel, omega, radius, law[table.KN], law[table.KS], law[table.MU], dt, TOL_REL,
+                            hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact, ws_pair)
+        for c in range(pf_facet.shape[0]):
+            b, f = pf_owner[c], pf_facet[c]
+            law = params[mat[b], facet_mat[f]]
+            poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius,
+                            facet_normals, facet_offsets, verts, tri, vert_vel, law[table.KN], law[table.KS],
+                            law[table.MU], dt, TOL_REL, hist_pf, pf_force, pf_weight, pf_torque, footprints,
+                            fp_count, pf_contact, ws_facet)
+        if nw:
+            _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
+                       wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
+                       ws_facet)
+        # gather in a fixed order: pairs, facets, walls
+        for b in range(n):
+            for k in range(3):
+                force[b, k] = 0.0
+                torque[b, k] = 0.0
+        for p in range(pp_i.shape[0]):
+            a, b = pp_i[p], pp_j[p]
+            for k in range(3):
+                force[a, k] += pair_force[p, k]
+                force[b, k] -= pair_force[p, k]
+                torque[a, k] += torque_i[p, k]
+                torque[b, k] += torque_j[p, k]
+        poly_facet.gather(pf_start, pf_force, pf_torque, force, torque)
+        for b in range(n):
+            for w in range(nw):
+                for k in range(3):
+                    force[b, k] += w_force[b * nw + w, k]
+                    torque[b, k] += w_torque[b * nw + w, k]
+        for b in range(n):
+            for k in range(3):
+                body_force_last[b, k] = force[b, k]
+                force[b, k] += mass[b] * gravity[k]
+            if cundall > 0.0:
+                _cundall(force[b], vel[b], cundall)
+                _cundall(torque[b], omega[b], cundall)
+            for k in range(3):
+                vel[b, k] += dt * force[b, k] / mass[b]
+                pos[b, k] += dt * vel[b, k]
+        step_rotation(quat, ang_mom, torque, inv_inertia, dt)
+        for w in range(nw):
+            for k in range(3):
+                wall_point[w, k] += dt * wall_active[w] * wall_vel[w, k]
+        for v in range(nv):
+            for k in range(3):
+                kin_disp[v, k] += dt * kin_vel[v, k]
+        vertex_force_last[:] = 0.0
+        if nv:
+            sphere_facet.reduce_to_vertices(pf_facet, tri, pf_force, pf_weight, vertex_force_last)
+            vertex_force_sum += vertex_force_last
+        wall_force_last[:] = 0.0
+        for b in range(n):
+            for w in range(nw):
+                for k in range(3):
+                    wall_force_last[w, k] -= w_force[b * nw + w, k]
+        done = step + 1
+        global_step = first_step + step + 1
+        if nf:
+            pen[PEN_NOW] = _penetration(pf_owner, pf_facet, pf_contact, world_verts, vbeg, facet_normals,
+                                        facet_offsets)
+            if pen[PEN_NOW] > pen[PEN_MAX]:
+                pen[PEN_MAX] = pen[PEN_NOW]
+                pen[PEN_STEP] = global_step
+                if peak_stop:
+                    vertex_force_peak[:] = vertex_force_last
+                    pk_facet = pf_facet.copy()
+                    pk_contact = pf_contact.copy()
+                    pk_force = pf_force.copy()
+            if peak_stop and pen[PEN_MAX] > 0.0 and pen[PEN_NOW] < 0.5 * pen[PEN_MAX]:
+                reason = STOP_PEAK
+        if force_limit > 0.0:
+            g = np.zeros(3)
+            for w in range(nw):
+                if wall_in_group[w]:
+                    g += wall_force_last[w]
+            for c in range(pf_facet.shape[0]):
+                if facet_in_group[pf_facet[c]]:
+                    g -= pf_force[c]
+            for b in range(n):
+                if body_in_group[b]:
+                    g += body_force_last[b]
+            if np.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2) >= force_limit:
+                reason = STOP_FORCE
+        waiting = False
+        for w in range(nw):
+            if wall_waits[w] and wall_active[w] == 0.0:
+                waiting = True
+        if (rest_stop or waiting) and global_step >= check_from_step:
+            world_omega(quat, ang_mom, inv_inertia, omega)
+            if _at_rest(vel, omega, radius, rest_speed):
+                if waiting:
+                    update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
+                                 world_verts, world_normals, world_offsets)
+                    for w in range(nw):
+                        if wall_waits[w] and wall_active[w] == 0.0:
+                            wall_active[w] = 1.0
+                            started = True
+                            if wall_gap[w] >= 0.0:
+                                _place_wall(w, wall_point, wall_normal, world_verts, wall_gap[w])
+                elif rest_stop:
+                    reason = STOP_REST
+        if reason != NO_STOP:
+            break
+    update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
+                 world_verts, world_normals, world_offsets)
+    world_omega(quat, ang_mom, inv_inertia, omega)
+    return (done, reason, pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, built, rebuilds,
+            pf_force, pf_weight, pf_contact, footprints, fp_count, started, pk_facet, pk_contact, pk_force)
+
+
+@njit(cache=True, nogil=True)
+def _place_wall(w, wall_point, wall_normal, world_verts, gap):
+    """Moves wall w along its normal so the nearest vertex in front of it is `gap` away."""
+    nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
+    nearest = np.inf
+    for i in range(world_verts.shape[0]):
+        s = ((world_verts[i, 0] - wall_point[w, 0]) * nx + (world_verts[i, 1] - wall_point[w, 1]) * ny
+             + (world_verts[i, 2] - wall_point[w, 2]) * nz)
+        nearest = min(nearest, s)
+    shift = nearest - gap
+    wall_point[w, 0] += shift * nx
+    wall_point[w, 1] += shift * ny
+    wall_point[w, 2] += shift * nz
