@@ -18,8 +18,8 @@ from .polyhedra.rotation import step_rotation, world_omega
 from .polyhedra.shape import update_world
 
 NO_STOP, STOP_FORCE, STOP_REST, STOP_PEAK = 0, 1, 4, 5
-# pen[]: deepest penetration so far, this step's, the step it happened at
-PEN_MAX, PEN_NOW, PEN_STEP = 0, 1, 2
+# pen[]: deepest penetration so far, this step's, the step it happened at; steps every body has been at rest
+PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 TOL_REL = 1e-12
 
 
@@ -41,6 +41,33 @@ def _at_rest(vel, omega, radius, rest_speed):
         if v >= rest_speed or w >= rest_speed:
             return False
     return True
+
+
+@njit(cache=True, nogil=True)
+def _apart(world_verts, v0, v1, normals, offsets, tol):
+    """True if every vertex is outside one of a facet region's planes (no overlap, without clipping)."""
+    for p in range(normals.shape[0]):
+        nx, ny, nz = normals[p, 0], normals[p, 1], normals[p, 2]
+        outside = True
+        for i in range(v0, v1):
+            if nx * world_verts[i, 0] + ny * world_verts[i, 1] + nz * world_verts[i, 2] - offsets[p] < tol:
+                outside = False
+                break
+        if outside:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _clear_row(c, hist, c_force, c_weight, c_torque, count, contact):
+    reset_history(hist, c)
+    count[c] = 0
+    for k in range(3):
+        c_force[c, k] = 0.0
+        c_weight[c, k] = 0.0
+        c_torque[c, k] = 0.0
+    for k in range(contact.shape[1]):
+        contact[c, k] = 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -104,7 +131,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, depth,
                    pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ref_vert, built,
                    vertex_force_sum, vertex_force_last, wall_force_last, body_force_last,
-                   body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_stop, peak_stop,
+                   body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop, peak_stop,
                    check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
                    pen, vertex_force_peak, pk_facet, pk_contact, pk_force, ws_facet, ws_pair):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
@@ -197,6 +224,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                             hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact, ws_pair)
         for c in range(pf_facet.shape[0]):
             b, f = pf_owner[c], pf_facet[c]
+            if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
+                _clear_row(c, hist_pf, pf_force, pf_weight, pf_torque, fp_count, pf_contact)
+                continue
             law = params[mat[b], facet_mat[f]]
             poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius,
                             facet_normals, facet_offsets, verts, tri, vert_vel, law[table.KN], law[table.KS],
@@ -284,7 +314,10 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 waiting = True
         if (rest_stop or waiting) and global_step >= check_from_step:
             world_omega(quat, ang_mom, inv_inertia, omega)
-            if _at_rest(vel, omega, radius, rest_speed):
+            # held for rest_steps, so that a bounce's apex (momentarily slow, in the air) is not a rest
+            pen[REST_STEPS] = pen[REST_STEPS] + 1.0 if _at_rest(vel, omega, radius, rest_speed) else 0.0
+            if pen[REST_STEPS] >= rest_steps:
+                pen[REST_STEPS] = 0.0
                 if waiting:
                     update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                                  world_verts, world_normals, world_offsets)

@@ -145,7 +145,7 @@ class DemSolver:
               "hist_pw": np.zeros((n * nw if self.poly and self.p_friction else 0, HISTORY_COLUMNS)),
               "p_force_last": np.zeros((n, 3)), "pf_force": np.zeros((0, 3)), "pf_weight": np.zeros((0, 3)),
               "pf_contact": np.zeros((0, 8)), "pf_footprint": np.zeros((0, k, 3)), "pf_count": np.zeros(0, np.int64),
-              "pen": np.zeros(3), "vertex_force_peak": np.zeros((nv, 3)), "pk_facet": np.zeros(0, np.int64),
+              "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)), "pk_facet": np.zeros(0, np.int64),
               "pk_contact": np.zeros((0, 8)), "pk_force": np.zeros((0, 3))}
         rot = np.empty((3, 3))
         for b, (p, (shape, pos, quat)) in enumerate(zip(self.spec.polyhedra, self.p_initial if self.poly else [])):
@@ -272,7 +272,8 @@ class DemSolver:
             self.depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
             st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
             st["vertex_force_last"], st["wall_force_last"], st["p_force_last"], self.p_in_group, self.wall_in_group,
-            self.facet_in_group, self.force_limit, stop.rest_speed, stop.at_rest, stop.penetration_peak,
+            self.facet_in_group, self.force_limit, stop.rest_speed,
+            max(1, math.ceil(stop.rest_duration / self.dt)), stop.at_rest, stop.penetration_peak,
             math.ceil(stop.min_time / self.dt), int(c[0]), st["pf_force"], st["pf_weight"], st["pf_contact"],
             st["pf_footprint"], st["pf_count"], st["pen"], st["vertex_force_peak"], st["pk_facet"],
             st["pk_contact"], st["pk_force"], self.ws_facet, self.ws_pair)

@@ -57,9 +57,11 @@ def critical_dt(dem) -> float:
 
 def _polyhedra_dt(dem, names, params) -> float:
     """Volumetric law: tangent stiffness k_n A with A = pi r^2 (bounds any cross-section), plus the shear
-    springs of three simultaneous contacts, on the body's smaller effective mass (translation or rocking)."""
+    springs of three simultaneous contacts, on the body's smaller effective mass (translation or rocking),
+    halved when two equal bodies can meet."""
     from .polyhedra.bodies import shapes_of
     best = math.inf
+    pair = 2.0 if len(dem.polyhedra) > 1 else 1.0
     for p, (shape, _, _) in zip(dem.polyhedra, shapes_of(dem)):
         density = dem.material(p.material).density
         row = params[names.index(p.material)]
@@ -67,7 +69,8 @@ def _polyhedra_dt(dem, names, params) -> float:
         if not len(laws):
             continue
         r = shape.radius
-        best = min(best, critical_time_step(density * shape.volume, density * float(np.diag(shape.inertia).min()),
-                                            r, float(laws[:, table.KN].max()), math.pi * r * r,
+        best = min(best, critical_time_step(density * shape.volume / pair,
+                                            density * float(np.diag(shape.inertia).min()) / pair, r,
+                                            float(laws[:, table.KN].max()), math.pi * r * r,
                                             3.0 * float(laws[:, table.KS].max())))
     return best

@@ -157,6 +157,8 @@ class StopSpec:
     min_time: float = spec(0.0, doc="equilibrium checks start after this time", unit="s", ge=0)
     rest_speed: float = spec(1e-4, doc="a particle is at rest when its centre and every point of it move "
                              "slower than this (the rest stop, walls that start at_rest)", unit="m/s", gt=0)
+    rest_duration: float = spec(1e-3, doc="particles are at rest once slower than rest_speed for this long "
+                                "(a bounce's apex is slow only for an instant)", unit="s", gt=0)
     at_rest: bool = spec(False, doc="stop when every particle is at rest")
     penetration_peak: bool = spec(False, doc="stop once the deepest penetration of a polyhedron into a facet "
                                   "has passed (fallen to half its maximum, or contact lost); the facet forces "
