@@ -131,7 +131,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, depth,
                    pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ref_vert, built,
                    vertex_force_sum, vertex_force_last, wall_force_last, body_force_last,
-                   body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop, peak_stop,
+                   body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop,
+                   peak_stop,
                    check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
                    pen, vertex_force_peak, pk_facet, pk_contact, pk_force, ws_facet, ws_pair):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.

@@ -35,7 +35,8 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last",
          "sphere_force_last", "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters",
          # polyhedra: centroid, velocity, orientation, angular momentum (world, half a step behind), contacts
-         "p_pos", "p_vel", "p_quat", "p_angmom", "p_omega", "p_ref_pos", "pp_i", "pp_j", "hist_pp", "pp_cache", "pf_start",
+         "p_pos", "p_vel", "p_quat", "p_angmom", "p_omega", "p_ref_pos", "pp_i", "pp_j", "hist_pp", "pp_cache",
+         "pf_start",
          "pf_facet", "hist_pf", "hist_pw", "p_force_last", "pf_force", "pf_weight", "pf_contact", "pf_footprint",
          "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "wall_active")
 FOOTPRINT_SLACK = 8

@@ -135,7 +135,8 @@ def test_checkpoint_restore_is_bit_identical(tmp_path):
     # two rocks thrown at each other, a third at a wall, all landing on the plate
     start = [([-0.03, 0.0], [0.5, 0.0]), ([0.03, 0.0], [-0.5, 0.0]), ([0.0, 0.05], [0.0, 0.5])]
     rocks = [{"voronoi": {"size": [0.04, 0.04, 0.04], "seed": k}, "position": [x, y, 0.0], "lowest_z": 5e-4,
-              "velocity": [vx, vy, 0.0], "angular_velocity": [0.0, 3.0, 1.0]} for k, ((x, y), (vx, vy)) in enumerate(start)]
+              "velocity": [vx, vy, 0.0], "angular_velocity": [0.0, 3.0, 1.0]}
+             for k, ((x, y), (vx, vy)) in enumerate(start)]
     walls = [{"point": [0.0, 0.08, 0.0], "normal": [0.0, -1.0, 0.0]}]
     make = lambda: solver(scene(polyhedra=rocks, walls=walls), 2e-3, facets=PLATE)
     s = make()

@@ -74,8 +74,8 @@ class PolyhedronSpec:
     voronoi: Optional[VoronoiSpec] = spec(None, doc="a random convex grain (Voronoi cell), or give vertices")
     vertices: list[list[float]] = spec(doc="the grain as the convex hull of these points, placed as given "
                                        "(position then moves its centroid)", unit="m", factory=list)
-    position: Optional[list[float]] = spec(None, doc="centroid; left out: the centroid of the vertices (a "
-                                           "Voronoi grain: the origin)", unit="m", length=3)
+    position: Optional[list[float]] = spec(None, doc="centroid; left out: where the geometry puts it (a Voronoi "
+                                           "grain: its bounding box centred at the origin)", unit="m", length=3)
     lowest_z: Optional[float] = spec(None, doc="if given, the body is moved along z so that its lowest vertex "
                                      "is at this height", unit="m")
     velocity: list[float] = spec(doc="initial velocity", unit="m/s", length=3, factory=lambda: [0.0, 0.0, 0.0])

@@ -1,0 +1,87 @@
+"""The seed's polyhedron press and drop scenes end to end with real processes (`cosim run`), at reduced size:
+the press settles, a wall presses the rock until it carries its force limit and the FE block takes the facet
+forces of that step; the drop hits the plate and the FE block takes the forces of the deepest penetration."""
+import csv
+import math
+
+import meshio
+import numpy as np
+import pytest
+
+from conftest import CONFIGS, read_summary, run_cli
+
+
+def run_scene(name, out, *sets):
+    args = [a for s in sets for a in ("--set", s)]
+    proc = run_cli("cosim", "run", str(CONFIGS / name), "--out", str(out), "--quiet", *args, timeout=1200)
+    assert proc.returncode == 0, proc.stderr
+    return read_summary(out)
+
+
+def check_fe_loaded(out, summary):
+    force = np.array(summary["coupling"]["force_total"])
+    assert np.linalg.norm(force) > 0
+    # the FE block's support reaction balances exactly the DEM's facet forces
+    np.testing.assert_allclose(summary["fem"]["reaction_total"], -force, atol=1e-6 * np.linalg.norm(force))
+    assert summary["coupling"]["force_conservation_error"] < 1e-9
+    rows = np.loadtxt(out / "facet_forces_0000.csv", delimiter=",", skiprows=1, ndmin=2)
+    contacts = np.loadtxt(out / "forces_0000.csv", delimiter=",", skiprows=1, ndmin=2)
+    np.testing.assert_allclose(rows[:, 3:].sum(axis=0), force, rtol=1e-9, atol=1e-9 * np.linalg.norm(force))
+    np.testing.assert_allclose(contacts[:, 3:].sum(axis=0), force, rtol=1e-9, atol=1e-9 * np.linalg.norm(force))
+    fe = meshio.read(sorted(out.glob("fe_body_*.vtu"))[-1])
+    mises = fe.point_data["von_mises"]
+    assert np.all(np.isfinite(mises)) and mises.max() > 0 and np.all(np.isfinite(fe.point_data["displacement"]))
+    assert summary["fem"]["max_von_mises"] == pytest.approx(mises.max())
+    rock = meshio.read(sorted(out.glob("dem_*_polyhedra.vtu"))[-1])
+    assert len(rock.cells_dict["triangle"]) >= 8 and np.all(np.isfinite(rock.points))
+    assert sorted(out.glob("dem_*_facets.vtu"))
+
+
+def test_press_stops_at_the_wall_force_and_loads_the_fe_block(tmp_path):
+    out = tmp_path / "press"
+    # reduced: the rock dropped from 0.1 mm, "at rest" below 1 cm/s, a 5 kN limit
+    summary = run_scene("press.toml", out, "dem.polyhedra.0.lowest_z=1e-4", "dem.stop.rest_speed=0.01",
+                        "dem.stop.min_time=0.005", "dem.stop.force_limit=5000.0")
+    events = summary["events"]
+    assert events["stop_reason"] == "force_limit"
+    assert 5000.0 <= events["wall_force"] < 5500.0
+    assert 0.0 < events["max_penetration"] < 0.01
+    check_fe_loaded(out, summary)
+    weight = summary["dem"]["total_mass"] * 9.81
+    fz = -summary["coupling"]["force_total"][2]
+    # the plate carries the press and the weight (within the press's dynamics at 0.05 m/s)
+    assert fz == pytest.approx(events["wall_force"] + weight, rel=0.1)
+    assert events["peak_facet_force"] >= 0.99 * fz
+
+
+def test_drop_loads_the_fe_block_at_the_deepest_penetration(tmp_path):
+    out = tmp_path / "drop"
+    # reduced: released 20 mm above the plate (at 10 m/s: the same impact)
+    summary = run_scene("drop.toml", out, "dem.polyhedra.0.lowest_z=0.02")
+    events = summary["events"]
+    assert events["stop_reason"] == "penetration_peak"
+    depth = events["max_penetration"]
+    assert 0.0 < depth < 0.05                                   # stopped by the plate: no tunnelling
+    check_fe_loaded(out, summary)
+    fz = -summary["coupling"]["force_total"][2]
+    assert fz > 10 * summary["dem"]["total_mass"] * 9.81        # an impact, far above the weight
+    # energy not created: the kinetic energy never exceeds the initial kinetic plus the potential energy released
+    mass = summary["dem"]["total_mass"]
+    budget = 0.5 * mass * 10.0 ** 2 + mass * 9.81 * (0.02 + depth)
+    with open(out / "history.csv") as f:
+        energies = [float(r["kinetic_energy"]) for r in csv.DictReader(f)]
+    assert max(energies) <= budget * (1 + 1e-3)
+
+
+def test_drop_rebounds_without_gaining_energy(tmp_path):
+    out = tmp_path / "rebound"
+    summary = run_scene("drop.toml", out, "dem.polyhedra.0.lowest_z=0.02", "dem.stop.penetration_peak=false",
+                        "run.end_time=0.012")
+    mass = summary["dem"]["total_mass"]
+    with open(out / "history.csv") as f:
+        rows = list(csv.DictReader(f))
+    budget = 0.5 * mass * 10.0 ** 2 + mass * 9.81 * 0.03
+    final = float(rows[-1]["kinetic_energy"])
+    assert all(float(r["facet_force_z"]) == 0.0 for r in rows[-2:]), "it has left the plate"
+    assert 0.0 < final <= budget
+    assert math.isfinite(summary["events"]["peak_facet_force"])
