@@ -36,6 +36,20 @@ def write_polyhedra(path, bodies, state) -> None:
                                    cell_data={"body": [body], "force": [state["p_force_last"][body]]}))
 
 
+def write_footprints(path, polygons: list[np.ndarray], forces: np.ndarray) -> None:
+    """Each polyhedron-facet contact's footprint polygon (where the overlap meets the facet plane), with the
+    contact's force on the facet; polygons of equal size share a cell block."""
+    points = np.concatenate(polygons) if polygons else np.zeros((0, 3))
+    first = np.concatenate([[0], np.cumsum([len(p) for p in polygons])])[:-1].astype(np.int64)
+    cells, data = [], []
+    for size in sorted({len(p) for p in polygons}):
+        rows = [k for k, p in enumerate(polygons) if len(p) == size]
+        kind = "triangle" if size == 3 else "quad" if size == 4 else "polygon"
+        cells.append((kind, first[rows][:, None] + np.arange(size)[None, :]))
+        data.append(forces[rows])
+    meshio.write(path, meshio.Mesh(points, cells, cell_data={"force": data} if cells else {}))
+
+
 def write_facets(path, positions, triangles, vertex_force) -> None:
     meshio.write(path, meshio.Mesh(positions, [("triangle", triangles)], point_data={"force": vertex_force}))
 

@@ -68,6 +68,11 @@ class DemServer:
             facets = stem.with_name(stem.name + "_facets.vtu")
             output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.vertex_force_last_all)
             files.append(facets.name)
+            if s.poly:
+                footprints = stem.with_name(stem.name + "_footprints.vtu")
+                polygons, forces = s.footprints()
+                output.write_footprints(footprints, polygons, forces)
+                files.append(footprints.name)
             instant = stem.name.rsplit("_", 1)[-1]
             csv_files = output.write_force_csvs(stem.parent, instant, s.facet_contacts(), s.facet_forces())
         return Message("ok", {"files": files, "csv_files": csv_files})

@@ -401,6 +401,13 @@ class DemSolver:
                 "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
                 "contact_normal": st["c_normal"][live]}
 
+    def footprints(self) -> tuple[list[np.ndarray], np.ndarray]:
+        """The last step's polyhedron-facet footprint polygons (3 or more points) and their contacts' forces on
+        the facets."""
+        st = self.state
+        live = [c for c in np.flatnonzero(st["pf_contact"][:, 0] > 0.0) if st["pf_count"][c] >= 3]
+        return [st["pf_footprint"][c, :st["pf_count"][c]].copy() for c in live], -st["pf_force"][live].reshape(-1, 3)
+
     def facet_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Loaded facets: index, centroid, total force on the facet (the last step's)."""
         contacts = self.facet_contacts()

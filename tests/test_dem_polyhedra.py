@@ -75,6 +75,10 @@ def test_cube_comes_to_rest_and_its_facet_forces_carry_its_weight():
     assert np.allclose(contacts["contact_point"][:, 2], 0.0, atol=1e-12)
     area = np.pi * (contacts["contact_radius"] ** 2).sum()
     assert area == pytest.approx((2 * HALF) ** 2, rel=1e-9)
+    polygons, forces = s.footprints()               # the footprints tile the cube's bottom face
+    shoelace = [0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]) for p in polygons]
+    assert sum(shoelace) == pytest.approx((2 * HALF) ** 2, rel=1e-9)
+    np.testing.assert_allclose(forces.sum(axis=0), f.sum(axis=0), rtol=1e-12)
 
 
 def test_press_wall_starts_at_rest_just_above_and_stops_at_its_force():

@@ -24,6 +24,7 @@ def check_fe_loaded(out, summary):
     # the FE block's support reaction balances exactly the DEM's facet forces
     np.testing.assert_allclose(summary["fem"]["reaction_total"], -force, atol=1e-6 * np.linalg.norm(force))
     assert summary["coupling"]["force_conservation_error"] < 1e-9
+    assert summary["coupling"]["moment_conservation_error"] < 1e-6
     rows = np.loadtxt(out / "facet_forces_0000.csv", delimiter=",", skiprows=1, ndmin=2)
     contacts = np.loadtxt(out / "forces_0000.csv", delimiter=",", skiprows=1, ndmin=2)
     np.testing.assert_allclose(rows[:, 3:].sum(axis=0), force, rtol=1e-9, atol=1e-9 * np.linalg.norm(force))
@@ -35,6 +36,9 @@ def check_fe_loaded(out, summary):
     rock = meshio.read(sorted(out.glob("dem_*_polyhedra.vtu"))[-1])
     assert len(rock.cells_dict["triangle"]) >= 8 and np.all(np.isfinite(rock.points))
     assert sorted(out.glob("dem_*_facets.vtu"))
+    footprints = meshio.read(sorted(out.glob("dem_*_footprints.vtu"))[-1])
+    np.testing.assert_allclose(np.concatenate(footprints.cell_data["force"]).sum(axis=0), force,
+                               rtol=1e-9, atol=1e-9 * np.linalg.norm(force))
 
 
 def test_press_stops_at_the_wall_force_and_loads_the_fe_block(tmp_path):
@@ -54,10 +58,12 @@ def test_press_stops_at_the_wall_force_and_loads_the_fe_block(tmp_path):
     assert events["peak_facet_force"] >= 0.99 * fz
 
 
-def test_drop_loads_the_fe_block_at_the_deepest_penetration(tmp_path):
+@pytest.mark.parametrize("mapping", ["vertex", "footprint"])
+def test_drop_loads_the_fe_block_at_the_deepest_penetration(tmp_path, mapping):
     out = tmp_path / "drop"
-    # reduced: released 20 mm above the plate (at 10 m/s: the same impact)
-    summary = run_scene("drop.toml", out, "dem.polyhedra.0.lowest_z=0.02")
+    # reduced: released 20 mm above the plate (at 10 m/s: the same impact); footprint: each contact's force
+    # spread over a disc as large as its footprint polygon
+    summary = run_scene("drop.toml", out, "dem.polyhedra.0.lowest_z=0.02", f"coupling.mapping={mapping}")
     events = summary["events"]
     assert events["stop_reason"] == "penetration_peak"
     depth = events["max_penetration"]
