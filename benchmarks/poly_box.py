@@ -3,9 +3,10 @@
     python benchmarks/poly_box.py [--n 1000] [--steps 2000] [--spacing 0.0198]
 
 Rocks: 20 mm bounding cube, Voronoi grains of 50 seeds (shared shapes, each body its own state), 2700 kg/m^3,
-at rest on a lattice of spacing 19.8 mm (their bounding boxes overlap a little, so the pile starts with contacts:
-with k_s = 1e10 N/m the step is 1e-7 s, and a pile falling into contact would take ~1e5 steps), the bottom layer
-on the floor of a box of five walls (0.21 m wide); volumetric law k_n = 5e10 N/m^3, k_s = 1e10 N/m, friction
+at rest, their bounding boxes centred on a lattice of spacing 19.8 mm (the boxes overlap a little, so the pile
+starts with contacts: with k_s = 1e10 N/m the step is 1e-7 s, and a pile falling into contact would take ~1e5
+steps; --spacing 0.0201: no contact at the start), the bottom layer 0.1 mm above the floor of a box of five walls
+(0.21 m wide); volumetric law k_n = 5e10 N/m^3, k_s = 1e10 N/m, friction
 angle 0.5 rad, Cundall damping 0.3, gravity -9.81 m/s^2, dt = 0.4 x the estimate. After one window (compilation,
 not timed) and --settle untimed steps, --steps steps are timed. Last line: one JSON object.
 """
@@ -22,6 +23,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from cosim.scene import DemSpec, build  # noqa: E402
+from dem_solver.polyhedra.bodies import _voronoi  # noqa: E402
 from dem_solver.shapes import FacetMesh  # noqa: E402
 from dem_solver.solver import DemSolver  # noqa: E402
 
@@ -34,9 +36,11 @@ def scene(n: int, spacing: float) -> dict:
     rocks = []
     for k in range(n):
         i, j, layer = k % side, (k // side) % side, k // (side * side)
+        # the lattice point is the bounding box's centre; the centroid sits off it
+        offset = _voronoi((SIZE,) * 3, 1.0, k % SEEDS).centroid
         rocks.append({"voronoi": {"size": [SIZE] * 3, "seed": k % SEEDS},
-                      "position": [0.01 + (i + 0.5) * spacing, 0.01 + (j + 0.5) * spacing,
-                                   0.5 * SIZE + layer * spacing]})
+                      "position": (np.array([0.01 + (i + 0.5) * spacing, 0.01 + (j + 0.5) * spacing,
+                                             0.5 * SIZE + 1e-4 + layer * spacing]) + offset).tolist()})
     walls = [{"point": [0, 0, 0], "normal": [0, 0, 1]}, {"point": [0, 0, 0], "normal": [1, 0, 0]},
              {"point": [width, 0, 0], "normal": [-1, 0, 0]}, {"point": [0, 0, 0], "normal": [0, 1, 0]},
              {"point": [0, width, 0], "normal": [0, -1, 0]}]
