@@ -134,7 +134,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop,
                    peak_stop,
                    check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
-                   pen, vertex_force_peak, pk_facet, pk_contact, pk_force, ws_facet, ws_pair):
+                   pen, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint, pk_count, ws_facet,
+                   ws_pair):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
 
     Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
@@ -294,6 +295,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                     pk_facet = pf_facet.copy()
                     pk_contact = pf_contact.copy()
                     pk_force = pf_force.copy()
+                    pk_footprint = footprints.copy()
+                    pk_count = fp_count.copy()
             if peak_stop and pen[PEN_MAX] > 0.0 and pen[PEN_NOW] < 0.5 * pen[PEN_MAX]:
                 reason = STOP_PEAK
         if force_limit > 0.0:
@@ -336,7 +339,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                  world_verts, world_normals, world_offsets)
     world_omega(quat, ang_mom, inv_inertia, omega)
     return (done, reason, pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, built, rebuilds,
-            pf_force, pf_weight, pf_contact, footprints, fp_count, started, pk_facet, pk_contact, pk_force)
+            pf_force, pf_weight, pf_contact, footprints, fp_count, started, pk_facet, pk_contact, pk_force,
+            pk_footprint, pk_count)
 
 
 @njit(cache=True, nogil=True)

@@ -38,7 +38,8 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          "p_pos", "p_vel", "p_quat", "p_angmom", "p_omega", "p_ref_pos", "pp_i", "pp_j", "hist_pp", "pp_cache",
          "pf_start",
          "pf_facet", "hist_pf", "hist_pw", "p_force_last", "pf_force", "pf_weight", "pf_contact", "pf_footprint",
-         "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "wall_active")
+         "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "pk_footprint",
+         "pk_count", "wall_active")
 FOOTPRINT_SLACK = 8
 
 
@@ -147,7 +148,8 @@ class DemSolver:
               "p_force_last": np.zeros((n, 3)), "pf_force": np.zeros((0, 3)), "pf_weight": np.zeros((0, 3)),
               "pf_contact": np.zeros((0, 8)), "pf_footprint": np.zeros((0, k, 3)), "pf_count": np.zeros(0, np.int64),
               "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)), "pk_facet": np.zeros(0, np.int64),
-              "pk_contact": np.zeros((0, 8)), "pk_force": np.zeros((0, 3))}
+              "pk_contact": np.zeros((0, 8)), "pk_force": np.zeros((0, 3)), "pk_footprint": np.zeros((0, k, 3)),
+              "pk_count": np.zeros(0, np.int64)}
         rot = np.empty((3, 3))
         for b, (p, (shape, pos, quat)) in enumerate(zip(self.spec.polyhedra, self.p_initial if self.poly else [])):
             st["p_pos"][b], st["p_quat"][b], st["p_vel"][b] = pos, quat, p.velocity
@@ -277,10 +279,11 @@ class DemSolver:
             max(1, math.ceil(stop.rest_duration / self.dt)), stop.at_rest, stop.penetration_peak,
             math.ceil(stop.min_time / self.dt), int(c[0]), st["pf_force"], st["pf_weight"], st["pf_contact"],
             st["pf_footprint"], st["pf_count"], st["pen"], st["vertex_force_peak"], st["pk_facet"],
-            st["pk_contact"], st["pk_force"], self.ws_facet, self.ws_pair)
+            st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"], self.ws_facet, self.ws_pair)
         (done, reason, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
          st["hist_pf"], built, rebuilds, st["pf_force"], st["pf_weight"], st["pf_contact"], st["pf_footprint"],
-         st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"]) = out
+         st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"], st["pk_footprint"],
+         st["pk_count"]) = out
         if started:
             print(f"dem: particles at rest at t = {(c[0] + done) * self.dt:.6g} s; the waiting walls start",
                   file=sys.stderr, flush=True)
@@ -402,11 +405,14 @@ class DemSolver:
                 "contact_normal": st["c_normal"][live]}
 
     def footprints(self) -> tuple[list[np.ndarray], np.ndarray]:
-        """The last step's polyhedron-facet footprint polygons (3 or more points) and their contacts' forces on
-        the facets."""
+        """The last step's (after a penetration_peak stop: the deepest step's) polyhedron-facet footprint polygons
+        (3 or more points) and their contacts' forces on the facets."""
         st = self.state
-        live = [c for c in np.flatnonzero(st["pf_contact"][:, 0] > 0.0) if st["pf_count"][c] >= 3]
-        return [st["pf_footprint"][c, :st["pf_count"][c]].copy() for c in live], -st["pf_force"][live].reshape(-1, 3)
+        contact, force, polygon, count = ((st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"])
+                                          if self.at_peak else
+                                          (st["pf_contact"], st["pf_force"], st["pf_footprint"], st["pf_count"]))
+        live = [c for c in np.flatnonzero(contact[:, 0] > 0.0) if count[c] >= 3]
+        return [polygon[c, :count[c]].copy() for c in live], -force[live].reshape(-1, 3)
 
     def facet_forces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Loaded facets: index, centroid, total force on the facet (the last step's)."""

@@ -113,6 +113,7 @@ def test_penetration_peak_stop_reports_the_deepest_step():
     fz = -s.vertex_force_last.sum(axis=0)[2]
     assert fz == pytest.approx(5e10 * (2 * HALF) ** 2 * peak, rel=0.02)
     assert s.facet_contacts()["contact_force"].sum(axis=0) == pytest.approx(s.vertex_force_last.sum(axis=0))
+    assert s.footprints()[1].sum(axis=0) == pytest.approx(s.vertex_force_last.sum(axis=0))
 
 
 def test_two_cubes_collide_conserving_momentum_and_energy():
