@@ -13,25 +13,37 @@ def describe(scene: Scene) -> list[str]:
     steps = max(1, -int(-cpl.window // dt))
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
     laws = [dem.contact] + dem.contact_pairs
-    friction = any(law.friction > 0 for law in laws)
-    kernels = ["sphere-sphere (" + ", ".join(sorted({law.law for law in laws})) + (", Coulomb friction"
-               if friction else ", frictionless: no tangential history") + ")"]
+    if dem.polyhedra:
+        particle = "polyhedron"
+        friction = any(law.friction_angle > 0 for law in laws)
+        kernels = ["polyhedron-polyhedron (volumetric, "
+                   + ("shear history per contact)" if friction else "no friction)")]
+        integrator = "integrator: translation (symplectic Euler) and rotation with the full inertia tensor"
+    else:
+        particle = "sphere"
+        friction = any(law.friction > 0 for law in laws)
+        kernels = ["sphere-sphere (" + ", ".join(sorted({law.law for law in laws})) + (", Coulomb friction"
+                   if friction else ", frictionless: no tangential history") + ")"]
+        integrator = "integrator: translation and rotation, symplectic Euler"
     if dem.walls:
-        kernels.append(f"sphere-wall x{len(dem.walls)}")
+        kernels.append(f"{particle}-wall x{len(dem.walls)}")
     if fem:
-        kernels.append(f"sphere-facet (oriented, FE surface '{fem.interface}')")
+        kernels.append(f"{particle}-facet (oriented, FE surface '{fem.interface}')")
     if dem.meshes:
-        kernels.append(f"sphere-facet x{len(dem.meshes)} mesh files")
-    kernels.append("integrator: translation and rotation, symplectic Euler" + (", gravity" if any(dem.gravity)
-                   else "") + (f", Cundall damping {dem.cundall_damping:g}" if dem.cundall_damping else ""))
+        kernels.append(f"{particle}-facet x{len(dem.meshes)} mesh files")
+    kernels.append(integrator + (", gravity" if any(dem.gravity) else "")
+                   + (f", Cundall damping {dem.cundall_damping:g}" if dem.cundall_damping else ""))
     lines = [f"scene: {scene.name}",
              f"processes: {', '.join(processes)}",
              f"coupling: {cpl.mode}, window {cpl.window:g} s x {scene.n_windows} windows, mapping {cpl.mapping}"
              + (f", exchange every {cpl.exchange_every} windows" if cpl.mode == "one-way" and cpl.exchange_every
                 else ", exchange at the end" if cpl.mode == "one-way" and fem else ""),
-             f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated, "
-             f"{len(dem.walls)} walls, contact {dem.contact.law} (e = {dem.contact.restitution:g}"
-             + (f", k = {dem.contact.stiffness:g} N/m" if dem.contact.stiffness else "")
+             f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated"
+             + (f" + {len(dem.polyhedra)} polyhedra" if dem.polyhedra else "") + ", "
+             f"{len(dem.walls)} walls, contact {dem.contact.law} ("
+             + (f"k_n = {dem.contact.volumetric_stiffness:g} N/m^3" if dem.contact.law == "volumetric" else
+                f"e = {dem.contact.restitution:g}" + (f", k = {dem.contact.stiffness:g} N/m" if dem.contact.stiffness
+                                                      else ""))
              + f"), {len(dem.contact_pairs)} per-pair laws",
              f"dem time step: {cpl.window / steps:.4g} s ({'scene' if dem.dt else 'automatic'}; "
              f"critical {dt_crit:.4g} s), {steps} steps per window",
