@@ -18,7 +18,8 @@ def resolved_effects(scene: Scene) -> dict[str, bool]:
     law table, so a law no material pair uses does not count)."""
     dem, fem = scene.dem, scene.fem
     _, params = table.build(dem)
-    return {"gravity": any(g != 0.0 for g in dem.gravity), "friction": table.friction_used(params),
+    return {"gravity": any(g != 0.0 for g in dem.gravity),
+            "friction": table.friction_used(params) or table.volumetric_friction_used(params),
             "rolling_resistance": table.rolling_used(params), "damping": dem.cundall_damping > 0.0,
             "rotation": dem.rotation, "deformable_tool": fem is not None,
             "tool_inertia": fem is not None and fem.dynamics.enabled,
@@ -32,23 +33,31 @@ def describe(scene: Scene) -> list[str]:
     steps = max(1, -int(-cpl.window // dt))
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
     effects = resolved_effects(scene)
-    laws = sorted({law.law for law in [dem.contact] + dem.contact_pairs})
-    kernels = ["sphere-sphere (" + ", ".join(laws)
-               + (", Coulomb friction with tangential history" if effects["friction"]
-                  else ", frictionless: no tangential history arrays")
-               + (", rolling resistance" if effects["rolling_resistance"] else "") + ")"]
+    laws = [dem.contact] + dem.contact_pairs
+    if dem.polyhedra:
+        particle = "polyhedron"
+        kernels = ["polyhedron-polyhedron (volumetric, "
+                   + ("shear history per contact)" if effects["friction"] else "no friction: no shear history)")]
+        motion = "translation (symplectic Euler) and rotation with the full inertia tensor"
+    else:
+        particle = "sphere"
+        kernels = ["sphere-sphere (" + ", ".join(sorted({law.law for law in laws}))
+                   + (", Coulomb friction with tangential history" if effects["friction"]
+                      else ", frictionless: no tangential history arrays")
+                   + (", rolling resistance" if effects["rolling_resistance"] else "") + ")"]
+        motion = ("translation" + (" and rotation" if effects["rotation"] else " only (no rotation)")
+                  + ", symplectic Euler")
     if dem.walls:
-        kernels.append(f"sphere-wall x{len(dem.walls)}")
+        kernels.append(f"{particle}-wall x{len(dem.walls)}")
     if fem:
         facets = (f"own facet mesh {dem.facet_mesh.file}, projected onto FE surface '{fem.interface}'"
                   if dem.facet_mesh else f"FE surface '{fem.interface}'")
         moving = (f", moving at {fem.motion.velocity} m/s plus the elastic displacement"
                   if any(fem.motion.velocity) else "")
-        kernels.append(f"sphere-facet (oriented, {facets}{moving})")
+        kernels.append(f"{particle}-facet (oriented, {facets}{moving})")
     if dem.meshes:
-        kernels.append(f"sphere-facet x{len(dem.meshes)} mesh files")
-    kernels.append("integrator: translation" + (" and rotation" if effects["rotation"] else " only (no rotation)")
-                   + ", symplectic Euler" + (", gravity" if effects["gravity"] else "")
+        kernels.append(f"{particle}-facet x{len(dem.meshes)} mesh files")
+    kernels.append("integrator: " + motion + (", gravity" if effects["gravity"] else "")
                    + (f", Cundall damping {dem.cundall_damping:g}" if effects["damping"] else ""))
     on = [LABELS[k] for k, v in effects.items() if v]
     off = [LABELS[k] for k, v in effects.items() if not v]
@@ -61,9 +70,12 @@ def describe(scene: Scene) -> list[str]:
                 else ", exchange at the end" if cpl.mode == "one-way" and fem else "")
              + ("; facets rigid: no displacement messages" if not effects["two_way_feedback"]
                 else "; FE displacements move the facets every window"),
-             f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated, "
-             f"{len(dem.walls)} walls, contact {dem.contact.law} (e = {dem.contact.restitution:g}"
-             + (f", k = {dem.contact.stiffness:g} N/m" if dem.contact.stiffness else "")
+             f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated"
+             + (f" + {len(dem.polyhedra)} polyhedra" if dem.polyhedra else "") + ", "
+             f"{len(dem.walls)} walls, contact {dem.contact.law} ("
+             + (f"k_n = {dem.contact.volumetric_stiffness:g} N/m^3" if dem.contact.law == "volumetric" else
+                f"e = {dem.contact.restitution:g}" + (f", k = {dem.contact.stiffness:g} N/m" if dem.contact.stiffness
+                                                      else ""))
              + f"), {len(dem.contact_pairs)} per-pair laws",
              f"dem time step: {cpl.window / steps:.4g} s ({'scene' if dem.dt else 'automatic'}; "
              f"critical {dt_crit:.4g} s), {steps} steps per window",

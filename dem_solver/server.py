@@ -40,10 +40,9 @@ class DemServer:
             raise CommandError(f"dem init: {exc}") from None
         s = self.solver
         return Message("ok", {"dt": s.dt, "critical_dt": s.critical_dt, "steps_per_window": s.steps_per_window,
-                              "particles": int(len(s.state["radius"])), "facets": int(len(facets.triangles)),
+                              "particles": s.n_particles, "facets": int(len(facets.triangles)),
                               "facets_total": int(len(s.facets.triangles)),
-                              "total_mass": float(s.state["mass"].sum()), "friction": s.friction,
-                              "effects": s.effects()},
+                              "total_mass": s.total_mass, "friction": s.friction, "effects": s.effects()},
                        {"facet_vertices": facets.vertices, "facet_triangles": facets.triangles})
 
     def advance(self, msg: Message) -> Message:
@@ -58,23 +57,31 @@ class DemServer:
             arrays.update(s.facet_contacts(fe_only=True))
         return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
-                              "particles": int(len(s.state["radius"])),
-                              "tangential_history_rows": s.tangential_history_rows(),
-                              "total_mass": float(s.state["mass"].sum()),
+                              "particles": s.n_particles, "max_penetration": s.max_penetration,
+                              "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()
         stem = Path(msg.fields["path"])
         stem.parent.mkdir(parents=True, exist_ok=True)
-        particles = stem.with_name(stem.name + "_particles.vtu")
-        output.write_particles(particles, s.state)
+        if s.poly:
+            particles = stem.with_name(stem.name + "_polyhedra.vtu")
+            output.write_polyhedra(particles, s.poly, s.state)
+        else:
+            particles = stem.with_name(stem.name + "_particles.vtu")
+            output.write_particles(particles, s.state)
         files = [particles.name]
         csv_files = []
         if len(s.facets.triangles):
             facets = stem.with_name(stem.name + "_facets.vtu")
-            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.state["vertex_force_last"])
+            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.vertex_force_last_all)
             files.append(facets.name)
+            if s.poly:
+                footprints = stem.with_name(stem.name + "_footprints.vtu")
+                polygons, forces = s.footprints()
+                output.write_footprints(footprints, polygons, forces)
+                files.append(footprints.name)
             instant = stem.name.rsplit("_", 1)[-1]
             csv_files = output.write_force_csvs(stem.parent, instant, s.facet_contacts(), s.facet_forces())
         return Message("ok", {"files": files, "csv_files": csv_files})
