@@ -346,7 +346,14 @@ class SolverEndpoint:
         while time.monotonic() < deadline:
             ready = dict(poller.poll(POLL_S * 1000))
             if self.sock in ready and not sent:
-                self._send(Message("hello", {"role": self.role, "pid": os.getpid()}))
+                # A refused handshake drops the connection's pipe between the poll and the send, and a DEALER
+                # with no pipe blocks in send: never block here.
+                try:
+                    self.sock.send_multipart(encode(Message("hello", {"role": self.role, "pid": os.getpid()})),
+                                             flags=zmq.NOBLOCK, copy=False)
+                except zmq.Again:
+                    time.sleep(POLL_S)
+                    continue
                 sent = True
                 poller.modify(self.sock, zmq.POLLIN)
             elif self.sock in ready:
