@@ -24,3 +24,35 @@ def step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, 
         vel[i, k] = v
         omega[i, k] = w + scale_w * t
         pos[i, k] += dt * v
+
+
+@njit(cache=True, nogil=True)
+def cundall_damping(force, velocity, alpha):
+    """Local non-viscous damping: each component loses alpha |F| against its velocity."""
+    for k in range(3):
+        if velocity[k] > 0.0:
+            force[k] -= alpha * abs(force[k])
+        elif velocity[k] < 0.0:
+            force[k] += alpha * abs(force[k])
+
+
+@njit(cache=True, nogil=True)
+def facet_velocities(u_start, u_end, kin_vel, window, vert_vel):
+    """Facet vertex velocities over a window (the FE displacement's rate plus the kinematic motion); returns
+    whether any facet moves, so that their planes need updating every step."""
+    moving = False
+    for v in range(vert_vel.shape[0]):
+        for k in range(3):
+            vert_vel[v, k] = (u_end[v, k] - u_start[v, k]) / window + kin_vel[v, k]
+            if vert_vel[v, k] != 0.0:
+                moving = True
+    return moving
+
+
+@njit(cache=True, nogil=True)
+def place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts):
+    """Facet vertices at fraction `frac` of the window: FE displacement interpolated in time, plus the rigid
+    kinematic displacement."""
+    for v in range(verts.shape[0]):
+        for k in range(3):
+            verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k]) + kin_disp[v, k]

@@ -10,7 +10,7 @@ taken in a fixed order, so a run continued from a checkpoint repeats the origina
 import numpy as np
 from numba import njit
 
-from . import collider
+from . import collider, integrator
 from .contacts import poly_facet, poly_poly, poly_wall, sphere_facet
 from .laws import table
 from .laws.volumetric import contact_force, reset_history
@@ -21,16 +21,6 @@ NO_STOP, STOP_FORCE, STOP_REST, STOP_PEAK = 0, 1, 4, 5
 # pen[]: deepest penetration so far, this step's, the step it happened at; steps every body has been at rest
 PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 TOL_REL = 1e-12
-
-
-@njit(cache=True, nogil=True)
-def _cundall(force, velocity, alpha):
-    """Local non-viscous damping: each component loses alpha |F| against its velocity."""
-    for k in range(3):
-        if velocity[k] > 0.0:
-            force[k] -= alpha * abs(force[k])
-        elif velocity[k] < 0.0:
-            force[k] += alpha * abs(force[k])
 
 
 @njit(cache=True, nogil=True)
@@ -154,12 +144,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     w_force = np.zeros((n * nw, 3))
     w_torque = np.zeros((n * nw, 3))
     window = n_steps * dt
-    moving_facets = False
-    for v in range(nv):
-        for k in range(3):
-            vert_vel[v, k] = (u_end[v, k] - u_start[v, k]) / window + kin_vel[v, k]
-            if vert_vel[v, k] != 0.0:
-                moving_facets = True
+    moving_facets = integrator.facet_velocities(u_start, u_end, kin_vel, window, vert_vel)
     pf_owner = collider.candidate_owner(pf_start)
     pair_force = np.zeros((pp_i.shape[0], 3))
     torque_i = np.zeros((pp_i.shape[0], 3))
@@ -172,9 +157,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     started = False
     for step in range(n_steps):
         frac = step / n_steps
-        for v in range(nv):
-            for k in range(3):
-                verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k]) + kin_disp[v, k]
+        integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
             poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
         update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
@@ -261,8 +244,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 body_force_last[b, k] = force[b, k]
                 force[b, k] += mass[b] * gravity[k]
             if cundall > 0.0:
-                _cundall(force[b], vel[b], cundall)
-                _cundall(torque[b], omega[b], cundall)
+                integrator.cundall_damping(force[b], vel[b], cundall)
+                integrator.cundall_damping(torque[b], omega[b], cundall)
             for k in range(3):
                 vel[b, k] += dt * force[b, k] / mass[b]
                 pos[b, k] += dt * vel[b, k]

@@ -97,12 +97,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     facet_normal = np.empty((tri.shape[0], 3))
     vert_vel = np.empty_like(vert_ref)
     window = n_steps * dt
-    moving_facets = False
-    for v in range(nv):
-        for k in range(3):
-            vert_vel[v, k] = (u_end[v, k] - u_start[v, k]) / window + kin_vel[v, k]
-            if vert_vel[v, k] != 0.0:
-                moving_facets = True
+    moving_facets = integrator.facet_velocities(u_start, u_end, kin_vel, window, vert_vel)
     p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
     pair_force = np.zeros((pair_i.shape[0], 3))
     torque_i = np.zeros((pair_i.shape[0], 3))
@@ -112,9 +107,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     reason = NO_STOP
     for step in range(n_steps):
         frac = step / n_steps
-        for v in range(nv):
-            for k in range(3):
-                verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k]) + kin_disp[v, k]
+        integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
             sphere_facet.unit_normals(verts, tri, facet_normal)
         move = np.sqrt(_max_move2(pos, ref_pos)) if built else np.inf

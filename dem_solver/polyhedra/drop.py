@@ -11,20 +11,11 @@ import numpy as np
 from numba import njit
 
 from ..contacts import poly_facet, poly_wall
+from ..integrator import cundall_damping
 from ..laws.volumetric import HISTORY_COLUMNS, contact_force, critical_time_step, reset_history
 from .clip import make_workspace
 from .rotation import step_rotation, world_omega
 from .shape import Polyhedron, update_world
-
-
-@njit(cache=True, nogil=True)
-def _cundall(force, velocity, alpha):
-    """Local non-viscous damping: each component loses alpha |F| against its velocity."""
-    for k in range(3):
-        if velocity[k] > 0.0:
-            force[k] -= alpha * abs(force[k])
-        elif velocity[k] < 0.0:
-            force[k] += alpha * abs(force[k])
 
 
 @njit(cache=True, nogil=True)
@@ -93,8 +84,8 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
         if any_contact:
             touching += 1
         if damping > 0.0:
-            _cundall(force, vel[0], damping)
-            _cundall(torque[0], omega[0], damping)
+            cundall_damping(force, vel[0], damping)
+            cundall_damping(torque[0], omega[0], damping)
         for k in range(3):
             vel[0, k] += dt * force[k] / mass
             pos[0, k] += dt * vel[0, k]
