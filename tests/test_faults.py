@@ -34,19 +34,25 @@ def _start_long_run(out):
     return master, json.loads((out / "manifest.json").read_text())["processes"]
 
 
-@pytest.mark.parametrize("victim", ["dem", "fem"])
-def test_a_hung_solver_is_named_and_the_run_ends_within_10_s(tmp_path, victim):
-    master, pids = _start_long_run(tmp_path / "run")
-    os.kill(pids[victim], signal.SIGSTOP)
-    stopped_at = time.monotonic()
+def _signal_and_wait(master, pids, victim, sig):
+    """Sends `sig` to one solver; the master's stderr and the seconds it took to end. No solver survives."""
+    os.kill(pids[victim], sig)
+    sent_at = time.monotonic()
     try:
         _, stderr = master.communicate(timeout=30)
     finally:
         for pid in pids.values():
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
+    return stderr, time.monotonic() - sent_at
+
+
+@pytest.mark.parametrize("victim", ["dem", "fem"])
+def test_a_hung_solver_is_named_and_the_run_ends_within_10_s(tmp_path, victim):
+    master, pids = _start_long_run(tmp_path / "run")
+    stderr, elapsed = _signal_and_wait(master, pids, victim, signal.SIGSTOP)
     assert master.returncode != 0
-    assert time.monotonic() - stopped_at < 10.0
+    assert elapsed < 10.0
     assert f"{victim} solver" in stderr and "stopped answering" in stderr
     time.sleep(0.2)
     assert not any(_alive(pid) for pid in pids.values())
@@ -108,16 +114,9 @@ def test_a_solver_with_another_protocol_version_is_refused(tmp_path):
 @pytest.mark.parametrize("victim", ["dem", "fem"])
 def test_a_killed_solver_is_named_and_the_other_one_is_stopped(tmp_path, victim):
     master, pids = _start_long_run(tmp_path / "run")
-    os.kill(pids[victim], signal.SIGKILL)
-    killed_at = time.monotonic()
-    try:
-        _, stderr = master.communicate(timeout=30)
-    finally:
-        for pid in pids.values():
-            if _alive(pid):
-                os.kill(pid, signal.SIGKILL)
+    stderr, elapsed = _signal_and_wait(master, pids, victim, signal.SIGKILL)
     assert master.returncode != 0
-    assert time.monotonic() - killed_at < 10.0
+    assert elapsed < 10.0
     assert f"{victim} solver: process {pids[victim]} was killed by signal 9" in stderr
     assert "in window" in stderr and "last good state: window" in stderr
     time.sleep(0.2)
