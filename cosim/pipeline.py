@@ -34,19 +34,23 @@ def describe(scene: Scene) -> list[str]:
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
     effects = resolved_effects(scene)
     laws = [dem.contact] + dem.contact_pairs
+    spheres = bool(dem.spheres or dem.generate)
+    kernels = []
     if dem.polyhedra:
-        particle = "polyhedron"
-        kernels = ["polyhedron-polyhedron (volumetric, "
-                   + ("shear history per contact)" if effects["friction"] else "no friction: no shear history)")]
+        kernels.append("polyhedron-polyhedron (volumetric, "
+                       + ("shear history per contact)" if effects["friction"] else "no friction: no shear history)"))
+        if spheres:
+            kernels.append("polyhedron-sphere (volumetric, the cap under the polyhedron's nearest point)")
         motion = "translation (symplectic Euler) and rotation with the full inertia tensor"
-    else:
-        particle = "sphere"
-        kernels = ["sphere-sphere (" + ", ".join(sorted({law.law for law in laws}))
-                   + (", Coulomb friction with tangential history" if effects["friction"]
-                      else ", frictionless: no tangential history arrays")
-                   + (", rolling resistance" if effects["rolling_resistance"] else "") + ")"]
-        motion = ("translation" + (" and rotation" if effects["rotation"] else " only (no rotation)")
-                  + ", symplectic Euler")
+    if spheres:
+        kernels.append("sphere-sphere (" + ", ".join(sorted({law.law for law in laws if law.law != "volumetric"}))
+                       + (", Coulomb friction with tangential history" if effects["friction"]
+                          else ", frictionless: no tangential history arrays")
+                       + (", rolling resistance" if effects["rolling_resistance"] else "") + ")")
+        if not dem.polyhedra:
+            motion = ("translation" + (" and rotation" if effects["rotation"] else " only (no rotation)")
+                      + ", symplectic Euler")
+    particle = "/".join((["polyhedron"] if dem.polyhedra else []) + (["sphere"] if spheres else []))
     if dem.walls:
         kernels.append(f"{particle}-wall x{len(dem.walls)}")
     if fem:

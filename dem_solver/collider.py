@@ -16,7 +16,8 @@ from .contacts.sphere_facet import closest_point
 
 @njit(cache=True, nogil=True)
 def build_cells(pos, min_cell_size):
-    """Counting sort of the particles into cells at least `min_cell_size` wide over their bounding box."""
+    """Counting sort of the particles into cells at least `min_cell_size` wide over their bounding box; also
+    returns the grid (cells per axis, lower corner, cell width)."""
     n = pos.shape[0]
     lo = np.empty(3)
     hi = np.empty(3)
@@ -58,7 +59,7 @@ def build_cells(pos, min_cell_size):
         c = particle_cell[i]
         cell_particles[fill[c]] = i
         fill[c] += 1
-    return cell_start, cell_particles, particle_cell, dims
+    return cell_start, cell_particles, particle_cell, dims, lo, cell
 
 
 @njit(cache=True, nogil=True)
@@ -106,12 +107,61 @@ def build_pairs(pos, radius, skin):
     empty = np.empty(0, np.int64)
     if pos.shape[0] < 2:
         return empty, empty
-    cell_start, cell_particles, particle_cell, dims = build_cells(pos, 2.0 * radius.max() + skin)
+    cell_start, cell_particles, particle_cell, dims, _, _ = build_cells(pos, 2.0 * radius.max() + skin)
     count = _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, empty, empty, False)
     pair_i = np.empty(count, np.int64)
     pair_j = np.empty(count, np.int64)
     _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, pair_i, pair_j, True)
     return pair_i, pair_j
+
+
+@njit(cache=True, nogil=True)
+def build_cross_pairs(pos_a, radius_a, pos_b, radius_b, skin):
+    """Pairs (a, b) of two sets (polyhedra and spheres) closer than r_a + r_b + skin, sorted by (a, b).
+
+    The cells are sized by the b set (the small spheres), and each a looks through every cell its reach
+    covers, so that a few large bodies among many small ones cost O(N), not the O(N^2) that cells sized by
+    the largest body would.
+    """
+    empty = np.empty(0, np.int64)
+    if pos_a.shape[0] == 0 or pos_b.shape[0] == 0:
+        return empty, empty
+    r_b = radius_b.max()
+    cell_start, cell_particles, _, dims, lo, cell = build_cells(pos_b, 2.0 * r_b + skin)
+    out_a = empty
+    out_b = empty
+    for sweep in range(2):
+        count = 0
+        for a in range(pos_a.shape[0]):
+            first = count
+            reach = radius_a[a] + r_b + skin
+            c_lo = np.empty(3, np.int64)
+            c_hi = np.empty(3, np.int64)
+            for k in range(3):
+                # a's reach clipped to the grid, which holds every b
+                c_lo[k] = min(max(int(math.floor((pos_a[a, k] - reach - lo[k]) / cell)), 0), dims[k] - 1)
+                c_hi[k] = min(max(int(math.floor((pos_a[a, k] + reach - lo[k]) / cell)), 0), dims[k] - 1)
+            for z in range(c_lo[2], c_hi[2] + 1):
+                for y in range(c_lo[1], c_hi[1] + 1):
+                    for x in range(c_lo[0], c_hi[0] + 1):
+                        c = x + dims[0] * (y + dims[1] * z)
+                        for slot in range(cell_start[c], cell_start[c + 1]):
+                            b = cell_particles[slot]
+                            d2 = 0.0
+                            for k in range(3):
+                                d2 += (pos_b[b, k] - pos_a[a, k]) ** 2
+                            near = radius_a[a] + radius_b[b] + skin
+                            if d2 < near * near:
+                                if sweep == 1:
+                                    out_a[count] = a
+                                    out_b[count] = b
+                                count += 1
+            if sweep == 1:
+                out_b[first:count] = np.sort(out_b[first:count])
+        if sweep == 0:
+            out_a = np.empty(count, np.int64)
+            out_b = np.empty(count, np.int64)
+    return out_a, out_b
 
 
 @njit(cache=True, nogil=True)

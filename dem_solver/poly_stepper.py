@@ -4,14 +4,16 @@ A step: world vertices and planes of every body; rebuild the neighbour lists (bo
 if a centroid or a facet moved more than skin/2 since the last build; polyhedron-polyhedron pairs, polyhedron-
 facet rows and polyhedron-wall rows, each row with its own shear history; gather per body in row order,
 Cundall damping, integrate (translation: symplectic Euler; rotation: the full inertia tensor, rotation.py).
+Spheres in the same scene step alongside: their own kernels (stepper.py) for sphere pairs, walls and facets,
+and polyhedron-sphere rows (volumetric law) whose reactions the sphere pass adds before it integrates.
 Facet reactions go to the facet vertices by the barycentric weights of each contact point. Every sum is
 taken in a fixed order, so a run continued from a checkpoint repeats the original bit for bit.
 """
 import numpy as np
 from numba import njit
 
-from . import collider, integrator
-from .contacts import poly_facet, poly_poly, poly_wall, sphere_facet
+from . import collider, integrator, stepper
+from .contacts import poly_facet, poly_poly, poly_sphere, poly_wall, sphere_facet, sphere_sphere
 from .laws import table
 from .laws.volumetric import contact_force, reset_history
 from .polyhedra.rotation import step_rotation, world_omega
@@ -21,6 +23,14 @@ NO_STOP, STOP_FORCE, STOP_REST, STOP_PEAK = 0, 1, 4, 5
 # pen[]: deepest penetration so far, this step's, the step it happened at; steps every body has been at rest
 PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 TOL_REL = 1e-12
+
+
+@njit(cache=True, nogil=True)
+def _max_move(pos, ref):
+    move2 = 0.0
+    for i in range(pos.shape[0]):
+        move2 = max(move2, (pos[i, 0] - ref[i, 0]) ** 2 + (pos[i, 1] - ref[i, 1]) ** 2 + (pos[i, 2] - ref[i, 2]) ** 2)
+    return np.sqrt(move2)
 
 
 @njit(cache=True, nogil=True)
@@ -125,11 +135,16 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    peak_stop,
                    check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
                    pen, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint, pk_count, ws_facet,
-                   ws_pair):
+                   ws_pair,
+                   s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat, s_kinematic, rolling,
+                   s_friction, vf_start, vf_list, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
+                   wcand_start, wcand_wall, hist_sw, s_ref_pos, ref_wall, sphere_force_last, sphere_in_group,
+                   c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
+    The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without.
 
     Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
-    rebuild count, whether a wall started, the peak copies).
+    rebuild count, whether a wall started, the peak copies, then the spheres' lists, histories and outputs).
     """
     n = pos.shape[0]
     nv = vert_ref.shape[0]
@@ -151,6 +166,19 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     torque_j = np.zeros((pp_i.shape[0], 3))
     pp_contact = np.zeros((pp_i.shape[0], 8))
     pf_torque = np.zeros((pf_facet.shape[0], 3))
+    ns = s_pos.shape[0]
+    s_force = np.zeros((ns, 3))
+    s_torque = np.zeros((ns, 3))
+    s_ext_force = np.zeros((ns, 3))
+    s_ext_torque = np.zeros((ns, 3))
+    facet_unit_normal = np.empty((nf, 3))
+    wall_vel_now = np.empty_like(wall_vel)
+    s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
+    (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
+     c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
+    ps_force = np.zeros((ps_body.shape[0], 3))
+    ps_torque_body = np.zeros((ps_body.shape[0], 3))
+    ps_torque_sphere = np.zeros((ps_body.shape[0], 3))
     rebuilds = 0
     done = 0
     reason = NO_STOP
@@ -160,6 +188,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
             poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
+            if ns:
+                sphere_facet.unit_normals(verts, tri, facet_unit_normal)
         update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                      world_verts, world_normals, world_offsets)
         world_omega(quat, ang_mom, inv_inertia, omega)
@@ -175,6 +205,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                     + (verts[v, 2] - ref_vert[v, 2]) ** 2
                 vmove = max(vmove, np.sqrt(d2))
             move += vmove
+            if ns:
+                move += _max_move(s_pos, s_ref_pos) + _max_move(wall_point, ref_wall)
         if not built or move > 0.5 * skin:
             new_i, new_j = collider.build_pairs(pos, radius, skin)
             new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
@@ -197,6 +229,23 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             pf_contact = np.zeros((nc, 8))
             footprints = np.zeros((nc, footprints.shape[1], 3))
             fp_count = np.zeros(nc, np.int64)
+            if ns:
+                (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
+                 hist_sw) = stepper.rebuild_lists(s_pos, s_radius, verts, tri, depth, wall_point, wall_normal, skin,
+                                                  s_friction, pair_i, pair_j, hist_ss, cand_start, cand_facet,
+                                                  hist_sf, wcand_start, wcand_wall, hist_sw)
+                s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
+                (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
+                 c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
+                new_b, new_s = collider.build_cross_pairs(pos, radius, s_pos, s_radius, skin)
+                if friction:
+                    hist_ps = collider.carry_history(ps_body, ps_sphere, hist_ps, new_b, new_s)
+                ps_body, ps_sphere = new_b, new_s
+                ps_force = np.zeros((ps_body.shape[0], 3))
+                ps_torque_body = np.zeros((ps_body.shape[0], 3))
+                ps_torque_sphere = np.zeros((ps_body.shape[0], 3))
+                s_ref_pos[:] = s_pos
+                ref_wall[:] = wall_point
             ref_pos[:] = pos
             ref_vert[:] = verts
             built = True
@@ -221,7 +270,13 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
                        wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
                        ws_facet)
-        # gather in a fixed order: pairs, facets, walls
+        if ns:
+            poly_sphere.rows(ps_body, ps_sphere, world_verts, world_normals, world_offsets, face_start, face_index,
+                             vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, s_pos, s_vel, s_omega, s_radius, s_mat,
+                             params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
+            sphere_sphere.pair_forces(s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, pair_i, pair_j,
+                                      hist_ss, dt, rolling, s_pair_force, s_torque_i, s_torque_j)
+        # gather in a fixed order: pairs, facets, walls, spheres
         for b in range(n):
             for k in range(3):
                 force[b, k] = 0.0
@@ -239,6 +294,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 for k in range(3):
                     force[b, k] += w_force[b * nw + w, k]
                     torque[b, k] += w_torque[b * nw + w, k]
+        if ns:
+            poly_sphere.gather(ps_body, ps_sphere, ps_force, ps_torque_body, ps_torque_sphere, force, torque,
+                               s_ext_force, s_ext_torque)
         for b in range(n):
             for k in range(3):
                 body_force_last[b, k] = force[b, k]
@@ -250,6 +308,16 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 vel[b, k] += dt * force[b, k] / mass[b]
                 pos[b, k] += dt * vel[b, k]
         step_rotation(quat, ang_mom, torque, inv_inertia, dt)
+        if ns:
+            for w in range(nw):
+                for k in range(3):
+                    wall_vel_now[w, k] = wall_active[w] * wall_vel[w, k]
+            stepper._sphere_pass(s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat,
+                                 s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
+                                 s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
+                                 wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
+                                 vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force, c_point,
+                                 c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += dt * wall_active[w] * wall_vel[w, k]
@@ -259,12 +327,17 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         vertex_force_last[:] = 0.0
         if nv:
             sphere_facet.reduce_to_vertices(pf_facet, tri, pf_force, pf_weight, vertex_force_last)
+            if ns:
+                sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
             vertex_force_sum += vertex_force_last
         wall_force_last[:] = 0.0
         for b in range(n):
             for w in range(nw):
                 for k in range(3):
                     wall_force_last[w, k] -= w_force[b * nw + w, k]
+        for c in range(wcand_wall.shape[0]):
+            for k in range(3):
+                wall_force_last[wcand_wall[c], k] += sw_force[c, k]
         done = step + 1
         global_step = first_step + step + 1
         if nf:
@@ -293,6 +366,12 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             for b in range(n):
                 if body_in_group[b]:
                     g += body_force_last[b]
+            for c in range(cand_facet.shape[0]):
+                if facet_in_group[cand_facet[c]]:
+                    g -= c_force[c]
+            for i in range(ns):
+                if sphere_in_group[i]:
+                    g += s_force[i]
             if np.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2) >= force_limit:
                 reason = STOP_FORCE
         waiting = False
@@ -302,7 +381,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         if (rest_stop or waiting) and global_step >= check_from_step:
             world_omega(quat, ang_mom, inv_inertia, omega)
             # held for rest_steps, so that a bounce's apex (momentarily slow, in the air) is not a rest
-            pen[REST_STEPS] = pen[REST_STEPS] + 1.0 if _at_rest(vel, omega, radius, rest_speed) else 0.0
+            resting = _at_rest(vel, omega, radius, rest_speed) and _at_rest(s_vel, s_omega, s_radius, rest_speed)
+            pen[REST_STEPS] = pen[REST_STEPS] + 1.0 if resting else 0.0
             if pen[REST_STEPS] >= rest_steps:
                 pen[REST_STEPS] = 0.0
                 if waiting:
@@ -313,7 +393,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                             wall_active[w] = 1.0
                             started = True
                             if wall_gap[w] >= 0.0:
-                                _place_wall(w, wall_point, wall_normal, world_verts, wall_gap[w])
+                                _place_wall(w, wall_point, wall_normal, world_verts, s_pos, s_radius, wall_gap[w])
                 elif rest_stop:
                     reason = STOP_REST
         if reason != NO_STOP:
@@ -321,19 +401,26 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                  world_verts, world_normals, world_offsets)
     world_omega(quat, ang_mom, inv_inertia, omega)
+    sphere_force_last[:] = s_force
     return (done, reason, pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, built, rebuilds,
             pf_force, pf_weight, pf_contact, footprints, fp_count, started, pk_facet, pk_contact, pk_force,
-            pk_footprint, pk_count)
+            pk_footprint, pk_count,
+            pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw, c_force,
+            c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps)
 
 
 @njit(cache=True, nogil=True)
-def _place_wall(w, wall_point, wall_normal, world_verts, gap):
-    """Moves wall w along its normal so the nearest vertex in front of it is `gap` away."""
+def _place_wall(w, wall_point, wall_normal, world_verts, s_pos, s_radius, gap):
+    """Moves wall w along its normal so the nearest vertex or sphere surface in front of it is `gap` away."""
     nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
     nearest = np.inf
     for i in range(world_verts.shape[0]):
         s = ((world_verts[i, 0] - wall_point[w, 0]) * nx + (world_verts[i, 1] - wall_point[w, 1]) * ny
              + (world_verts[i, 2] - wall_point[w, 2]) * nz)
+        nearest = min(nearest, s)
+    for i in range(s_pos.shape[0]):
+        s = ((s_pos[i, 0] - wall_point[w, 0]) * nx + (s_pos[i, 1] - wall_point[w, 1]) * ny
+             + (s_pos[i, 2] - wall_point[w, 2]) * nz) - s_radius[i]
         nearest = min(nearest, s)
     shift = nearest - gap
     wall_point[w, 0] += shift * nx

@@ -65,13 +65,15 @@ class DemServer:
         s = self._solver()
         stem = Path(msg.fields["path"])
         stem.parent.mkdir(parents=True, exist_ok=True)
+        files = []
         if s.poly:
-            particles = stem.with_name(stem.name + "_polyhedra.vtu")
-            output.write_polyhedra(particles, s.poly, s.state)
-        else:
+            rocks = stem.with_name(stem.name + "_polyhedra.vtu")
+            output.write_polyhedra(rocks, s.poly, s.state)
+            files.append(rocks.name)
+        if not s.poly or len(s.state["radius"]):
             particles = stem.with_name(stem.name + "_particles.vtu")
             output.write_particles(particles, s.state)
-        files = [particles.name]
+            files.append(particles.name)
         csv_files = []
         if len(s.facets.triangles):
             facets = stem.with_name(stem.name + "_facets.vtu")

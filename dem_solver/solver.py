@@ -39,7 +39,9 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          "pf_start",
          "pf_facet", "hist_pf", "hist_pw", "p_force_last", "pf_force", "pf_weight", "pf_contact", "pf_footprint",
          "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "pk_footprint",
-         "pk_count", "wall_active")
+         "pk_count", "wall_active",
+         # polyhedron-sphere rows
+         "ps_body", "ps_sphere", "hist_ps")
 FOOTPRINT_SLACK = 8
 
 
@@ -122,7 +124,9 @@ class DemSolver:
         density = np.array([spec.material(p.material).density for p in spec.polyhedra])
         self.p_mass = density * self.poly.volume
         inertia = density[:, None, None] * self.poly.inertia
-        self.p_inv_inertia = np.ascontiguousarray(np.linalg.inv(inertia))
+        # dem.rotation = false: a zero inverse inertia keeps omega = I^-1 L at zero, as for spheres
+        self.p_inv_inertia = (np.ascontiguousarray(np.linalg.inv(inertia)) if spec.rotation
+                              else np.zeros_like(inertia))
         self.p_material = np.array([self.material_index[p.material] for p in spec.polyhedra], np.int64)
         self.p_in_group = np.array([p.group == spec.stop.force_group and (spec.stop.force_limit or 0.0) > 0
                                     for p in spec.polyhedra], bool)
@@ -151,7 +155,9 @@ class DemSolver:
               "pf_contact": np.zeros((0, 8)), "pf_footprint": np.zeros((0, k, 3)), "pf_count": np.zeros(0, np.int64),
               "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)), "pk_facet": np.zeros(0, np.int64),
               "pk_contact": np.zeros((0, 8)), "pk_force": np.zeros((0, 3)), "pk_footprint": np.zeros((0, k, 3)),
-              "pk_count": np.zeros(0, np.int64)}
+              "pk_count": np.zeros(0, np.int64),
+              "ps_body": np.zeros(0, np.int64), "ps_sphere": np.zeros(0, np.int64),
+              "hist_ps": np.zeros((0, HISTORY_COLUMNS))}
         rot = np.empty((3, 3))
         for b, (p, (shape, pos, quat)) in enumerate(zip(self.spec.polyhedra, self.p_initial if self.poly else [])):
             st["p_pos"][b], st["p_quat"][b], st["p_vel"][b] = pos, quat, p.velocity
@@ -240,9 +246,7 @@ class DemSolver:
         stop = sp.stop
         check_from = math.ceil(stop.min_time / self.dt)
         radius, mass = st["radius"], st["mass"]
-        # No rotation: a zero inverse inertia leaves the angular velocities at zero (the scene check makes sure
-        # they start there), so no torque turns a particle.
-        inv_inertia = 1.0 / (0.4 * mass * radius ** 2) if self.rotation else np.zeros_like(mass)
+        inv_inertia = self._sphere_inv_inertia()
         out = stepper.advance_window(
             st["pos"], st["vel"], st["omega"], radius, mass, 1.0 / mass, inv_inertia, st["material"],
             st["kinematic"], self.params, self.gravity, sp.cundall_damping, self.dt, self.steps_per_window,
@@ -266,6 +270,12 @@ class DemSolver:
         c[3] = int(built)
         return force_sum[:self.n_fe_vertices] / max(done, 1)
 
+    def _sphere_inv_inertia(self) -> np.ndarray:
+        # No rotation: a zero inverse inertia leaves the angular velocities at zero (the scene check makes sure
+        # they start there), so no torque turns a particle.
+        st = self.state
+        return 1.0 / (0.4 * st["mass"] * st["radius"] ** 2) if self.rotation else np.zeros_like(st["mass"])
+
     def _advance_polyhedra(self, target: np.ndarray, force_sum: np.ndarray) -> np.ndarray:
         st, sp, f, w, c, b = self.state, self.spec, self.facets, self.walls, self.state["counters"], self.poly
         stop = sp.stop
@@ -283,11 +293,19 @@ class DemSolver:
             max(1, math.ceil(stop.rest_duration / self.dt)), stop.at_rest, stop.penetration_peak,
             math.ceil(stop.min_time / self.dt), int(c[0]), st["pf_force"], st["pf_weight"], st["pf_contact"],
             st["pf_footprint"], st["pf_count"], st["pen"], st["vertex_force_peak"], st["pk_facet"],
-            st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"], self.ws_facet, self.ws_pair)
+            st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"], self.ws_facet, self.ws_pair,
+            st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], self._sphere_inv_inertia(),
+            st["material"], st["kinematic"], self.rolling, self.friction, f.vf_start, f.vf_list, st["pair_i"],
+            st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"], st["hist_sf"], st["wcand_start"],
+            st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_wall"], st["sphere_force_last"],
+            st["sphere_in_group"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"],
+            st["ps_body"], st["ps_sphere"], st["hist_ps"])
         (done, reason, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
          st["hist_pf"], built, rebuilds, st["pf_force"], st["pf_weight"], st["pf_contact"], st["pf_footprint"],
          st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"], st["pk_footprint"],
-         st["pk_count"]) = out
+         st["pk_count"], st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
+         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], st["c_force"], st["c_point"],
+         st["c_normal"], st["c_weight"], st["c_overlap"], st["ps_body"], st["ps_sphere"], st["hist_ps"]) = out
         if started:
             print(f"dem: particles at rest at t = {(c[0] + done) * self.dt:.6g} s; the waiting walls start",
                   file=sys.stderr, flush=True)
@@ -389,26 +407,34 @@ class DemSolver:
         motion taken off).
 
         A polyhedron's contact point is its overlap's centroid projected on the facet plane, its radius that of
-        the disc as large as its footprint (the polygon is in polyhedron_footprints)."""
+        the disc as large as its footprint (the polygon is in polyhedron_footprints). Polyhedra's contacts come
+        first, then the spheres'."""
+        parts = ([self._polyhedron_facet_contacts(fe_only)] if self.poly else []) \
+            + [self._sphere_facet_contacts(fe_only)]
+        return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+
+    def _polyhedron_facet_contacts(self, fe_only: bool) -> dict[str, np.ndarray]:
         st = self.state
-        if self.poly:
-            facet, contact, force = ((st["pk_facet"], st["pk_contact"], st["pk_force"]) if self.at_peak
-                                     else (st["pf_facet"], st["pf_contact"], st["pf_force"]))
-            live = contact[:, 0] > 0.0
-            if fe_only:
-                live &= facet < self.n_fe_facets
-            live = np.flatnonzero(live)
-            normal = contact[live, 4:7]
-            corners = self.facets.triangles[facet[live]]
-            on_plane = self.facet_positions()[corners[:, 0]]
-            centroid = contact[live, 1:4]
-            point = centroid - np.einsum("ij,ij->i", centroid - on_plane, normal)[:, None] * normal
-            # a facet group moves rigidly: its corners share one kinematic displacement
-            rigid = (st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]).mean(axis=1)
-            return {"contact_point": point, "contact_force": -force[live],
-                    "contact_facet": facet[live].astype(np.int64), "contact_point_body": point - rigid,
-                    "contact_radius": np.sqrt(np.maximum(contact[live, 7], 0.0) / math.pi),
-                    "contact_normal": normal}
+        facet, contact, force = ((st["pk_facet"], st["pk_contact"], st["pk_force"]) if self.at_peak
+                                 else (st["pf_facet"], st["pf_contact"], st["pf_force"]))
+        live = contact[:, 0] > 0.0
+        if fe_only:
+            live &= facet < self.n_fe_facets
+        live = np.flatnonzero(live)
+        normal = contact[live, 4:7]
+        corners = self.facets.triangles[facet[live]]
+        on_plane = self.facet_positions()[corners[:, 0]]
+        centroid = contact[live, 1:4]
+        point = centroid - np.einsum("ij,ij->i", centroid - on_plane, normal)[:, None] * normal
+        # a facet group moves rigidly: its corners share one kinematic displacement
+        rigid = (st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]).mean(axis=1)
+        return {"contact_point": point, "contact_force": -force[live],
+                "contact_facet": facet[live].astype(np.int64), "contact_point_body": point - rigid,
+                "contact_radius": np.sqrt(np.maximum(contact[live, 7], 0.0) / math.pi),
+                "contact_normal": normal}
+
+    def _sphere_facet_contacts(self, fe_only: bool) -> dict[str, np.ndarray]:
+        st = self.state
         live = st["c_overlap"] > 0.0
         if fe_only:
             live &= st["cand_facet"] < self.n_fe_facets
@@ -454,7 +480,7 @@ class DemSolver:
     def tangential_history_rows(self) -> int:
         st = self.state
         return int(len(st["hist_ss"]) + len(st["hist_sf"]) + len(st["hist_sw"]) + len(st["hist_pp"])
-                   + len(st["hist_pf"]) + len(st["hist_pw"]))
+                   + len(st["hist_pf"]) + len(st["hist_pw"]) + len(st["hist_ps"]))
 
     def check_finite(self) -> None:
         """NaN or infinity anywhere in the evolving state ends the run, naming the first body that has it."""

@@ -20,7 +20,9 @@ def _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kine
                  cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
                  wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                  verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet,
-                 hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, force, torque):
+                 hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, ext_force, ext_torque, force, torque):
+    """Gathers each sphere's contacts (ext_force/ext_torque: forces from outside the sphere kernels, e.g. of
+    polyhedra; 0 rows for none) and integrates it."""
     for i in prange(pos.shape[0]):
         sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
         if wcand_start[i + 1] > wcand_start[i]:
@@ -32,6 +34,10 @@ def _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kine
                                          facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
                                          cand_facet, hist_sf, dt, rolling, force, torque, c_force, c_point, c_normal,
                                          c_weight, c_overlap)
+        if ext_force.shape[0]:
+            for k in range(3):
+                force[i, k] += ext_force[i, k]
+                torque[i, k] += ext_torque[i, k]
         integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
                                gravity, cundall, dt)
 
@@ -73,6 +79,31 @@ def _unbalanced(force, mass, gravity, kinematic, n_contact_force):
 
 
 @njit(cache=True, nogil=True)
+def rebuild_lists(pos, radius, verts, tri, depth, wall_point, wall_normal, skin, friction, pair_i, pair_j, hist_ss,
+                  cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw):
+    """The spheres' neighbour lists built anew, with the tangential history of the contacts that stay."""
+    new_i, new_j = collider.build_pairs(pos, radius, skin)
+    new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
+    new_wstart, new_wall = collider.build_wall_candidates(pos, radius, wall_point, wall_normal, skin)
+    if friction:
+        hist_ss = collider.carry_history(pair_i, pair_j, hist_ss, new_i, new_j)
+        hist_sf = collider.carry_history(collider.candidate_owner(cand_start), cand_facet, hist_sf,
+                                         collider.candidate_owner(new_start), new_facet)
+        hist_sw = collider.carry_history(collider.candidate_owner(wcand_start), wcand_wall, hist_sw,
+                                         collider.candidate_owner(new_wstart), new_wall)
+    return new_i, new_j, hist_ss, new_start, new_facet, hist_sf, new_wstart, new_wall, hist_sw
+
+
+@njit(cache=True, nogil=True)
+def contact_arrays(n_pairs, n_wall_rows, n_facet_rows):
+    """Per-step force arrays of the lists: pair force and torques, wall rows' force, facet rows' force, point,
+    normal, barycentric weights and overlap."""
+    return (np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)), np.zeros((n_wall_rows, 3)),
+            np.zeros((n_facet_rows, 3)), np.zeros((n_facet_rows, 3)), np.zeros((n_facet_rows, 3)),
+            np.zeros((n_facet_rows, 3)), np.zeros(n_facet_rows))
+
+
+@njit(cache=True, nogil=True)
 def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic,
                    params, gravity, cundall, dt, n_steps, skin, rolling, friction,
                    wall_point, wall_normal, wall_vel, wall_mat,
@@ -102,6 +133,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     pair_force = np.zeros((pair_i.shape[0], 3))
     torque_i = np.zeros((pair_i.shape[0], 3))
     torque_j = np.zeros((pair_i.shape[0], 3))
+    no_ext = np.zeros((0, 3))
     rebuilds = 0
     done = 0
     reason = NO_STOP
@@ -116,28 +148,13 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         if nw and built:
             move += np.sqrt(_max_move2(wall_point, ref_wall))
         if move > 0.5 * skin:
-            new_i, new_j = collider.build_pairs(pos, radius, skin)
-            new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
-            new_wstart, new_wall = collider.build_wall_candidates(pos, radius, wall_point, wall_normal, skin)
-            if friction:
-                hist_ss = collider.carry_history(pair_i, pair_j, hist_ss, new_i, new_j)
-                hist_sf = collider.carry_history(collider.candidate_owner(cand_start), cand_facet, hist_sf,
-                                                 collider.candidate_owner(new_start), new_facet)
-                hist_sw = collider.carry_history(collider.candidate_owner(wcand_start), wcand_wall, hist_sw,
-                                                 collider.candidate_owner(new_wstart), new_wall)
-            pair_i, pair_j, cand_start, cand_facet = new_i, new_j, new_start, new_facet
-            wcand_start, wcand_wall = new_wstart, new_wall
-            sw_force = np.zeros((wcand_wall.shape[0], 3))
+            (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
+             hist_sw) = rebuild_lists(pos, radius, verts, tri, depth, wall_point, wall_normal, skin, friction, pair_i,
+                                      pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
+                                      hist_sw)
             p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
-            pair_force = np.zeros((pair_i.shape[0], 3))
-            torque_i = np.zeros((pair_i.shape[0], 3))
-            torque_j = np.zeros((pair_i.shape[0], 3))
-            nc = cand_facet.shape[0]
-            c_force = np.zeros((nc, 3))
-            c_point = np.zeros((nc, 3))
-            c_normal = np.zeros((nc, 3))
-            c_weight = np.zeros((nc, 3))
-            c_overlap = np.zeros(nc)
+            (pair_force, torque_i, torque_j, sw_force, c_force, c_point, c_normal, c_weight,
+             c_overlap) = contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
             ref_pos[:] = pos
             ref_vert[:] = verts
             ref_wall[:] = wall_point
@@ -149,7 +166,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                      cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
                      wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                      verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, force, torque)
+                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, no_ext, no_ext, force,
+                     torque)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += dt * wall_vel[w, k]

@@ -58,7 +58,7 @@ def critical_dt(dem) -> float:
 def _polyhedra_dt(dem, names, params) -> float:
     """Volumetric law: tangent stiffness k_n A with A = pi r^2 (bounds any cross-section), plus the shear
     springs of three simultaneous contacts, on the body's smaller effective mass (translation or rocking),
-    halved when two equal bodies can meet."""
+    halved when two equal bodies can meet; the same for the smallest sphere against a polyhedron."""
     from .polyhedra.bodies import shapes_of
     best = math.inf
     pair = 2.0 if len(dem.polyhedra) > 1 else 1.0
@@ -73,4 +73,14 @@ def _polyhedra_dt(dem, names, params) -> float:
                                             density * float(np.diag(shape.inertia).min()) / pair, r,
                                             float(laws[:, table.KN].max()), math.pi * r * r,
                                             3.0 * float(laws[:, table.KS].max())))
+    poly = [names.index(p.material) for p in dem.polyhedra]
+    for a, (radius, density) in _smallest_spheres(dem).items():
+        row = params[names.index(a), poly]
+        laws = row[row[:, table.LAW] == table.VOLUMETRIC]
+        if not len(laws):
+            continue
+        # a sphere against a polyhedron: the cap's cross-section is at most pi r^2
+        mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
+        best = min(best, critical_time_step(mass, 0.4 * mass * radius ** 2, radius, float(laws[:, table.KN].max()),
+                                            math.pi * radius ** 2, 3.0 * float(laws[:, table.KS].max())))
     return best

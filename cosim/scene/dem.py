@@ -224,17 +224,23 @@ class DemSpec:
         return self.contact
 
     def _check_volumetric(self, path: str) -> None:
-        """Polyhedra touch only through the volumetric law, spheres never through it."""
+        """Polyhedra touch only through the volumetric law (spheres included), spheres never through it
+        otherwise."""
         poly = {p.material for p in self.polyhedra}
+        spheres = {s.material for s in self.spheres} | {g.material for g in self.generate}
+        both = sorted(poly & spheres)
+        if both:
+            raise SceneError(f"{path}: material '{both[0]}' is used by polyhedra and by spheres; give the spheres "
+                             "a material of their own (their pair with the polyhedra takes the volumetric law, their "
+                             "pairs with each other a sphere law)")
         others = {self.facet_material} | {w.material for w in self.walls} | {m.material for m in self.meshes}
         for a in sorted(poly):
-            for b in sorted(poly | others):
+            for b in sorted(poly | spheres | others):
                 law = self.law_for(a, b)
                 if law.law != "volumetric":
                     where = "contact" if law is self.contact else f"contact_pairs[{self.contact_pairs.index(law)}]"
                     raise SceneError(f"{path}.{where}.law = '{law.law}' applies to polyhedra of '{a}' against "
                                      f"'{b}': polyhedra need the volumetric law")
-        spheres = {s.material for s in self.spheres} | {g.material for g in self.generate}
         for a in sorted(spheres):
             for b in sorted(spheres | others):
                 law = self.law_for(a, b)
@@ -257,9 +263,6 @@ class DemSpec:
         if not self.spheres and not self.generate and not self.polyhedra:
             raise SceneError(f"{path}.spheres must name at least one particle (or use {path}.generate or "
                              f"{path}.polyhedra)")
-        if self.polyhedra and (self.spheres or self.generate):
-            raise SceneError(f"{path}.polyhedra: spheres and polyhedra in one scene are not supported yet (no "
-                             "polyhedron-sphere contacts in the stepper)")
         names = self.material_names()
         used = [(f"{path}.spheres[{i}].material", s.material) for i, s in enumerate(self.spheres)]
         used += [(f"{path}.polyhedra[{i}].material", p.material) for i, p in enumerate(self.polyhedra)]
@@ -283,6 +286,8 @@ class DemSpec:
         for i, p in enumerate(self.polyhedra):
             if self.material(p.material).density is None:
                 raise SceneError(f"{path}.polyhedra[{i}]: material '{p.material}' needs a density")
+            if not self.rotation and any(p.angular_velocity):
+                raise SceneError(f"{path}.polyhedra[{i}].angular_velocity must be zero with {path}.rotation = false")
         self._check_volumetric(path)
         for law in [self.contact] + self.contact_pairs:
             if law.law == "hertz_mindlin":
@@ -296,6 +301,20 @@ class DemSpec:
             raise SceneError(f"{path}.stop.force_group = '{stop.force_group}' is not a group of a body")
         if stop.penetration_peak and not self.polyhedra:
             raise SceneError(f"{path}.stop.penetration_peak needs polyhedra")
+        if stop.penetration_peak and (self.spheres or self.generate):
+            raise SceneError(f"{path}.stop.penetration_peak is for polyhedra alone (the deepest step's contacts "
+                             "of spheres are not kept)")
+        if stop.at_rest and not self.polyhedra:
+            raise SceneError(f"{path}.stop.at_rest needs polyhedra (spheres alone: {path}.stop.kinetic_energy_below "
+                             "or unbalanced_force_below)")
+        waiting = [i for i, w in enumerate(self.walls) if w.start == "at_rest"]
+        if waiting and not self.polyhedra:
+            raise SceneError(f"{path}.walls[{waiting[0]}].start = 'at_rest' needs polyhedra in the scene (a wall "
+                             "among spheres alone starts now)")
+        for key in ("kinetic_energy_below", "unbalanced_force_below"):
+            if getattr(stop, key) is not None and self.polyhedra:
+                raise SceneError(f"{path}.stop.{key} is a stop of scenes of spheres alone (with polyhedra: "
+                                 f"{path}.stop.at_rest)")
         from dem_solver.timestep import critical_dt
         dt_crit = critical_dt(self)
         if self.dt is not None and self.dt > dt_crit and not self.allow_unstable_dt:

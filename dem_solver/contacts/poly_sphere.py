@@ -4,10 +4,14 @@ The common volume is taken as the spherical cap cut off by the tangent plane at 
 the sphere centre, of height h = R - distance (R + depth when the centre is inside): exact while the sphere
 crosses one face away from its edges, an overestimate at edges and corners, and continuous everywhere (the
 distance to a convex body is). Its centroid, on the axis through the centre, is the contact point.
+The force is the volumetric law's (k_n V along n, shear history per contact), as between polyhedra.
 """
 import math
 
 from numba import njit
+
+from ..laws import table
+from ..laws.volumetric import contact_force, reset_history
 
 
 @njit(cache=True, nogil=True)
@@ -88,3 +92,64 @@ def overlap(verts, face_start, face_index, normals, offsets, centre, radius):
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     axial = 3.0 * (2.0 * radius - h) ** 2 / (4.0 * (3.0 * radius - h))
     return volume, px + axial * nx, py + axial * ny, pz + axial * nz, nx, ny, nz
+
+
+@njit(cache=True, nogil=True)
+def rows(body, sphere, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
+         pos, vel, omega, radius, mat, s_pos, s_vel, s_omega, s_radius, s_mat, params, dt, hist, row_force,
+         row_torque_body, row_torque_sphere):
+    """Force of each candidate row (polyhedron body[c], sphere sphere[c]): row_force[c] on the polyhedron
+    (-row_force[c] on the sphere), and the torques about each one's centre. hist (m, 6): the rows' shear
+    history (0 rows: no friction)."""
+    for c in range(body.shape[0]):
+        b, s = body[c], sphere[c]
+        for k in range(3):
+            row_force[c, k] = 0.0
+            row_torque_body[c, k] = 0.0
+            row_torque_sphere[c, k] = 0.0
+        dx, dy, dz = s_pos[s, 0] - pos[b, 0], s_pos[s, 1] - pos[b, 1], s_pos[s, 2] - pos[b, 2]
+        reach = radius[b] + s_radius[s]
+        volume = 0.0
+        if dx * dx + dy * dy + dz * dz < reach * reach:
+            volume, cx, cy, cz, nx, ny, nz = overlap(
+                world_vertices[vbeg[b]:vbeg[b + 1]], face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
+                face_index[ibeg[b]:ibeg[b + 1]], world_normals[fbeg[b]:fbeg[b + 1]],
+                world_offsets[fbeg[b]:fbeg[b + 1]], s_pos[s], s_radius[s])
+        if volume <= 0.0:
+            reset_history(hist, c)
+            continue
+        p = params[mat[b], s_mat[s]]
+        rbx, rby, rbz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
+        rsx, rsy, rsz = cx - s_pos[s, 0], cy - s_pos[s, 1], cz - s_pos[s, 2]
+        vx = (vel[b, 0] + omega[b, 1] * rbz - omega[b, 2] * rby
+              - (s_vel[s, 0] + s_omega[s, 1] * rsz - s_omega[s, 2] * rsy))
+        vy = (vel[b, 1] + omega[b, 2] * rbx - omega[b, 0] * rbz
+              - (s_vel[s, 1] + s_omega[s, 2] * rsx - s_omega[s, 0] * rsz))
+        vz = (vel[b, 2] + omega[b, 0] * rby - omega[b, 1] * rbx
+              - (s_vel[s, 2] + s_omega[s, 0] * rsy - s_omega[s, 1] * rsx))
+        twist = 0.5 * ((omega[b, 0] + s_omega[s, 0]) * nx + (omega[b, 1] + s_omega[s, 1]) * ny
+                       + (omega[b, 2] + s_omega[s, 2]) * nz)
+        fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS], p[table.MU],
+                                   dt, hist, c)
+        row_force[c, 0], row_force[c, 1], row_force[c, 2] = fx, fy, fz
+        row_torque_body[c, 0] = rby * fz - rbz * fy
+        row_torque_body[c, 1] = rbz * fx - rbx * fz
+        row_torque_body[c, 2] = rbx * fy - rby * fx
+        row_torque_sphere[c, 0] = -(rsy * fz - rsz * fy)
+        row_torque_sphere[c, 1] = -(rsz * fx - rsx * fz)
+        row_torque_sphere[c, 2] = -(rsx * fy - rsy * fx)
+
+
+@njit(cache=True, nogil=True)
+def gather(body, sphere, row_force, row_torque_body, row_torque_sphere, force, torque, s_force, s_torque):
+    """Adds the rows to the polyhedra's force and torque and sets the spheres' (in row order: the rows are
+    sorted by (body, sphere), so the sums do not depend on how the list was built)."""
+    s_force[:] = 0.0
+    s_torque[:] = 0.0
+    for c in range(body.shape[0]):
+        b, s = body[c], sphere[c]
+        for k in range(3):
+            force[b, k] += row_force[c, k]
+            torque[b, k] += row_torque_body[c, k]
+            s_force[s, k] -= row_force[c, k]
+            s_torque[s, k] += row_torque_sphere[c, k]
