@@ -18,7 +18,7 @@ def run_scene(name, out, *sets):
     return read_summary(out)
 
 
-def check_fe_loaded(out, summary):
+def check_fe_loaded(out, summary, rock_on_facets=True):
     force = np.array(summary["coupling"]["force_total"])
     assert np.linalg.norm(force) > 0
     # the FE block's support reaction balances exactly the DEM's facet forces
@@ -36,6 +36,8 @@ def check_fe_loaded(out, summary):
     rock = meshio.read(sorted(out.glob("dem_*_polyhedra.vtu"))[-1])
     assert len(rock.cells_dict["triangle"]) >= 8 and np.all(np.isfinite(rock.points))
     assert sorted(out.glob("dem_*_facets.vtu"))
+    if not rock_on_facets:
+        return
     footprints = meshio.read(sorted(out.glob("dem_*_footprints.vtu"))[-1])
     np.testing.assert_allclose(np.concatenate(footprints.cell_data["force"]).sum(axis=0), force,
                                rtol=1e-9, atol=1e-9 * np.linalg.norm(force))
@@ -91,3 +93,20 @@ def test_drop_rebounds_without_gaining_energy(tmp_path):
     assert all(float(r["facet_force_z"]) == 0.0 for r in rows[-2:]), "it has left the plate"
     assert 0.0 < final <= budget
     assert math.isfinite(summary["events"]["peak_facet_force"])
+
+
+def test_press_on_a_rock_bedded_in_gravel_loads_the_fe_block_through_the_grains(tmp_path):
+    out = tmp_path / "gravel"
+    # reduced: 30 grains, a 2 kN limit (far above the impact of the wall on the resting rock)
+    summary = run_scene("rock_on_gravel.toml", out, "dem.generate.0.count=30", "dem.stop.force_limit=2000.0")
+    events = summary["events"]
+    assert events["stop_reason"] == "force_limit"
+    assert 2000.0 <= events["wall_force"] < 2200.0
+    check_fe_loaded(out, summary, rock_on_facets=False)
+    grains = meshio.read(sorted(out.glob("dem_*_particles.vtu"))[-1])
+    assert len(grains.points) == summary["dem"]["particles"] - 1
+    # the press reaches the plate through the grains, not through the rock (it never touches the plate)
+    assert events["max_penetration"] == 0.0
+    weight = summary["dem"]["total_mass"] * 9.81
+    assert np.linalg.norm(summary["coupling"]["force_total"]) == pytest.approx(events["wall_force"] + weight,
+                                                                               rel=0.2)
