@@ -72,10 +72,13 @@ class DemSolver:
                                 [g.radius_max for g in spec.generate], self.poly.radius if self.poly else []])
         self.skin = spec.skin if spec.skin is not None else 0.2 * r_all.min()
         self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * r_all.max()
-        self.critical_dt = critical_dt(spec)
+        corners = self.facets.vertices[self.facets.triangles]
+        areas = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+        self.critical_dt = critical_dt(spec, float(np.median(areas)) if len(areas) else 0.0)
         if spec.dt is not None and spec.dt > self.critical_dt:
             print(f"warning: dem.dt = {spec.dt:g} s is above the critical time step {self.critical_dt:.3g} s "
-                  "(allowed by dem.allow_unstable_dt)", file=sys.stderr, flush=True)
+                  "(allowed by dem.allow_unstable_dt, or lowered below the scene check's by the facets under a "
+                  "polyhedron)", file=sys.stderr, flush=True)
         dt_wanted = spec.dt if spec.dt is not None else spec.dt_safety * self.critical_dt
         self.steps_per_window = max(1, math.ceil(window / dt_wanted - 1e-9))
         self.dt = window / self.steps_per_window

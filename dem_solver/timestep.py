@@ -24,8 +24,10 @@ def _smallest_spheres(dem) -> dict[str, tuple[float, float]]:
     return out
 
 
-def critical_dt(dem) -> float:
-    """Stability limit of the step for the stiffest contact the scene can form.
+def critical_dt(dem, facet_area: float = 0.0) -> float:
+    """Stability limit of the step for the stiffest contact the scene can form; facet_area: the typical (median)
+    area of the scene's facets once they are known (0: not known), which sets how many of them a polyhedron
+    can rest on at once.
 
     Linear law: a mass on a spring, with the smaller of two equal spheres' effective mass m/2, and the
     tangential spring with the rotation (omega^2 = 3.5 k_t/m*); the dashpot lowers it to 2/w (sqrt(1+z^2) - z).
@@ -52,12 +54,12 @@ def critical_dt(dem) -> float:
                     continue
                 shear = mat.young / (2.0 * (1.0 + mat.poisson))
                 best = min(best, math.pi * radius * math.sqrt(density / shear) / (0.1631 * mat.poisson + 0.8766))
-    return min(best, _polyhedra_dt(dem, names, params))
+    return min(best, _polyhedra_dt(dem, names, params, facet_area))
 
 
-def _polyhedra_dt(dem, names, params) -> float:
+def _polyhedra_dt(dem, names, params, facet_area: float) -> float:
     """Volumetric law: tangent stiffness k_n A with A = pi r^2 (bounds any cross-section), plus the shear
-    springs of three simultaneous contacts, on the body's smaller effective mass (translation or rocking),
+    springs of the simultaneous contacts (three, or as many facets as fit under the body's cross-section),
     halved when two equal bodies can meet; the same for the smallest sphere against a polyhedron."""
     from .polyhedra.bodies import shapes_of
     best = math.inf
@@ -69,10 +71,12 @@ def _polyhedra_dt(dem, names, params) -> float:
         if not len(laws):
             continue
         r = shape.radius
+        # a plate cut into facets smaller than the body: a contact (and a shear spring) on each facet under it
+        contacts = max(3.0, math.ceil(math.pi * r * r / facet_area)) if facet_area > 0.0 else 3.0
         best = min(best, critical_time_step(density * shape.volume / pair,
                                             density * float(np.diag(shape.inertia).min()) / pair, r,
                                             float(laws[:, table.KN].max()), math.pi * r * r,
-                                            3.0 * float(laws[:, table.KS].max())))
+                                            contacts * float(laws[:, table.KS].max())))
     poly = [names.index(p.material) for p in dem.polyhedra]
     for a, (radius, density) in _smallest_spheres(dem).items():
         row = params[names.index(a), poly]

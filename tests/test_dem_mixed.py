@@ -195,5 +195,7 @@ def test_a_small_sphere_against_a_rock_lowers_the_automatic_step():
     alone = solver(scene([], contact_pairs=stiff), 1e-3)
     small = solver(scene([(0.001, (0.0, 0.0, 0.2))], contact_pairs=stiff), 1e-3)
     m = 4.0 / 3.0 * math.pi * 0.001 ** 3 * 2600.0
-    expected = 2.0 * math.sqrt(0.4 * m / (5e10 * math.pi * 0.001 ** 2 + 3e10))
+    # the cap's cross-section pi r^2 on the rocking mass 0.4 m; three shear springs at half the radius
+    omega2 = 5e10 * math.pi * 0.001 ** 2 / (0.4 * m) + 3e10 * (1.0 / m + 0.25 / (0.4 * m))
+    expected = 2.0 / math.sqrt(omega2)
     assert small.critical_dt == pytest.approx(expected, rel=1e-12) and small.critical_dt < alone.critical_dt

@@ -56,6 +56,21 @@ def test_shear_turns_with_the_contact_frame():
 def test_critical_time_step_uses_the_softer_of_translation_and_rocking():
     assert critical_time_step(1.0, 1.0, 0.5, 4.0, 1.0) == pytest.approx(1.0)          # translation governs
     assert critical_time_step(1.0, 0.01, 0.5, 4.0, 1.0) == pytest.approx(2 * math.sqrt(0.04 / 4))
+    # shear springs move the body sideways and rock it about its centroid at half the radius
+    assert critical_time_step(1.0, 0.01, 0.5, 0.0, 1.0, 4.0) == pytest.approx(2 / math.sqrt(4 * (1 + 0.0625 / 0.01)))
+
+
+def test_the_step_of_polyhedra_counts_a_shear_spring_per_facet_under_the_body():
+    from cosim.scene import DemSpec, build
+    from dem_solver.timestep import critical_dt
+    dem = build(DemSpec, {"contact": {"law": "volumetric", "volumetric_stiffness": 5e10,
+                                      "tangential_stiffness": 1e10, "friction_angle": 0.5},
+                          "materials": [{"name": "default", "density": 2700.0}],
+                          "polyhedra": [{"voronoi": {"size": [0.1, 0.1, 0.1], "seed": 1}}]}, "dem")
+    coarse, fine = critical_dt(dem, 0.03 ** 2 / 2), critical_dt(dem, 0.015 ** 2 / 2)
+    # the shear springs dominate: four times the facets under the rock, half the step
+    assert fine / coarse == pytest.approx(0.5, rel=0.02)
+    assert critical_dt(dem) > coarse     # unknown facets: three contacts, as between two bodies
 
 
 def test_tangent_stiffness_kn_area_sets_the_stability_limit():

@@ -88,9 +88,12 @@ def critical_time_step(mass: float, inertia_min: float, radius: float, kn: float
     The volumetric law's tangent stiffness is k_n A (A the contact's cross-section). Its translational mode has
     omega^2 = k_n A / m; a contact at the lever arm r (at most the bounding radius) rocks the body with
     omega^2 = k_n A r^2 / I, so the effective mass is min(m, I_min / r^2). Pass for A the largest cross-section
-    the scene can reach (pi r^2 bounds any), and multiply by a safety factor of 0.1-0.3. With friction, the
-    shear springs (k_s each, in parallel over the body's simultaneous contacts) add shear_stiffness; they
-    often dominate: k_s = 1e10 N/m against k_n A = 5e10 N/m^3 x 1e-4 m^2.
+    the scene can reach (pi r^2 bounds any), and multiply by a safety factor. With friction, the shear springs
+    (k_s each, in parallel over the body's simultaneous contacts: shear_stiffness) act where the body rests,
+    moving it sideways and rocking it about its centroid, taken at half the bounding radius:
+    omega^2 += shear_stiffness (1/m + (r/2)^2 / I_min). They often dominate: k_s = 1e10 N/m against
+    k_n A = 5e10 N/m^3 x 1e-4 m^2, and a body on a plate of small facets touches many at once.
     """
     effective_mass = min(mass, inertia_min / radius ** 2)
-    return 2.0 * math.sqrt(effective_mass / (kn * area + shear_stiffness))
+    omega2 = kn * area / effective_mass + shear_stiffness * (1.0 / mass + 0.25 * radius ** 2 / inertia_min)
+    return 2.0 / math.sqrt(omega2)
