@@ -157,7 +157,9 @@ class Coupling:
             # The FE body is solved in its own frame: contact points without the rigid motion.
             points = np.array(contacts["contact_point_body"])
             fe_force = self.footprint.forces_to_fe(points, dem_force, np.array(contacts["contact_radius"]),
-                                                   np.array(contacts["contact_normal"]))
+                                                   np.array(contacts["contact_normal"]),
+                                                   np.array(contacts["contact_polygon_start"]),
+                                                   np.array(contacts["contact_polygon_body"]))
             force_error, moment_error = self.footprint.conservation(points, dem_force, fe_force)
         else:
             fe_force = self.mapping.forces_to_fe(dem_force)

@@ -410,16 +410,21 @@ class DemSolver:
         motion taken off).
 
         A polyhedron's contact point is its overlap's centroid projected on the facet plane, its radius that of
-        the disc as large as its footprint (the polygon is in polyhedron_footprints). Polyhedra's contacts come
-        first, then the spheres'."""
+        the disc as large as its footprint, and its footprint polygon contact c's rows polygon_start[c]:
+        polygon_start[c + 1] of contact_polygon_body (none for a sphere: its footprint is the disc). Polyhedra's
+        contacts come first, then the spheres'."""
         parts = ([self._polyhedron_facet_contacts(fe_only)] if self.poly else []) \
             + [self._sphere_facet_contacts(fe_only)]
-        return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+        out = {key: np.concatenate([p[key] for p in parts]) for key in parts[0] if key != "contact_polygon_start"}
+        counts = np.concatenate([np.diff(p["contact_polygon_start"]) for p in parts])
+        out["contact_polygon_start"] = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        return out
 
     def _polyhedron_facet_contacts(self, fe_only: bool) -> dict[str, np.ndarray]:
         st = self.state
-        facet, contact, force = ((st["pk_facet"], st["pk_contact"], st["pk_force"]) if self.at_peak
-                                 else (st["pf_facet"], st["pf_contact"], st["pf_force"]))
+        facet, contact, force, polygon, count = (
+            (st["pk_facet"], st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"]) if self.at_peak
+            else (st["pf_facet"], st["pf_contact"], st["pf_force"], st["pf_footprint"], st["pf_count"]))
         live = contact[:, 0] > 0.0
         if fe_only:
             live &= facet < self.n_fe_facets
@@ -431,10 +436,14 @@ class DemSolver:
         point = centroid - np.einsum("ij,ij->i", centroid - on_plane, normal)[:, None] * normal
         # a facet group moves rigidly: its corners share one kinematic displacement
         rigid = (st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]).mean(axis=1)
+        sizes = np.where(count[live] >= 3, count[live], 0)
+        polygons = [polygon[c, :k] - rigid[i] for i, (c, k) in enumerate(zip(live, sizes))]
         return {"contact_point": point, "contact_force": -force[live],
                 "contact_facet": facet[live].astype(np.int64), "contact_point_body": point - rigid,
                 "contact_radius": np.sqrt(np.maximum(contact[live, 7], 0.0) / math.pi),
-                "contact_normal": normal}
+                "contact_normal": normal,
+                "contact_polygon_start": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+                "contact_polygon_body": np.concatenate(polygons) if polygons else np.zeros((0, 3))}
 
     def _sphere_facet_contacts(self, fe_only: bool) -> dict[str, np.ndarray]:
         st = self.state
@@ -451,7 +460,9 @@ class DemSolver:
         return {"contact_point": point, "contact_force": -st["c_force"][live], "contact_facet": facet,
                 "contact_point_body": point - np.einsum("ck,ckj->cj", st["c_weight"][live], rigid),
                 "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
-                "contact_normal": st["c_normal"][live]}
+                "contact_normal": st["c_normal"][live],
+                "contact_polygon_start": np.zeros(len(live) + 1, np.int64),
+                "contact_polygon_body": np.zeros((0, 3))}
 
     def footprints(self) -> tuple[list[np.ndarray], np.ndarray]:
         """The last step's (after a penetration_peak stop: the deepest step's) polyhedron-facet footprint polygons

@@ -81,6 +81,12 @@ def test_cube_comes_to_rest_and_its_facet_forces_carry_its_weight():
     shoelace = [0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]) for p in polygons]
     assert sum(shoelace) == pytest.approx((2 * HALF) ** 2, rel=1e-9)
     np.testing.assert_allclose(forces.sum(axis=0), f.sum(axis=0), rtol=1e-12)
+    # the footprint mapping gets the same polygons with each contact (the facets here do not move)
+    start, corners = contacts["contact_polygon_start"], contacts["contact_polygon_body"]
+    assert len(start) == len(contacts["contact_force"]) + 1 and np.all(np.diff(start) >= 3)
+    mapped = [corners[a:b] for a, b in zip(start[:-1], start[1:])]
+    assert sum(len(p) for p in mapped) == sum(len(p) for p in polygons)
+    np.testing.assert_allclose(np.concatenate(mapped), np.concatenate(polygons), atol=1e-15)
 
 
 def test_press_wall_starts_at_rest_just_above_and_stops_at_its_force():

@@ -142,3 +142,41 @@ def test_footprint_of_zero_radius_is_the_point_load():
     fm = FootprintMapping.build(s.coords, s.triangles)
     point = PointLoads.build(s.coords, s.triangles, 1e-9).forces_to_fe(points, forces)
     assert np.allclose(fm.forces_to_fe(points, forces, np.zeros(10)), point, atol=1e-14)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_footprint_polygon_over_whole_triangles_gives_their_consistent_loads(order):
+    """A polyhedron's footprint polygon that covers two FE triangles exactly (one block cell, the contact at its
+    centre): each triangle gets the uniform traction's consistent loads, P2 all on the mid-edge nodes."""
+    s = flat_top(order, divisions=(6, 5, 1), size=(0.3, 0.25, 0.05))
+    cell = np.array([[0.1, 0.1, 0.0], [0.15, 0.1, 0.0], [0.15, 0.15, 0.0], [0.1, 0.15, 0.0]])
+    centre = cell.mean(axis=0)
+    force = np.array([30.0, -20.0, -1000.0])
+    fm = FootprintMapping.build(s.coords, s.triangles)
+    for polygon in (cell, cell[::-1]):                  # either orientation
+        fe = fm.forces_to_fe(centre[None], force[None], [0.0], [[0, 0, 1]], np.array([0, 4]), polygon)
+        corners = s.coords[s.triangles[:, :3]]
+        inside = np.all((corners[..., 0] > 0.1 - 1e-9) & (corners[..., 0] < 0.15 + 1e-9)
+                        & (corners[..., 1] > 0.1 - 1e-9) & (corners[..., 1] < 0.15 + 1e-9), axis=1)
+        assert inside.sum() == 2
+        expected = np.zeros((len(s.coords), 3))
+        nodes = s.triangles[inside][:, 3:] if order == 2 else s.triangles[inside]
+        np.add.at(expected, nodes.ravel(), np.tile(force / 2 / 3, (nodes.size, 1)))
+        np.testing.assert_allclose(fe, expected, atol=1e-9 * np.abs(force).max())
+
+
+def test_footprint_polygons_conserve_force_and_moment_anywhere():
+    rng = np.random.default_rng(8)
+    s = curved_top(2)
+    points = random_surface_points(s, 30, rng)
+    forces = rng.normal(size=(30, 3)) * 50
+    polygons, start = [], [0]
+    for p in points:
+        angles = np.sort(rng.uniform(0, 2 * np.pi, rng.integers(3, 9)))
+        r = rng.uniform(0.002, 0.03)
+        polygons.append(p + r * np.column_stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)]))
+        start.append(start[-1] + len(angles))
+    fm = FootprintMapping.build(s.coords, s.triangles)
+    fe = fm.forces_to_fe(points, forces, np.zeros(30), None, np.array(start), np.concatenate(polygons))
+    f_err, m_err = fm.conservation(points, forces, fe)
+    assert f_err <= 1e-10 and m_err <= 1e-10

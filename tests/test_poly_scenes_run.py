@@ -64,7 +64,7 @@ def test_press_stops_at_the_wall_force_and_loads_the_fe_block(tmp_path):
 def test_drop_loads_the_fe_block_at_the_deepest_penetration(tmp_path, mapping):
     out = tmp_path / "drop"
     # reduced: released 20 mm above the plate (at 10 m/s: the same impact); footprint: each contact's force
-    # spread over a disc as large as its footprint polygon
+    # spread over its footprint polygon
     summary = run_scene("drop.toml", out, "dem.polyhedra.0.lowest_z=0.02", f"coupling.mapping={mapping}")
     events = summary["events"]
     assert events["stop_reason"] == "penetration_peak"

@@ -1,7 +1,8 @@
 """The `footprint` mapping: each contact force spread as a uniform traction over its footprint on the FE surface.
 
 A contact's footprint is a disc (for a sphere: the Hertz contact circle, radius a, centred at the contact point,
-in the plane normal to the contact normal), taken as the regular polygon of equal area. Each FE surface triangle
+in the plane normal to the contact normal), taken as the regular polygon of equal area, or the polygon itself
+where the DEM has one (a polyhedron's overlap where it meets the facet plane). Each FE surface triangle
 under it is projected onto the disc's plane, the polygon is clipped by it, the clipped piece is cut into a fan of
 triangles, and a degree-2 rule on each (exact for the 6-node shape functions times a constant traction)
 integrates the traction with the shape functions of all the face's nodes. Where the disc overhangs the surface,
@@ -70,17 +71,28 @@ class FootprintMapping:
         scale = np.sqrt(2 * np.pi / (self.sides * np.sin(2 * np.pi / self.sides)))
         return scale * np.column_stack([np.cos(angles), np.sin(angles)])
 
-    def quadrature(self, point, radius, normal):
+    def quadrature(self, point, radius, normal, polygon=None):
         """Surface triangles (q,), barycentric coordinates (q, 3) and weights (q,) (summing to 1) of one
-        footprint, the weighted points' centroid at `point`."""
+        footprint, the weighted points' centroid at `point`. polygon: the footprint's corners (k >= 3, 3), a
+        convex polygon around the point; without, the disc of `radius`."""
         s = self.surface
         tri0, bary0, _ = s.place(point[None], self.tolerance, "contact point")
-        if radius <= 0.0:
+        has_polygon = polygon is not None and len(polygon) >= 3
+        if radius <= 0.0 and not has_polygon:
             return tri0, bary0, np.ones(1)
         normal = s.normals[tri0[0]] if not np.any(normal) else np.asarray(normal, float)
         e1, e2, n = _frame(normal)
         facing = np.sign(np.dot(s.normals[tri0[0]], n)) or 1.0
-        disc = radius * self._unit_polygon()
+        if has_polygon:
+            rel = np.asarray(polygon, float) - point
+            disc = np.column_stack([rel @ e1, rel @ e2])
+            if sum(_cross2(disc[i], disc[(i + 1) % len(disc)]) for i in range(len(disc))) < 0.0:
+                disc = disc[::-1]          # counter-clockwise about n, as the clipping expects
+            radius = float(np.linalg.norm(disc, axis=1).max())
+            if radius <= 0.0:
+                return tri0, bary0, np.ones(1)
+        else:
+            disc = radius * self._unit_polygon()
         near = np.asarray(s.tree.query_ball_point(point, radius * 1.1 + s.reach.max()), dtype=np.int64)
         near = near[facing * (s.normals[near] @ n) > 0.2]
         tris, barys, weights = [], [], []
@@ -128,9 +140,12 @@ class FootprintMapping:
         return tri, bary, w / w.sum()
 
     def forces_to_fe(self, points: np.ndarray, forces: np.ndarray, radii: np.ndarray,
-                     normals: np.ndarray | None = None) -> np.ndarray:
+                     normals: np.ndarray | None = None, polygon_start: np.ndarray | None = None,
+                     polygon_points: np.ndarray | None = None) -> np.ndarray:
         """FE nodal loads (n_fe_nodes, 3) of contact forces (nc, 3) acting on the surface at points (nc, 3)
-        over footprints of radii (nc,) normal to normals (nc, 3; zero rows or None: the surface normal)."""
+        over footprints of radii (nc,) normal to normals (nc, 3; zero rows or None: the surface normal).
+        Footprint polygons, where there are: contact c's corners are polygon_points[polygon_start[c]:
+        polygon_start[c + 1]] (fewer than 3: its disc)."""
         points = np.atleast_2d(np.asarray(points, dtype=float))
         forces = np.atleast_2d(np.asarray(forces, dtype=float))
         radii = np.broadcast_to(np.asarray(radii, dtype=float), (len(points),))
@@ -138,8 +153,9 @@ class FootprintMapping:
         s = self.surface
         out = np.zeros((len(s.coords), 3))
         n_nodes = s.n_nodes_per_triangle
-        for p, f, r, nrm in zip(points, forces, radii, normals):
-            tri, bary, w = self.quadrature(p, float(r), nrm)
+        for c, (p, f, r, nrm) in enumerate(zip(points, forces, radii, normals)):
+            polygon = None if polygon_start is None else polygon_points[polygon_start[c]:polygon_start[c + 1]]
+            tri, bary, w = self.quadrature(p, float(r), nrm, polygon)
             phi = triangle_shape_functions(bary, n_nodes) * w[:, None]       # (q, nodes)
             np.add.at(out, s.triangles[tri].ravel(), (phi.ravel()[:, None] * f[None, :]))
         return out
