@@ -78,16 +78,19 @@ class Polyhedron:
 def _hull_faces(points, coplanar_tol, scale):
     hull = ConvexHull(points)
     groups: list[list[int]] = []
-    planes: list[np.ndarray] = []
+    planes = np.empty((len(hull.equations), 4))
+    n_planes = 0
     for simplex, eq in zip(hull.simplices, hull.equations):
-        for g, plane in enumerate(planes):
-            if (np.linalg.norm(plane[:3] - eq[:3]) < coplanar_tol
-                    and abs(plane[3] - eq[3]) < coplanar_tol * scale):
-                groups[g].extend(simplex)
-                break
+        # the first plane this hull triangle lies in, if any (coplanar triangles make one polygon face)
+        same = np.flatnonzero((np.linalg.norm(planes[:n_planes, :3] - eq[:3], axis=1) < coplanar_tol)
+                              & (np.abs(planes[:n_planes, 3] - eq[3]) < coplanar_tol * scale))
+        if len(same):
+            groups[same[0]].extend(simplex)
         else:
-            planes.append(eq.copy())
+            planes[n_planes] = eq
+            n_planes += 1
             groups.append(list(simplex))
+    planes = planes[:n_planes]
     faces, normals, offsets = [], [], []
     for members, plane in zip(groups, planes):
         idx = np.unique(members)

@@ -21,14 +21,16 @@ def voronoi_polyhedron(rng: np.random.Generator, size=0.1, n_neighbours: int = 4
     world axes to the requested box, which keeps it convex.
     """
     size = np.broadcast_to(np.asarray(size, dtype=float), (3,))
-    nuclei = [np.zeros(3)]
+    nuclei = np.zeros((n_neighbours + 1, 3))
+    count = 1
     attempts = 0
-    while len(nuclei) <= n_neighbours and attempts < 100_000:
+    while count <= n_neighbours and attempts < 100_000:
         attempts += 1
         p = rng.uniform(-1.0, 1.0, 3)
-        if min(np.linalg.norm(p - q) for q in nuclei) >= min_spacing:
-            nuclei.append(p)
-    others = np.array(nuclei[1:])
+        if np.linalg.norm(nuclei[:count] - p, axis=1).min() >= min_spacing:
+            nuclei[count] = p
+            count += 1
+    others = nuclei[1:count]
     normals = others / np.linalg.norm(others, axis=1, keepdims=True)
     offsets = 0.5 * np.linalg.norm(others, axis=1)
     ws = make_workspace(1024, 512)
