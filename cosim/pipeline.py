@@ -63,16 +63,19 @@ def describe(scene: Scene) -> list[str]:
     effects = resolved_effects(scene)
     laws = [dem.contact] + dem.contact_pairs
     spheres = bool(dem.spheres or dem.generate)
+    _, params = table.build(dem)
     kernels = []
     if dem.polyhedra:
+        poly_friction = table.volumetric_friction_used(params)
         kernels.append("polyhedron-polyhedron (volumetric, "
-                       + ("shear history per contact)" if effects["friction"] else "no friction: no shear history)"))
+                       + ("shear history per contact)" if poly_friction else "no friction: no shear history)"))
         if spheres:
             kernels.append("polyhedron-sphere (volumetric, the cap under the polyhedron's nearest point)")
-        motion = "translation (symplectic Euler) and rotation with the full inertia tensor"
+        motion = ("translation (symplectic Euler)" + (" and rotation with the full inertia tensor"
+                                                      if effects["rotation"] else " only (no rotation)"))
     if spheres:
         kernels.append("sphere-sphere (" + ", ".join(sorted({law.law for law in laws if law.law != "volumetric"}))
-                       + (", Coulomb friction with tangential history" if effects["friction"]
+                       + (", Coulomb friction with tangential history" if table.friction_used(params)
                           else ", frictionless: no tangential history arrays")
                        + (", rolling resistance" if effects["rolling_resistance"] else "") + ")")
         if not dem.polyhedra:
@@ -110,7 +113,9 @@ def describe(scene: Scene) -> list[str]:
                                                       else ""))
              + f"), {len(dem.contact_pairs)} per-pair laws",
              f"dem time step: {cpl.window / steps:.4g} s ({'scene' if dem.dt else 'automatic'}; "
-             f"critical {dt_crit:.4g} s), {steps} steps per window",
+             f"critical {dt_crit:.4g} s), {steps} steps per window"
+             + ("; ABOVE the critical step of the polyhedra on these facets: the run refuses it"
+                if dem.dt and dem.dt > dt_crit and not dem.allow_unstable_dt else ""),
              f"dem kernels: {'; '.join(kernels)}"]
     if fem:
         m = fem.mesh

@@ -139,9 +139,10 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat, s_kinematic, rolling,
                    s_friction, vf_start, vf_list, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
                    wcand_start, wcand_wall, hist_sw, s_ref_pos, ref_wall, sphere_force_last, sphere_in_group,
-                   c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps):
+                   c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps, s_depth):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
-    The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without.
+    The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without;
+    s_depth the facets' depth for spheres (the polyhedra's, `depth`, is that of much larger bodies).
 
     Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
     rebuild count, whether a wall started, the peak copies, then the spheres' lists, histories and outputs).
@@ -231,7 +232,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             fp_count = np.zeros(nc, np.int64)
             if ns:
                 (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-                 hist_sw) = stepper.rebuild_lists(s_pos, s_radius, verts, tri, depth, wall_point, wall_normal, skin,
+                 hist_sw) = stepper.rebuild_lists(s_pos, s_radius, verts, tri, s_depth, wall_point, wall_normal, skin,
                                                   s_friction, pair_i, pair_j, hist_ss, cand_start, cand_facet,
                                                   hist_sf, wcand_start, wcand_wall, hist_sw)
                 s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
@@ -316,7 +317,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                                  s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
                                  s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
                                  wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
-                                 vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force, c_point,
+                                 vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,
                                  c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque)
         for w in range(nw):
             for k in range(3):

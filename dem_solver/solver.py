@@ -71,14 +71,22 @@ class DemSolver:
         r_all = np.concatenate([self.spheres.radius, [g.radius_min for g in spec.generate],
                                 [g.radius_max for g in spec.generate], self.poly.radius if self.poly else []])
         self.skin = spec.skin if spec.skin is not None else 0.2 * r_all.min()
-        self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * r_all.max()
+        # Each kind its own depth behind the facets: a grain's centre as far behind a facet as a rock's would be
+        # pushed out through it.
+        r_spheres = r_all[:len(r_all) - (len(self.poly.radius) if self.poly else 0)]
+        self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * r_spheres.max(initial=0.0)
+        self.poly_depth = (spec.facet_depth if spec.facet_depth is not None
+                           else 2.0 * self.poly.radius.max() if self.poly else 0.0)
         corners = self.facets.vertices[self.facets.triangles]
         areas = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
         self.critical_dt = critical_dt(spec, float(np.median(areas)) if len(areas) else 0.0)
         if spec.dt is not None and spec.dt > self.critical_dt:
+            if not spec.allow_unstable_dt:
+                # the scene check did not know the facets, which lower the step of polyhedra resting on them
+                raise ValueError(f"dem.dt = {spec.dt:g} s is above the critical time step {self.critical_dt:.3g} s "
+                                 "of the polyhedra on these facets (set dem.allow_unstable_dt = true to run anyway)")
             print(f"warning: dem.dt = {spec.dt:g} s is above the critical time step {self.critical_dt:.3g} s "
-                  "(allowed by dem.allow_unstable_dt, or lowered below the scene check's by the facets under a "
-                  "polyhedron)", file=sys.stderr, flush=True)
+                  "(allowed by dem.allow_unstable_dt)", file=sys.stderr, flush=True)
         dt_wanted = spec.dt if spec.dt is not None else spec.dt_safety * self.critical_dt
         self.steps_per_window = max(1, math.ceil(window / dt_wanted - 1e-9))
         self.dt = window / self.steps_per_window
@@ -289,7 +297,7 @@ class DemSolver:
             b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
             st["wall_point"], w.normal, w.velocity, w.material, st["wall_active"], self.wall_waits, self.wall_gap,
             f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, self.edge_dir,
-            self.depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
+            self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
             st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
             st["vertex_force_last"], st["wall_force_last"], st["p_force_last"], self.p_in_group, self.wall_in_group,
             self.facet_in_group, self.force_limit, stop.rest_speed,
@@ -302,7 +310,7 @@ class DemSolver:
             st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"], st["hist_sf"], st["wcand_start"],
             st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_wall"], st["sphere_force_last"],
             st["sphere_in_group"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"],
-            st["ps_body"], st["ps_sphere"], st["hist_ps"])
+            st["ps_body"], st["ps_sphere"], st["hist_ps"], self.depth)
         (done, reason, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
          st["hist_pf"], built, rebuilds, st["pf_force"], st["pf_weight"], st["pf_contact"], st["pf_footprint"],
          st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"], st["pk_footprint"],
@@ -385,11 +393,11 @@ class DemSolver:
 
     @property
     def max_penetration(self) -> float:
-        """Deepest penetration into a facet so far (polyhedra), or the largest sphere-facet overlap now."""
+        """Deepest penetration into a facet so far (polyhedra), or the largest sphere-facet overlap now (with
+        both: the larger)."""
         st = self.state
-        if self.poly:
-            return float(st["pen"][poly_stepper.PEN_MAX])
-        return float(st["c_overlap"].max()) if len(st["c_overlap"]) else 0.0
+        spheres = float(st["c_overlap"].max()) if len(st["c_overlap"]) else 0.0
+        return max(float(st["pen"][poly_stepper.PEN_MAX]), spheres) if self.poly else spheres
 
     def kinetic_energy(self) -> float:
         st = self.state

@@ -83,8 +83,11 @@ def _polyhedra_dt(dem, names, params, facet_area: float) -> float:
         laws = row[row[:, table.LAW] == table.VOLUMETRIC]
         if not len(laws):
             continue
-        # a sphere against a polyhedron: the cap's cross-section is at most pi r^2
+        # A sphere against a polyhedron: the cap's cross-section is at most pi r^2 and its normal force passes
+        # through the centre (no rocking); three shear springs act at the surface, a lever of r on I = 0.4 m r^2
+        # (omega^2 = 3.5 k_s / m each).
         mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
-        best = min(best, critical_time_step(mass, 0.4 * mass * radius ** 2, radius, float(laws[:, table.KN].max()),
-                                            math.pi * radius ** 2, 3.0 * float(laws[:, table.KS].max())))
+        omega2 = (float(laws[:, table.KN].max()) * math.pi * radius ** 2
+                  + 3.0 * 3.5 * float(laws[:, table.KS].max())) / mass
+        best = min(best, 2.0 / math.sqrt(omega2))
     return best

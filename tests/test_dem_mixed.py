@@ -195,7 +195,29 @@ def test_a_small_sphere_against_a_rock_lowers_the_automatic_step():
     alone = solver(scene([], contact_pairs=stiff), 1e-3)
     small = solver(scene([(0.001, (0.0, 0.0, 0.2))], contact_pairs=stiff), 1e-3)
     m = 4.0 / 3.0 * math.pi * 0.001 ** 3 * 2600.0
-    # the cap's cross-section pi r^2 on the rocking mass 0.4 m; three shear springs at half the radius
-    omega2 = 5e10 * math.pi * 0.001 ** 2 / (0.4 * m) + 3e10 * (1.0 / m + 0.25 / (0.4 * m))
+    # the cap's cross-section pi r^2 through the centre; three shear springs at the surface (3.5 k_s / m each)
+    omega2 = (5e10 * math.pi * 0.001 ** 2 + 3 * 3.5 * 1e10) / m
     expected = 2.0 / math.sqrt(omega2)
     assert small.critical_dt == pytest.approx(expected, rel=1e-12) and small.critical_dt < alone.critical_dt
+
+
+def test_a_grain_under_the_plate_is_not_pushed_through_it_by_the_rocks_facet_depth():
+    """The facets' depth behind them is each kind's own: a rock's (twice its radius) would reach a grain 3 cm
+    under the plate and shoot it up through it."""
+    dem = scene([(0.006, (0.0, 0.0, -0.03))], gravity=[0.0, 0.0, 0.0],
+                polyhedra=[{"vertices": CUBE, "position": [0.3, 0.3, 0.3], "material": "rock"}])
+    s = solver(dem, 1e-3)
+    s.advance(None)
+    assert np.abs(s.state["vel"]).max() == 0.0
+    np.testing.assert_array_equal(s.state["pos"][0], [0.0, 0.0, -0.03])
+
+
+def test_a_scene_step_above_the_limit_of_the_rock_on_these_facets_is_refused():
+    # without the facets (the scene check) the limit is higher: the solver, which has them, refuses
+    loose = solver(scene([]), 1e-3, facets=None).critical_dt
+    plate_limit = solver(scene([]), 1e-3).critical_dt
+    assert plate_limit < loose
+    dt = 0.5 * (plate_limit + loose)
+    with pytest.raises(ValueError, match=r"^dem.dt = .* is above the critical time step .*allow_unstable_dt"):
+        solver(scene([], dt=dt), 1e-3)
+    assert solver(scene([], dt=dt, allow_unstable_dt=True), 1e-3).dt == pytest.approx(dt, rel=1e-3)  # whole steps

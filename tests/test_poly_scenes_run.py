@@ -106,7 +106,9 @@ def test_press_on_a_rock_bedded_in_gravel_loads_the_fe_block_through_the_grains(
     grains = meshio.read(sorted(out.glob("dem_*_particles.vtu"))[-1])
     assert len(grains.points) == summary["dem"]["particles"] - 1
     # the press reaches the plate through the grains, not through the rock (it never touches the plate)
-    assert events["max_penetration"] == 0.0
+    rock = meshio.read(sorted(out.glob("dem_*_polyhedra.vtu"))[-1])
+    assert rock.points[:, 2].min() > 0.0
+    assert 0.0 < events["max_penetration"] < 1e-3              # the grains' overlap with the plate
     weight = summary["dem"]["total_mass"] * 9.81
     assert np.linalg.norm(summary["coupling"]["force_total"]) == pytest.approx(events["wall_force"] + weight,
                                                                                rel=0.2)

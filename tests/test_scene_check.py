@@ -62,3 +62,14 @@ def test_set_overrides_and_rejects_unknown_keys(write_scene):
 def test_missing_scene_file(tmp_path):
     proc = run_cli("cosim", "check", str(tmp_path / "nope.toml"))
     assert proc.returncode != 0 and "does not exist" in proc.stderr
+
+
+def test_cosim_check_takes_the_facets_the_dem_solver_takes_for_the_step_of_polyhedra():
+    from cosim.pipeline import describe, facet_area
+    from cosim.scene import load_scene
+    scene = load_scene(str(CONFIGS / "press.toml"))
+    # the DEM plate is the FE block's top: 10 x 10 squares of 30 mm, two triangles each
+    assert facet_area(scene) == pytest.approx(0.03 ** 2 / 2, rel=1e-12)
+    line = next(line for line in describe(scene) if line.startswith("dem time step"))
+    from dem_solver.timestep import critical_dt
+    assert f"critical {critical_dt(scene.dem, 0.03 ** 2 / 2):.4g} s" in line

@@ -230,9 +230,11 @@ class DemSpec:
         spheres = {s.material for s in self.spheres} | {g.material for g in self.generate}
         both = sorted(poly & spheres)
         if both:
-            raise SceneError(f"{path}: material '{both[0]}' is used by polyhedra and by spheres; give the spheres "
-                             "a material of their own (their pair with the polyhedra takes the volumetric law, their "
-                             "pairs with each other a sphere law)")
+            where = [f"spheres[{i}]" for i, s in enumerate(self.spheres) if s.material == both[0]] \
+                + [f"generate[{i}]" for i, g in enumerate(self.generate) if g.material == both[0]]
+            raise SceneError(f"{path}.{where[0]}.material = '{both[0]}' is the material of polyhedra too; give the "
+                             "spheres a material of their own (their pair with the polyhedra takes the volumetric "
+                             "law, their pairs with each other a sphere law)")
         others = {self.facet_material} | {w.material for w in self.walls} | {m.material for m in self.meshes}
         for a in sorted(poly):
             for b in sorted(poly | spheres | others):

@@ -90,7 +90,9 @@ def critical_time_step(mass: float, inertia_min: float, radius: float, kn: float
     omega^2 = k_n A r^2 / I, so the effective mass is min(m, I_min / r^2). Pass for A the largest cross-section
     the scene can reach (pi r^2 bounds any), and multiply by a safety factor. With friction, the shear springs
     (k_s each, in parallel over the body's simultaneous contacts: shear_stiffness) act where the body rests,
-    moving it sideways and rocking it about its centroid, taken at half the bounding radius:
+    moving it sideways and rocking it about its centroid, taken at half the bounding radius (about the height of
+    a grain's centroid over the face it rests on; a body balanced on a corner has its lever up to r, so this
+    is calibrated, not a bound: the seed's press and drop are stable at 0.82 of it, ring at 1.6):
     omega^2 += shear_stiffness (1/m + (r/2)^2 / I_min). They often dominate: k_s = 1e10 N/m against
     k_n A = 5e10 N/m^3 x 1e-4 m^2, and a body on a plate of small facets touches many at once.
     """
