@@ -141,6 +141,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     vert_vel = np.empty_like(vert_ref)
     facet_normals = np.empty((nf, poly_facet.PLANES_PER_FACET, 3))
     facet_offsets = np.empty((nf, poly_facet.PLANES_PER_FACET))
+    facet_plane = np.empty(nf, np.int64)
+    plane_count = np.empty(nf, np.int64)
+    ws_plane = poly_facet.plane_workspace(ws_facet)
     w_force = np.zeros((n * nw, 3))
     w_torque = np.zeros((n * nw, 3))
     window = n_steps * dt
@@ -160,6 +163,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
             poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
+            poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count)
         update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                      world_verts, world_normals, world_offsets)
         world_omega(quat, ang_mom, inv_inertia, omega)
@@ -209,6 +213,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                             hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact, ws_pair)
         for c in range(pf_facet.shape[0]):
             b, f = pf_owner[c], pf_facet[c]
+            if plane_count[facet_plane[f]] > 1:
+                continue  # by shared plane, below
             if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
                 _clear_row(c, hist_pf, pf_force, pf_weight, pf_torque, fp_count, pf_contact)
                 continue
@@ -217,6 +223,10 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                             facet_normals, facet_offsets, verts, tri, vert_vel, law[table.KN], law[table.KS],
                             law[table.MU], dt, TOL_REL, hist_pf, pf_force, pf_weight, pf_torque, footprints,
                             fp_count, pf_contact, ws_facet)
+        poly_facet.facet_rows(pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start, face_index, vbeg,
+                              fbeg, ibeg, pos, vel, omega, radius, mat, facet_mat, params, facet_normals,
+                              facet_offsets, verts, tri, vert_vel, dt, TOL_REL, hist_pf, pf_force, pf_weight,
+                              pf_torque, footprints, fp_count, pf_contact, ws_facet, ws_plane)
         if nw:
             _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
                        wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,

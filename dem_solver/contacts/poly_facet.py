@@ -13,8 +13,10 @@ Planes per facet: 0 top, 1 bottom, 2..4 the sides of edges (a, b), (b, c), (c, a
 import numpy as np
 from numba import njit
 
+from ..laws.table import KN, KS, MU
 from ..laws.volumetric import contact_force, reset_history
-from ..polyhedra.clip import CLIPPED, clip_by_planes, face_area_vector, load, volume_centroid
+from ..polyhedra.clip import (CLIPPED, EMPTY, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector, load,
+                              make_workspace, volume_centroid)
 
 TOP = 0
 PLANES_PER_FACET = 5
@@ -84,6 +86,12 @@ def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint)
     status, buf, nv, nf = clip_by_planes(ws, nv, nf, normals, offsets, tol)
     if status != CLIPPED:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0
+    return _measure(ws, buf, nv, nf, normals, footprint)
+
+
+@njit(cache=True, nogil=True)
+def _measure(ws, buf, nv, nf, normals, footprint):
+    """overlap's results from the clipped part in buffer `buf`."""
     volume, cx, cy, cz = volume_centroid(ws, buf, nv, nf)
     if volume <= 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0
@@ -131,16 +139,24 @@ def facet_forces(owner, cand_facet, world_vertices, face_start, face_index, vbeg
 def _row(c, body, f, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius,
          facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol_rel, hist, c_force,
          c_weight, c_torque, footprints, footprint_count, contact, ws):
+    volume, cx, cy, cz, area, count = overlap(ws, world_vertices[vbeg[body]:vbeg[body + 1]],
+                                              face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
+                                              face_index[ibeg[body]:ibeg[body + 1]], facet_normals[f],
+                                              facet_offsets[f], tol_rel * radius[body], footprints[c])
+    _row_force(c, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, facet_normals, verts, tri, vert_vel,
+               kn, ks, tan_phi, dt, hist, c_force, c_weight, c_torque, footprint_count, contact)
+
+
+@njit(cache=True, nogil=True)
+def _row_force(c, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, facet_normals, verts, tri, vert_vel,
+               kn, ks, tan_phi, dt, hist, c_force, c_weight, c_torque, footprint_count, contact):
+    """Row c's outputs from its overlap (zeros and a fresh history if there is none)."""
     for k in range(3):
         c_force[c, k] = 0.0
         c_weight[c, k] = 0.0
         c_torque[c, k] = 0.0
     for k in range(8):
         contact[c, k] = 0.0
-    volume, cx, cy, cz, area, count = overlap(ws, world_vertices[vbeg[body]:vbeg[body + 1]],
-                                              face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
-                                              face_index[ibeg[body]:ibeg[body + 1]], facet_normals[f],
-                                              facet_offsets[f], tol_rel * radius[body], footprints[c])
     footprint_count[c] = count
     if volume <= 0.0:
         reset_history(hist, c)
@@ -166,6 +182,134 @@ def _row(c, body, f, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, p
     contact[c, 1], contact[c, 2], contact[c, 3] = cx, cy, cz
     contact[c, 4], contact[c, 5], contact[c, 6] = nx, ny, nz
     contact[c, 7] = area
+
+
+@njit(cache=True, nogil=True)
+def plane_groups(normals, offsets, plane, count):
+    """Groups the facets whose top and bottom planes are bit-identical (e.g. all of a flat plate's): plane[f] is
+    the lowest facet index of f's group, count[g] the size of group g (0 for a facet that leads no group).
+
+    Only exact equality groups facets, so the facets of a deformed surface each stay alone and keep their own
+    path (facet_rows); sorting by the top offset keeps this O(n log n) when facets move every step.
+    """
+    nf = normals.shape[0]
+    order = np.argsort(offsets[:, TOP])
+    for f in range(nf):
+        plane[f] = -1
+        count[f] = 0
+    i = 0
+    while i < nf:
+        j = i + 1
+        while j < nf and offsets[order[j], TOP] == offsets[order[i], TOP]:
+            j += 1
+        for a in range(i, j):
+            fa = order[a]
+            for q in range(i, a):
+                fq = order[q]
+                if plane[fq] == fq and _same_planes(normals, offsets, fa, fq):
+                    plane[fa] = fq
+                    break
+            if plane[fa] < 0:
+                plane[fa] = fa
+        i = j
+    # label each group by its lowest facet index (the first member met in index order; count as scratch)
+    for f in range(nf):
+        count[f] = -1
+    for f in range(nf):
+        root = plane[f]
+        if count[root] < 0:
+            count[root] = f
+        plane[f] = count[root]
+    for f in range(nf):
+        count[f] = 0
+    for f in range(nf):
+        count[plane[f]] += 1
+
+
+@njit(cache=True, nogil=True)
+def _same_planes(normals, offsets, f, g):
+    for p in range(2):
+        if offsets[f, p] != offsets[g, p]:
+            return False
+        for k in range(3):
+            if normals[f, p, k] != normals[g, p, k]:
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def plane_workspace(ws):
+    """A second workspace of the same size, holding a body's part cut by a shared plane pair (facet_rows)."""
+    return make_workspace(ws.vx.shape[1], ws.ftag.shape[1])
+
+
+@njit(cache=True, nogil=True)
+def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start, face_index, vbeg, fbeg, ibeg,
+               pos, vel, omega, radius, mat, facet_mat, params, facet_normals, facet_offsets, verts, tri, vert_vel,
+               dt, tol_rel, hist, c_force, c_weight, c_torque, footprints, footprint_count, contact, ws, ws_plane):
+    """The rows whose facet shares its top and bottom planes with others (plane_count > 1; the rest are left
+    alone): each body is clipped once by a group's two planes, and that thin part by each facet's three side
+    planes. The intersection of the same five half-spaces as overlap's, taken in another order, so the same
+    region up to rounding, at a fraction of the cost when many facets touch (a flat plate: one cut of the whole
+    body instead of one per facet). Rows are independent, as in facet_forces."""
+    for body in range(start.shape[0] - 1):
+        verts_b = world_vertices[vbeg[body]:vbeg[body + 1]]
+        faces_b = face_start[fbeg[body] + body:fbeg[body + 1] + body + 1]
+        index_b = face_index[ibeg[body]:ibeg[body + 1]]
+        tol = tol_rel * radius[body]
+        for c in range(start[body], start[body + 1]):
+            g = plane[cand_facet[c]]
+            if plane_count[g] <= 1 or _seen(plane, cand_facet, start[body], c, g):
+                continue
+            nv, nf = load(ws_plane, 0, verts_b, faces_b, index_b)
+            status, buf = EMPTY, 0
+            if nv >= 0:
+                status, buf, nv, nf = clip_by_plane_range(ws_plane, nv, nf, facet_normals[g], facet_offsets[g], 0, 2,
+                                                          tol)
+            for r in range(c, start[body + 1]):
+                f = cand_facet[r]
+                if plane[f] != g:
+                    continue
+                volume, cx, cy, cz, area, count = 0.0, 0.0, 0.0, 0.0, 0.0, 0
+                if status == CLIPPED and not _outside_a_side(ws_plane, buf, nv, facet_normals[f],
+                                                             facet_offsets[f], tol):
+                    nv2, nf2 = copy_polytope(ws_plane, buf, nv, nf, ws)
+                    if nv2 >= 0:
+                        status2, buf2, nv2, nf2 = clip_by_plane_range(ws, nv2, nf2, facet_normals[f],
+                                                                      facet_offsets[f], 2, PLANES_PER_FACET, tol)
+                        if status2 == CLIPPED:
+                            volume, cx, cy, cz, area, count = _measure(ws, buf2, nv2, nf2, facet_normals[f],
+                                                                       footprints[r])
+                law = params[mat[body], facet_mat[f]]
+                _row_force(r, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, facet_normals, verts, tri,
+                           vert_vel, law[KN], law[KS], law[MU], dt, hist, c_force, c_weight, c_torque,
+                           footprint_count, contact)
+
+
+@njit(cache=True, nogil=True)
+def _seen(plane, cand_facet, first, c, g):
+    """True if a row before c (from `first`) has a facet of plane group g: that row's pass did c too."""
+    for r in range(first, c):
+        if plane[cand_facet[r]] == g:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _outside_a_side(ws, buf, nv, normals, offsets, tol):
+    """True if every vertex of the part lies on or outside one side plane: what clip_by_planes would report as
+    EMPTY, found before copying the part."""
+    vx = ws.vx[buf]
+    for p in range(2, PLANES_PER_FACET):
+        nx, ny, nz, d = normals[p, 0], normals[p, 1], normals[p, 2], offsets[p]
+        outside = True
+        for i in range(nv):
+            if vx[i, 0] * nx + vx[i, 1] * ny + vx[i, 2] * nz - d < -tol:
+                outside = False
+                break
+        if outside:
+            return True
+    return False
 
 
 @njit(cache=True, nogil=True)

@@ -272,6 +272,29 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
 
 
 @njit(cache=True, nogil=True)
+def copy_polytope(src_ws, src, nv, nf, ws):
+    """Copies the polytope in buffer `src` of another workspace into buffer 0 of `ws`, face tags included (a
+    part clipped once, to be clipped further in several ways); returns (n_vertices, n_faces), or (-1, -1) if
+    it does not fit."""
+    ni = src_ws.fstart[src, nf]
+    if nv > ws.vx.shape[1] or nf >= ws.fstart.shape[1] or ni > ws.fidx.shape[1]:
+        return -1, -1
+    vx_s = src_ws.vx[src]
+    vx_d = ws.vx[0]
+    for i in range(nv):
+        vx_d[i, 0] = vx_s[i, 0]
+        vx_d[i, 1] = vx_s[i, 1]
+        vx_d[i, 2] = vx_s[i, 2]
+    for f in range(nf + 1):
+        ws.fstart[0, f] = src_ws.fstart[src, f]
+    for p in range(ni):
+        ws.fidx[0, p] = src_ws.fidx[src, p]
+    for f in range(nf):
+        ws.ftag[0, f] = src_ws.ftag[src, f]
+    return nv, nf
+
+
+@njit(cache=True, nogil=True)
 def clip_by_planes(ws, nv, nf, normals, offsets, tol):
     """Clips buffer 0 (filled by `load`) by every plane n_k.x <= d_k; the k-th cap is tagged k.
 
@@ -281,12 +304,17 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
     how deep the deepest vertex lies).
     Returns (status, buffer holding the result, n_vertices, n_faces); on EMPTY or OVERFLOW there is no overlap.
     """
+    return clip_by_plane_range(ws, nv, nf, normals, offsets, 0, normals.shape[0], tol)
+
+
+@njit(cache=True, nogil=True)
+def clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol):
+    """clip_by_planes with the planes first..stop-1 only (the caps still tagged by their index in `normals`)."""
     vx = ws.vx[0]
-    n_planes = normals.shape[0]
-    if n_planes > ws.order.shape[0]:
+    if stop - first > ws.order.shape[0]:
         return OVERFLOW, 0, 0, 0
     m = 0
-    for p in range(n_planes):
+    for p in range(first, stop):
         nx, ny, nz, d = normals[p, 0], normals[p, 1], normals[p, 2], offsets[p]
         reach = -np.inf
         deepest = np.inf
