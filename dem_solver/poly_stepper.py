@@ -293,17 +293,24 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if peak_stop and pen[PEN_MAX] > 0.0 and pen[PEN_NOW] < 0.5 * pen[PEN_MAX]:
                 reason = STOP_PEAK
         if force_limit > 0.0:
-            g = np.zeros(3)
+            # scalars: array temporaries here cost a microsecond a step
+            gx, gy, gz = 0.0, 0.0, 0.0
             for w in range(nw):
                 if wall_in_group[w]:
-                    g += wall_force_last[w]
+                    gx += wall_force_last[w, 0]
+                    gy += wall_force_last[w, 1]
+                    gz += wall_force_last[w, 2]
             for c in range(pf_facet.shape[0]):
                 if facet_in_group[pf_facet[c]]:
-                    g -= pf_force[c]
+                    gx -= pf_force[c, 0]
+                    gy -= pf_force[c, 1]
+                    gz -= pf_force[c, 2]
             for b in range(n):
                 if body_in_group[b]:
-                    g += body_force_last[b]
-            if np.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2) >= force_limit:
+                    gx += body_force_last[b, 0]
+                    gy += body_force_last[b, 1]
+                    gz += body_force_last[b, 2]
+            if np.sqrt(gx ** 2 + gy ** 2 + gz ** 2) >= force_limit:
                 reason = STOP_FORCE
         waiting = False
         for w in range(nw):

@@ -280,13 +280,29 @@ def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start
                         if status2 == CLIPPED:
                             volume, cx, cy, cz, area, count = _measure(ws, buf2, nv2, nf2, facet_normals[f],
                                                                        footprints[r])
-                law = params[mat[body], facet_mat[f]]
+                if volume <= 0.0:
+                    # most rows, and a call with this many arrays costs more than clearing them
+                    _clear(r, hist, c_force, c_weight, c_torque, footprint_count, contact)
+                    continue
+                m, mf = mat[body], facet_mat[f]
                 _row_force(r, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, facet_normals, verts, tri,
-                           vert_vel, law[KN], law[KS], law[MU], dt, hist, c_force, c_weight, c_torque,
-                           footprint_count, contact)
+                           vert_vel, params[m, mf, KN], params[m, mf, KS], params[m, mf, MU], dt, hist, c_force,
+                           c_weight, c_torque, footprint_count, contact)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
+def _clear(c, hist, c_force, c_weight, c_torque, footprint_count, contact):
+    reset_history(hist, c)
+    footprint_count[c] = 0
+    for k in range(3):
+        c_force[c, k] = 0.0
+        c_weight[c, k] = 0.0
+        c_torque[c, k] = 0.0
+    for k in range(contact.shape[1]):
+        contact[c, k] = 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _seen(plane, cand_facet, first, c, g):
     """True if a row before c (from `first`) has a facet of plane group g: that row's pass did c too."""
     for r in range(first, c):
@@ -295,7 +311,7 @@ def _seen(plane, cand_facet, first, c, g):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _outside_a_side(ws, buf, nv, normals, offsets, tol):
     """True if every vertex of the part lies on or outside one side plane: what clip_by_planes would report as
     EMPTY, found before copying the part."""
