@@ -163,7 +163,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
             poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
-            poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count)
+            poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
         update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                      world_verts, world_normals, world_offsets)
         world_omega(quat, ang_mom, inv_inertia, omega)

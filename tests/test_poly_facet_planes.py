@@ -23,7 +23,7 @@ def planes(verts, tri):
     normals, offsets = np.empty((m, 5, 3)), np.empty((m, 5))
     poly_facet.facet_planes(verts, tri, poly_facet.edge_directions(verts, tri), 0.05, normals, offsets)
     plane, count = np.empty(m, np.int64), np.empty(m, np.int64)
-    poly_facet.plane_groups(normals, offsets, plane, count)
+    poly_facet.plane_groups(normals, offsets, plane, count, True)
     return normals, offsets, plane, count
 
 
@@ -112,15 +112,18 @@ def test_flat_plate_facets_form_one_plane_group():
     assert np.all(plane == 0) and count[0] == len(tri) and count.sum() == len(tri)
 
 
-def test_a_lifted_vertex_takes_its_facets_out_of_the_group():
+@pytest.mark.parametrize("rebuild", [True, False])
+def test_a_lifted_vertex_takes_its_facets_out_of_the_group(rebuild):
     verts, tri = square_plate()
+    normals, offsets, plane, count = planes(verts, tri)     # one group
     lifted = 60                                              # an inner vertex, 6 facets around it
     verts[lifted, 2] += 1e-9
-    _, _, plane, count = planes(verts, tri)
+    poly_facet.facet_planes(verts, tri, poly_facet.edge_directions(verts, tri), 0.05, normals, offsets)
+    poly_facet.plane_groups(normals, offsets, plane, count, rebuild)   # afresh, or as a moving plate does
     around = np.any(tri == lifted, axis=1)
     assert around.sum() == 6
     assert np.all(count[plane[around]] == 1) and np.all(plane[around] == np.flatnonzero(around))
-    assert np.all(plane[~around] == plane[~around][0]) and count[plane[~around][0]] == len(tri) - 6
+    assert np.all(plane[~around] == 0) and count[0] == len(tri) - 6 and count.sum() == len(tri)
 
 
 @pytest.mark.parametrize("seed,depth,face_down", [(3, 4e-3, False), (5, 4e-3, False), (7, 5e-8, True)])

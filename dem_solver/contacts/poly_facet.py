@@ -185,14 +185,23 @@ def _row_force(c, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, fac
 
 
 @njit(cache=True, nogil=True)
-def plane_groups(normals, offsets, plane, count):
+def plane_groups(normals, offsets, plane, count, rebuild):
     """Groups the facets whose top and bottom planes are bit-identical (e.g. all of a flat plate's): plane[f] is
     the lowest facet index of f's group, count[g] the size of group g (0 for a facet that leads no group).
 
     Only exact equality groups facets, so the facets of a deformed surface each stay alone and keep their own
-    path (facet_rows); sorting by the top offset keeps this O(n log n) when facets move every step.
+    path (facet_rows). rebuild: group from scratch (sorting by the top offset, O(n log n)); otherwise, for
+    facets that moved since, only take out of its group each facet no longer in its leader's planes (O(n)).
     """
     nf = normals.shape[0]
+    if not rebuild:
+        for f in range(nf):
+            g = plane[f]
+            if g != f and not _same_planes(normals, offsets, f, g):
+                plane[f] = f
+                count[g] -= 1
+                count[f] = 1
+        return
     order = np.argsort(offsets[:, TOP])
     for f in range(nf):
         plane[f] = -1
