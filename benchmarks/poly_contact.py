@@ -1,7 +1,8 @@
 """Micro-benchmark: microseconds per polyhedron-facet and polyhedron-polyhedron contact evaluation (one thread).
 
 Random 100 mm Voronoi rocks (seeded). Facet: a rock pressed 5 mm into the seed's 200-facet plate, timing each
-facet whose region it overlaps. Polyhedron: pairs of rocks at random orientations and distances chosen so that
+facet whose region it overlaps; then rows of those facets with their forces, per facet (facet_forces) and by the
+plate's shared plane (facet_rows), for that rock and for one resting on its largest face 50 nm deep. Polyhedron: pairs of rocks at random orientations and distances chosen so that
 they share 0.001-0.1 % ("shallow", typical DEM overlaps) or 0.1-5 % ("deep") of a rock's volume, and the deep
 pairs pulled apart (answered by the cached separating plane).
 Prints one JSON object on its last line.
@@ -17,9 +18,12 @@ import numpy as np
 from numba import njit
 
 from dem_solver.contacts import poly_facet, poly_poly
-from dem_solver.polyhedra.clip import make_workspace
+from dem_solver.laws import table
+from dem_solver.laws.volumetric import HISTORY_COLUMNS
+from dem_solver.polyhedra.clip import make_workspace, workspace_for
 from dem_solver.polyhedra.drop import square_plate
-from dem_solver.polyhedra.rotation import random_quaternion
+from dem_solver.polyhedra.rotation import quaternion_from_matrix, random_quaternion
+from dem_solver.polyhedra.shape import PolyhedronSet
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
 
 
@@ -34,6 +38,54 @@ def facet_loop(repeats, ws, verts, face_start, face_index, normals, offsets, fac
 
 
 @njit(cache=True, nogil=True)
+def rows_loop(repeats, by_plane, start, owner, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, pos, vel, omega,
+              radius, mat, facet_mat, params, normals, offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, hist,
+              c_force, c_weight, c_torque, footprints, fp_count, contact, ws, ws_plane):
+    for _ in range(repeats):
+        if by_plane:
+            poly_facet.facet_rows(start, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, pos, vel, omega, radius,
+                                  mat, facet_mat, params, normals, offsets, verts, tri, vert_vel, dt, 1e-12, hist,
+                                  c_force, c_weight, c_torque, footprints, fp_count, contact, ws, ws_plane)
+        else:
+            poly_facet.facet_forces(owner, cand, wv, fs, fi, vbeg, fbeg, ibeg, pos, vel, omega, radius, normals,
+                                    offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, 1e-12, hist, c_force,
+                                    c_weight, c_torque, footprints, fp_count, contact, ws)
+
+
+def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):
+    """µs per candidate row of facet_forces (every facet clips the whole rock) and of facet_rows (one cut by the
+    plate's plane, then each facet's sides), the rock `sink` below the plate; rows: the facets it overlaps."""
+    bodies = PolyhedronSet.build([rock])
+    pos = np.zeros((1, 3))
+    bodies.update(pos, quat[None])
+    pos[0, 2] -= bodies.world_vertices[:, 2].min() + sink
+    bodies.update(pos, quat[None])
+    m = len(tri)
+    plane, count = np.empty(m, np.int64), np.empty(m, np.int64)
+    poly_facet.plane_groups(normals, offsets, plane, count, True)
+    ws = workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET)
+    params = np.zeros((1, 1, table.N_COLUMNS))
+    params[0, 0, table.KN], params[0, 0, table.KS], params[0, 0, table.MU] = 5e10, 1e10, np.tan(0.5)
+
+    def run(repeats, by_plane, cand):
+        n = len(cand)
+        args = (np.array([0, n], np.int64), np.zeros(n, np.int64), cand, plane, count, bodies.world_vertices,
+                bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg, pos, np.zeros((1, 3)),
+                np.zeros((1, 3)), bodies.radius, np.zeros(1, np.int64), np.zeros(m, np.int64), params, normals,
+                offsets, pverts, tri, np.zeros_like(pverts), 5e10, 1e10, np.tan(0.5), 1.875e-6,
+                np.zeros((n, HISTORY_COLUMNS)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
+                np.zeros((n, 64, 3)), np.zeros(n, np.int64), np.zeros((n, 8)), ws, poly_facet.plane_workspace(ws))
+        rows_loop(repeats, by_plane, *args)
+        return args[-3]
+
+    contact = run(1, False, np.arange(m, dtype=np.int64))
+    cand = np.flatnonzero(contact[:, 0] > 0).astype(np.int64)
+    run(1, True, cand)
+    us = [best_of(lambda: run(repeats, by_plane, cand)) / (repeats * len(cand)) * 1e6 for by_plane in (False, True)]
+    return round(us[0], 3), round(us[1], 3), int(len(cand))
+
+
+@njit(cache=True, nogil=True)
 def pair_loop(repeats, ws, va, fsa, fia, na, da, vb, nb, db, vbeg, fbeg, ibeg, pairs, tol, cache):
     total = 0.0
     for _ in range(repeats):
@@ -44,6 +96,18 @@ def pair_loop(repeats, ws, va, fsa, fia, na, da, vb, nb, db, vbeg, fbeg, ibeg, p
                                        vb[vbeg[b]:vbeg[b + 1]], nb[fbeg[b]:fbeg[b + 1]], db[fbeg[b]:fbeg[b + 1]],
                                        tol, cache, p)[0]
     return total
+
+
+def face_down(shape):
+    """The orientation that puts the rock's largest face on the plate."""
+    def area(f):
+        p = shape.vertices[shape.face_index[shape.face_start[f]:shape.face_start[f + 1]]]
+        return 0.5 * np.linalg.norm(np.cross(p - p[0], np.roll(p, -1, axis=0) - p[0]).sum(axis=0))
+    n = shape.face_normal[np.argmax([area(f) for f in range(shape.n_faces)])]
+    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    body, world = np.array([n, u, np.cross(n, u)]), np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    return quaternion_from_matrix(world.T @ body)
 
 
 def best_of(fn, runs=5):
@@ -138,6 +202,11 @@ def main():
                                          hit, tol))
     us_facet = t_facet / (repeats * len(hit)) * 1e6
 
+    # Rows of a candidate list, per facet and by the plate's shared plane: the rock above, 5 mm deep, and
+    # resting on its largest face 50 nm deep (the press's rock at rest: a thin part over many facets).
+    rows = {"sunk_5mm": time_rows(rock, random_quaternion(rng), 0.005, pverts, tri, normals, offsets),
+            "on_a_face_50nm": time_rows(rock, face_down(rock), 5e-8, pverts, tri, normals, offsets)}
+
     us_pair, ratio_median, us_apart, cached, n_pairs = {}, {}, None, None, 200
     for label, (lo, hi) in {"shallow": (1e-5, 1e-3), "deep": (1e-3, 5e-2)}.items():
         pairs_data = make_pairs(rng, rocks, ws, tol, n_pairs, lo, hi)
@@ -149,6 +218,7 @@ def main():
         "benchmark": "poly_contact",
         "us_per_poly_facet_contact": round(us_facet, 3),
         "facets_overlapped": int(len(hit)),
+        "us_per_facet_row": {k: {"per_facet": v[0], "by_shared_plane": v[1], "rows": v[2]} for k, v in rows.items()},
         "us_per_poly_poly_contact_shallow": round(us_pair["shallow"], 3),
         "us_per_poly_poly_contact_deep": round(us_pair["deep"], 3),
         "overlap_volume_ratio_median": ratio_median,
