@@ -204,7 +204,8 @@ def main():
 
     # Rows of a candidate list, per facet and by the plate's shared plane: the rock above, 5 mm deep, and
     # resting on its largest face 50 nm deep (the press's rock at rest: a thin part over many facets).
-    rows = {"sunk_5mm": time_rows(rock, random_quaternion(rng), 0.005, pverts, tri, normals, offsets),
+    rows = {"sunk_5mm": time_rows(rock, random_quaternion(np.random.default_rng(5)), 0.005, pverts, tri, normals,
+                                  offsets),
             "on_a_face_50nm": time_rows(rock, face_down(rock), 5e-8, pverts, tri, normals, offsets)}
 
     us_pair, ratio_median, us_apart, cached, n_pairs = {}, {}, None, None, 200

@@ -89,7 +89,7 @@ def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint)
     return _measure(ws, buf, nv, nf, normals, footprint)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _measure(ws, buf, nv, nf, normals, footprint):
     """overlap's results from the clipped part in buffer `buf`."""
     volume, cx, cy, cz = volume_centroid(ws, buf, nv, nf)

@@ -307,7 +307,7 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
     return clip_by_plane_range(ws, nv, nf, normals, offsets, 0, normals.shape[0], tol)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol):
     """clip_by_planes with the planes first..stop-1 only (the caps still tagged by their index in `normals`)."""
     vx = ws.vx[0]
