@@ -2,9 +2,10 @@
 
 Random 100 mm Voronoi rocks (seeded). Facet: a rock pressed 5 mm into the seed's 200-facet plate, timing each
 facet whose region it overlaps; then rows of those facets with their forces, per facet (facet_forces) and by the
-plate's shared plane (facet_rows), for that rock and for one resting on its largest face 50 nm deep. Polyhedron: pairs of rocks at random orientations and distances chosen so that
-they share 0.001-0.1 % ("shallow", typical DEM overlaps) or 0.1-5 % ("deep") of a rock's volume, and the deep
-pairs pulled apart (answered by the cached separating plane).
+plate's shared plane (facet_rows), for a rock 5 mm deep and for one resting on its largest face 50 nm deep.
+Polyhedron: pairs of rocks at random orientations and distances chosen so that they share 0.001-0.1 % ("shallow",
+typical DEM overlaps) or 0.1-5 % ("deep") of a rock's volume, and the deep pairs pulled apart (answered by the
+cached separating plane).
 Prints one JSON object on its last line.
 """
 from __future__ import annotations
@@ -202,8 +203,8 @@ def main():
                                          hit, tol))
     us_facet = t_facet / (repeats * len(hit)) * 1e6
 
-    # Rows of a candidate list, per facet and by the plate's shared plane: the rock above, 5 mm deep, and
-    # resting on its largest face 50 nm deep (the press's rock at rest: a thin part over many facets).
+    # Rows of a candidate list, per facet and by the plate's shared plane: the rock above turned another way,
+    # 5 mm deep, and resting on its largest face 50 nm deep (the press's rock at rest: a thin part, many facets).
     rows = {"sunk_5mm": time_rows(rock, random_quaternion(np.random.default_rng(5)), 0.005, pverts, tri, normals,
                                   offsets),
             "on_a_face_50nm": time_rows(rock, face_down(rock), 5e-8, pverts, tri, normals, offsets)}

@@ -15,8 +15,8 @@ from numba import njit
 
 from ..laws.table import KN, KS, MU
 from ..laws.volumetric import contact_force, reset_history
-from ..polyhedra.clip import (CLIPPED, EMPTY, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector, load,
-                              make_workspace, volume_centroid)
+from ..polyhedra.clip import (CLIPPED, EMPTY, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector,
+                              load, make_workspace, volume_centroid)
 
 TOP = 0
 PLANES_PER_FACET = 5
