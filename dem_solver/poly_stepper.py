@@ -157,6 +157,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     vert_vel = np.empty_like(vert_ref)
     facet_normals = np.empty((nf, poly_facet.PLANES_PER_FACET, 3))
     facet_offsets = np.empty((nf, poly_facet.PLANES_PER_FACET))
+    facet_plane = np.empty(nf, np.int64)
+    plane_count = np.empty(nf, np.int64)
+    ws_plane = poly_facet.plane_workspace(ws_facet)
     w_force = np.zeros((n * nw, 3))
     w_torque = np.zeros((n * nw, 3))
     window = n_steps * dt
@@ -189,6 +192,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
             poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
+            poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
             if ns:
                 sphere_facet.unit_normals(verts, tri, facet_unit_normal)
         update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
@@ -259,6 +263,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                             hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact, ws_pair)
         for c in range(pf_facet.shape[0]):
             b, f = pf_owner[c], pf_facet[c]
+            if plane_count[facet_plane[f]] > 1:
+                continue  # by shared plane, below
             if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
                 _clear_row(c, hist_pf, pf_force, pf_weight, pf_torque, fp_count, pf_contact)
                 continue
@@ -267,6 +273,10 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                             facet_normals, facet_offsets, verts, tri, vert_vel, law[table.KN], law[table.KS],
                             law[table.MU], dt, TOL_REL, hist_pf, pf_force, pf_weight, pf_torque, footprints,
                             fp_count, pf_contact, ws_facet)
+        poly_facet.facet_rows(pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start, face_index, vbeg,
+                              fbeg, ibeg, pos, vel, omega, radius, mat, facet_mat, params, facet_normals,
+                              facet_offsets, verts, tri, vert_vel, dt, TOL_REL, hist_pf, pf_force, pf_weight,
+                              pf_torque, footprints, fp_count, pf_contact, ws_facet, ws_plane)
         if nw:
             _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
                        wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
@@ -357,23 +367,34 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if peak_stop and pen[PEN_MAX] > 0.0 and pen[PEN_NOW] < 0.5 * pen[PEN_MAX]:
                 reason = STOP_PEAK
         if force_limit > 0.0:
-            g = np.zeros(3)
+            # scalars: array temporaries here cost a microsecond a step
+            gx, gy, gz = 0.0, 0.0, 0.0
             for w in range(nw):
                 if wall_in_group[w]:
-                    g += wall_force_last[w]
+                    gx += wall_force_last[w, 0]
+                    gy += wall_force_last[w, 1]
+                    gz += wall_force_last[w, 2]
             for c in range(pf_facet.shape[0]):
                 if facet_in_group[pf_facet[c]]:
-                    g -= pf_force[c]
+                    gx -= pf_force[c, 0]
+                    gy -= pf_force[c, 1]
+                    gz -= pf_force[c, 2]
             for b in range(n):
                 if body_in_group[b]:
-                    g += body_force_last[b]
+                    gx += body_force_last[b, 0]
+                    gy += body_force_last[b, 1]
+                    gz += body_force_last[b, 2]
             for c in range(cand_facet.shape[0]):
                 if facet_in_group[cand_facet[c]]:
-                    g -= c_force[c]
+                    gx -= c_force[c, 0]
+                    gy -= c_force[c, 1]
+                    gz -= c_force[c, 2]
             for i in range(ns):
                 if sphere_in_group[i]:
-                    g += s_force[i]
-            if np.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2) >= force_limit:
+                    gx += s_force[i, 0]
+                    gy += s_force[i, 1]
+                    gz += s_force[i, 2]
+            if np.sqrt(gx ** 2 + gy ** 2 + gz ** 2) >= force_limit:
                 reason = STOP_FORCE
         waiting = False
         for w in range(nw):
