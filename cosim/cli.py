@@ -211,5 +211,12 @@ def _run(scene, args, argv) -> int:
     return 0
 
 
+def entry() -> None:
+    """The `cosim` command: main, then out without the interpreter's teardown (main() itself returns, for
+    callers in the same process)."""
+    from .processes import exit_now
+    exit_now(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

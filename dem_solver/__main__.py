@@ -1,5 +1,5 @@
-import sys
+from cosim.processes import exit_now
 
 from .cli import main
 
-sys.exit(main())
+exit_now(main())

@@ -1,11 +1,9 @@
 """Moving walls with a force stop, surface meshes from files (STL), particle generation and inflow."""
-import math
-
 import meshio
 import numpy as np
 import pytest
 
-from dem_helpers import plate, solver, sphere
+from dem_helpers import solver, sphere
 
 
 def box_stl(path, lo, hi):

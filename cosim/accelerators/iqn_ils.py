@@ -9,7 +9,12 @@ column (first iteration of the first window) it falls back to constant relaxatio
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_triangular
+
+
+def solve_triangular(*args, **kwargs):
+    # scipy.linalg imported on first use, not with the master (whose start-up it would lengthen)
+    from scipy.linalg import solve_triangular as solve
+    return solve(*args, **kwargs)
 
 
 class IQNILS:

@@ -3,7 +3,6 @@ them, and the surface shape functions."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..geometry import closest_on_triangles
 
@@ -36,6 +35,7 @@ class FeSurface:
         self.a, self.b, self.c = corners[:, 0], corners[:, 1], corners[:, 2]
         self.centroids = corners.mean(axis=1)
         self.reach = np.linalg.norm(corners - self.centroids[:, None], axis=2).max(axis=1)
+        from scipy.spatial import cKDTree  # not at import: the master imports scipy while the solvers start
         self.tree = cKDTree(self.centroids)
         n = np.cross(self.b - self.a, self.c - self.a)
         self.areas = 0.5 * np.linalg.norm(n, axis=1)

@@ -7,16 +7,19 @@ triangles) are evaluated there. Displacements go u_dem = H u_fe (consistent), fo
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from .surface import FeSurface, conservation, loads_matrix
+
+if TYPE_CHECKING:
+    import scipy.sparse
 
 
 @dataclass
 class VertexMapping:
-    H: sp.csr_matrix              # (n_dem_vertices, n_fe_nodes)
+    H: "scipy.sparse.csr_matrix"  # (n_dem_vertices, n_fe_nodes)
     dem_vertices: np.ndarray      # (n_dem_vertices, 3)
     fe_coords: np.ndarray         # (n_fe_nodes, 3)
     max_distance: float
