@@ -1,0 +1,38 @@
+"""Where numba keeps the solvers' compiled kernels: one directory per state of their sources.
+
+numba keys a cached kernel by the time stamp of its own file only. A kernel that inlined a function from
+another file loads stale once that file has changed (an old polyhedron stepper with a new clipping routine
+crashed this way), and so would an installed update that leaves some files untouched. A directory named by a
+hash of all the solvers' sources never holds a kernel built from other sources.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+KERNEL_PACKAGES = ("dem_solver", "fem_solver")
+
+
+def source_hash() -> str:
+    digest = hashlib.sha256()
+    for package in KERNEL_PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            digest.update(path.relative_to(ROOT).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def use_cache_per_source() -> None:
+    """Before numba is imported (it reads NUMBA_CACHE_DIR once); a user's own NUMBA_CACHE_DIR wins, and where
+    no cache directory can be made numba keeps its default (next to the sources)."""
+    if "NUMBA_CACHE_DIR" in os.environ:
+        return
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "dem-fem-cosim" / "numba"
+    path = base / source_hash()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return
+    os.environ["NUMBA_CACHE_DIR"] = str(path)
