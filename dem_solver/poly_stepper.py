@@ -58,16 +58,28 @@ def _apart(world_verts, v0, v1, normals, offsets, tol):
     return False
 
 
-@njit(cache=True, nogil=True)
-def _clear_row(c, hist, c_force, c_weight, c_torque, count, contact):
-    reset_history(hist, c)
-    count[c] = 0
-    for k in range(3):
-        c_force[c, k] = 0.0
-        c_weight[c, k] = 0.0
-        c_torque[c, k] = 0.0
-    for k in range(contact.shape[1]):
-        contact[c, k] = 0.0
+@njit(cache=True, nogil=True, inline="always")
+def _group_sum(in_group, force):
+    """Sum of the rows of `force` whose own index is in the group (walls, bodies, spheres)."""
+    x, y, z = 0.0, 0.0, 0.0
+    for r in range(force.shape[0]):
+        if in_group[r]:
+            x += force[r, 0]
+            y += force[r, 1]
+            z += force[r, 2]
+    return x, y, z
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _group_rows_sum(facet, in_group, force):
+    """Sum of the contact rows whose facet is in the group."""
+    x, y, z = 0.0, 0.0, 0.0
+    for r in range(force.shape[0]):
+        if in_group[facet[r]]:
+            x += force[r, 0]
+            y += force[r, 1]
+            z += force[r, 2]
+    return x, y, z
 
 
 @njit(cache=True, nogil=True)
@@ -200,16 +212,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         world_omega(quat, ang_mom, inv_inertia, omega)
         move = 0.0
         if built:
-            for b in range(n):
-                d2 = (pos[b, 0] - ref_pos[b, 0]) ** 2 + (pos[b, 1] - ref_pos[b, 1]) ** 2 \
-                    + (pos[b, 2] - ref_pos[b, 2]) ** 2
-                move = max(move, np.sqrt(d2))
-            vmove = 0.0
-            for v in range(nv):
-                d2 = (verts[v, 0] - ref_vert[v, 0]) ** 2 + (verts[v, 1] - ref_vert[v, 1]) ** 2 \
-                    + (verts[v, 2] - ref_vert[v, 2]) ** 2
-                vmove = max(vmove, np.sqrt(d2))
-            move += vmove
+            move = _max_move(pos, ref_pos) + _max_move(verts, ref_vert)
             if ns:
                 move += _max_move(s_pos, s_ref_pos) + _max_move(wall_point, ref_wall)
         if not built or move > 0.5 * skin:
@@ -266,7 +269,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if plane_count[facet_plane[f]] > 1:
                 continue  # by shared plane, below
             if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
-                _clear_row(c, hist_pf, pf_force, pf_weight, pf_torque, fp_count, pf_contact)
+                poly_facet._clear(c, hist_pf, pf_force, pf_weight, pf_torque, fp_count, pf_contact)
                 continue
             law = params[mat[b], facet_mat[f]]
             poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius,
@@ -367,33 +370,13 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if peak_stop and pen[PEN_MAX] > 0.0 and pen[PEN_NOW] < 0.5 * pen[PEN_MAX]:
                 reason = STOP_PEAK
         if force_limit > 0.0:
-            # scalars: array temporaries here cost a microsecond a step
-            gx, gy, gz = 0.0, 0.0, 0.0
-            for w in range(nw):
-                if wall_in_group[w]:
-                    gx += wall_force_last[w, 0]
-                    gy += wall_force_last[w, 1]
-                    gz += wall_force_last[w, 2]
-            for c in range(pf_facet.shape[0]):
-                if facet_in_group[pf_facet[c]]:
-                    gx -= pf_force[c, 0]
-                    gy -= pf_force[c, 1]
-                    gz -= pf_force[c, 2]
-            for b in range(n):
-                if body_in_group[b]:
-                    gx += body_force_last[b, 0]
-                    gy += body_force_last[b, 1]
-                    gz += body_force_last[b, 2]
-            for c in range(cand_facet.shape[0]):
-                if facet_in_group[cand_facet[c]]:
-                    gx -= c_force[c, 0]
-                    gy -= c_force[c, 1]
-                    gz -= c_force[c, 2]
-            for i in range(ns):
-                if sphere_in_group[i]:
-                    gx += s_force[i, 0]
-                    gy += s_force[i, 1]
-                    gz += s_force[i, 2]
+            # in scalars: array temporaries here cost a microsecond a step
+            wx, wy, wz = _group_sum(wall_in_group, wall_force_last)
+            bx, by, bz = _group_sum(body_in_group, body_force_last)
+            sx, sy, sz = _group_sum(sphere_in_group, s_force)
+            px, py, pz = _group_rows_sum(pf_facet, facet_in_group, pf_force)
+            cx, cy, cz = _group_rows_sum(cand_facet, facet_in_group, c_force)
+            gx, gy, gz = wx + bx + sx - px - cx, wy + by + sy - py - cy, wz + bz + sz - pz - cz
             if np.sqrt(gx ** 2 + gy ** 2 + gz ** 2) >= force_limit:
                 reason = STOP_FORCE
         waiting = False
