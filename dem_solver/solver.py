@@ -10,6 +10,7 @@ import math
 import sys
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from cosim.checkpoint import save_npz
@@ -47,6 +48,10 @@ FOOTPRINT_SLACK = 8
 
 class DemSolver:
     def __init__(self, spec: DemSpec, fe_facets: FacetMesh, window: float, contacts_output: bool = False):
+        # The steppers run parallel kernels inside serial ones. Loaded from the cache, a serial kernel does not
+        # start numba's threads as compiling it would, and its parallel part then crashes (signal 11 in a
+        # solver process whose kernels another process had compiled): start them here.
+        numba.get_num_threads()
         self.spec = spec
         self.contacts_output = contacts_output
         names, self.params = table.build(spec)
