@@ -206,7 +206,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
             poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
             if ns:
-                sphere_facet.unit_normals(verts, tri, facet_unit_normal)
+                facet_unit_normal[:] = facet_normals[:, poly_facet.TOP]   # the sphere kernels' facet normals
         update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                      world_verts, world_normals, world_offsets)
         world_omega(quat, ang_mom, inv_inertia, omega)

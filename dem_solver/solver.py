@@ -278,6 +278,12 @@ class DemSolver:
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
          st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
          st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
+        return self._end_window(target, force_sum, done, reason, built, rebuilds)
+
+    def _end_window(self, target, force_sum, done, reason, built, rebuilds) -> np.ndarray:
+        """Counters and the facets' start for the next window (where a stop cut this one short, the facets got
+        that far); returns the window's mean FE vertex forces."""
+        st, c = self.state, self.state["counters"]
         frac = done / self.steps_per_window
         st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
         c[0] += done
@@ -325,13 +331,7 @@ class DemSolver:
         if started:
             print(f"dem: particles at rest at t = {(c[0] + done) * self.dt:.6g} s; the waiting walls start",
                   file=sys.stderr, flush=True)
-        frac = done / self.steps_per_window
-        st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
-        c[0] += done
-        c[1] += rebuilds
-        c[2] = reason
-        c[3] = int(built)
-        return force_sum[:self.n_fe_vertices] / max(done, 1)
+        return self._end_window(target, force_sum, done, reason, built, rebuilds)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint(self, path: str | None = None) -> None:
