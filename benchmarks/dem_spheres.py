@@ -81,28 +81,29 @@ def profile(solver, repeats: int = 200) -> dict:
             call()
         timings[name] = 1e6 * (time.process_time() - t0) / repeats
 
+    no_ext = np.zeros((0, 3))
     timed("pair_forces", lambda: sphere_sphere.pair_forces(
-        st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], st["material"], solver.params, st["pair_i"],
+        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], st["material"], solver.params, st["pair_i"],
         st["pair_j"], st["hist_ss"], solver.dt, solver.rolling, pair_force, ti, tj))
-    timed("sphere_pass (gather, walls, facets, integrate)", lambda: stepper._sphere_pass(
-        st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
+    timed("sphere_pass (gather, walls, facets, integrate)", lambda: stepper.sphere_pass(
+        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
         w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
         f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, st["cand_start"], st["cand_facet"],
-        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], force,
-        torque))
+        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
+        no_ext, force, torque))
     no_cand = np.zeros(n + 1, np.int64)
-    timed("  of which gather + integrate only", lambda: stepper._sphere_pass(
-        st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
+    timed("  of which gather + integrate only", lambda: stepper.sphere_pass(
+        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
         w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
         f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, no_cand, st["cand_facet"],
-        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], force,
-        torque))
+        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
+        no_ext, force, torque))
     timings["facet candidates"] = int(st["cand_start"][-1])
-    timed("skin check", lambda: stepper._max_move2(st["pos"], st["ref_pos"]))
+    timed("skin check", lambda: stepper._max_move2(solver.parallel, st["pos"], st["ref_pos"]))
     timed("list rebuild (when due)", lambda: (collider.build_pairs(st["pos"], st["radius"], solver.skin),
                                               collider.build_facet_candidates(st["pos"], st["radius"], verts,
                                                                               f.triangles, solver.depth,
@@ -116,6 +117,8 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--settle", type=int, default=20000)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--kernels", choices=["auto", "serial", "parallel"], default="auto",
+                        help="the solver's choice (auto: by the sphere count and threads), or forced")
     parser.add_argument("--box", type=float, default=0.3, help="box side, m (scaled up for large --n runs)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--profile", action="store_true", help="also time the kernels separately")
@@ -128,9 +131,18 @@ def main(argv=None) -> int:
     from dem_solver.shapes import FacetMesh
     from dem_solver.solver import DemSolver
 
+    from dem_solver import stepper
+    forced = {"auto": None, "serial": stepper.SERIAL, "parallel": stepper.PARALLEL}
+
+    def make(*solver_args):
+        made = DemSolver(*solver_args)
+        if args.kernels != "auto":
+            made.parallel = forced[args.kernels]
+        return made
+
     spec = build(DemSpec, scene(args.n, args.seed, args.box), "dem")
     chunk = 500
-    solver = DemSolver(spec, FacetMesh.build(*plate(20, args.box)), chunk * DT)
+    solver = make(spec, FacetMesh.build(*plate(20, args.box)), chunk * DT)
     started = time.perf_counter()
     if args.settled and os.path.exists(args.settled):
         solver.restore(args.settled)
@@ -142,10 +154,10 @@ def main(argv=None) -> int:
             solver.checkpoint(args.settled)
     settle_s = time.perf_counter() - started
     rebuilds_before = int(solver.state["counters"][1])
-    timed = DemSolver(spec, solver.facets, args.steps * DT)
+    timed = make(spec, solver.facets, args.steps * DT)
     timed.state = solver.state
     timed.checkpoint()  # a short untimed run compiles the kernels for this state, then the state is put back
-    short = DemSolver(spec, solver.facets, 10 * DT)
+    short = make(spec, solver.facets, 10 * DT)
     short.state = timed.state
     short.advance(None)
     timed.restore()
@@ -159,7 +171,8 @@ def main(argv=None) -> int:
                    + np.sum(np.abs(st["wall_force_last"]).sum(axis=1) > 0))
     weight = float(st["mass"].sum() * 9.81)
     result = {"particle_steps_per_s": args.n * args.steps / elapsed, "n": args.n, "steps": args.steps,
-              "threads": args.threads, "contacts": contacts, "seconds": elapsed, "cpu_seconds": cpu,
+              "threads": args.threads,
+              "kernels": "serial" if timed.parallel is None else "parallel", "contacts": contacts, "seconds": elapsed, "cpu_seconds": cpu,
               "cpu_particle_steps_per_s": args.n * args.steps * args.threads / cpu, "load": os.getloadavg()[0],
               "us_per_step": 1e6 * elapsed / args.steps, "settle_s": settle_s,
               "rebuilds_timed": int(st["counters"][1]) - rebuilds_before, "pairs_listed": int(len(pi)),

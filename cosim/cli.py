@@ -5,6 +5,7 @@ import argparse
 import json
 import shutil
 import sys
+import time
 from pathlib import Path
 
 from .mapping import MappingError
@@ -41,6 +42,13 @@ def _parser() -> argparse.ArgumentParser:
                           "public key (DIR/authorized/). Give the master `--curve-keys DIR`; copy master.key and "
                           "solver.key_secret to each solver host and give the solvers `--curve-keys DIR`.")
     keys.add_argument("dir", type=Path, help="directory for the keys (created)")
+    warmup = sub.add_parser("warmup", help="compile the solvers' kernels into the cache ahead of the runs",
+                            description="Compiles the kernels the scenes need (every kind without scenes) into "
+                            "numba's cache, in parallel processes, so that no run pays the first-run compile.")
+    warmup.add_argument("scenes", nargs="*", help="scene files (TOML); none: every kind of scene")
+    warmup.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a key of every scene")
+    warmup.add_argument("--jobs", type=int, help="processes at once (default: one per core)")
     check = sub.add_parser("check", help="validate a scene and print its resolved pipeline")
     _common(check)
     cmp = sub.add_parser("compare", help="run a scene under each coupling mode and compare the results")
@@ -73,6 +81,12 @@ def main(argv: list[str] | None = None) -> int:
             from .transport import make_keys
             for path in make_keys(args.dir):
                 print(path)
+            return 0
+        if args.command == "warmup":
+            from .warmup import warm
+            started = time.perf_counter()
+            warm([load_scene(path, args.set) for path in args.scenes], args.jobs)
+            print(f"kernels ready in {time.perf_counter() - started:.1f} s", file=sys.stderr)
             return 0
         scene = load_scene(args.scene, args.set)
         if args.command == "check":

@@ -36,3 +36,26 @@ def use_cache_per_source() -> None:
     except OSError:
         return
     os.environ["NUMBA_CACHE_DIR"] = str(path)
+
+
+def _marker(variant: str) -> Path | None:
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    return Path(cache) / "compiled" / f"{variant}-{source_hash()}" if cache else None
+
+
+def is_compiled(variant: str) -> bool:
+    """Whether a run of these sources compiled this set of kernels into the cache already (a user's own
+    NUMBA_CACHE_DIR may hold kernels of other sources: the marker carries the sources' hash)."""
+    marker = _marker(variant)
+    return marker is not None and marker.exists()
+
+
+def mark_compiled(variant: str) -> None:
+    marker = _marker(variant)
+    if marker is None:
+        return
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except OSError:
+        pass

@@ -70,6 +70,7 @@ class Coupling:
         self.fem_info: dict = {}
         self.dem_time = 0.0
         self.fem_time = 0.0
+        self.compile_time = 0.0
         self.fault_context = "during start-up"
         self.stopped = False
         self.n_facet_vertices = 0
@@ -84,23 +85,37 @@ class Coupling:
 
     # ---------------------------------------------------------------- set-up
     def initialise(self) -> None:
+        """Sets both solvers up. The DEM compiles its kernels, where it has to, while the FE body is built."""
         arrays, fields = {}, {}
+        dem_section = scene_mod.to_dict(self.scene.dem)
+        fe_facets = self.has_fem and self.scene.dem.facet_mesh is None
+        kernels = self.transport.request("dem", "kernels", {"dem": dem_section}).fields
+        compiling = None
+        if not kernels["compiled"]:
+            if not self.quiet:
+                length = f"about {kernels['estimate_s']} s on 2 cores; " if kernels["estimate_s"] else ""
+                print(f"compiling the DEM's kernels for this scene ({kernels['variant']}: {length}once for these "
+                      "sources, later runs load them from the cache; `cosim warmup` compiles them ahead)",
+                      file=sys.stderr, flush=True)
+            compiling = self.transport.send("dem", "compile", {"dem": dem_section, "fe_facets": fe_facets})
         if self.has_fem:
-            started = time.perf_counter()
+            fem_started = time.perf_counter()
             reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem),
                                                            "window": self.scene.coupling.window},
                                            patience=FEM_SETUP_PATIENCE_S)
-            self.fem_time += time.perf_counter() - started
+            self.fem_time += time.perf_counter() - fem_started
             self.fem_info = reply.fields
             coords = np.array(reply["interface_coords"])
             triangles = np.array(reply["interface_triangles"])
             self.interface_nodes, self.interface_triangles = np.array(reply["interface_nodes"]), triangles
-            if self.scene.dem.facet_mesh is None:
+            if fe_facets:
                 corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
                 arrays = {"facet_vertices": coords[corner_nodes],
                           "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
             fields["facet_velocity"] = self.scene.fem.motion.velocity
-        reply = self.transport.request("dem", "init", {"dem": scene_mod.to_dict(self.scene.dem),
+        if compiling is not None:
+            self.compile_time = self.transport.wait("dem", compiling).fields["seconds"]
+        reply = self.transport.request("dem", "init", {"dem": dem_section,
                                                        "window": self.scene.coupling.window,
                                                        "contacts_output": self.has_fem
                                                        and self.scene.coupling.mapping == "footprint",
@@ -273,7 +288,8 @@ class Coupling:
                    "dem": {"steps": self.window * info["steps_per_window"], "dt": info["dt"],
                            "critical_dt": info["critical_dt"], "particles": info["particles"],
                            "facets": info["facets"], "total_mass": info["total_mass"],
-                           "effects": info["effects"], "wall_time_s": self.dem_time},
+                           "effects": info["effects"], "threading": info["threading"],
+                           "compile_time_s": self.compile_time, "wall_time_s": self.dem_time},
                    "processes": ["dem-solver"] + (["fem-solver"] if self.has_fem else [])}
         if self.last_dem_reply is not None:
             summary["dem"]["tangential_history_rows"] = self.last_dem_reply.fields["tangential_history_rows"]
@@ -291,6 +307,7 @@ class Coupling:
             fem = self.transport.request("fem", "results").fields
             self.fem_time += time.perf_counter() - started
             fem["wall_time_s"] = self.fem_time
+            fem["solver_threads"] = self.fem_info["solver_threads"]
             summary["fem"] = fem
             ex = self.last_exchange
             coupling.update(force_total=ex.dem_force.sum(axis=0).tolist(),

@@ -1,4 +1,4 @@
-"""Thread settings every solver process applies before numba starts its OpenMP threads."""
+"""Thread settings of the solver processes: OpenMP spinning, numba's thread pool, the BLAS threads."""
 import os
 
 # libgomp's idle threads spin about 300k iterations before they sleep. On a machine with more runnable
@@ -6,8 +6,37 @@ import os
 # threads doing the work: measured on 2 cores at load 11, the DEM's 2-thread step ran 0.11 M particle-steps/s
 # with the default, 5.3 M/s with 2000. On an idle machine the short spin costs nothing measurable.
 SPIN_COUNT = "2000"
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def limit_openmp_spinning() -> None:
     """Before the first parallel kernel runs (libgomp reads it once); a user's own setting wins."""
     os.environ.setdefault("GOMP_SPINCOUNT", SPIN_COUNT)
+
+
+# numba's own order is tbb, omp, workqueue. Launching a parallel region costs ~4 us with omp, 30-260 us with
+# TBB and ~55 us with workqueue (2 cores; TBB's cost grows with the machine's load), three regions a DEM step.
+LAYER_PRIORITY = "omp tbb workqueue"
+
+
+def prefer_fast_threading_layer() -> None:
+    """Before numba is imported: omp first where the user chose no layer nor an order of their own."""
+    if "NUMBA_THREADING_LAYER" not in os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in os.environ:
+        os.environ["NUMBA_THREADING_LAYER_PRIORITY"] = LAYER_PRIORITY
+
+
+def limit_blas_threads(threads: int) -> None:
+    """Before numpy or a solver library is loaded (they read these once)."""
+    for name in BLAS_THREAD_VARIABLES:
+        os.environ[name] = str(threads)
+
+
+def start_numba_threads(threads: int | None) -> dict:
+    """On the thread that will run every kernel (numba's thread count belongs to the thread that sets it):
+    sets the count, starts numba's thread pool, and says which threading layer it took and how many threads
+    are in use. A user's NUMBA_THREADING_LAYER is numba's own choice and stays so."""
+    import numba
+    if threads:
+        numba.set_num_threads(threads)
+    count = numba.get_num_threads()  # starts the pool, which picks the layer
+    return {"layer": numba.threading_layer(), "threads": int(count)}

@@ -13,6 +13,7 @@ authorized key cannot join the run (its handshake is refused before any message 
 from __future__ import annotations
 
 import os
+import queue
 import subprocess
 import sys
 import threading
@@ -123,6 +124,9 @@ class MasterTransport:
         self.peers: dict[str, Peer] = {}
         self.processes: dict[str, object] = {}
         self._seq = 0
+        # requests sent and not yet answered, and replies that came while the master waited on another one
+        self._outstanding: set[tuple[str, int]] = set()
+        self._early: dict[tuple[str, int], Message] = {}
         self._poller = zmq.Poller()
         self._poller.register(self.sock, zmq.POLLIN)
 
@@ -166,11 +170,16 @@ class MasterTransport:
         self._seq += 1
         self._send_raw(self.peers[role].identity, Message(mtype, fields or {}, arrays or {}, self._seq))
         self.peers[role].last_sent = time.monotonic()
+        self._outstanding.add((role, self._seq))
         return self._seq
 
     def wait(self, role: str, seq: int, timeout: float | None = None, patience: float | None = None) -> Message:
         """The reply to request `seq`; heartbeats keep it alive, silence past the hang timeout (or `patience`,
-        for a command whose library calls may hold the GIL and so silence the heartbeat thread) is a fault."""
+        for a command whose library calls may hold the GIL and so silence the heartbeat thread) is a fault.
+        Replies to other requests still outstanding (two solvers working at once) are kept for their own wait."""
+        if (role, seq) in self._early:
+            self._outstanding.discard((role, seq))
+            return self._early.pop((role, seq))
         peer = self.peers[role]
         peer.last_seen = time.monotonic()
         started = time.monotonic()
@@ -199,7 +208,11 @@ class MasterTransport:
             if msg.type == "error":
                 raise SolverFault(sender.role, msg.fields.get("message", "unspecified error"))
             if sender is peer and msg.seq == seq:
+                self._outstanding.discard((role, seq))
                 return msg
+            if (sender.role, msg.seq) in self._outstanding:
+                self._early[(sender.role, msg.seq)] = msg
+                continue
             raise SolverFault(sender.role, f"unexpected {msg.type!r} (seq {msg.seq}) while waiting for {role}")
 
     def request(self, role: str, mtype: str, fields: dict | None = None, arrays: dict | None = None,
@@ -256,6 +269,49 @@ class CommandError(Exception):
     """A solver-side error the user can act on; its message is reported as it is."""
 
 
+class WorkThread:
+    """The one thread that runs every command of a solver process, for the whole process.
+
+    A threading layer keeps per-thread state for the thread that launches parallel work: TBB builds a task arena
+    for each new calling thread (measured: 5 spheres, 9,800 steps, 124 s on a new thread per window against
+    2.3 s on one thread), and numba's thread count (`numba.set_num_threads`) belongs to the thread that set it.
+    So the set-up (thread count, warm-up) and every command run here, and the listening thread only keeps the
+    heartbeat going.
+    """
+
+    def __init__(self, name: str):
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        while True:
+            job, done = self._jobs.get()
+            job()
+            done.set()
+
+    def submit(self, job: Callable[[], None]) -> threading.Event:
+        """Queues `job`; the event is set once it has run (`job` handles its own errors)."""
+        done = threading.Event()
+        self._jobs.put((job, done))
+        return done
+
+    def call(self, function: Callable, *args):
+        """Runs `function(*args)` here and returns its result, or raises what it raised."""
+        outcome: dict = {}
+
+        def job():
+            try:
+                outcome["value"] = function(*args)
+            except BaseException as exc:  # noqa: BLE001 - re-raised on the caller's thread
+                outcome["error"] = exc
+
+        self.submit(job).wait()
+        if "error" in outcome:
+            raise outcome["error"]
+        return outcome["value"]
+
+
 class SolverEndpoint:
     """The solver side: connects, says hello, and serves commands until shutdown or until the master is gone."""
 
@@ -279,6 +335,7 @@ class SolverEndpoint:
             self.sock.curve_serverkey = server
         self.sock.connect(endpoint)
         self._parent = os.getppid()
+        self.worker = WorkThread(f"{role}-work")
 
     def _recv(self, timeout: float) -> Message | None:
         if not self.sock.poll(timeout * 1000):
@@ -377,14 +434,11 @@ class SolverEndpoint:
                 traceback.print_exc(file=sys.stderr)
                 result["reply"] = Message("error", {"message": f"internal error in {msg.type}: {exc!r}"})
 
-        worker = threading.Thread(target=work, daemon=True)
-        worker.start()
-        while worker.is_alive():
-            worker.join(HEARTBEAT_S)
-            if worker.is_alive():
-                self._send(Message("heartbeat"))
-                if os.getppid() != self._parent:
-                    os._exit(3)
+        done = self.worker.submit(work)
+        while not done.wait(HEARTBEAT_S):
+            self._send(Message("heartbeat"))
+            if os.getppid() != self._parent:
+                os._exit(3)
         return result["reply"]
 
     def _fail(self, text: str) -> int:

@@ -63,7 +63,10 @@ def build_cells(pos, min_cell_size):
 
 
 @njit(cache=True, nogil=True)
-def _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, out_i, out_j, store):
+def _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, out_i, out_j):
+    """Counts the pairs, and stores them where out_i/out_j have room (a counting pass gives empty ones: a flag
+    argument instead would compile this twice, once per literal value)."""
+    store = out_i.shape[0] > 0
     n = pos.shape[0]
     nx, ny, nz = dims[0], dims[1], dims[2]
     count = 0
@@ -108,10 +111,10 @@ def build_pairs(pos, radius, skin):
     if pos.shape[0] < 2:
         return empty, empty
     cell_start, cell_particles, particle_cell, dims, _, _ = build_cells(pos, 2.0 * radius.max() + skin)
-    count = _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, empty, empty, False)
+    count = _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, empty, empty)
     pair_i = np.empty(count, np.int64)
     pair_j = np.empty(count, np.int64)
-    _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, pair_i, pair_j, True)
+    _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, pair_i, pair_j)
     return pair_i, pair_j
 
 

@@ -12,7 +12,7 @@ taken in a fixed order, so a run continued from a checkpoint repeats the origina
 import numpy as np
 from numba import njit
 
-from . import collider, integrator, stepper
+from . import collider, integrator, rows, stepper
 from .contacts import poly_facet, poly_poly, poly_sphere, poly_wall, sphere_facet, sphere_sphere
 from .laws import table
 from .laws.volumetric import contact_force, reset_history
@@ -151,10 +151,13 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat, s_kinematic, rolling,
                    s_friction, vf_start, vf_list, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
                    wcand_start, wcand_wall, hist_sw, s_ref_pos, ref_wall, sphere_force_last, sphere_in_group,
-                   c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps, s_depth):
+                   c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps, s_depth, parallel,
+                   spheres):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
     The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without;
     s_depth the facets' depth for spheres (the polyhedra's, `depth`, is that of much larger bodies).
+    `parallel` as in stepper; `spheres` None for a scene that never has spheres (their kernels are then not
+    compiled), else True.
 
     Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
     rebuild count, whether a wall started, the peak copies, then the spheres' lists, histories and outputs).
@@ -205,15 +208,16 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         if step == 0 or moving_facets:
             poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
             poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
-            if ns:
-                facet_unit_normal[:] = facet_normals[:, poly_facet.TOP]   # the sphere kernels' facet normals
+            if spheres is not None and ns:
+                # the sphere kernels' facet normals
+                rows.copy_into(facet_unit_normal, facet_normals[:, poly_facet.TOP])
         update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                      world_verts, world_normals, world_offsets)
         world_omega(quat, ang_mom, inv_inertia, omega)
         move = 0.0
         if built:
             move = _max_move(pos, ref_pos) + _max_move(verts, ref_vert)
-            if ns:
+            if spheres is not None and ns:
                 move += _max_move(s_pos, s_ref_pos) + _max_move(wall_point, ref_wall)
         if not built or move > 0.5 * skin:
             new_i, new_j = collider.build_pairs(pos, radius, skin)
@@ -237,7 +241,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             pf_contact = np.zeros((nc, 8))
             footprints = np.zeros((nc, footprints.shape[1], 3))
             fp_count = np.zeros(nc, np.int64)
-            if ns:
+            if spheres is not None and ns:
                 (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
                  hist_sw) = stepper.rebuild_lists(s_pos, s_radius, verts, tri, s_depth, wall_point, wall_normal, skin,
                                                   s_friction, pair_i, pair_j, hist_ss, cand_start, cand_facet,
@@ -252,10 +256,10 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 ps_force = np.zeros((ps_body.shape[0], 3))
                 ps_torque_body = np.zeros((ps_body.shape[0], 3))
                 ps_torque_sphere = np.zeros((ps_body.shape[0], 3))
-                s_ref_pos[:] = s_pos
-                ref_wall[:] = wall_point
-            ref_pos[:] = pos
-            ref_vert[:] = verts
+                rows.copy_into(s_ref_pos, s_pos)
+                rows.copy_into(ref_wall, wall_point)
+            rows.copy_into(ref_pos, pos)
+            rows.copy_into(ref_vert, verts)
             built = True
             rebuilds += 1
         for p in range(pp_i.shape[0]):
@@ -284,12 +288,12 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
                        wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
                        ws_facet)
-        if ns:
+        if spheres is not None and ns:
             poly_sphere.rows(ps_body, ps_sphere, world_verts, world_normals, world_offsets, face_start, face_index,
                              vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, s_pos, s_vel, s_omega, s_radius, s_mat,
                              params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
-            sphere_sphere.pair_forces(s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, pair_i, pair_j,
-                                      hist_ss, dt, rolling, s_pair_force, s_torque_i, s_torque_j)
+            sphere_sphere.pair_forces(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, pair_i,
+                                      pair_j, hist_ss, dt, rolling, s_pair_force, s_torque_i, s_torque_j)
         # gather in a fixed order: pairs, facets, walls, spheres
         for b in range(n):
             for k in range(3):
@@ -308,7 +312,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 for k in range(3):
                     force[b, k] += w_force[b * nw + w, k]
                     torque[b, k] += w_torque[b * nw + w, k]
-        if ns:
+        if spheres is not None and ns:
             poly_sphere.gather(ps_body, ps_sphere, ps_force, ps_torque_body, ps_torque_sphere, force, torque,
                                s_ext_force, s_ext_torque)
         for b in range(n):
@@ -322,16 +326,16 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 vel[b, k] += dt * force[b, k] / mass[b]
                 pos[b, k] += dt * vel[b, k]
         step_rotation(quat, ang_mom, torque, inv_inertia, dt)
-        if ns:
+        if spheres is not None and ns:
             for w in range(nw):
                 for k in range(3):
                     wall_vel_now[w, k] = wall_active[w] * wall_vel[w, k]
-            stepper._sphere_pass(s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat,
-                                 s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
-                                 s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
-                                 wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
-                                 vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,
-                                 c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque)
+            stepper.sphere_pass(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat,
+                                s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
+                                s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
+                                wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
+                                vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,
+                                c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += dt * wall_active[w] * wall_vel[w, k]
@@ -341,9 +345,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         vertex_force_last[:] = 0.0
         if nv:
             sphere_facet.reduce_to_vertices(pf_facet, tri, pf_force, pf_weight, vertex_force_last)
-            if ns:
+            if spheres is not None and ns:
                 sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
-            vertex_force_sum += vertex_force_last
+            rows.add_into(vertex_force_sum, vertex_force_last)
         wall_force_last[:] = 0.0
         for b in range(n):
             for w in range(nw):
@@ -361,7 +365,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 pen[PEN_MAX] = pen[PEN_NOW]
                 pen[PEN_STEP] = global_step
                 if peak_stop:
-                    vertex_force_peak[:] = vertex_force_last
+                    rows.copy_into(vertex_force_peak, vertex_force_last)
                     pk_facet = pf_facet.copy()
                     pk_contact = pf_contact.copy()
                     pk_force = pf_force.copy()
@@ -406,7 +410,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                  world_verts, world_normals, world_offsets)
     world_omega(quat, ang_mom, inv_inertia, omega)
-    sphere_force_last[:] = s_force
+    rows.copy_into(sphere_force_last, s_force)
     return (done, reason, pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, built, rebuilds,
             pf_force, pf_weight, pf_contact, footprints, fp_count, started, pk_facet, pk_contact, pk_force,
             pk_footprint, pk_count,

@@ -9,18 +9,31 @@ from cosim.protocol import Message
 from cosim.scene import DemSpec, build
 from cosim.transport import CommandError
 
-from . import output
+from . import output, warmup
 from .shapes import FacetMesh, read_surface
 from .solver import DemSolver
 
 
 class DemServer:
-    def __init__(self):
+    def __init__(self, threading: dict):
         self.solver: DemSolver | None = None
+        self.threading = threading
 
     def handlers(self):
-        return {"init": self.init, "advance": self.advance, "output": self.output,
-                "checkpoint": self.checkpoint, "restore": self.restore}
+        return {"kernels": self.kernels, "compile": self.compile, "init": self.init, "advance": self.advance,
+                "output": self.output, "checkpoint": self.checkpoint, "restore": self.restore}
+
+    def kernels(self, msg: Message) -> Message:
+        """Whether the scene's kernels are in the cache already, and roughly how long compiling them takes."""
+        return Message("ok", warmup.status(build(DemSpec, msg.fields["dem"], "dem")))
+
+    def compile(self, msg: Message) -> Message:
+        spec = build(DemSpec, msg.fields["dem"], "dem")
+        try:
+            seconds = warmup.compile_for(spec, bool(msg.fields["fe_facets"]))
+        except (OSError, ValueError) as exc:
+            raise CommandError(f"dem compile: {exc}") from None
+        return Message("ok", {"seconds": seconds})
 
     def init(self, msg: Message) -> Message:
         spec = build(DemSpec, msg.fields["dem"], "dem")
@@ -42,7 +55,9 @@ class DemServer:
         return Message("ok", {"dt": s.dt, "critical_dt": s.critical_dt, "steps_per_window": s.steps_per_window,
                               "particles": s.n_particles, "facets": int(len(facets.triangles)),
                               "facets_total": int(len(s.facets.triangles)),
-                              "total_mass": s.total_mass, "friction": s.friction, "effects": s.effects()},
+                              "total_mass": s.total_mass, "friction": s.friction, "effects": s.effects(),
+                              "threading": {**self.threading,
+                                            "kernels": "serial" if s.parallel is None else "parallel"}},
                        {"facet_vertices": facets.vertices, "facet_triangles": facets.triangles})
 
     def advance(self, msg: Message) -> Message:

@@ -44,6 +44,28 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          # polyhedron-sphere rows
          "ps_body", "ps_sphere", "hist_ps")
 FOOTPRINT_SLACK = 8
+# Below this many spheres a step is too short for threads to win back what starting them costs each step
+# (BENCHMARKS.md, "Serial or parallel kernels"): such scenes run, and compile, the serial kernels only.
+PARALLEL_FROM_SPHERES = 2000
+
+
+def most_spheres(spec: DemSpec) -> int:
+    return len(spec.spheres) + sum(g.count for g in spec.generate)
+
+
+def kernel_choice(spec: DemSpec) -> tuple:
+    """The steppers' compile-time choices for a scene: (stepper.SERIAL or PARALLEL, None when the scene never
+    has spheres else True)."""
+    n = most_spheres(spec)
+    parallel = stepper.PARALLEL if n >= PARALLEL_FROM_SPHERES and numba.get_num_threads() > 1 else stepper.SERIAL
+    return parallel, (None if n == 0 else True)
+
+
+def kernel_variant(spec: DemSpec) -> str:
+    """A name for the set of kernels a scene compiles (the same name, the same compiled code)."""
+    parallel, spheres = kernel_choice(spec)
+    kind = ("polyhedra" + ("-spheres" if spheres else "")) if spec.polyhedra else "spheres"
+    return f"dem-{kind}-{'serial' if parallel is None else 'parallel'}"
 
 
 class DemSolver:
@@ -72,6 +94,7 @@ class DemSolver:
         self.spheres = self._initial_spheres()
         self.inflows = [g for g in spec.generate if g.rate > 0.0]
         self.gravity = np.array(spec.gravity, dtype=float)
+        self.parallel, self.has_spheres = kernel_choice(spec)
         self._init_polyhedra()
         r_all = np.concatenate([self.spheres.radius, [g.radius_min for g in spec.generate],
                                 [g.radius_max for g in spec.generate], self.poly.radius if self.poly else []])
@@ -274,7 +297,7 @@ class DemSolver:
             st["vertex_force_last"], st["wall_force_last"], st["sphere_force_last"], st["sphere_in_group"],
             self.wall_in_group, self.facet_in_group, self.force_limit, stop.kinetic_energy_below or 0.0,
             stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
-            st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"])
+            st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], self.parallel)
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
          st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
          st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
@@ -321,7 +344,7 @@ class DemSolver:
             st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"], st["hist_sf"], st["wcand_start"],
             st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_wall"], st["sphere_force_last"],
             st["sphere_in_group"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"],
-            st["ps_body"], st["ps_sphere"], st["hist_ps"], self.depth)
+            st["ps_body"], st["ps_sphere"], st["hist_ps"], self.depth, self.parallel, self.has_spheres)
         (done, reason, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
          st["hist_pf"], built, rebuilds, st["pf_force"], st["pf_weight"], st["pf_contact"], st["pf_footprint"],
          st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"], st["pk_footprint"],

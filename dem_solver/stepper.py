@@ -8,47 +8,85 @@ fixed order, so a run continued from a checkpoint repeats the original bit for b
 import numpy as np
 from numba import njit, prange
 
-from . import collider, integrator
+from . import collider, integrator, rows
 from .contacts import sphere_facet, sphere_sphere, sphere_wall
 
 NO_STOP, STOP_FORCE, STOP_KINETIC, STOP_UNBALANCED = 0, 1, 2, 3
+# The kernels' `parallel` argument: SERIAL (None) or PARALLEL. numba prunes the branch of the other on the
+# argument's type, so a scene too small for threads never compiles a parallel loop nor pays for starting one.
+SERIAL, PARALLEL = None, True
 EQUILIBRIUM_CHECK_EVERY = 10
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
+@njit(cache=True, nogil=True)
+def _sphere_step(i, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
                  cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
                  wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                  verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet,
                  hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, ext_force, ext_torque, force, torque):
-    """Gathers each sphere's contacts (ext_force/ext_torque: forces from outside the sphere kernels, e.g. of
+    """Gathers sphere i's contacts (ext_force/ext_torque: forces from outside the sphere kernels, e.g. of
     polyhedra; 0 rows for none) and integrates it."""
-    for i in prange(pos.shape[0]):
-        sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
-        if wcand_start[i + 1] > wcand_start[i]:
-            sphere_wall.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal,
-                                        wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, dt, rolling,
-                                        force, torque, sw_force)
-        if cand_start[i + 1] > cand_start[i]:
-            sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
-                                         facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                                         cand_facet, hist_sf, dt, rolling, force, torque, c_force, c_point, c_normal,
-                                         c_weight, c_overlap)
-        if ext_force.shape[0]:
-            for k in range(3):
-                force[i, k] += ext_force[i, k]
-                torque[i, k] += ext_torque[i, k]
-        integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
-                               gravity, cundall, dt)
+    sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
+    if wcand_start[i + 1] > wcand_start[i]:
+        sphere_wall.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal,
+                                    wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, dt, rolling,
+                                    force, torque, sw_force)
+    if cand_start[i + 1] > cand_start[i]:
+        sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
+                                     facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
+                                     cand_facet, hist_sf, dt, rolling, force, torque, c_force, c_point, c_normal,
+                                     c_weight, c_overlap)
+    if ext_force.shape[0]:
+        for k in range(3):
+            force[i, k] += ext_force[i, k]
+            torque[i, k] += ext_torque[i, k]
+    integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
+                           gravity, cundall, dt)
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _max_move2(pos, ref):
+def _sphere_pass_parallel(*args):
+    for i in prange(args[0].shape[0]):
+        _sphere_step(i, *args)
+
+
+@njit(cache=True, nogil=True)
+def _sphere_pass_serial(*args):
+    for i in range(args[0].shape[0]):
+        _sphere_step(i, *args)
+
+
+@njit(cache=True, nogil=True)
+def sphere_pass(parallel, *args):
+    """Every sphere's contacts gathered and the sphere integrated (the arguments of _sphere_step but i);
+    `parallel` None compiles the serial loop only."""
+    if parallel is None:
+        _sphere_pass_serial(*args)
+    else:
+        _sphere_pass_parallel(*args)
+
+
+@njit(cache=True, nogil=True)
+def _move2(i, pos, ref, d2):
+    d0, d1, d2_ = pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2]
+    d2[i] = d0 * d0 + d1 * d1 + d2_ * d2_
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _max_move2_parallel(pos, ref, d2):
+    for i in prange(pos.shape[0]):
+        _move2(i, pos, ref, d2)
+
+
+@njit(cache=True, nogil=True)
+def _max_move2(parallel, pos, ref):
     n = pos.shape[0]
     d2 = np.zeros(n)
-    for i in prange(n):
-        d0, d1, d2_ = pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2]
-        d2[i] = d0 * d0 + d1 * d1 + d2_ * d2_
+    if parallel is None:
+        for i in range(n):
+            _move2(i, pos, ref, d2)
+    else:
+        _max_move2_parallel(pos, ref, d2)
     return d2.max() if n else 0.0
 
 
@@ -113,7 +151,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                    vertex_force_sum, vertex_force_last, wall_force_last, sphere_force_last,
                    sphere_in_group, wall_in_group, facet_in_group, force_limit,
                    kinetic_limit, unbalanced_limit, check_from_step, first_step,
-                   c_force, c_point, c_normal, c_weight, c_overlap):
+                   c_force, c_point, c_normal, c_weight, c_overlap, parallel):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
 
     Returns (steps done, stop reason, the neighbour lists and histories as they are now, rebuild count).
@@ -142,11 +180,11 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
             sphere_facet.unit_normals(verts, tri, facet_normal)
-        move = np.sqrt(_max_move2(pos, ref_pos)) if built else np.inf
+        move = np.sqrt(_max_move2(parallel, pos, ref_pos)) if built else np.inf
         if nv and built:
-            move += np.sqrt(_max_move2(verts, ref_vert))
+            move += np.sqrt(_max_move2(parallel, verts, ref_vert))
         if nw and built:
-            move += np.sqrt(_max_move2(wall_point, ref_wall))
+            move += np.sqrt(_max_move2(parallel, wall_point, ref_wall))
         if move > 0.5 * skin:
             (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
              hist_sw) = rebuild_lists(pos, radius, verts, tri, depth, wall_point, wall_normal, skin, friction, pair_i,
@@ -155,19 +193,19 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
             p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
             (pair_force, torque_i, torque_j, sw_force, c_force, c_point, c_normal, c_weight,
              c_overlap) = contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
-            ref_pos[:] = pos
-            ref_vert[:] = verts
-            ref_wall[:] = wall_point
+            rows.copy_into(ref_pos, pos)
+            rows.copy_into(ref_vert, verts)
+            rows.copy_into(ref_wall, wall_point)
             built = True
             rebuilds += 1
-        sphere_sphere.pair_forces(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist_ss, dt,
-                                  rolling, pair_force, torque_i, torque_j)
-        _sphere_pass(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
-                     cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
-                     wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
-                     verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, no_ext, no_ext, force,
-                     torque)
+        sphere_sphere.pair_forces(parallel, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist_ss,
+                                  dt, rolling, pair_force, torque_i, torque_j)
+        sphere_pass(parallel, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params,
+                    gravity, cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
+                    wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
+                    verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
+                    cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, no_ext, no_ext, force,
+                    torque)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += dt * wall_vel[w, k]
@@ -177,7 +215,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         vertex_force_last[:] = 0.0
         if nv:
             sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
-            vertex_force_sum += vertex_force_last
+            rows.add_into(vertex_force_sum, vertex_force_last)
         wall_force_last[:] = 0.0
         for c in range(wcand_wall.shape[0]):
             for k in range(3):
@@ -187,13 +225,16 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
             g = np.zeros(3)
             for w in range(nw):
                 if wall_in_group[w]:
-                    g += wall_force_last[w]
+                    for k in range(3):
+                        g[k] += wall_force_last[w, k]
             for c in range(cand_facet.shape[0]):
                 if facet_in_group[cand_facet[c]]:
-                    g -= c_force[c]
+                    for k in range(3):
+                        g[k] -= c_force[c, k]
             for i in range(n):
                 if sphere_in_group[i]:
-                    g += force[i]
+                    for k in range(3):
+                        g[k] += force[i, k]
             if np.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2) >= force_limit:
                 reason = STOP_FORCE
         global_step = first_step + step + 1
@@ -205,7 +246,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                 reason = STOP_UNBALANCED
         if reason != NO_STOP:
             break
-    sphere_force_last[:] = force
+    rows.copy_into(sphere_force_last, force)
     return (done, reason, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
             hist_sw, built, rebuilds,
             c_force, c_point, c_normal, c_weight, c_overlap)

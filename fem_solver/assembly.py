@@ -487,8 +487,8 @@ def assemble_elasticity(p, t, order, E, nu):
 
 
 def warm_up() -> None:
-    """Compiles (or loads from numba's cache) every kernel on a one-tet mesh. The FEM process does this before
-    it connects: a first compile takes seconds and holds the GIL, which would silence the heartbeat."""
+    """Compiles (or loads from numba's cache) every kernel on a one-tet mesh, so that none compiles in the middle of
+    a run (the kernels take the element order as data: one compiled set serves P1 and P2)."""
     p = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
     t = np.arange(4, dtype=np.int64)[:, None]
     for order in (1, 2):

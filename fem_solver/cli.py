@@ -5,18 +5,24 @@ from __future__ import annotations
 import argparse
 import sys
 
+from cosim.threads import limit_blas_threads
+
+THREADS_HELP = "threads of the linear solver (its BLAS and OpenMP); default: the libraries' own"
+
 
 def serve_main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="fem-solver", description="an FEM solver process serving a coupling "
                                      "master; or `fem-solver solve SCENE.toml --forces FORCES.csv` (see "
                                      "`fem-solver solve --help`)")
     parser.add_argument("--connect", required=True, help="the master's endpoint, e.g. tcp://127.0.0.1:5555")
-    parser.add_argument("--threads", type=int, default=None, help="numba threads")
+    parser.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     parser.add_argument("--timeout", type=float, default=30.0, help="exit when the master is silent this long, s")
     parser.add_argument("--curve-keys", metavar="DIR", help="CURVE keys (DIR/solver.key_secret and the master's "
                         "DIR/master.key, from `cosim keys DIR`) for a master started with --curve-keys")
     parser.add_argument("--die-with-parent", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.threads:
+        limit_blas_threads(args.threads)
     from cosim.transport import EndpointError, SolverEndpoint, die_with_parent
     if args.die_with_parent:
         die_with_parent()
@@ -25,10 +31,8 @@ def serve_main(argv: list[str]) -> int:
     except EndpointError as exc:
         print(f"fem-solver: {exc}", file=sys.stderr)
         return 2
-    from .assembly import warm_up
-    warm_up()
     from .server import FemServer
-    return endpoint.serve(FemServer().handlers())
+    return endpoint.serve(FemServer(args.threads).handlers())
 
 
 def solve_main(argv: list[str]) -> int:
@@ -46,8 +50,10 @@ def solve_main(argv: list[str]) -> int:
                              "(default 1e-6 x the surface's size)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
-    parser.add_argument("--threads", type=int, default=None, help="numba threads")
+    parser.add_argument("--threads", type=int, default=None, help=THREADS_HELP)
     args = parser.parse_args(argv)
+    if args.threads:
+        limit_blas_threads(args.threads)
     from .oneway import OneWayError, run
     try:
         summary = run(args.scene, args.forces, args.out, args.overrides, args.tolerance, args.overwrite)

@@ -11,14 +11,16 @@ from cosim.checkpoint import load_npz, save_npz
 from cosim.scene import FemSpec, SceneError, build
 from cosim.transport import CommandError
 
+from .assembly import warm_up
 from .body import ElasticBody
 from .mesh import MeshError
 from .solve import SingularStiffness, SolverUnavailable
 
 
 class FemServer:
-    def __init__(self):
+    def __init__(self, threads: int | None = None):
         self.body: ElasticBody | None = None
+        self.threads = threads
         self.last_window = None
 
     def handlers(self):
@@ -26,13 +28,15 @@ class FemServer:
                 "output": self.output, "checkpoint": self.checkpoint, "restore": self.restore}
 
     def init(self, msg: Message) -> Message:
+        warm_up()
         try:
             self.body = ElasticBody(build(FemSpec, msg.fields["fem"], "fem"), msg.fields.get("window"))
         except (MeshError, SolverUnavailable, SceneError, SingularStiffness) as exc:
             raise CommandError(str(exc)) from None
         s = self.body.interface
         return Message("ok", {"nodes": int(self.body.n_nodes), "dofs": int(self.body.n_dofs),
-                              "setup_time_s": self.body.setup_time, "solver": self.body.system.solver_name},
+                              "setup_time_s": self.body.setup_time, "solver": self.body.system.solver_name,
+                              "solver_threads": self.threads},
                        {"interface_nodes": s.nodes, "interface_coords": s.coords,
                         "interface_triangles": s.triangles.astype(np.int64), "interface_normals": s.normals})
 
