@@ -152,12 +152,12 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    s_friction, vf_start, vf_list, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
                    wcand_start, wcand_wall, hist_sw, s_ref_pos, ref_wall, sphere_force_last, sphere_in_group,
                    c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps, s_depth, parallel,
-                   spheres):
+                   spheres, pairs):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
     The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without;
     s_depth the facets' depth for spheres (the polyhedra's, `depth`, is that of much larger bodies).
-    `parallel` as in stepper; `spheres` None for a scene that never has spheres (their kernels are then not
-    compiled), else True.
+    `parallel` as in stepper; `spheres` None for a scene that never has spheres, `pairs` None for a scene of
+    one polyhedron (their kernels are then not compiled), else True.
 
     Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
     rebuild count, whether a wall started, the peak copies, then the spheres' lists, histories and outputs).
@@ -262,12 +262,13 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             rows.copy_into(ref_vert, verts)
             built = True
             rebuilds += 1
-        for p in range(pp_i.shape[0]):
-            a, b = pp_i[p], pp_j[p]
-            law = params[mat[a], mat[b]]
-            poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg, fbeg,
-                            ibeg, pos, vel, omega, radius, law[table.KN], law[table.KS], law[table.MU], dt, TOL_REL,
-                            hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact, ws_pair)
+        if pairs is not None:
+            for p in range(pp_i.shape[0]):
+                a, b = pp_i[p], pp_j[p]
+                law = params[mat[a], mat[b]]
+                poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg,
+                                fbeg, ibeg, pos, vel, omega, radius, law[table.KN], law[table.KS], law[table.MU], dt,
+                                TOL_REL, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact, ws_pair)
         for c in range(pf_facet.shape[0]):
             b, f = pf_owner[c], pf_facet[c]
             if plane_count[facet_plane[f]] > 1:

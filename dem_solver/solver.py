@@ -55,16 +55,18 @@ def most_spheres(spec: DemSpec) -> int:
 
 def kernel_choice(spec: DemSpec) -> tuple:
     """The steppers' compile-time choices for a scene: (stepper.SERIAL or PARALLEL, None when the scene never
-    has spheres else True)."""
+    has spheres else True, None when it has fewer than two polyhedra else True)."""
     n = most_spheres(spec)
     parallel = stepper.PARALLEL if n >= PARALLEL_FROM_SPHERES and numba.get_num_threads() > 1 else stepper.SERIAL
-    return parallel, (None if n == 0 else True)
+    return parallel, (None if n == 0 else True), (None if len(spec.polyhedra) < 2 else True)
 
 
 def kernel_variant(spec: DemSpec) -> str:
     """A name for the set of kernels a scene compiles (the same name, the same compiled code)."""
-    parallel, spheres = kernel_choice(spec)
-    kind = ("polyhedra" + ("-spheres" if spheres else "")) if spec.polyhedra else "spheres"
+    parallel, spheres, pairs = kernel_choice(spec)
+    kind = "spheres"
+    if spec.polyhedra:
+        kind = "polyhedra" + ("-pairs" if pairs else "") + ("-spheres" if spheres else "")
     return f"dem-{kind}-{'serial' if parallel is None else 'parallel'}"
 
 
@@ -94,7 +96,7 @@ class DemSolver:
         self.spheres = self._initial_spheres()
         self.inflows = [g for g in spec.generate if g.rate > 0.0]
         self.gravity = np.array(spec.gravity, dtype=float)
-        self.parallel, self.has_spheres = kernel_choice(spec)
+        self.parallel, self.has_spheres, self.has_pairs = kernel_choice(spec)
         self._init_polyhedra()
         r_all = np.concatenate([self.spheres.radius, [g.radius_min for g in spec.generate],
                                 [g.radius_max for g in spec.generate], self.poly.radius if self.poly else []])
@@ -344,7 +346,8 @@ class DemSolver:
             st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"], st["hist_sf"], st["wcand_start"],
             st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_wall"], st["sphere_force_last"],
             st["sphere_in_group"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"],
-            st["ps_body"], st["ps_sphere"], st["hist_ps"], self.depth, self.parallel, self.has_spheres)
+            st["ps_body"], st["ps_sphere"], st["hist_ps"], self.depth, self.parallel, self.has_spheres,
+            self.has_pairs)
         (done, reason, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
          st["hist_pf"], built, rebuilds, st["pf_force"], st["pf_weight"], st["pf_contact"], st["pf_footprint"],
          st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"], st["pk_footprint"],

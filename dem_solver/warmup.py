@@ -20,7 +20,9 @@ from .solver import PARALLEL_FROM_SPHERES, DemSolver, kernel_variant
 # Measured cold compile times of each variant on 2 cores (BENCHMARKS.md, "Compile time"), for the first run's
 # message; an unlisted variant says nothing about its length.
 COMPILE_SECONDS = {"dem-spheres-serial": 30, "dem-spheres-parallel": 45, "dem-polyhedra-serial": 45,
-                   "dem-polyhedra-spheres-serial": 70, "dem-polyhedra-spheres-parallel": 85}
+                   "dem-polyhedra-pairs-serial": 50, "dem-polyhedra-spheres-serial": 70,
+                   "dem-polyhedra-pairs-spheres-serial": 75, "dem-polyhedra-spheres-parallel": 85,
+                   "dem-polyhedra-pairs-spheres-parallel": 90}
 # One step of the stand-in: the window is far below any time step, so steps_per_window is 1.
 STAND_IN_WINDOW = 1e-12
 FAR = 1e6
@@ -52,7 +54,7 @@ def compile_for(spec: DemSpec, fe_facets: bool) -> float:
     return time.perf_counter() - started
 
 
-def _stand_in_section(polyhedra: bool, spheres: int) -> dict:
+def _stand_in_section(polyhedra: int, spheres: int) -> dict:
     """A DEM section of each kind of scene: every law, friction and rolling, a wall, spheres on a lattice."""
     side = max(1, round(spheres ** (1 / 3) + 0.5))
     lattice = [{"radius": 0.004, "material": "grain", "position": [0.01 * (k % side), 0.01 * (k // side % side),
@@ -73,11 +75,14 @@ def _stand_in_section(polyhedra: bool, spheres: int) -> dict:
                "spheres": lattice}
     if polyhedra:
         cube = [[x, y, z] for x in (0.0, 0.02) for y in (0.0, 0.02) for z in (0.0, 0.02)]
-        section["polyhedra"] = [{"vertices": cube, "position": [0.5, 0.5, 0.5], "material": "rock"}]
+        section["polyhedra"] = [{"vertices": cube, "position": [0.5, 0.5, 0.5 + 0.1 * k], "material": "rock"}
+                                for k in range(polyhedra)]
     return section
 
 
 def every_kind() -> list[DemSpec]:
-    """Stand-ins of every kernel variant: spheres (serial and parallel), polyhedra alone and with spheres."""
-    shapes = [(False, 2), (False, PARALLEL_FROM_SPHERES), (True, 0), (True, 2), (True, PARALLEL_FROM_SPHERES)]
+    """Stand-ins of every kernel variant: spheres (serial and parallel), one polyhedron or several, alone and
+    with spheres."""
+    shapes = [(0, 2), (0, PARALLEL_FROM_SPHERES)] + [(rocks, spheres) for rocks in (1, 2)
+                                                      for spheres in (0, 2, PARALLEL_FROM_SPHERES)]
     return [build(DemSpec, _stand_in_section(poly, n), "dem") for poly, n in shapes]

@@ -4,7 +4,8 @@ Back-ends, chosen by `fem.solver` (measured in BENCHMARKS.md, "## FEM"):
   cholmod  supernodal sparse Cholesky with METIS (pip: sksparse-minimal; called through ctypes so that the
            GIL is free for the heartbeat; OpenBLAS from cmeel-openblas makes it ~6x faster);
   pardiso  MKL PARDISO, SPD (pip: pypardiso, which pulls the ~230 MB mkl wheel: the optional extra `fast`);
-  superlu  scipy's SuperLU, symmetric mode with MMD on A^T+A (always available, the fallback);
+  superlu  scipy's SuperLU, symmetric mode, in METIS's nested-dissection order (pip: pymetis, a dependency:
+           the default install's back-end);
   pyamg    CG preconditioned by smoothed-aggregation AMG given the rigid-body modes, warm-started from the
            previous solution (coupling iterations change the load a little).
 `auto` takes the first installed of AUTO_ORDER.
@@ -34,17 +35,41 @@ def _installed(module: str) -> bool:
     return importlib.util.find_spec(module) is not None
 
 
+def nested_dissection(A, node_of_row: np.ndarray) -> np.ndarray:
+    """METIS's nested-dissection order of the rows of the SPD matrix A, on the graph of the FE nodes (the rows of
+    a node consecutive in `node_of_row`, and kept together); returns p with A[p][:, p] the reordered matrix."""
+    import pymetis
+    A = sp.csr_matrix(A)
+    nodes, group, sizes = np.unique(node_of_row, return_inverse=True, return_counts=True)
+    rows = np.repeat(group, np.diff(A.indptr))
+    G = sp.csr_matrix((np.ones(A.nnz), (rows, group[A.indices])), shape=(len(nodes), len(nodes)))
+    G.setdiag(0)
+    G.eliminate_zeros()
+    G.sort_indices()
+    graph = pymetis.CSRAdjacency(adj_starts=G.indptr.astype(np.int32), adjacent=G.indices.astype(np.int32))
+    order, _ = pymetis.nested_dissection(graph, vweights=sizes.astype(np.int32))
+    order = np.asarray(order)
+    first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    k = np.arange(sizes.max())[None, :]
+    return (first[order][:, None] + k)[k < sizes[order][:, None]]
+
+
 class SuperLU:
+    """scipy's SuperLU on the matrix in METIS's nested-dissection order (pymetis): 50k-DOF P2 set-up 7.4 s
+    against 15-21 s with SuperLU's own MMD ordering, and 30 % less memory (BENCHMARKS.md, "FEM")."""
     name = "superlu"
 
-    def __init__(self, A, near_null=None):
-        # The reduced stiffness is SPD: symmetric mode without pivoting keeps MMD's ordering intact.
-        self.lu = spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+    def __init__(self, A, near_null=None, node_of_row=None):
+        self.p = nested_dissection(A, np.arange(A.shape[0]) if node_of_row is None else node_of_row)
+        self.inverse = np.empty_like(self.p)
+        self.inverse[self.p] = np.arange(len(self.p))
+        reordered = sp.csc_matrix(A)[self.p][:, self.p].tocsc()
+        # SPD: no pivoting, and NATURAL keeps METIS's order (SuperLU still postorders the elimination tree)
+        self.lu = spla.splu(reordered, permc_spec="NATURAL", diag_pivot_thresh=0.0,
                             options={"SymmetricMode": True})
-        self.factor_nnz = int(self.lu.L.nnz + self.lu.U.nnz)
 
     def solve(self, b, x0=None):
-        return self.lu.solve(b)
+        return self.lu.solve(b[self.p])[self.inverse]
 
 
 _OPENBLAS: list = []
@@ -83,11 +108,10 @@ def preload_openblas() -> str | None:
 class Cholmod:
     name = "cholmod"
 
-    def __init__(self, A, near_null=None):
+    def __init__(self, A, near_null=None, node_of_row=None):
         self.blas = preload_openblas()
         from .cholmod import CholmodFactor
         self.factor = CholmodFactor(A)
-        self.factor_nnz = None
 
     def solve(self, b, x0=None):
         return self.factor.solve(b)
@@ -96,7 +120,7 @@ class Cholmod:
 class Pardiso:
     name = "pardiso"
 
-    def __init__(self, A, near_null=None):
+    def __init__(self, A, near_null=None, node_of_row=None):
         import pypardiso
         self.upper = sp.triu(A, format="csr")
         self.upper.sort_indices()
@@ -105,7 +129,6 @@ class Pardiso:
         # pypardiso compares the matrix with the factorized one on every call (~a copy of A); it is ours
         # and never changes, so skip that check.
         self.solver._is_already_factorized = lambda A: True
-        self.factor_nnz = None
 
     def solve(self, b, x0=None):
         return self.solver.solve(self.upper, b)
@@ -115,14 +138,13 @@ class AmgCg:
     name = "pyamg"
     rtol = 1e-10
 
-    def __init__(self, A, near_null=None):
+    def __init__(self, A, near_null=None, node_of_row=None):
         import pyamg
         block = A.tobsr(blocksize=(3, 3)) if A.shape[0] % 3 == 0 else A
         self.ml = pyamg.smoothed_aggregation_solver(block, B=near_null, strength=("symmetric", {"theta": 0.0}),
                                                     max_coarse=300)
         self.A = A.tocsr()
         self.M = self.ml.aspreconditioner(cycle="V")
-        self.factor_nnz = None
         self.iterations = 0
 
     def solve(self, b, x0=None):
@@ -137,7 +159,7 @@ class AmgCg:
         return x
 
 
-BACKENDS = {"superlu": (SuperLU, "scipy"), "cholmod": (Cholmod, "sksparse_minimal"),
+BACKENDS = {"superlu": (SuperLU, "pymetis"), "cholmod": (Cholmod, "sksparse_minimal"),
             "pardiso": (Pardiso, "pypardiso"), "pyamg": (AmgCg, "pyamg")}
 
 
@@ -159,8 +181,10 @@ def resolve(name: str) -> str:
     return name
 
 
-def factorize(A, name: str = "auto", near_null=None):
-    return BACKENDS[resolve(name)][0](A, near_null)
+def factorize(A, name: str = "auto", near_null=None, node_of_row=None):
+    """`near_null`: AMG's near-null space; `node_of_row`: the FE node of each row (orderings keep a node's rows
+    together)."""
+    return BACKENDS[resolve(name)][0](A, near_null, node_of_row)
 
 
 def rigid_body_modes(coords: np.ndarray) -> np.ndarray:
@@ -212,7 +236,8 @@ class ElasticSystem:
         self.A_fh = A[self.free][:, self.held].tocsr()
         near_null = rigid_body_modes(coords)[self.free] if coords is not None else None
         try:
-            self.backend = factorize(A_ff, solver, near_null)
+            # DOF 3i + c is component c of node i (the assembler's numbering, as in rigid_body_modes)
+            self.backend = factorize(A_ff, solver, near_null, self.free // 3)
         except SolverUnavailable:
             raise
         except Exception as exc:  # noqa: BLE001 - each back-end has its own error types

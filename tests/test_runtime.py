@@ -90,7 +90,7 @@ from cosim.scene import DemSpec, build
 from dem_solver import stepper
 from dem_solver.contacts import sphere_sphere
 from dem_solver.warmup import _stand_in_section, compile_for
-spec = build(DemSpec, _stand_in_section(sys.argv[1] == "polyhedra", int(sys.argv[2])), "dem")
+spec = build(DemSpec, _stand_in_section(int(sys.argv[1] == "polyhedra"), int(sys.argv[2])), "dem")
 compile_for(spec, True)
 print(len(stepper._sphere_pass_serial.signatures), len(stepper._sphere_pass_parallel.signatures),
       len(sphere_sphere._pair_forces_serial.signatures), len(sphere_sphere._pair_forces_parallel.signatures))
