@@ -18,52 +18,69 @@ SERIAL, PARALLEL = None, True
 EQUILIBRIUM_CHECK_EVERY = 10
 
 
-@njit(cache=True, nogil=True)
-def _sphere_step(i, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
-                 cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
-                 wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
-                 verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet,
-                 hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, ext_force, ext_torque, force, torque):
-    """Gathers sphere i's contacts (ext_force/ext_torque: forces from outside the sphere kernels, e.g. of
-    polyhedra; 0 rows for none) and integrates it."""
-    sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
-    if wcand_start[i + 1] > wcand_start[i]:
-        sphere_wall.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal,
-                                    wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, dt, rolling,
-                                    force, torque, sw_force)
-    if cand_start[i + 1] > cand_start[i]:
-        sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
-                                     facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                                     cand_facet, hist_sf, dt, rolling, force, torque, c_force, c_point, c_normal,
-                                     c_weight, c_overlap)
-    if ext_force.shape[0]:
-        for k in range(3):
-            force[i, k] += ext_force[i, k]
-            torque[i, k] += ext_torque[i, k]
-    integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
-                           gravity, cundall, dt)
+# The per-sphere loop takes its arrays as six tuples and is inlined into whichever of the serial and parallel
+# passes a scene compiles. A call with more than 30 arguments is a star-argument call in Python's bytecode,
+# which numba can neither inline nor pass cheaply: called per sphere, such a call cost 7x the whole step (8k
+# settled spheres, 1.1 against 7.9 M particle-steps/s).
+CHUNK = 64
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sphere_steps(first, stop, spheres, pairs, walls, facets, law, out):
+    """Gathers the contacts of spheres first..stop-1 (ext_force/ext_torque: forces from outside the sphere
+    kernels, e.g. of polyhedra; 0 rows for none) and integrates them."""
+    (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic) = spheres
+    (p_start, p_entries, pair_force, torque_i, torque_j) = pairs
+    (wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force) = walls
+    (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force,
+     c_point, c_normal, c_weight, c_overlap) = facets
+    (params, gravity, cundall, dt, rolling) = law
+    (ext_force, ext_torque, force, torque) = out
+    for i in range(first, stop):
+        sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
+        if wcand_start[i + 1] > wcand_start[i]:
+            sphere_wall.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal,
+                                        wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, dt, rolling,
+                                        force, torque, sw_force)
+        if cand_start[i + 1] > cand_start[i]:
+            sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
+                                         facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
+                                         cand_facet, hist_sf, dt, rolling, force, torque, c_force, c_point, c_normal,
+                                         c_weight, c_overlap)
+        if ext_force.shape[0]:
+            for k in range(3):
+                force[i, k] += ext_force[i, k]
+                torque[i, k] += ext_torque[i, k]
+        integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
+                               gravity, cundall, dt)
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _sphere_pass_parallel(*args):
-    for i in prange(args[0].shape[0]):
-        _sphere_step(i, *args)
+def _sphere_pass_parallel(spheres, pairs, walls, facets, law, out):
+    n = spheres[0].shape[0]
+    for chunk in prange((n + CHUNK - 1) // CHUNK):
+        _sphere_steps(chunk * CHUNK, min(n, (chunk + 1) * CHUNK), spheres, pairs, walls, facets, law, out)
 
 
 @njit(cache=True, nogil=True)
-def _sphere_pass_serial(*args):
-    for i in range(args[0].shape[0]):
-        _sphere_step(i, *args)
-
-
-@njit(cache=True, nogil=True)
-def sphere_pass(parallel, *args):
-    """Every sphere's contacts gathered and the sphere integrated (the arguments of _sphere_step but i);
-    `parallel` None compiles the serial loop only."""
+def sphere_pass(parallel, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
+                cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j, wall_point, wall_normal,
+                wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_normal,
+                facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force, c_point, c_normal,
+                c_weight, c_overlap, ext_force, ext_torque, force, torque):
+    """Every sphere's contacts gathered and the sphere integrated; `parallel` None compiles the serial loop
+    only."""
+    spheres = (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic)
+    pairs = (p_start, p_entries, pair_force, torque_i, torque_j)
+    walls = (wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force)
+    facets = (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
+              c_force, c_point, c_normal, c_weight, c_overlap)
+    law = (params, gravity, cundall, dt, rolling)
+    out = (ext_force, ext_torque, force, torque)
     if parallel is None:
-        _sphere_pass_serial(*args)
+        _sphere_steps(0, pos.shape[0], spheres, pairs, walls, facets, law, out)
     else:
-        _sphere_pass_parallel(*args)
+        _sphere_pass_parallel(spheres, pairs, walls, facets, law, out)
 
 
 @njit(cache=True, nogil=True)

@@ -12,81 +12,86 @@ from ..laws.pair import contact_force
 from ..laws.table import MU_ROLL
 
 
-@njit(cache=True, nogil=True)
-def _pair_force(p, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling,
-                pair_force, torque_i, torque_j):
-    """Force on the first sphere of pair p, and the torques on both."""
-    i, j = pair_i[p], pair_j[p]
-    d0 = pos[j, 0] - pos[i, 0]
-    d1 = pos[j, 1] - pos[i, 1]
-    d2 = pos[j, 2] - pos[i, 2]
-    dist2 = d0 * d0 + d1 * d1 + d2 * d2
-    reach = radius[i] + radius[j]
-    if dist2 >= reach * reach or dist2 == 0.0:
-        for k in range(3):
-            pair_force[p, k] = 0.0
-            torque_i[p, k] = 0.0
-            torque_j[p, k] = 0.0
-        if hist.shape[0]:
-            hist[p, 0] = 0.0
-            hist[p, 1] = 0.0
-            hist[p, 2] = 0.0
-        return
-    dist = math.sqrt(dist2)
-    nx, ny, nz = d0 / dist, d1 / dist, d2 / dist
-    overlap = reach - dist
-    ai = radius[i] - 0.5 * overlap
-    aj = radius[j] - 0.5 * overlap
-    # velocity of i's contact point relative to j's: centres plus w x (arm along +-n)
-    wx = ai * omega[i, 0] + aj * omega[j, 0]
-    wy = ai * omega[i, 1] + aj * omega[j, 1]
-    wz = ai * omega[i, 2] + aj * omega[j, 2]
-    vx = (vel[i, 0] - vel[j, 0]) + (wy * nz - wz * ny)
-    vy = (vel[i, 1] - vel[j, 1]) + (wz * nx - wx * nz)
-    vz = (vel[i, 2] - vel[j, 2]) + (wx * ny - wy * nx)
-    rate = vx * nx + vy * ny + vz * nz
-    m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
-    r_eff = radius[i] * radius[j] / reach
-    pp = params[mat[i], mat[j]]
-    fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx - rate * nx, vy - rate * ny,
-                                      vz - rate * nz, hist, p, m_eff, r_eff, dt)
-    fx, fy, fz = -fn * nx + ftx, -fn * ny + fty, -fn * nz + ftz
-    pair_force[p, 0], pair_force[p, 1], pair_force[p, 2] = fx, fy, fz
-    # torque = arm x F with arm +ai n on i and -aj n on j (the force on j is -F)
-    cx, cy, cz = ny * ftz - nz * fty, nz * ftx - nx * ftz, nx * fty - ny * ftx
-    tix, tiy, tiz = ai * cx, ai * cy, ai * cz
-    tjx, tjy, tjz = aj * cx, aj * cy, aj * cz
-    if rolling:
-        rx, ry, rz = coulomb.rolling_torque(omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1],
-                                            omega[i, 2] - omega[j, 2], pp[MU_ROLL], r_eff, fn)
-        tix, tiy, tiz = tix + rx, tiy + ry, tiz + rz
-        tjx, tjy, tjz = tjx - rx, tjy - ry, tjz - rz
-    torque_i[p, 0], torque_i[p, 1], torque_i[p, 2] = tix, tiy, tiz
-    torque_j[p, 0], torque_j[p, 1], torque_j[p, 2] = tjx, tjy, tjz
+# Pairs are called a chunk at a time: a call per pair passing 15 arrays costs more than the pair (stepper.py).
+CHUNK = 256
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pair_forces(first, stop, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
+                 torque_i, torque_j):
+    """Force on the first sphere of each pair first..stop-1, and the torques on both."""
+    for p in range(first, stop):
+        i, j = pair_i[p], pair_j[p]
+        d0 = pos[j, 0] - pos[i, 0]
+        d1 = pos[j, 1] - pos[i, 1]
+        d2 = pos[j, 2] - pos[i, 2]
+        dist2 = d0 * d0 + d1 * d1 + d2 * d2
+        reach = radius[i] + radius[j]
+        if dist2 >= reach * reach or dist2 == 0.0:
+            for k in range(3):
+                pair_force[p, k] = 0.0
+                torque_i[p, k] = 0.0
+                torque_j[p, k] = 0.0
+            if hist.shape[0]:
+                hist[p, 0] = 0.0
+                hist[p, 1] = 0.0
+                hist[p, 2] = 0.0
+            continue
+        dist = math.sqrt(dist2)
+        nx, ny, nz = d0 / dist, d1 / dist, d2 / dist
+        overlap = reach - dist
+        ai = radius[i] - 0.5 * overlap
+        aj = radius[j] - 0.5 * overlap
+        # velocity of i's contact point relative to j's: centres plus w x (arm along +-n)
+        wx = ai * omega[i, 0] + aj * omega[j, 0]
+        wy = ai * omega[i, 1] + aj * omega[j, 1]
+        wz = ai * omega[i, 2] + aj * omega[j, 2]
+        vx = (vel[i, 0] - vel[j, 0]) + (wy * nz - wz * ny)
+        vy = (vel[i, 1] - vel[j, 1]) + (wz * nx - wx * nz)
+        vz = (vel[i, 2] - vel[j, 2]) + (wx * ny - wy * nx)
+        rate = vx * nx + vy * ny + vz * nz
+        m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
+        r_eff = radius[i] * radius[j] / reach
+        pp = params[mat[i], mat[j]]
+        fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx - rate * nx, vy - rate * ny,
+                                          vz - rate * nz, hist, p, m_eff, r_eff, dt)
+        fx, fy, fz = -fn * nx + ftx, -fn * ny + fty, -fn * nz + ftz
+        pair_force[p, 0], pair_force[p, 1], pair_force[p, 2] = fx, fy, fz
+        # torque = arm x F with arm +ai n on i and -aj n on j (the force on j is -F)
+        cx, cy, cz = ny * ftz - nz * fty, nz * ftx - nx * ftz, nx * fty - ny * ftx
+        tix, tiy, tiz = ai * cx, ai * cy, ai * cz
+        tjx, tjy, tjz = aj * cx, aj * cy, aj * cz
+        if rolling:
+            rx, ry, rz = coulomb.rolling_torque(omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1],
+                                                omega[i, 2] - omega[j, 2], pp[MU_ROLL], r_eff, fn)
+            tix, tiy, tiz = tix + rx, tiy + ry, tiz + rz
+            tjx, tjy, tjz = tjx - rx, tjy - ry, tjz - rz
+        torque_i[p, 0], torque_i[p, 1], torque_i[p, 2] = tix, tiy, tiz
+        torque_j[p, 0], torque_j[p, 1], torque_j[p, 2] = tjx, tjy, tjz
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _pair_forces_parallel(*args):
-    for p in prange(args[7].shape[0]):
-        _pair_force(p, *args)
+def _pair_forces_parallel(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
+                          torque_i, torque_j):
+    n = pair_i.shape[0]
+    for chunk in prange((n + CHUNK - 1) // CHUNK):
+        _pair_forces(chunk * CHUNK, min(n, (chunk + 1) * CHUNK), pos, vel, omega, radius, mass, mat, params, pair_i,
+                     pair_j, hist, dt, rolling, pair_force, torque_i, torque_j)
 
 
 @njit(cache=True, nogil=True)
-def _pair_forces_serial(*args):
-    for p in range(args[7].shape[0]):
-        _pair_force(p, *args)
-
-
-@njit(cache=True, nogil=True)
-def pair_forces(parallel, *args):
-    """Every pair's row (the arguments of _pair_force but p); `parallel` None compiles the serial loop only."""
+def pair_forces(parallel, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
+                torque_i, torque_j):
+    """Every pair's row; `parallel` None compiles the serial loop only."""
     if parallel is None:
-        _pair_forces_serial(*args)
+        _pair_forces(0, pair_i.shape[0], pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling,
+                     pair_force, torque_i, torque_j)
     else:
-        _pair_forces_parallel(*args)
+        _pair_forces_parallel(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
+                              torque_i, torque_j)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def gather(i, start, entries, pair_force, torque_i, torque_j, force, torque):
     """Sets sphere i's force and torque to the sum of its pairs' (in pair order)."""
     fx = fy = fz = tx = ty = tz = 0.0
