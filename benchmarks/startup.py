@@ -6,7 +6,7 @@ threading layers that work here (numba's default choice, and each forced with NU
 
 Wall-clock of the whole `cosim run` command (start-up, both solver processes, results, no plots), and the
 summary's DEM and compile times. `--root` runs another checkout's code the same way (an A/B against an older
-commit in the same hour). The cold run uses the default layer. Last line: one JSON object.
+commit in the same hour). The cold run uses the default layer unless --cold-layer. Last line: one JSON object.
 """
 from __future__ import annotations
 
@@ -59,6 +59,7 @@ def main() -> None:
     ap.add_argument("--root", type=Path, default=ROOT, help="the checkout whose code runs")
     ap.add_argument("--layers", nargs="+", default=LAYERS, choices=LAYERS)
     ap.add_argument("--no-cold", action="store_true", help="warm runs only (the cache filled by a first run)")
+    ap.add_argument("--cold-layer", default="default", choices=LAYERS, help="the layer of the cold run")
     args = ap.parse_args()
     layers = [layer for layer in args.layers if layer == "default" or layer_works(layer)]
     results = []
@@ -66,7 +67,7 @@ def main() -> None:
         cache = str(Path(tmp) / "numba_cache")
         for scene in args.scenes:
             entry = {"scene": Path(scene).name}
-            first = run(args.root, scene, Path(tmp) / "out", cache, "default")
+            first = run(args.root, scene, Path(tmp) / "out", cache, args.cold_layer)
             if not args.no_cold:
                 entry["cold"] = first
             for layer in layers:

@@ -11,6 +11,9 @@ import numpy as np
 
 from .core import SceneError
 
+# Up to this many listed spheres every pair is checked (0.1 s at 1000) instead of through a k-d tree.
+BRUTE_FORCE_SPHERES = 1000
+
 
 def check_inputs(scene) -> list[str]:
     warnings = check_dem(scene.dem)
@@ -20,10 +23,11 @@ def check_inputs(scene) -> list[str]:
 
 
 def check_dem(dem, path: str = "dem") -> list[str]:
-    from dem_solver.shapes import SurfaceError, read_surface
-    from dem_solver.timestep import critical_dt
+    # The solvers' modules (and numba, ~0.5 s) only where a check needs them: every run pays this before its
+    # solvers start.
     for key, items in (("meshes", dem.meshes), ("generate", [g for g in dem.generate if g.region == "mesh"])):
         for i, item in enumerate(items):
+            from dem_solver.shapes import SurfaceError, read_surface
             index = dem.generate.index(item) if key == "generate" else i
             try:
                 read_surface(item.file)
@@ -32,6 +36,7 @@ def check_dem(dem, path: str = "dem") -> list[str]:
     _check_overlaps(dem, path)
     warnings = []
     if dem.dt is not None and dem.allow_unstable_dt:
+        from dem_solver.timestep import critical_dt
         dt_crit = critical_dt(dem)
         if dem.dt > dt_crit:
             warnings.append(f"{path}.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s (allowed "
@@ -43,11 +48,14 @@ def _check_overlaps(dem, path: str) -> None:
     """Spheres placed into each other (or into a wall) start with a large elastic energy and fly apart."""
     if not dem.spheres:
         return
-    from scipy.spatial import cKDTree
     pos = np.array([s.position for s in dem.spheres], dtype=float)
     radius = np.array([s.radius for s in dem.spheres], dtype=float)
     limit = dem.max_initial_overlap
-    pairs = cKDTree(pos).query_pairs(2.0 * radius.max(), output_type="ndarray")
+    if len(pos) <= BRUTE_FORCE_SPHERES:
+        pairs = np.array(np.triu_indices(len(pos), 1)).T
+    else:
+        from scipy.spatial import cKDTree  # 0.7 s to import: for many spheres only
+        pairs = cKDTree(pos).query_pairs(2.0 * radius.max(), output_type="ndarray")
     if len(pairs):
         i, j = pairs[:, 0], pairs[:, 1]
         overlap = (radius[i] + radius[j] - np.linalg.norm(pos[i] - pos[j], axis=1)) / np.minimum(radius[i],

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.spatial import ConvexHull
 
 from .rotation import quaternion_from_matrix, rotation_matrix
 
@@ -76,6 +75,8 @@ class Polyhedron:
 
 
 def _hull_faces(points, coplanar_tol, scale):
+    # scipy.spatial on first use: importing it costs a sphere scene's solver 0.3 s of start-up for nothing
+    from scipy.spatial import ConvexHull
     hull = ConvexHull(points)
     groups: list[list[int]] = []
     planes = np.empty((len(hull.equations), 4))
