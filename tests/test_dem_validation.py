@@ -161,8 +161,11 @@ def test_sliding_sphere_starts_rolling_at_five_sevenths_of_its_speed():
     vx, wy = s.state["vel"][0, 0], s.state["omega"][0, 1]
     assert vx == pytest.approx(5 / 7 * v0, rel=0.01)
     assert wy * R == pytest.approx(vx, rel=0.01)
-    # sliding phase: friction decelerates at mu*g until rolling at t = 2 v0 / (7 mu g)
-    assert s.state["pos"][0, 0] > 0
+    # friction decelerates it at mu*g until it rolls, at t = 2 v0 / (7 mu g), then it rolls on at 5/7 v0
+    g = 9.81
+    t_roll = 2 * v0 / (7 * mu * g)
+    travel = v0 * t_roll - 0.5 * mu * g * t_roll ** 2 + 5 / 7 * v0 * (s.time - t_roll)
+    assert s.state["pos"][0, 0] == pytest.approx(travel, rel=0.01)
 
 
 def test_friction_off_keeps_no_tangential_history():

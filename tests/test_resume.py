@@ -26,7 +26,8 @@ def test_interrupted_and_resumed_run_is_bit_identical(tmp_path, mode):
     assert run_cli("cosim", "run", str(SCENE), "--out", str(reference), *args).returncode == 0
 
     out = tmp_path / "interrupted"
-    stop_after = random.Random().randint(15, 80)
+    # a different window for each mode, the same every run: a failure can be repeated
+    stop_after = random.Random(f"resume {mode}").randint(15, 80)
     master = subprocess.Popen(["cosim", "run", str(SCENE), "--out", str(out), *args],
                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
@@ -35,7 +36,13 @@ def test_interrupted_and_resumed_run_is_bit_identical(tmp_path, mode):
     master.send_signal(signal.SIGKILL)
     master.wait()
     assert not (out / "summary.json").exists(), "the run finished before it could be interrupted"
-    assert not list((out / "checkpoints").glob("*.partial")) or True  # a partial one may exist; it is ignored
+    # A kill in the middle of writing leaves a half-written checkpoint and pointer behind: lay a newer one down
+    # (a truncated state file, the pointer's temporary aimed at it); the resumed run must not use it.
+    newer = f"window_{_latest_window(out) + 1:07d}"
+    half = out / "checkpoints" / f"{newer}.partial"
+    half.mkdir(exist_ok=True)
+    (half / "dem.npz").write_bytes(b"PK\x03\x04 half-written")
+    (out / "checkpoints" / "LATEST.tmp").write_text(newer + ".partial")
 
     resumed = run_cli("cosim", "run", str(SCENE), "--resume", str(out), *args)
     assert resumed.returncode == 0, resumed.stderr

@@ -15,7 +15,7 @@ from numba import njit
 
 from ..laws.table import KN, KS, MU
 from ..laws.volumetric import contact_force, reset_history
-from ..polyhedra.clip import (CLIPPED, EMPTY, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector,
+from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector,
                               load, make_workspace, volume_centroid)
 
 TOP = 0
@@ -80,7 +80,7 @@ def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint)
     centroid (cx, cy, cz); footprint[:n_footprint] (rows of xyz) is the polygon where the overlap meets the facet
     plane, counter-clockwise about the outward normal, and area its area. No overlap gives zeros.
     """
-    nv, nf = load(ws, 0, verts, face_start, face_index)
+    nv, nf = load(ws, FIRST, verts, face_start, face_index)
     if nv < 0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0
     status, buf, nv, nf = clip_by_planes(ws, nv, nf, normals, offsets, tol)
@@ -270,7 +270,7 @@ def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start
             g = plane[cand_facet[c]]
             if plane_count[g] <= 1 or _seen(plane, cand_facet, start[body], c, g):
                 continue
-            nv, nf = load(ws_plane, 0, verts_b, faces_b, index_b)
+            nv, nf = load(ws_plane, FIRST, verts_b, faces_b, index_b)
             status, buf = EMPTY, 0
             if nv >= 0:
                 status, buf, nv, nf = clip_by_plane_range(ws_plane, nv, nf, facet_normals[g], facet_offsets[g], 0, 2,
@@ -279,7 +279,8 @@ def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start
                 f = cand_facet[r]
                 if plane[f] != g:
                     continue
-                volume, cx, cy, cz, area, count = 0.0, 0.0, 0.0, 0.0, 0.0, 0
+                # a typed zero count: a literal 0 would compile _row_force a second time
+                volume, cx, cy, cz, area, count = 0.0, 0.0, 0.0, 0.0, 0.0, np.int64(0)
                 if status == CLIPPED and not _outside_a_side(ws_plane, buf, nv, facet_normals[f],
                                                              facet_offsets[f], tol):
                     nv2, nf2 = copy_polytope(ws_plane, buf, nv, nf, ws)

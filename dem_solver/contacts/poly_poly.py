@@ -9,7 +9,7 @@ shrinks the overlap fastest). A separating face plane found when the bodies are 
 from numba import njit
 
 from ..laws.volumetric import contact_force, reset_history
-from ..polyhedra.clip import CLIPPED, clip_by_planes, load, surface_normal, volume_centroid
+from ..polyhedra.clip import CLIPPED, FIRST, clip_by_planes, load, surface_normal, volume_centroid
 
 
 @njit(cache=True, nogil=True)
@@ -77,7 +77,7 @@ def overlap(ws, verts_a, face_start_a, face_index_a, normals_a, offsets_a, verts
     code = cache[slot]
     if code != 0 and _cached_separation(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol, code):
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    nv, nf = load(ws, 0, verts_a, face_start_a, face_index_a)
+    nv, nf = load(ws, FIRST, verts_a, face_start_a, face_index_a)
     status = -1
     if nv > 0:
         status, buf, nv, nf = clip_by_planes(ws, nv, nf, normals_b, offsets_b, tol)

@@ -1,7 +1,7 @@
 """Convex polyhedron against an infinite rigid wall (the half-space behind a plane, normal towards the particles)."""
 from numba import njit
 
-from ..polyhedra.clip import CLIPPED, UNCHANGED, clip, face_area_vector, load, volume_centroid
+from ..polyhedra.clip import CLIPPED, FIRST, UNCHANGED, clip, face_area_vector, load, volume_centroid
 
 
 @njit(cache=True, nogil=True)
@@ -20,7 +20,7 @@ def overlap(ws, verts, face_start, face_index, point, normal, tol):
             lowest = s
     if lowest >= -tol:
         return 0.0, 0.0, 0.0, 0.0, 0.0
-    nv, nf = load(ws, 0, verts, face_start, face_index)
+    nv, nf = load(ws, FIRST, verts, face_start, face_index)
     if nv < 0:
         return 0.0, 0.0, 0.0, 0.0, 0.0
     status, nv2, nf2 = clip(ws, 0, nv, nf, nx, ny, nz, d, 0, tol)

@@ -17,6 +17,10 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+# Buffer 0 as a typed integer: a literal 0 in a call compiles the callee a second time, for Literal[int](0)
+# (load, copy_polytope, volume_centroid and face_area_vector each twice in the press before).
+FIRST = np.int64(0)
+
 FACE_OF_A = -1
 UNCHANGED, CLIPPED, EMPTY, OVERFLOW = 0, 1, 2, 3
 
@@ -338,7 +342,7 @@ def clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol):
         ws.rank[q + 1] = key
         ws.order[q + 1] = p
         m += 1
-    src = 0
+    src = FIRST
     for r in range(m):
         p = ws.order[r]
         status, nv2, nf2 = clip(ws, src, nv, nf, normals[p, 0], normals[p, 1], normals[p, 2], offsets[p], p, tol)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .clip import CLIPPED, clip_by_planes, load, make_workspace
+from .clip import CLIPPED, FIRST, clip_by_planes, load, make_workspace
 from .rotation import matrix_from_quaternion, random_quaternion
 from .shape import Polyhedron
 
@@ -35,7 +35,7 @@ def voronoi_polyhedron(rng: np.random.Generator, size=0.1, n_neighbours: int = 4
     offsets = 0.5 * np.linalg.norm(others, axis=1)
     ws = make_workspace(1024, 512)
     face_start = np.concatenate([[0], np.cumsum([4] * 6)]).astype(np.int64)
-    nv, nf = load(ws, 0, _BOX_VERTICES, face_start, _BOX_FACES.ravel().astype(np.int64))
+    nv, nf = load(ws, FIRST, _BOX_VERTICES, face_start, _BOX_FACES.ravel().astype(np.int64))
     status, buf, nv, nf = clip_by_planes(ws, nv, nf, normals, offsets, 1e-12)
     if status != CLIPPED:
         raise RuntimeError("Voronoi cell could not be built")
