@@ -39,13 +39,16 @@ def use_cache_per_source() -> None:
 
 
 def _marker(variant: str) -> Path | None:
+    """numba files its cache under each source file's path as well: a checkout elsewhere compiles anew, so the
+    marker names the checkout's place too."""
     cache = os.environ.get("NUMBA_CACHE_DIR")
-    return Path(cache) / "compiled" / f"{variant}-{source_hash()}" if cache else None
+    place = hashlib.sha256(str(ROOT).encode()).hexdigest()[:8]
+    return Path(cache) / "compiled" / f"{variant}-{source_hash()}-{place}" if cache else None
 
 
 def is_compiled(variant: str) -> bool:
-    """Whether a run of these sources compiled this set of kernels into the cache already (a user's own
-    NUMBA_CACHE_DIR may hold kernels of other sources: the marker carries the sources' hash)."""
+    """Whether a run of these sources, in this place, compiled this set of kernels into the cache already (a
+    user's own NUMBA_CACHE_DIR may hold kernels of other sources: the marker carries the sources' hash)."""
     marker = _marker(variant)
     return marker is not None and marker.exists()
 

@@ -107,12 +107,16 @@ def test_a_scene_compiles_only_the_kernels_it_calls(tmp_path, kind, spheres, exp
     assert done.stdout.split()[-4:] == expected.split()
 
 
-def test_a_compiled_variant_is_marked_for_these_sources_only(tmp_path, monkeypatch):
+def test_a_compiled_variant_is_marked_for_these_sources_in_this_place_only(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     assert not kernel_cache.is_compiled("dem-spheres-serial")
     kernel_cache.mark_compiled("dem-spheres-serial")
     assert kernel_cache.is_compiled("dem-spheres-serial")
     assert not kernel_cache.is_compiled("dem-spheres-parallel")
+    monkeypatch.setattr(kernel_cache, "ROOT", tmp_path / "elsewhere")
+    assert not kernel_cache.is_compiled("dem-spheres-serial")
+    monkeypatch.undo()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(kernel_cache, "source_hash", lambda: "other-sources")
     assert not kernel_cache.is_compiled("dem-spheres-serial")
 
