@@ -88,7 +88,6 @@ class Coupling:
         """Sets both solvers up. The DEM compiles its kernels, where it has to, while the FE body is built."""
         arrays, fields = {}, {}
         dem_section = scene_mod.to_dict(self.scene.dem)
-        fe_facets = self.has_fem and self.scene.dem.facet_mesh is None
         kernels = self.transport.request("dem", "kernels", {"dem": dem_section}).fields
         compiling = None
         if not kernels["compiled"]:
@@ -97,7 +96,7 @@ class Coupling:
                 print(f"compiling the DEM's kernels for this scene ({kernels['variant']}: {length}once for these "
                       "sources, later runs load them from the cache; `cosim warmup` compiles them ahead)",
                       file=sys.stderr, flush=True)
-            compiling = self.transport.send("dem", "compile", {"dem": dem_section, "fe_facets": fe_facets})
+            compiling = self.transport.send("dem", "compile", {"dem": dem_section, "fe_body": self.has_fem})
         if self.has_fem:
             fem_started = time.perf_counter()
             reply = self.transport.request("fem", "init", {"fem": scene_mod.to_dict(self.scene.fem),
@@ -108,7 +107,7 @@ class Coupling:
             coords = np.array(reply["interface_coords"])
             triangles = np.array(reply["interface_triangles"])
             self.interface_nodes, self.interface_triangles = np.array(reply["interface_nodes"]), triangles
-            if fe_facets:
+            if self.scene.dem.facet_mesh is None:
                 corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
                 arrays = {"facet_vertices": coords[corner_nodes],
                           "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}

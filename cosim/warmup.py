@@ -17,7 +17,7 @@ FEM_KERNELS = "fem-assembly"
 
 def _compile(job: tuple) -> tuple[str, float | None]:
     """In a worker process: compiles one set; returns (name, seconds), seconds None where it was cached."""
-    kind, section, fe_facets = job
+    kind, section, fe_body = job
     if kind == FEM_KERNELS:
         from cosim.kernel_cache import is_compiled, mark_compiled
         from fem_solver.assembly import warm_up
@@ -32,7 +32,7 @@ def _compile(job: tuple) -> tuple[str, float | None]:
     state = warmup.status(spec)
     if state["compiled"]:
         return state["variant"], None
-    return state["variant"], warmup.compile_for(spec, fe_facets)
+    return state["variant"], warmup.compile_for(spec, fe_body)
 
 
 def jobs_for(scenes: list) -> list[tuple]:
@@ -41,27 +41,25 @@ def jobs_for(scenes: list) -> list[tuple]:
     from dem_solver import warmup
     from dem_solver.solver import kernel_variant
     if scenes:
-        dem = [(s.dem, s.fem is not None and s.dem.facet_mesh is None) for s in scenes]
+        dem = [(s.dem, s.fem is not None) for s in scenes]
     else:
         dem = [(spec, True) for spec in warmup.every_kind()]
     jobs, seen = [], set()
-    for spec, fe_facets in dem:
+    for spec, fe_body in dem:
         variant = kernel_variant(spec)
         if variant not in seen:
             seen.add(variant)
-            jobs.append(("dem", scene_mod.to_dict(spec), fe_facets))
+            jobs.append(("dem", scene_mod.to_dict(spec), fe_body))
     if not scenes or any(s.fem is not None for s in scenes):
         jobs.append((FEM_KERNELS, None, False))
     return jobs
 
 
-def warm(scenes: list, processes: int | None = None, say=print) -> dict[str, float | None]:
+def warm(scenes: list, processes: int | None = None) -> None:
+    """Compiles the jobs' kernel sets and prints a line for each."""
     jobs = jobs_for(scenes)
     workers = max(1, min(len(jobs), processes or os.cpu_count() or 1))
-    done = {}
     # spawn: a fork would carry this process's numba state into the workers
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
         for name, seconds in pool.map(_compile, jobs):
-            done[name] = seconds
-            say(f"{name}: " + ("in the cache already" if seconds is None else f"compiled in {seconds:.1f} s"))
-    return done
+            print(f"{name}: " + ("in the cache already" if seconds is None else f"compiled in {seconds:.1f} s"))

@@ -30,7 +30,7 @@ class DemServer:
     def compile(self, msg: Message) -> Message:
         spec = build(DemSpec, msg.fields["dem"], "dem")
         try:
-            seconds = warmup.compile_for(spec, bool(msg.fields["fe_facets"]))
+            seconds = warmup.compile_for(spec, bool(msg.fields["fe_body"]))
         except (OSError, ValueError) as exc:
             raise CommandError(f"dem compile: {exc}") from None
         return Message("ok", {"seconds": seconds})

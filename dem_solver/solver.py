@@ -49,14 +49,10 @@ FOOTPRINT_SLACK = 8
 PARALLEL_FROM_SPHERES = 2000
 
 
-def most_spheres(spec: DemSpec) -> int:
-    return len(spec.spheres) + sum(g.count for g in spec.generate)
-
-
 def kernel_choice(spec: DemSpec) -> tuple:
     """The steppers' compile-time choices for a scene: (stepper.SERIAL or PARALLEL, None when the scene never
     has spheres else True, None when it has fewer than two polyhedra else True)."""
-    n = most_spheres(spec)
+    n = len(spec.spheres) + sum(g.count for g in spec.generate)  # the most the scene will ever have
     parallel = stepper.PARALLEL if n >= PARALLEL_FROM_SPHERES and numba.get_num_threads() > 1 else stepper.SERIAL
     return parallel, (None if n == 0 else True), (None if len(spec.polyhedra) < 2 else True)
 

@@ -17,24 +17,22 @@ from cosim.scene import DemSpec, build
 from .shapes import FacetMesh, read_surface
 from .solver import PARALLEL_FROM_SPHERES, DemSolver, kernel_variant
 
-# Measured cold compile times of each variant on 2 cores (BENCHMARKS.md, "Compile time"), for the first run's
-# message; an unlisted variant says nothing about its length.
-COMPILE_SECONDS = {"dem-spheres-serial": 30, "dem-spheres-parallel": 45, "dem-polyhedra-serial": 45,
-                   "dem-polyhedra-pairs-serial": 50, "dem-polyhedra-spheres-serial": 70,
-                   "dem-polyhedra-pairs-spheres-serial": 75, "dem-polyhedra-spheres-parallel": 85,
-                   "dem-polyhedra-pairs-spheres-parallel": 90}
+# Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "Start-up, compile and
+# threading layers"), for the first run's message; an unmeasured variant says nothing about its length.
+COMPILE_SECONDS = {"dem-spheres-serial": 25, "dem-spheres-parallel": 35, "dem-polyhedra-serial": 62,
+                   "dem-polyhedra-spheres-serial": 60}
 # One step of the stand-in: the window is far below any time step, so steps_per_window is 1.
 STAND_IN_WINDOW = 1e-12
 FAR = 1e6
 
 
-def stand_in_facets(spec: DemSpec, fe_facets: bool) -> FacetMesh:
+def stand_in_facets(spec: DemSpec, fe_body: bool) -> FacetMesh:
     """The run's facet mesh where it is the scene's own file; for an FE body's facets one triangle far away and
     so large that no body fits under it (it must not lower the step of polyhedra)."""
     if spec.facet_mesh is not None:
         m = spec.facet_mesh
         return FacetMesh.build(*read_surface(m.file, m.scale, m.offset, m.flip_normals))
-    if fe_facets:
+    if fe_body:
         corners = np.array([[FAR, FAR, FAR], [3 * FAR, FAR, FAR], [FAR, 3 * FAR, FAR]])
         return FacetMesh.build(corners, np.array([[0, 1, 2]], dtype=np.int64))
     return FacetMesh.empty()
@@ -45,10 +43,10 @@ def status(spec: DemSpec) -> dict:
     return {"variant": variant, "compiled": is_compiled(variant), "estimate_s": COMPILE_SECONDS.get(variant)}
 
 
-def compile_for(spec: DemSpec, fe_facets: bool) -> float:
+def compile_for(spec: DemSpec, fe_body: bool) -> float:
     """Compiles (or loads) every kernel a run of this scene calls; returns the seconds it took."""
     started = time.perf_counter()
-    solver = DemSolver(spec, stand_in_facets(spec, fe_facets), STAND_IN_WINDOW)
+    solver = DemSolver(spec, stand_in_facets(spec, fe_body), STAND_IN_WINDOW)
     solver.advance(np.zeros((solver.n_fe_vertices, 3)))
     mark_compiled(kernel_variant(spec))
     return time.perf_counter() - started

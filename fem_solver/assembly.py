@@ -491,8 +491,7 @@ def warm_up() -> None:
     a run (the kernels take the element order as data: one compiled set serves P1 and P2)."""
     p = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
     t = np.arange(4, dtype=np.int64)[:, None]
-    for order in (1, 2):
-        a = ElasticityAssembler(p, t, order)
-        a.assemble(1.0, 0.3)
-        a.mass(1.0)
-        a.vertex_stress(np.zeros(a.ndofs), 1.0, 0.3)
+    a = ElasticityAssembler(p, t, 2)
+    a.assemble(1.0, 0.3)
+    a.mass(1.0)
+    a.vertex_stress(np.zeros(a.ndofs), 1.0, 0.3)
