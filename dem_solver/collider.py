@@ -275,7 +275,8 @@ def build_facet_candidates(pos, radius, verts, tri, depth, skin):
     those within r + skin, and those whose plane the centre is (nearly) behind, within depth + skin."""
     n = pos.shape[0]
     start = np.zeros(n + 1, np.int64)
-    if tri.shape[0] == 0:
+    # no spheres yet: an inflow's first window of a very short one
+    if tri.shape[0] == 0 or n == 0:
         return start, np.empty(0, np.int64)
     reach = max(radius.max(), depth) + skin
     lo, cell, dims, cell_start, members = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))

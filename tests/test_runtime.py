@@ -131,3 +131,16 @@ def test_warmup_then_a_run_compiles_nothing(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "compiling" not in done.stderr
     assert read_summary(out)["dem"]["compile_time_s"] == 0.0
+
+
+def test_the_compile_of_an_inflow_scene_starts_with_no_sphere_in_it():
+    """configs/chute.toml: the stand-in's one tiny step comes before the inflow's first sphere is due, so every
+    kernel meets an empty particle set on the FE body's facets (it must not fail the run's start)."""
+    from cosim.scene import load_scene
+    from dem_solver.solver import DemSolver
+    from dem_solver.warmup import STAND_IN_WINDOW, compile_for, stand_in_facets
+    scene = load_scene(CONFIGS / "chute.toml", ["dem.generate.0.count=20"])
+    assert compile_for(scene.dem, fe_body=True) >= 0.0
+    solver = DemSolver(scene.dem, stand_in_facets(scene.dem, True), STAND_IN_WINDOW)
+    solver.advance(None)
+    assert len(solver.state["pos"]) == 0
