@@ -22,7 +22,7 @@ import zmq
 
 from cosim.accelerators import make
 from cosim.mapping import VertexMapping
-from cosim.protocol import Message, decode, encode
+from cosim_common.protocol import Message, decode, encode
 from cosim.scene.coupling import AcceleratorSpec
 
 
@@ -33,7 +33,7 @@ def echo_peer(endpoint: str, count: int) -> None:
     """Answers each request in the way its first frame names: `bare` re-sends the received frames (the
     floor: no buffer handed to zmq at all), `bare-buffer` sends the received bytes back as a new buffer (what
     any program sending its own array pays), `protocol` decodes and encodes a Message."""
-    from cosim.transport import ZERO_COPY_ABOVE
+    from cosim_common.transport import ZERO_COPY_ABOVE
     ctx = zmq.Context()
     sock = ctx.socket(zmq.DEALER)
     sock.copy_threshold = ZERO_COPY_ABOVE
@@ -57,7 +57,7 @@ def echo_peer(endpoint: str, count: int) -> None:
 
 def round_trips(n_nodes: int, repeats: int) -> dict[str, float]:
     """Median round trip of each mode, the modes interleaved so that a change of load hits all alike."""
-    from cosim.transport import ZERO_COPY_ABOVE
+    from cosim_common.transport import ZERO_COPY_ABOVE
     ctx = zmq.Context()
     sock = ctx.socket(zmq.ROUTER)
     sock.copy_threshold = ZERO_COPY_ABOVE

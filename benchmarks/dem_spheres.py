@@ -127,7 +127,7 @@ def main(argv=None) -> int:
     import dem_solver  # noqa: F401  (its thread settings must precede numba's thread start)
     import numba
     numba.set_num_threads(args.threads)
-    from cosim.scene import DemSpec, build
+    from cosim_common.scene import DemSpec, build
     from dem_solver.shapes import FacetMesh
     from dem_solver.solver import DemSolver
 

@@ -26,7 +26,7 @@ SKIP = {("superlu", "200k"): "SuperLU needs > 10 min and several GB at 200k DOF 
 
 def worker(size: str, solver: str) -> dict:
     import numpy as np
-    from cosim.scene import FemSpec, build
+    from cosim_common.scene import FemSpec, build
     from fem_solver.body import ElasticBody, peak_memory_mb
     base_mb = peak_memory_mb()
     spec = build(FemSpec, {"order": 2, "mesh": {"size": [0.3, 0.3, 0.1], "divisions": SIZES[size],

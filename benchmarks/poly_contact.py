@@ -22,7 +22,7 @@ from dem_solver.contacts import poly_facet, poly_poly
 from dem_solver.laws import table
 from dem_solver.laws.volumetric import HISTORY_COLUMNS
 from dem_solver.polyhedra.clip import make_workspace, workspace_for
-from dem_solver.polyhedra.drop import square_plate
+from dem_solver.poly_drop import square_plate
 from dem_solver.polyhedra.rotation import quaternion_from_matrix, random_quaternion
 from dem_solver.polyhedra.shape import PolyhedronSet
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from dem_solver.polyhedra.drop import Drop, square_plate
+from dem_solver.poly_drop import Drop, square_plate
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
 
 

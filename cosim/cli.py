@@ -9,9 +9,10 @@ import time
 from pathlib import Path
 
 from .mapping import MappingError
-from .scene import SceneError, load_scene
+from cosim_common.scene import SceneError
+from .scene import load_scene
 from .schemes.two_way_implicit import CouplingDiverged
-from .transport import EndpointError, SolverFault
+from cosim_common.transport import EndpointError, SolverFault
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -78,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "keys":
-            from .transport import make_keys
+            from cosim_common.transport import make_keys
             for path in make_keys(args.dir):
                 print(path)
             return 0
@@ -172,8 +173,9 @@ def _study(scene, args) -> int:
 def _resume_point(scene, run_dir: Path) -> Path:
     import tomllib
 
-    from . import checkpoint
-    from .scene import scene_from_dict, to_dict
+    from cosim_common import checkpoint
+    from cosim_common.scene import to_dict
+    from .scene import scene_from_dict
     resolved = run_dir / "scene.resolved.toml"
     if not resolved.is_file():
         raise SceneError(f"--resume {str(run_dir)!r}: not a results directory (no scene.resolved.toml)")
@@ -228,7 +230,7 @@ def _run(scene, args, argv) -> int:
 def entry() -> None:
     """The `cosim` command: main, then out without the interpreter's teardown (main() itself returns, for
     callers in the same process)."""
-    from .processes import exit_now
+    from cosim_common.solver_cli import exit_now
     exit_now(main())
 
 

@@ -8,14 +8,16 @@ from pathlib import Path
 
 import numpy as np
 
-from . import checkpoint, processes
+from cosim_common import checkpoint
+
+from . import processes
 from . import scene as scene_mod
 from .mapping import FootprintMapping, VertexMapping
 from .results import ResultsDir
 from .scene import Scene
 from .schemes import SCHEMES
 from .schemes.two_way_implicit import CouplingDiverged
-from .transport import MasterTransport, SolverFault
+from cosim_common.transport import MasterTransport, SolverFault
 
 ACCEPT_TIMEOUT_S = 60.0
 MAPPING_TOLERANCE = 1e-9

@@ -49,11 +49,3 @@ def log_tail(path: Path, lines: int = 5) -> str:
     except OSError:
         return ""
     return "\n".join(text[-lines:])
-
-
-def exit_now(code: int) -> None:
-    """Ends the process once its work is done and written, without the interpreter's teardown (unloading
-    numba, scipy and their threads takes ~0.4 s, on every run, for nothing)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)

@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import SceneError, load_scene, parse_override
+from cosim_common.scene import SceneError
+
+from .scene import load_scene, parse_override
 
 # Settings with a direction of refinement: the reference takes the finest value of each.
 FINEST = {"dem.dt": min, "coupling.window": min, "coupling.convergence.tolerance": min,

@@ -19,7 +19,7 @@ def _compile(job: tuple) -> tuple[str, float | None]:
     """In a worker process: compiles one set; returns (name, seconds), seconds None where it was cached."""
     kind, section, fe_body = job
     if kind == FEM_KERNELS:
-        from cosim.kernel_cache import is_compiled, mark_compiled
+        from cosim_common.kernel_cache import is_compiled, mark_compiled
         from fem_solver.assembly import warm_up
         if is_compiled(FEM_KERNELS):
             return FEM_KERNELS, None

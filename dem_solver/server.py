@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.protocol import Message
-from cosim.scene import DemSpec, build
-from cosim.transport import CommandError
+from cosim_common.protocol import Message
+from cosim_common.scene import DemSpec, build
+from cosim_common.transport import CommandError
 
 from . import output, warmup
 from .shapes import FacetMesh, read_surface

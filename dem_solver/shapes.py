@@ -113,7 +113,7 @@ def read_surface(path: str, scale: float = 1.0, offset=(0.0, 0.0, 0.0), flip: bo
     through their shared edge the same way have normals on opposite sides: a particle would be pushed into the
     body at one of them. Both are errors, naming the facet by its number in the file (from 0).
     """
-    from cosim.meshfiles import MeshFileError, read
+    from cosim_common.meshfiles import MeshFileError, read
     if not Path(path).is_file():
         raise SurfaceError(f"surface mesh file {path!r} does not exist")
     try:

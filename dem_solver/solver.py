@@ -13,8 +13,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from cosim.checkpoint import save_npz
-from cosim.scene import DemSpec
+from cosim_common.checkpoint import save_npz
+from cosim_common.scene import DemSpec
 
 from . import generate, poly_stepper, stepper
 from .contacts import poly_facet

@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from cosim.kernel_cache import is_compiled, mark_compiled
-from cosim.scene import DemSpec, build
+from cosim_common.kernel_cache import is_compiled, mark_compiled
+from cosim_common.scene import DemSpec, build
 
 from .shapes import FacetMesh, read_surface
 from .solver import PARALLEL_FROM_SPHERES, DemSolver, kernel_variant

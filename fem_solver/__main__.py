@@ -1,4 +1,4 @@
-from cosim.processes import exit_now
+from cosim_common.solver_cli import exit_now
 
 from .cli import main
 

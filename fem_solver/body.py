@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from cosim.scene import FemSpec
+from cosim_common.scene import FemSpec
 
 from . import mesh as meshing
 from .assembly import ElasticityAssembler

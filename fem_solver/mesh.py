@@ -8,7 +8,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from skfem import MeshTet
 
-from cosim.scene.fem import BLOCK_FACES, BoundarySpec, MeshSpec
+from cosim_common.scene.fem import BLOCK_FACES, BoundarySpec, MeshSpec
 
 
 class MeshError(ValueError):
@@ -112,7 +112,7 @@ def read_mesh_file(path: str, scale: float) -> FeMesh:
     Groups: Gmsh physical surfaces, triangle cell sets, and node sets (Abaqus/CalculiX NSET: the boundary
     triangles whose three corners are all in the set).
     """
-    from cosim.meshfiles import MeshFileError, read
+    from cosim_common.meshfiles import MeshFileError, read
     try:
         m = read(path)
     except MeshFileError as exc:

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.protocol import Message
-from cosim.checkpoint import load_npz, save_npz
-from cosim.scene import FemSpec, SceneError, build
-from cosim.transport import CommandError
+from cosim_common.protocol import Message
+from cosim_common.checkpoint import load_npz, save_npz
+from cosim_common.scene import FemSpec, SceneError, build
+from cosim_common.transport import CommandError
 
 from .assembly import warm_up
 from .body import ElasticBody

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.scene import DemSpec, build
+from cosim_common.scene import DemSpec, build
 from dem_solver.shapes import FacetMesh
 from dem_solver.solver import DemSolver
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.scene import FemSpec, build
+from cosim_common.scene import FemSpec, build
 
 
 def fem_spec(**fem) -> FemSpec:

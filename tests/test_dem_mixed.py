@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.scene import DemSpec, SceneError, build
+from cosim_common.scene import DemSpec, SceneError, build
 from dem_helpers import plate
 from dem_solver import collider
 from dem_solver.contacts import poly_sphere

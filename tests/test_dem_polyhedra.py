@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from cosim.scene import DemSpec, SceneError, build
+from cosim_common.scene import DemSpec, SceneError, build
 from dem_helpers import plate
 from dem_solver.shapes import FacetMesh
 from dem_solver.solver import STATE, DemSolver

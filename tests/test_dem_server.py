@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cosim import processes
-from cosim.transport import MasterTransport, SolverFault
+from cosim_common.transport import MasterTransport, SolverFault
 from dem_helpers import plate, sphere
 
 R = 0.01

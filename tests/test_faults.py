@@ -10,7 +10,7 @@ import pytest
 import zmq
 
 from conftest import CONFIGS
-from cosim.protocol import Message, decode, encode
+from cosim_common.protocol import Message, decode, encode
 
 SCENE = CONFIGS / "sphere_on_plate.toml"
 

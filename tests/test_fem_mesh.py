@@ -3,7 +3,7 @@ import meshio
 import numpy as np
 import pytest
 
-from cosim.scene import SceneError
+from cosim_common.scene import SceneError
 from fem_helpers import fem_spec
 from fem_solver.body import ElasticBody
 from fem_solver.mesh import MeshError, block_tets

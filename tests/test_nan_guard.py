@@ -8,7 +8,7 @@ import numpy as np
 import zmq
 
 from conftest import CONFIGS, run_cli
-from cosim.protocol import Message, decode, encode
+from cosim_common.protocol import Message, decode, encode
 
 # One sphere between two facing walls with a step 80x the critical one (allowed by the scene): each step
 # throws it through a wall, whose push back is larger than the last; velocities overflow within a few windows.
@@ -106,7 +106,7 @@ def test_fe_solver_process_refuses_a_non_finite_load_naming_the_node(tmp_path):
     names the node, and the process keeps serving."""
     import tomllib
 
-    from cosim.scene import FemSpec, build, to_dict
+    from cosim_common.scene import FemSpec, build, to_dict
     fem = to_dict(build(FemSpec, tomllib.loads(SMALL)["fem"], "fem"))
     ctx = zmq.Context()
     sock = ctx.socket(zmq.ROUTER)
@@ -139,7 +139,7 @@ def test_fe_solver_process_refuses_a_non_finite_load_naming_the_node(tmp_path):
 
 
 def test_a_reply_with_a_nan_field_is_an_error_not_a_crash():
-    from cosim.protocol import ProtocolError
+    from cosim_common.protocol import ProtocolError
     try:
         encode(Message("ok", {"kinetic_energy": float("inf")}))
     except ProtocolError as exc:

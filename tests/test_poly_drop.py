@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dem_solver.polyhedra.drop import Drop, square_plate
+from dem_solver.poly_drop import Drop, square_plate
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
 
 

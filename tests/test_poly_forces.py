@@ -5,7 +5,7 @@ import pytest
 from dem_solver.contacts import poly_facet, poly_poly
 from dem_solver.laws.volumetric import HISTORY_COLUMNS
 from dem_solver.polyhedra.clip import workspace_for
-from dem_solver.polyhedra.drop import square_plate
+from dem_solver.poly_drop import square_plate
 from dem_solver.polyhedra.rotation import random_quaternion
 from dem_solver.polyhedra.shape import PolyhedronSet
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron

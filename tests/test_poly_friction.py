@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from dem_solver.polyhedra.drop import Drop
+from dem_solver.poly_drop import Drop
 from poly_helpers import box
 
 PHI = 0.5

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from cosim.protocol import PROTOCOL_VERSION, Message, ProtocolError, decode, encode
+from cosim_common.protocol import PROTOCOL_VERSION, Message, ProtocolError, decode, encode
 
 
 def frames_of(msg):

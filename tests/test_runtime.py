@@ -9,7 +9,7 @@ import pytest
 
 from conftest import CONFIGS, read_summary, run_cli
 from cosim import kernel_cache
-from cosim.transport import WorkThread
+from cosim_common.transport import WorkThread
 
 DEM_ONLY = """
 [run]
@@ -86,7 +86,7 @@ for path in copy.rglob("*"):
     if any(part in path.name for part in anew):
         path.unlink()
 os.environ["NUMBA_CACHE_DIR"] = str(copy)
-from cosim.scene import DemSpec, build
+from cosim_common.scene import DemSpec, build
 from dem_solver import stepper
 from dem_solver.contacts import sphere_sphere
 from dem_solver.warmup import _stand_in_section, compile_for

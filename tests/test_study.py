@@ -4,7 +4,7 @@ import csv
 import pytest
 
 from conftest import CONFIGS, run_cli
-from cosim.scene import SceneError
+from cosim_common.scene import SceneError
 from cosim.study import Variant, pareto, plan
 
 SCENE = CONFIGS / "flexible_plate.toml"

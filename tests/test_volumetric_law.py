@@ -61,7 +61,7 @@ def test_critical_time_step_uses_the_softer_of_translation_and_rocking():
 
 
 def test_the_step_of_polyhedra_counts_a_shear_spring_per_facet_under_the_body():
-    from cosim.scene import DemSpec, build
+    from cosim_common.scene import DemSpec, build
     from dem_solver.timestep import critical_dt
     dem = build(DemSpec, {"contact": {"law": "volumetric", "volumetric_stiffness": 5e10,
                                       "tangential_stiffness": 1e10, "friction_angle": 0.5},
@@ -76,7 +76,7 @@ def test_the_step_of_polyhedra_counts_a_shear_spring_per_facet_under_the_body():
 def test_tangent_stiffness_kn_area_sets_the_stability_limit():
     """A cube resting flat on a wall oscillates on the linear spring k_n a^2: stable just below
     2 sqrt(m / (k_n a^2)), unstable just above it (leapfrog's limit)."""
-    from dem_solver.polyhedra.drop import Drop
+    from dem_solver.poly_drop import Drop
     from poly_helpers import box
 
     def amplitude_after(dt_factor):

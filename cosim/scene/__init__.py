@@ -1,4 +1,6 @@
-"""Scene files: TOML parsed once, at the edge, into typed dataclasses (one module per section)."""
+"""Scene files: TOML parsed once, at the edge, into typed dataclasses: the whole scene, its run, output and
+coupling sections (the master's), the `[dem]` and `[fem]` sections from the ground floor (`cosim_common.scene`),
+then the pre-flight checks (`inputs.py`)."""
 from __future__ import annotations
 
 import math
@@ -10,15 +12,13 @@ from typing import Any, Optional
 
 import tomli_w
 
-from .core import SceneError, build, spec, to_dict
+from cosim_common.scene import DemSpec, FemSpec, SceneError, build, spec, to_dict
+
 from .coupling import CouplingSpec
-from .dem import ContactSpec, DemSpec, SphereSpec, WallSpec
-from .fem import BlockMeshSpec, FemSpec, MaterialSpec, MeshSpec
 from .inputs import check_inputs
 
-__all__ = ["SceneError", "build", "spec", "to_dict", "CouplingSpec", "ContactSpec", "DemSpec", "SphereSpec",
-           "WallSpec", "BlockMeshSpec", "MeshSpec", "FemSpec", "MaterialSpec", "RunSpec", "OutputSpec", "Scene", "load_scene",
-           "scene_from_dict", "dumps"]
+__all__ = ["CouplingSpec", "RunSpec", "OutputSpec", "Scene", "load_scene", "scene_from_dict", "dumps",
+           "parse_override", "apply_override", "resolve_paths"]
 
 
 @dataclass(kw_only=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal, Optional
 
-from .core import SceneError, spec
+from cosim_common.scene.core import SceneError, spec
 
 
 @dataclass(kw_only=True)

@@ -1,6 +1,8 @@
 """Checks of what a scene points at, made once at load so that a bad input stops before anything starts: the
 mesh files (readable; tetrahedra neither degenerate nor inverted; surfaces with facets of non-zero area,
-oriented consistently), the FE body's boundaries and supports, and particles that overlap at the start.
+oriented consistently), the FE body's boundaries, supports and linear solver, particles that overlap at the
+start, and a scene's own time step against the critical one. These need the solvers' knowledge, so they are the
+master's pre-flight, not the schema's (the solvers build their sections from the ground floor alone).
 
 Errors are `SceneError`s naming the key; the warnings returned are printed by the caller (slivers, an unstable
 dt the scene allows).
@@ -9,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .core import SceneError
+from cosim_common.scene import SceneError
 
 # Up to this many listed spheres every pair is checked (0.1 s at 1000) instead of through a k-d tree.
 BRUTE_FORCE_SPHERES = 1000
@@ -34,14 +36,18 @@ def check_dem(dem, path: str = "dem") -> list[str]:
             except SurfaceError as exc:
                 raise SceneError(f"{path}.{key}[{index}].file: {exc}") from None
     _check_overlaps(dem, path)
-    warnings = []
-    if dem.dt is not None and dem.allow_unstable_dt:
-        from dem_solver.timestep import critical_dt
-        dt_crit = critical_dt(dem)
-        if dem.dt > dt_crit:
-            warnings.append(f"{path}.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s (allowed "
-                            f"by {path}.allow_unstable_dt): the run may blow up")
-    return warnings
+    if dem.dt is None:
+        return []
+    # only for a scene's own step: the estimate builds the polyhedra, which costs a run's start-up
+    from dem_solver.timestep import critical_dt
+    dt_crit = critical_dt(dem)
+    if dem.dt <= dt_crit:
+        return []
+    if not dem.allow_unstable_dt:
+        raise SceneError(f"{path}.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s "
+                         f"(set {path}.allow_unstable_dt = true to run anyway)")
+    return [f"{path}.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s (allowed "
+            f"by {path}.allow_unstable_dt): the run may blow up"]
 
 
 def _check_overlaps(dem, path: str) -> None:
@@ -83,6 +89,12 @@ def check_fem(fem, path: str = "fem") -> list[str]:
     selects triangles, and a face held in x, y, z stops every rigid motion): the master then does not load
     the FE modules at all.
     """
+    if fem.solver != "auto":
+        from fem_solver.solve import SolverUnavailable, resolve
+        try:
+            resolve(fem.solver)
+        except SolverUnavailable as exc:
+            raise SceneError(f"{path}.solver: {exc}") from None
     if fem.mesh.type == "block" and not fem.boundaries and fem.fixed:
         return []
     from fem_solver.mesh import MeshError, build_mesh, free_motions, select_facets, support_dofs

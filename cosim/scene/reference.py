@@ -6,7 +6,7 @@ import dataclasses
 import typing
 
 from . import Scene
-from .core import _type_name
+from cosim_common.scene.core import _type_name
 
 
 def _toml(value) -> str:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from cosim.scene.core import SceneError
+from cosim_common.scene.core import SceneError
 
 from .shape import Polyhedron
 from .voronoi import voronoi_polyhedron

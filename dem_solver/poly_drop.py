@@ -10,12 +10,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ..contacts import poly_facet, poly_wall
-from ..integrator import cundall_damping
-from ..laws.volumetric import HISTORY_COLUMNS, contact_force, critical_time_step, reset_history
-from .clip import make_workspace
-from .rotation import step_rotation, world_omega
-from .shape import Polyhedron, update_world
+from .contacts import poly_facet, poly_wall
+from .integrator import cundall_damping
+from .laws.volumetric import HISTORY_COLUMNS, contact_force, critical_time_step, reset_history
+from .polyhedra.clip import make_workspace
+from .polyhedra.rotation import step_rotation, world_omega
+from .polyhedra.shape import Polyhedron, update_world
 
 
 @njit(cache=True, nogil=True)

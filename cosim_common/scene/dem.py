@@ -317,10 +317,3 @@ class DemSpec:
             if getattr(stop, key) is not None and self.polyhedra:
                 raise SceneError(f"{path}.stop.{key} is a stop of scenes of spheres alone (with polyhedra: "
                                  f"{path}.stop.at_rest)")
-        if self.dt is not None and not self.allow_unstable_dt:
-            # only for a scene's own step: the estimate builds the polyhedra, which costs a run's start-up
-            from dem_solver.timestep import critical_dt
-            dt_crit = critical_dt(self)
-        if self.dt is not None and not self.allow_unstable_dt and self.dt > dt_crit:
-            raise SceneError(f"{path}.dt = {self.dt:g} s is above the critical time step {dt_crit:.3g} s "
-                             f"(set {path}.allow_unstable_dt = true to run anyway)")

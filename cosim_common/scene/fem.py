@@ -165,12 +165,6 @@ class FemSpec:
                 if name not in known:
                     raise SceneError(f"{key} = '{name}' is no boundary of the block (known: "
                                      f"{', '.join(sorted(known))})")
-        if self.solver != "auto":
-            from fem_solver.solve import SolverUnavailable, resolve
-            try:
-                resolve(self.solver)
-            except SolverUnavailable as exc:
-                raise SceneError(f"{path}.solver: {exc}") from None
         probe_names = [p.name for p in self.probes]
         for i, name in enumerate(probe_names):
             if name in probe_names[:i]:

@@ -1,7 +1,8 @@
 """One-way from a force file (`fem-solver solve`): the scene's FE body loaded by the forces in a CSV.
 
-It does the master's mapping job itself (cosim.mapping: pure surface geometry, no DEM code), so that a user can
-load the FE body with forces from any source, as in the seed.
+It is the master's job without a DEM: the mapping (cosim.mapping) takes the forces to the FE body, built in this
+process, so that a user can load the FE body with forces from any source, as in the seed. The command keeps the
+name users know; the FE solver's own command line only serves a master.
 """
 from __future__ import annotations
 
@@ -14,15 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.mapping import FootprintMapping, MappingError, PointLoads
-from cosim.results import json_safe
-from cosim.scene import FemSpec, SceneError, build
-from cosim.scene import apply_override, parse_override, resolve_paths
-from cosim.scene.inputs import check_fem
+from cosim_common.scene import FemSpec, SceneError, build
+from fem_solver.body import ElasticBody, NonFiniteSolution
+from fem_solver.mesh import MeshError
+from fem_solver.solve import SolverUnavailable
 
-from .body import ElasticBody, NonFiniteSolution
-from .mesh import MeshError
-from .solve import SolverUnavailable
+from .mapping import FootprintMapping, MappingError, PointLoads
+from .results import json_safe
+from .scene import apply_override, parse_override, resolve_paths
+from .scene.inputs import check_fem
 
 
 class OneWayError(ValueError):

@@ -1,0 +1,119 @@
+"""The layering, read from the sources' imports (ast, nothing imported): a ground floor (`cosim_common`) that imports
+nothing of ours, the solvers above it that import only it and never each other, the master (`cosim`) on top, and
+no import cycle between packages, subpackages included."""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+GROUND, MASTER, SOLVERS = "cosim_common", "cosim", ("dem_solver", "fem_solver")
+OURS = (GROUND, MASTER) + SOLVERS
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """Every module of ours that `path` imports, at its top or inside a function, relative imports resolved."""
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module
+            found.add(target)
+            # `from package import module` imports the module
+            found.update(f"{target}.{alias.name}" for alias in node.names)
+    return {m for m in found if m.split(".")[0] in OURS}
+
+
+def _sources() -> dict[str, set[str]]:
+    modules = {}
+    for top in OURS:
+        for path in sorted((ROOT / top).rglob("*.py")):
+            modules[_module_name(path)] = _imports(path)
+    return modules
+
+
+def _package_of(module: str, modules: dict) -> str:
+    """The package a module belongs to (a package's own __init__ belongs to the package)."""
+    is_package = any(m.startswith(module + ".") for m in modules)
+    return module if is_package else module.rpartition(".")[0] or module
+
+
+def _real(module: str, modules: dict) -> str | None:
+    """`from a.b import c` names a.b.c whether c is a module or a name in a.b: the longest existing module."""
+    while module and module not in modules:
+        module = module.rpartition(".")[0]
+    return module or None
+
+
+def test_the_ground_floor_imports_nothing_of_ours():
+    modules = _sources()
+    bad = {m: sorted(i for i in imps if i.split(".")[0] != GROUND)
+           for m, imps in modules.items() if m.split(".")[0] == GROUND}
+    assert not {m: i for m, i in bad.items() if i}
+
+
+def test_the_solvers_import_only_the_ground_floor_and_never_each_other():
+    modules = _sources()
+    for solver in SOLVERS:
+        bad = {m: sorted(i for i in imps if i.split(".")[0] not in (GROUND, solver))
+               for m, imps in modules.items() if m.split(".")[0] == solver}
+        assert not {m: i for m, i in bad.items() if i}, solver
+
+
+def _package_graph(modules: dict) -> dict[str, set[str]]:
+    """Arrows between packages (subpackages are packages of their own): a package using its own subpackage is
+    no arrow back, a subpackage using its parent's modules is one."""
+    graph: dict[str, set[str]] = {}
+    for module, imps in modules.items():
+        here = _package_of(module, modules)
+        for target in filter(None, (_real(t, modules) for t in imps)):
+            there = _package_of(target, modules)
+            if there != here and not there.startswith(here + "."):
+                graph.setdefault(here, set()).add(there)
+    return graph
+
+
+def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    state: dict[str, str] = {}
+    path: list[str] = []
+
+    def visit(node):
+        state[node] = "open"
+        path.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                return path[path.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        path.pop()
+        state[node] = "done"
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
+def test_no_import_cycle_between_packages():
+    graph = _package_graph(_sources())
+    tops = {}
+    for src, targets in graph.items():
+        for dst in targets:
+            if src.split(".")[0] != dst.split(".")[0]:
+                tops.setdefault(src.split(".")[0], set()).add(dst.split(".")[0])
+    for level in (tops, graph):
+        cycle = _find_cycle(level)
+        assert cycle is None, " -> ".join(cycle)
