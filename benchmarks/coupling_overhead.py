@@ -135,7 +135,7 @@ def main() -> None:
         forces = timed(lambda: mapping.forces_to_fe(f_dem), args.repeats)
         disps = timed(lambda: mapping.displacements_to_dem(u_fe), args.repeats)
         check = timed(lambda: mapping.conservation(f_dem, mapping.forces_to_fe(f_dem)), args.repeats)
-        acc = make(AcceleratorSpec(type="iqn-ils", reuse=0))
+        acc = make(AcceleratorSpec(type="iqn-ils", parameters={"reuse": 0}))
         acc.start_window()
         rng = np.random.default_rng(3)
         x = rng.standard_normal(dem_vertices.shape)

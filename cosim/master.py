@@ -9,20 +9,20 @@ from pathlib import Path
 import numpy as np
 
 from cosim_common import checkpoint
+from cosim_common.transport import MasterTransport, SolverFault
 
 from . import processes
 from . import scene as scene_mod
-from .mapping import FootprintMapping, VertexMapping
+from .mapping import MAPPINGS, Mapping
 from .results import ResultsDir
 from .scene import Scene
 from .schemes import SCHEMES
 from .schemes.two_way_implicit import CouplingDiverged
-from cosim_common.transport import MasterTransport, SolverFault
 
 ACCEPT_TIMEOUT_S = 60.0
 MAPPING_TOLERANCE = 1e-9
-# Contact points lie on the (moved) DEM facets, not exactly on the undeformed FE surface.
-FOOTPRINT_TOLERANCE = 1e-3
+# A facet mesh of the scene's own lies on the FE surface to the files' precision only: this fraction of its size.
+OWN_FACET_MESH_TOLERANCE = 1e-3
 # The FE set-up (SuperLU's factorization above all) holds the GIL for up to minutes on a large mesh, and with
 # it the heartbeat thread: its silence then is not a hang. A killed FE process is still noticed at once.
 FEM_SETUP_PATIENCE_S = 900.0
@@ -61,8 +61,7 @@ class Coupling:
         self.has_fem = scene.fem is not None
         self.window = 0
         self.time = 0.0
-        self.mapping: VertexMapping | None = None
-        self.footprint: FootprintMapping | None = None
+        self.mapping: Mapping | None = None
         self.last_dem_reply = None
         self.last_exchange: Exchange | None = None
         self.exchanges = 0
@@ -119,18 +118,16 @@ class Coupling:
         reply = self.transport.request("dem", "init", {"dem": dem_section,
                                                        "window": self.scene.coupling.window,
                                                        "contacts_output": self.has_fem
-                                                       and self.scene.coupling.mapping == "footprint",
+                                                       and MAPPINGS[self.scene.coupling.mapping].NEEDS_CONTACTS,
                                                        **fields}, arrays)
         self.dem_info = reply.fields
         if self.has_fem:
             size = float(np.linalg.norm(np.ptp(coords, axis=0)))
-            # A facet mesh of its own (non-matching) lies on the FE surface only to the files' precision.
-            tolerance = MAPPING_TOLERANCE if self.scene.dem.facet_mesh is None else FOOTPRINT_TOLERANCE * size
+            tolerance = MAPPING_TOLERANCE if self.scene.dem.facet_mesh is None else OWN_FACET_MESH_TOLERANCE * size
             dem_vertices = np.array(reply["facet_vertices"])
-            self.mapping = VertexMapping.build(dem_vertices, coords, triangles, tolerance)
+            self.mapping = MAPPINGS[self.scene.coupling.mapping].for_coupling(dem_vertices, coords, triangles,
+                                                                               tolerance, size)
             self.n_facet_vertices = len(dem_vertices)
-            if self.scene.coupling.mapping == "footprint":
-                self.footprint = FootprintMapping.build(coords, triangles, FOOTPRINT_TOLERANCE * size)
 
     def tool_displacement(self) -> list[float]:
         """The FE body's rigid displacement now (zero for a body at rest)."""
@@ -167,19 +164,7 @@ class Coupling:
     def exchange(self, dem_force: np.ndarray) -> np.ndarray:
         """Maps DEM vertex forces (or, footprint mapping, the last step's contacts) to the FE body, solves it,
         returns the displacement of the DEM vertices."""
-        if self.footprint is not None:
-            contacts = self.last_dem_reply
-            dem_force = np.array(contacts["contact_force"])
-            # The FE body is solved in its own frame: contact points without the rigid motion.
-            points = np.array(contacts["contact_point_body"])
-            fe_force = self.footprint.forces_to_fe(points, dem_force, np.array(contacts["contact_radius"]),
-                                                   np.array(contacts["contact_normal"]),
-                                                   np.array(contacts["contact_polygon_start"]),
-                                                   np.array(contacts["contact_polygon_body"]))
-            force_error, moment_error = self.footprint.conservation(points, dem_force, fe_force)
-        else:
-            fe_force = self.mapping.forces_to_fe(dem_force)
-            force_error, moment_error = self.mapping.conservation(dem_force, fe_force)
+        dem_force, fe_force, force_error, moment_error = self.mapping.loads(dem_force, self.last_dem_reply)
         started = time.perf_counter()
         reply = self.transport.request("fem", "solve", {"window": self.window}, {"interface_force": fe_force})
         self.fem_time += time.perf_counter() - started
@@ -359,7 +344,7 @@ def run(scene: Scene, options: RunOptions) -> dict:
             name="manifest.json" if options.resume is None else "manifest.resumed.json")
         coupling = Coupling(scene, transport, results, options.quiet)
         coupling.initialise()
-        scheme = SCHEMES[scene.coupling.mode](coupling)
+        scheme = SCHEMES[scene.coupling.mode].Scheme(coupling)
         if options.resume is not None:
             coupling.resume_from(options.resume, scheme)
         try:

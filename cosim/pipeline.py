@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from dem_solver.laws import table
+from dem_solver.laws import by_name, own_parameters, table
 from dem_solver.shapes import read_surface
-from dem_solver.timestep import critical_dt
+from dem_solver.timestep import plan
 
 from .scene import Scene
 
@@ -56,12 +56,10 @@ def facet_area(scene: Scene) -> float:
 
 def describe(scene: Scene) -> list[str]:
     dem, fem, cpl = scene.dem, scene.fem, scene.coupling
-    dt_crit = critical_dt(dem, facet_area(scene))
-    dt = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
-    steps = max(1, -int(-cpl.window // dt))
+    step = plan(dem, cpl.window, facet_area(scene))
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
     effects = resolved_effects(scene)
-    laws = [dem.contact] + dem.contact_pairs
+    contacts = [dem.contact] + dem.contact_pairs
     spheres = bool(dem.spheres or dem.generate)
     _, params = table.build(dem)
     kernels = []
@@ -74,7 +72,8 @@ def describe(scene: Scene) -> list[str]:
         motion = ("translation (symplectic Euler)" + (" and rotation with the full inertia tensor"
                                                       if effects["rotation"] else " only (no rotation)"))
     if spheres:
-        kernels.append("sphere-sphere (" + ", ".join(sorted({law.law for law in laws if law.law != "volumetric"}))
+        kernels.append("sphere-sphere (" + ", ".join(sorted({c.law for c in contacts
+                                                             if by_name(c.law).PARTICLES == "spheres"}))
                        + (", Coulomb friction with tangential history" if table.friction_used(params)
                           else ", frictionless: no tangential history arrays")
                        + (", rolling resistance" if effects["rolling_resistance"] else "") + ")")
@@ -108,14 +107,12 @@ def describe(scene: Scene) -> list[str]:
              f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated"
              + (f" + {len(dem.polyhedra)} polyhedra" if dem.polyhedra else "") + ", "
              f"{len(dem.walls)} walls, contact {dem.contact.law} ("
-             + (f"k_n = {dem.contact.volumetric_stiffness:g} N/m^3" if dem.contact.law == "volumetric" else
-                f"e = {dem.contact.restitution:g}" + (f", k = {dem.contact.stiffness:g} N/m" if dem.contact.stiffness
-                                                      else ""))
+             + by_name(dem.contact.law).describe(dem.contact, own_parameters(dem.contact))
              + f"), {len(dem.contact_pairs)} per-pair laws",
-             f"dem time step: {cpl.window / steps:.4g} s ({'scene' if dem.dt else 'automatic'}; "
-             f"critical {dt_crit:.4g} s), {steps} steps per window"
+             f"dem time step: {step.dt:.4g} s ({'scene' if dem.dt else 'automatic'}; "
+             f"critical {step.critical_dt:.4g} s), {step.steps_per_window} steps per window"
              + ("; ABOVE the critical step of the polyhedra on these facets: the run refuses it"
-                if dem.dt and dem.dt > dt_crit and not dem.allow_unstable_dt else ""),
+                if step.above_critical and not dem.allow_unstable_dt else ""),
              f"dem kernels: {'; '.join(kernels)}"]
     if fem:
         m = fem.mesh

@@ -25,7 +25,7 @@ from .polyhedra.clip import workspace_for
 from .polyhedra.rotation import rotation_matrix
 from .polyhedra.shape import PolyhedronSet
 from .shapes import FacetMesh, Spheres, Walls, read_surface
-from .timestep import critical_dt
+from .timestep import plan
 
 STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kinetic_energy",
                 stepper.STOP_UNBALANCED: "unbalanced_force", poly_stepper.STOP_REST: "at_rest",
@@ -105,17 +105,14 @@ class DemSolver:
                            else 2.0 * self.poly.radius.max() if self.poly else 0.0)
         corners = self.facets.vertices[self.facets.triangles]
         areas = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
-        self.critical_dt = critical_dt(spec, float(np.median(areas)) if len(areas) else 0.0)
-        if spec.dt is not None and spec.dt > self.critical_dt:
-            if not spec.allow_unstable_dt:
-                # the scene check did not know the facets, which lower the step of polyhedra resting on them
-                raise ValueError(f"dem.dt = {spec.dt:g} s is above the critical time step {self.critical_dt:.3g} s "
-                                 "of the polyhedra on these facets (set dem.allow_unstable_dt = true to run anyway)")
-            print(f"warning: dem.dt = {spec.dt:g} s is above the critical time step {self.critical_dt:.3g} s "
-                  "(allowed by dem.allow_unstable_dt)", file=sys.stderr, flush=True)
-        dt_wanted = spec.dt if spec.dt is not None else spec.dt_safety * self.critical_dt
-        self.steps_per_window = max(1, math.ceil(window / dt_wanted - 1e-9))
-        self.dt = window / self.steps_per_window
+        steps = plan(spec, window, float(np.median(areas)) if len(areas) else 0.0)
+        if steps.above_critical and not spec.allow_unstable_dt:
+            # the scene check did not know the facets, which lower the step of polyhedra resting on them
+            raise ValueError(f"{steps.above_critical} with the polyhedra on these facets (set "
+                             "dem.allow_unstable_dt = true to run anyway)")
+        if steps.above_critical:
+            print(f"warning: {steps.above_critical} (allowed by dem.allow_unstable_dt)", file=sys.stderr, flush=True)
+        self.critical_dt, self.dt, self.steps_per_window = steps.critical_dt, steps.dt, steps.steps_per_window
         self.window = window
         stop = spec.stop
         self.force_limit = stop.force_limit or 0.0

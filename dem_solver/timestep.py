@@ -1,13 +1,27 @@
-"""Critical time steps of the explicit integrator, from the scene's contact laws and particle masses."""
+"""The DEM's time step, its one owner: the critical step of the explicit integrator (from the scene's contact
+laws and particle masses), the scene's step checked against it, and the steps of a coupling window."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from .laws import table
-from .laws.volumetric import critical_time_step
-from .laws.restitution import LINEAR
+from .laws import LAWS, table
+
+
+@dataclass(frozen=True)
+class Particle:
+    """What a law's critical step needs of the particle it holds: the smallest sphere of a material, or one
+    polyhedron. pair_mass and pair_inertia: halved when two equal bodies can meet."""
+    kind: str  # "sphere" or "polyhedron"
+    material: object
+    radius: float
+    density: float
+    mass: float
+    pair_mass: float
+    pair_inertia: float = 0.0
+    contacts: float = 0.0  # shear springs of the simultaneous contacts of a polyhedron
 
 
 def _smallest_spheres(dem) -> dict[str, tuple[float, float]]:
@@ -24,70 +38,72 @@ def _smallest_spheres(dem) -> dict[str, tuple[float, float]]:
     return out
 
 
-def critical_dt(dem, facet_area: float = 0.0) -> float:
-    """Stability limit of the step for the stiffest contact the scene can form; facet_area: the typical (median)
-    area of the scene's facets once they are known (0: not known), which sets how many of them a polyhedron
-    can rest on at once.
+def _particles(dem, facet_area: float) -> list[Particle]:
+    several = len(dem.spheres) + sum(g.count for g in dem.generate) > 1
+    out = []
+    for name, (radius, density) in _smallest_spheres(dem).items():
+        mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
+        out.append(Particle("sphere", dem.material(name), radius, density, mass, mass / (2.0 if several else 1.0)))
+    if dem.polyhedra:
+        from .polyhedra.bodies import shapes_of
+        pair = 2.0 if len(dem.polyhedra) > 1 else 1.0
+        for p, (shape, _, _) in zip(dem.polyhedra, shapes_of(dem)):
+            density = dem.material(p.material).density
+            r = shape.radius
+            # a plate cut into facets smaller than the body: a contact (and a shear spring) on each facet under it
+            contacts = max(3.0, math.ceil(math.pi * r * r / facet_area)) if facet_area > 0.0 else 3.0
+            out.append(Particle("polyhedron", dem.material(p.material), r, density, density * shape.volume,
+                                density * shape.volume / pair, density * float(np.diag(shape.inertia).min()) / pair,
+                                contacts))
+    return out
 
-    Linear law: a mass on a spring, with the smaller of two equal spheres' effective mass m/2, and the
-    tangential spring with the rotation (omega^2 = 3.5 k_t/m*); the dashpot lowers it to 2/w (sqrt(1+z^2) - z).
-    Hertz: the Rayleigh-wave time of the smallest sphere, pi R sqrt(rho/G)/(0.1631 nu + 0.8766).
+
+def critical_dt(dem, facet_area: float = 0.0) -> float:
+    """Stability limit of the step for the stiffest contact the scene can form: the smallest of every law's
+    own limit (its module's critical_dt) over the particles it holds. facet_area: the typical (median) area of
+    the scene's facets once they are known (0: not known), which sets how many of them a polyhedron can rest
+    on at once.
+
+    A sphere meets a law of polyhedra only on a polyhedron: those rows are its pairs with the polyhedra's
+    materials; every other law acts on a particle through any row of its material.
     """
     names, params = table.build(dem)
-    smallest = _smallest_spheres(dem)
-    several = len(dem.spheres) + sum(g.count for g in dem.generate) > 1
-    best = math.inf
-    for a, (radius, density) in smallest.items():
-        mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
-        m_eff = mass / (2.0 if several else 1.0)
-        for j, b in enumerate(names):
-            p = params[names.index(a), j]
-            if p[table.LAW] == table.VOLUMETRIC:
-                continue
-            if p[table.LAW] == LINEAR:
-                omega = math.sqrt(max(p[table.KN], 3.5 * p[table.KS] if p[table.MU] > 0 else 0.0) / m_eff)
-                zeta = p[table.DAMP]
-                best = min(best, 2.0 / omega * (math.sqrt(1.0 + zeta ** 2) - zeta))
-            else:
-                mat = dem.material(a)
-                if mat.young is None:
-                    continue
-                shear = mat.young / (2.0 * (1.0 + mat.poisson))
-                best = min(best, math.pi * radius * math.sqrt(density / shear) / (0.1631 * mat.poisson + 0.8766))
-    return min(best, _polyhedra_dt(dem, names, params, facet_area))
-
-
-def _polyhedra_dt(dem, names, params, facet_area: float) -> float:
-    """Volumetric law: tangent stiffness k_n A with A = pi r^2 (bounds any cross-section), plus the shear
-    springs of the simultaneous contacts (three, or as many facets as fit under the body's cross-section),
-    halved when two equal bodies can meet; the same for the smallest sphere against a polyhedron."""
-    from .polyhedra.bodies import shapes_of
-    best = math.inf
-    pair = 2.0 if len(dem.polyhedra) > 1 else 1.0
-    for p, (shape, _, _) in zip(dem.polyhedra, shapes_of(dem)):
-        density = dem.material(p.material).density
-        row = params[names.index(p.material)]
-        laws = row[row[:, table.LAW] == table.VOLUMETRIC]
-        if not len(laws):
-            continue
-        r = shape.radius
-        # a plate cut into facets smaller than the body: a contact (and a shear spring) on each facet under it
-        contacts = max(3.0, math.ceil(math.pi * r * r / facet_area)) if facet_area > 0.0 else 3.0
-        best = min(best, critical_time_step(density * shape.volume / pair,
-                                            density * float(np.diag(shape.inertia).min()) / pair, r,
-                                            float(laws[:, table.KN].max()), math.pi * r * r,
-                                            contacts * float(laws[:, table.KS].max())))
     poly = [names.index(p.material) for p in dem.polyhedra]
-    for a, (radius, density) in _smallest_spheres(dem).items():
-        row = params[names.index(a), poly]
-        laws = row[row[:, table.LAW] == table.VOLUMETRIC]
-        if not len(laws):
-            continue
-        # A sphere against a polyhedron: the cap's cross-section is at most pi r^2 and its normal force passes
-        # through the centre (no rocking); three shear springs act at the surface, a lever of r on I = 0.4 m r^2
-        # (omega^2 = 3.5 k_s / m each).
-        mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
-        omega2 = (float(laws[:, table.KN].max()) * math.pi * radius ** 2
-                  + 3.0 * 3.5 * float(laws[:, table.KS].max())) / mass
-        best = min(best, 2.0 / math.sqrt(omega2))
+    best = math.inf
+    for particle in _particles(dem, facet_area):
+        rows = params[names.index(particle.material.name)]
+        for law in LAWS:
+            if particle.kind == "sphere" and law.PARTICLES == "polyhedra":
+                mine = rows[poly]
+            elif particle.kind == "polyhedron" and law.PARTICLES == "spheres":
+                continue
+            else:
+                mine = rows
+            best = min(best, law.critical_dt(mine[mine[:, table.LAW] == law.ID], particle))
     return best
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    critical_dt: float
+    dt: float
+    steps_per_window: int
+    above_critical: str | None  # why the scene's own step is above the critical one, or None
+
+
+def steps_per_window(window: float, dt_wanted: float) -> int:
+    """The fewest steps whose length is at most the one wanted; a hair of tolerance, so that a window of 0.05 s
+    at 1e-3 s is 50 steps and not the 51 its floating-point ratio 50.00000000000001 would round up to."""
+    return max(1, math.ceil(window / dt_wanted - 1e-9))
+
+
+def plan(dem, window: float, facet_area: float = 0.0) -> StepPlan:
+    """The run's step for a coupling window: the scene's own, or dt_safety x the critical one, shortened to
+    a whole number of steps per window. facet_area as in critical_dt (0: the facets are not known yet)."""
+    dt_crit = critical_dt(dem, facet_area)
+    dt_wanted = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
+    steps = steps_per_window(window, dt_wanted)
+    above = None
+    if dem.dt is not None and dem.dt > dt_crit:
+        above = f"dem.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s"
+    return StepPlan(dt_crit, window / steps, steps, above)

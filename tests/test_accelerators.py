@@ -19,7 +19,7 @@ def linear_problem(n=12, amplification=2.5, seed=0):
 
 
 def iterate(kind, S, n, windows=1, max_it=200, tol=1e-10, omega=0.5, shift=None):
-    acc = make(AcceleratorSpec(type=kind, omega=omega))
+    acc = make(AcceleratorSpec(type=kind, parameters={"omega": omega}))
     conv = Convergence(ConvergenceSpec(measure="absolute", tolerance=tol, max_iterations=max_it))
     counts = []
     x = np.zeros(n)
@@ -79,7 +79,7 @@ def test_iqn_ils_survives_zero_and_repeated_residuals():
 
 
 def test_aitken_first_factor_of_a_window_is_bounded_by_omega0():
-    acc = make(AcceleratorSpec(type="aitken", omega=0.3))
+    acc = make(AcceleratorSpec(type="aitken", parameters={"omega": 0.3}))
     acc.omega = -2.0
     acc.start_window()
     assert acc.relaxation == pytest.approx(-0.3)

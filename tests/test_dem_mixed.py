@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
+from cosim.scene.inputs import check_dem
 from cosim_common.scene import DemSpec, SceneError, build
 from dem_helpers import plate
 from dem_solver import collider
 from dem_solver.contacts import poly_sphere
-from dem_solver.laws import table
+from dem_solver.laws import table, volumetric
 from dem_solver.polyhedra.shape import Polyhedron, PolyhedronSet
 from dem_solver.shapes import FacetMesh
 from dem_solver.solver import STATE, DemSolver
@@ -40,7 +41,8 @@ def scene(spheres, **extra):
 
 def solver(dem: dict, window: float, facets=PLATE) -> DemSolver:
     spec = build(DemSpec, dem, "dem")
-    spec.check("dem")
+    spec.check("dem")                   # as the scene's build does for its [dem]
+    check_dem(spec)                     # and the master's pre-flight
     return DemSolver(spec, FacetMesh.build(*facets) if facets is not None else FacetMesh.empty(), window)
 
 
@@ -55,7 +57,7 @@ def cube_set(position):
 
 def law_params(kn=5e10, ks=1e10, tan_phi=math.tan(0.5)):
     p = np.zeros((1, 1, table.N_COLUMNS))
-    p[0, 0, table.LAW] = table.VOLUMETRIC
+    p[0, 0, table.LAW] = volumetric.ID
     p[0, 0, table.KN], p[0, 0, table.KS], p[0, 0, table.MU] = kn, ks, tan_phi
     return p
 

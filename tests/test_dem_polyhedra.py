@@ -5,6 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
+from cosim.scene.inputs import check_dem
 from cosim_common.scene import DemSpec, SceneError, build
 from dem_helpers import plate
 from dem_solver.shapes import FacetMesh
@@ -27,6 +28,7 @@ def scene(**extra):
 def solver(dem: dict, window: float, facets=None) -> DemSolver:
     spec = build(DemSpec, dem, "dem")
     spec.check("dem")                   # as the scene's build does for its [dem]
+    check_dem(spec)                     # and the master's pre-flight
     return DemSolver(spec, FacetMesh.build(*facets) if facets is not None else FacetMesh.empty(), window)
 
 
@@ -43,7 +45,7 @@ def weight(s):
 
 @pytest.mark.parametrize("change, message", [
     ({"contact": {"law": "linear", "stiffness": 1e5}}, "dem.contact.law = 'linear' applies to polyhedra"),
-    ({"contact": {"law": "volumetric"}}, "dem.contact.volumetric_stiffness is needed"),
+    ({"contact": {"law": "volumetric"}}, "missing key 'dem.contact.volumetric_stiffness'"),
     ({"contact": {"law": "volumetric", "volumetric_stiffness": 5e10, "friction_angle": 0.5}},
      "dem.contact.tangential_stiffness is needed"),
     ({"polyhedra": [{"vertices": CUBE, "voronoi": {"size": [0.1, 0.1, 0.1]}}]},

@@ -109,10 +109,11 @@ def test_linear_law_gives_the_input_restitution(e):
 
 def test_textbook_damping_would_miss_the_restitution_with_the_clamp():
     """Why the damping is solved with the clamp: the closed-form zeta(e) gives a visibly higher e."""
-    from dem_solver.laws.restitution import LINEAR, damping_for_restitution
+    from dem_solver.laws import linear
+    from dem_solver.laws.restitution import damping_for_restitution
     log_e = math.log(0.3)
     textbook = -log_e / math.sqrt(math.pi ** 2 + log_e ** 2)
-    assert damping_for_restitution(LINEAR, 0.3) > 1.3 * textbook
+    assert damping_for_restitution(linear.ID, 0.3) > 1.3 * textbook
 
 
 @pytest.mark.parametrize("e", [0.5, 0.9])

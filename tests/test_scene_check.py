@@ -1,7 +1,7 @@
 """`cosim check`: validation with one-line errors naming the key, and the resolved pipeline."""
 import pytest
 
-from conftest import CONFIGS, run_cli
+from conftest import CONFIGS, read_summary, run_cli
 
 BASE = (CONFIGS / "sphere_on_plate.toml").read_text()
 
@@ -73,3 +73,20 @@ def test_cosim_check_takes_the_facets_the_dem_solver_takes_for_the_step_of_polyh
     line = next(line for line in describe(scene) if line.startswith("dem time step"))
     from dem_solver.timestep import critical_dt
     assert f"critical {critical_dt(scene.dem, 0.03 ** 2 / 2):.4g} s" in line
+
+
+def test_check_reports_the_steps_per_window_the_solver_runs(write_scene, tmp_path):
+    """0.05 s at dt = 1e-3 s: the floating-point ratio is 50.00000000000001, and 50 steps are what both the
+    check and the run take (they once rounded differently, 51 against 50)."""
+    text = BASE.replace("[dem]\n", "[dem]\ndt = 1.0e-3\nallow_unstable_dt = true\n", 1)
+    text = text.replace("end_time = ", "end_time = 0.05 #", 1)
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("window")) \
+        .replace("[coupling]\n", "[coupling]\nwindow = 0.05\n", 1)
+    scene = write_scene(text)
+    proc = run_cli("cosim", "check", str(scene))
+    assert proc.returncode == 0, proc.stderr
+    assert "50 steps per window" in proc.stdout
+    out = tmp_path / "out"
+    proc = run_cli("cosim", "run", str(scene), "--out", str(out), "--no-plots", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert read_summary(out)["dem"]["steps"] == 50

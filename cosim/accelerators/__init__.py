@@ -1,15 +1,39 @@
-"""Accelerators of the implicit coupling's fixed-point iteration x -> x~ = S(x), chosen by name.
-
-Each takes the current guess x (the interface displacement the DEM was driven with) and the operator's answer
-x~ (the displacement the FEM returned), and proposes the next guess. `start_window`/`end_window` bracket
-each coupling window; `state`/`load_state` carry everything across a restart.
+"""Accelerators of the implicit coupling's fixed-point iteration x -> x~ = S(x), chosen by name
+(`coupling.accelerator.type`); a new one is a module declaring NAME, DOC, its own keys (`Parameters`) and an
+`Accelerator`, and its line in ACCELERATORS.
 """
-from .aitken import Aitken
-from .constant import ConstantRelaxation
-from .iqn_ils import IQNILS
+from __future__ import annotations
 
-ACCELERATORS = {"constant": ConstantRelaxation, "aitken": Aitken, "iqn-ils": IQNILS}
+from typing import Protocol
+
+import numpy as np
+
+from cosim_common.scene.core import build_choice
+
+from ..registry import Registry
+from . import aitken, constant, iqn_ils
+
+ACCELERATORS = Registry("accelerator", (constant, aitken, iqn_ils))
 
 
-def make(spec):
-    return ACCELERATORS[spec.type](spec)
+class Accelerator(Protocol):
+    """Takes the current guess x (the interface displacement the DEM was driven with) and the operator's answer
+    x~ (the displacement the FEM returned), and proposes the next guess. `start_window`/`end_window` bracket
+    each coupling window; `state`/`load_state` carry everything across a restart."""
+    def start_window(self) -> None: ...
+    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray: ...
+    def end_window(self) -> None: ...
+    @property
+    def relaxation(self) -> float | None: ...
+    def state(self) -> dict: ...
+    def load_state(self, state: dict) -> None: ...
+
+
+def own_parameters(spec, path: str = "coupling.accelerator"):
+    """The chosen accelerator's own keys (those of the others are left to them: one scene tries each)."""
+    return build_choice(ACCELERATORS[spec.type].Parameters, [m.Parameters for m in ACCELERATORS.modules],
+                        spec.parameters, path)
+
+
+def make(spec) -> Accelerator:
+    return ACCELERATORS[spec.type].Accelerator(own_parameters(spec))

@@ -4,11 +4,23 @@ omega_k = -omega_{k-1} r_{k-1}.(r_k - r_{k-1}) / |r_k - r_{k-1}|^2. The first fa
 sign(omega_prev) min(omega_0, |omega_prev|), so a large factor that suited the end of the last window is not
 applied blindly to the first, largest residual of the next.
 """
+from dataclasses import dataclass
+
 import numpy as np
 
+from cosim_common.scene.core import spec
 
-class Aitken:
-    def __init__(self, spec):
+NAME = "aitken"
+DOC = "Aitken dynamic relaxation"
+
+
+@dataclass(kw_only=True)
+class Parameters:
+    omega: float = spec(0.5, doc="aitken: the first factor (omega_0)", gt=0, le=1)
+
+
+class Accelerator:
+    def __init__(self, spec: Parameters):
         self.omega0 = spec.omega
         self.omega = spec.omega
         self.previous_residual: np.ndarray | None = None

@@ -1,9 +1,21 @@
 """Constant under-relaxation: x_next = x + omega (x~ - x)."""
+from dataclasses import dataclass
+
 import numpy as np
 
+from cosim_common.scene.core import spec
 
-class ConstantRelaxation:
-    def __init__(self, spec):
+NAME = "constant"
+DOC = "constant under-relaxation"
+
+
+@dataclass(kw_only=True)
+class Parameters:
+    omega: float = spec(0.5, doc="constant: the relaxation factor", gt=0, le=1)
+
+
+class Accelerator:
+    def __init__(self, spec: Parameters):
         self.omega = spec.omega
 
     def start_window(self) -> None:

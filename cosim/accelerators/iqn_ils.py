@@ -8,7 +8,21 @@ column (first iteration of the first window) it falls back to constant relaxatio
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+from cosim_common.scene.core import spec
+
+NAME = "iqn-ils"
+DOC = "IQN-ILS quasi-Newton"
+
+
+@dataclass(kw_only=True)
+class Parameters:
+    omega: float = spec(0.5, doc="iqn-ils: the relaxation of an iteration with no usable history", gt=0, le=1)
+    reuse: int = spec(8, doc="iqn-ils: past windows whose iterations are reused", ge=0)
+    filter: float = spec(1e-2, doc="iqn-ils: QR filter limit (drop near-dependent columns)", gt=0, lt=1)
 
 
 def solve_triangular(*args, **kwargs):
@@ -17,8 +31,8 @@ def solve_triangular(*args, **kwargs):
     return solve(*args, **kwargs)
 
 
-class IQNILS:
-    def __init__(self, spec):
+class Accelerator:
+    def __init__(self, spec: Parameters):
         self.omega = spec.omega
         self.reuse = spec.reuse
         self.filter = spec.filter

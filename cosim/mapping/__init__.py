@@ -1,15 +1,33 @@
-"""Mappings between the DEM's loads and the FE coupling surface, chosen by `coupling.mapping`.
+"""Mappings between the DEM's loads and the FE coupling surface, chosen by `coupling.mapping`; a coupling mapping
+is a module declaring NAME, DOC, NEEDS_CONTACTS (the DEM sends its contacts) and `for_coupling(...)`, which
+builds a `Mapping`, and its line in MAPPINGS.
 
 - `vertex`: one sparse matrix H from the DEM facet vertices to the FE surface nodes (forces H^T, displacements H).
 - `footprint`: contact forces spread as uniform tractions over their footprints (stresses under contacts).
 - `PointLoads`: point forces anywhere on the surface (force files).
 Every mapping reports the relative force and moment conservation errors of an exchange.
 """
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from ..registry import Registry
+from . import footprint, vertex
 from .footprint import FootprintMapping
 from .surface import FeSurface, MappingError, conservation, triangle_shape_functions
 from .vertex import PointLoads, VertexMapping
 
-MAPPINGS = {"vertex": VertexMapping, "footprint": FootprintMapping}
+MAPPINGS = Registry("mapping", (vertex, footprint))
 
-__all__ = ["FeSurface", "FootprintMapping", "MAPPINGS", "MappingError", "PointLoads", "VertexMapping",
+
+class Mapping(Protocol):
+    """What the master exchanges through: the loads of one exchange (the DEM's forces as mapped, the FE nodal
+    forces, the relative force and moment errors), and the FE displacements at the DEM's facet vertices."""
+    def loads(self, vertex_force: np.ndarray, dem_reply) -> tuple[np.ndarray, np.ndarray, float, float]: ...
+    def displacements_to_dem(self, fe_displacement: np.ndarray) -> np.ndarray: ...
+
+
+__all__ = ["FeSurface", "FootprintMapping", "MAPPINGS", "Mapping", "MappingError", "PointLoads", "VertexMapping",
            "conservation", "triangle_shape_functions"]

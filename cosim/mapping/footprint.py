@@ -17,6 +17,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .surface import FeSurface, conservation, triangle_shape_functions
+from .vertex import VertexMapping
+
+NAME = "footprint"
+DOC = ("each contact's force as a uniform traction over its contact circle or polygon: stresses under contacts "
+       "converge; one-way only")
+NEEDS_CONTACTS = True
+# A contact point lies on the FE surface to the DEM's precision only: this fraction of the surface's size.
+TOLERANCE = 1e-3
 
 # Degree-2 rule on a triangle: barycentric points and weights (sum 1).
 _RULE_POINTS = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
@@ -162,3 +170,30 @@ class FootprintMapping:
 
     def conservation(self, points, forces, fe_force) -> tuple[float, float]:
         return conservation(np.atleast_2d(points), np.atleast_2d(forces), self.surface.coords, fe_force)
+
+
+@dataclass
+class ContactFootprints:
+    """The coupling's footprint mapping: forces from the DEM's contacts of the window's last step, the
+    displacements back through the vertex mapping H."""
+    footprints: FootprintMapping
+    vertices: VertexMapping
+
+    def loads(self, vertex_force: np.ndarray, dem_reply) -> tuple[np.ndarray, np.ndarray, float, float]:
+        contact_force = np.array(dem_reply["contact_force"])
+        # The FE body is solved in its own frame: contact points without the rigid motion.
+        points = np.array(dem_reply["contact_point_body"])
+        fe_force = self.footprints.forces_to_fe(points, contact_force, np.array(dem_reply["contact_radius"]),
+                                                np.array(dem_reply["contact_normal"]),
+                                                np.array(dem_reply["contact_polygon_start"]),
+                                                np.array(dem_reply["contact_polygon_body"]))
+        return (contact_force, fe_force) + self.footprints.conservation(points, contact_force, fe_force)
+
+    def displacements_to_dem(self, fe_displacement: np.ndarray) -> np.ndarray:
+        return self.vertices.displacements_to_dem(fe_displacement)
+
+
+def for_coupling(dem_vertices, fe_coords, fe_triangles, tolerance: float, size: float) -> ContactFootprints:
+    return ContactFootprints(FootprintMapping.build(fe_coords, fe_triangles, TOLERANCE * size),
+                             VertexMapping.build(dem_vertices, fe_coords, fe_triangles, tolerance))
+

@@ -16,6 +16,10 @@ from .surface import FeSurface, conservation, loads_matrix
 if TYPE_CHECKING:
     import scipy.sparse
 
+NAME = "vertex"
+DOC = ("facet-vertex forces through H^T, conservative with the displacement mapping H")
+NEEDS_CONTACTS = False
+
 
 @dataclass
 class VertexMapping:
@@ -36,12 +40,21 @@ class VertexMapping:
     def forces_to_fe(self, dem_force: np.ndarray) -> np.ndarray:
         return self.H.T @ dem_force
 
+    def loads(self, vertex_force: np.ndarray, dem_reply) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """(the DEM's forces, the FE nodal forces, relative force and moment errors) of one exchange."""
+        fe_force = self.forces_to_fe(vertex_force)
+        return (vertex_force, fe_force) + self.conservation(vertex_force, fe_force)
+
     def displacements_to_dem(self, fe_displacement: np.ndarray) -> np.ndarray:
         return self.H @ fe_displacement
 
     def conservation(self, dem_force: np.ndarray, fe_force: np.ndarray) -> tuple[float, float]:
         """Relative errors of total force and of total moment about the interface centroid."""
         return conservation(self.dem_vertices, dem_force, self.fe_coords, fe_force)
+
+
+def for_coupling(dem_vertices, fe_coords, fe_triangles, tolerance: float, size: float) -> VertexMapping:
+    return VertexMapping.build(dem_vertices, fe_coords, fe_triangles, tolerance)
 
 
 @dataclass

@@ -6,22 +6,30 @@ from typing import Literal, Optional
 
 from cosim_common.scene.core import SceneError, spec
 
+from ..accelerators import ACCELERATORS, own_parameters
+from ..convergence import CRITERIA
+from ..mapping import MAPPINGS
+from ..schemes import SCHEMES
+
+AcceleratorName = ACCELERATORS.choice()
+CriterionName = CRITERIA.choice()
+SchemeName = SCHEMES.choice()
+MappingName = MAPPINGS.choice()
+
 
 @dataclass(kw_only=True)
 class AcceleratorSpec:
-    type: Literal["constant", "aitken", "iqn-ils"] = spec(
-        "iqn-ils", doc="constant under-relaxation, Aitken dynamic relaxation, or IQN-ILS quasi-Newton")
-    omega: float = spec(0.5, doc="constant: the relaxation factor; aitken: the first factor (omega_0); "
-                        "iqn-ils: the relaxation of an iteration with no usable history", gt=0, le=1)
-    reuse: int = spec(8, doc="iqn-ils: past windows whose iterations are reused", ge=0)
-    filter: float = spec(1e-2, doc="iqn-ils: QR filter limit (drop near-dependent columns)", gt=0, lt=1)
+    type: AcceleratorName = spec("iqn-ils", doc=ACCELERATORS.doc())
+    parameters: dict = spec(doc="the accelerator's own keys, in line with type", factory=dict, rest=True)
+
+    def check(self, path: str) -> None:
+        own_parameters(self, path)
 
 
 @dataclass(kw_only=True)
 class ConvergenceSpec:
-    measure: Literal["absolute", "relative", "residual-relative"] = spec(
-        "relative", doc="absolute |r|, relative |r|/|x~| or residual-relative |r_k|/|r_1| of the interface "
-        "displacement residual r = x~ - x")
+    measure: CriterionName = spec("relative", doc="of the interface displacement residual r = x~ - x: "
+                                  + CRITERIA.doc())
     tolerance: float = spec(1e-4, doc="the measure's limit (m for absolute)", gt=0)
     min_iterations: int = spec(1, doc="iterations at least, per window", ge=1)
     max_iterations: int = spec(50, doc="iterations at most, per window", ge=1)
@@ -46,16 +54,9 @@ class AutoSpec:
 
 @dataclass(kw_only=True)
 class CouplingSpec:
-    mode: Literal["one-way", "two-way-explicit", "two-way-implicit", "auto"] = spec(
-        "one-way", doc="one-way: rigid facets, forces sent to the FEM at the exchange instants; two-way-explicit: "
-        "one exchange per window, the facets move toward the FE displacement across the next window; "
-        "two-way-implicit: each window iterated until the particles and the deformed tool agree; auto: one-way "
-        "until the measured feedback of the tool's deformation exceeds coupling.auto.threshold, then two-way")
+    mode: SchemeName = spec("one-way", doc=SCHEMES.doc())
     window: float = spec(doc="coupling window", unit="s", gt=0)
-    mapping: Literal["vertex", "footprint"] = spec(
-        "vertex", doc="forces DEM -> FE: vertex (facet-vertex forces through H^T, conservative with the "
-        "displacement mapping H) or footprint (each contact's force as a uniform traction over its contact "
-        "circle: stresses under contacts converge; one-way only)")
+    mapping: MappingName = spec("vertex", doc="forces DEM -> FE: " + MAPPINGS.doc())
     exchange_every: int = spec(0, doc="one-way: send the forces to the FEM every k windows (0: at the end only)",
                                ge=0)
     load: Optional[Literal["window-end", "window-mean"]] = spec(

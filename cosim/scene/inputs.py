@@ -25,6 +25,7 @@ def check_inputs(scene) -> list[str]:
 
 
 def check_dem(dem, path: str = "dem") -> list[str]:
+    _check_laws(dem, path)
     # The solvers' modules (and numba, ~0.5 s) only where a check needs them: every run pays this before its
     # solvers start.
     for key, items in (("meshes", dem.meshes), ("generate", [g for g in dem.generate if g.region == "mesh"])):
@@ -39,15 +40,52 @@ def check_dem(dem, path: str = "dem") -> list[str]:
     if dem.dt is None:
         return []
     # only for a scene's own step: the estimate builds the polyhedra, which costs a run's start-up
-    from dem_solver.timestep import critical_dt
-    dt_crit = critical_dt(dem)
-    if dem.dt <= dt_crit:
+    from dem_solver.timestep import plan
+    above = plan(dem, dem.dt).above_critical
+    if above is None:
         return []
     if not dem.allow_unstable_dt:
-        raise SceneError(f"{path}.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s "
-                         f"(set {path}.allow_unstable_dt = true to run anyway)")
-    return [f"{path}.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s (allowed "
-            f"by {path}.allow_unstable_dt): the run may blow up"]
+        raise SceneError(f"{above} (set {path}.allow_unstable_dt = true to run anyway)")
+    return [f"{above} (allowed by {path}.allow_unstable_dt): the run may blow up"]
+
+
+def _check_laws(dem, path: str) -> None:
+    """Each contact entry names a registered law and its keys are that law's; polyhedra touch only through a
+    law of polyhedra (spheres included), spheres never through one otherwise."""
+    from dem_solver import laws
+    entries = [(f"{path}.contact", dem.contact)] + [(f"{path}.contact_pairs[{i}]", c)
+                                                    for i, c in enumerate(dem.contact_pairs)]
+    for where, contact in entries:
+        if contact.law not in laws.names():
+            raise SceneError(f"{where}.law must be one of {', '.join(repr(n) for n in laws.names())}, got "
+                             f"'{contact.law}'")
+        law = laws.by_name(contact.law)
+        own = laws.own_parameters(contact, where)
+        if hasattr(law, "check"):
+            law.check(dem, contact, own, where)
+    poly = {p.material for p in dem.polyhedra}
+    spheres = {s.material for s in dem.spheres} | {g.material for g in dem.generate}
+    both = sorted(poly & spheres)
+    if both:
+        where = [f"spheres[{i}]" for i, s in enumerate(dem.spheres) if s.material == both[0]] \
+            + [f"generate[{i}]" for i, g in enumerate(dem.generate) if g.material == both[0]]
+        raise SceneError(f"{path}.{where[0]}.material = '{both[0]}' is the material of polyhedra too; give the "
+                         "spheres a material of their own (their pair with the polyhedra takes a law of polyhedra, "
+                         "their pairs with each other a sphere law)")
+    of_polyhedra = [law.NAME for law in laws.LAWS if law.PARTICLES == "polyhedra"]
+    others = {dem.facet_material} | {w.material for w in dem.walls} | {m.material for m in dem.meshes}
+    for kind, mine, partners in (("polyhedra", poly, poly | spheres | others), ("spheres", spheres,
+                                                                                  spheres | others)):
+        for a in sorted(mine):
+            for b in sorted(partners):
+                contact = dem.law_for(a, b)
+                if laws.by_name(contact.law).PARTICLES != kind:
+                    where = ("contact" if contact is dem.contact
+                             else f"contact_pairs[{dem.contact_pairs.index(contact)}]")
+                    need = (f"polyhedra need a law of polyhedra ({', '.join(of_polyhedra)})" if kind == "polyhedra"
+                            else "it is a law of polyhedra")
+                    raise SceneError(f"{path}.{where}.law = '{contact.law}' applies to {kind} of '{a}' against "
+                                     f"'{b}': {need}")
 
 
 def _check_overlaps(dem, path: str) -> None:

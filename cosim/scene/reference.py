@@ -5,8 +5,11 @@ from __future__ import annotations
 import dataclasses
 import typing
 
-from . import Scene
+from cosim_common.scene import ContactSpec
 from cosim_common.scene.core import _type_name
+from dem_solver import laws
+
+from . import Scene
 
 
 def _toml(value) -> str:
@@ -54,6 +57,12 @@ def sections(cls=Scene, prefix: str = "") -> list[str]:
         key = f"{prefix}{f.name}"
         sub, kind = _inner(tp)
         meta = dict(f.metadata)
+        if meta.get("rest"):
+            continue
+        if cls is ContactSpec and f.name == "law":
+            rows.append(f"| `{key}` | one of {', '.join(repr(n) for n in laws.names())} | | {_default(f)} | "
+                        f"{meta.get('doc', '')} |")
+            continue
         if sub is not None:
             rows.append(f"| `{key}` | {kind} | | {_default(f)} | {meta.get('doc', '')} |")
             nested.append((sub, f"{key}."))
@@ -68,8 +77,23 @@ def sections(cls=Scene, prefix: str = "") -> list[str]:
                     f"{meta.get('doc', '')} |")
     title = prefix.rstrip(".") or "top level"
     lines = [f"## `{title}`" if prefix else "## top level", "", "| key | type | unit | default | meaning |", "|---|---|---|---|---|", *rows, ""]
+    if cls is ContactSpec:
+        lines += _law_sections(prefix)
     for sub, sub_prefix in nested:
         lines += sections(sub, sub_prefix)
+    return lines
+
+
+def _law_sections(prefix: str) -> list[str]:
+    """Each registered law's own keys, given in line with the shared ones when `law` names it."""
+    lines = []
+    for law in laws.LAWS:
+        own = sections(law.Parameters, prefix)[4:]
+        lines += [f"### `{prefix}law = \"{law.NAME}\"`", "", f"{law.DOC[0].upper()}{law.DOC[1:]} (acts on "
+                  f"{law.PARTICLES}); its own keys:" if own[:-1] else f"{law.DOC[0].upper()}{law.DOC[1:]} (acts "
+                  f"on {law.PARTICLES}); no keys of its own.", ""]
+        if own[:-1]:
+            lines += ["| key | type | unit | default | meaning |", "|---|---|---|---|---|", *own]
     return lines
 
 

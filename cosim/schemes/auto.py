@@ -11,13 +11,18 @@ import sys
 
 import numpy as np
 
-from .two_way_explicit import TwoWayExplicit
-from .two_way_implicit import TwoWayImplicit
 
-TWO_WAY = {"two-way-implicit": TwoWayImplicit, "two-way-explicit": TwoWayExplicit}
+NAME = "auto"
+DOC = "one-way until the measured feedback of the tool's deformation exceeds coupling.auto.threshold, then two-way"
 
 
-class Auto:
+def _scheme(mode: str):
+    # the registry holds this module too: asked when a run switches, not at import
+    from . import SCHEMES
+    return SCHEMES[mode].Scheme
+
+
+class Scheme:
     def __init__(self, coupling):
         self.coupling = coupling
         self.spec = coupling.scene.coupling.auto
@@ -70,7 +75,7 @@ class Auto:
         if not c.quiet:
             print(f"auto: switching to {mode} at window {window} (t = {c.time:.4g} s): {reason}",
                   file=sys.stderr, flush=True)
-        self.two_way = TWO_WAY[mode](c)
+        self.two_way = _scheme(mode)(c)
 
     def state(self) -> dict:
         state = {"switched": np.array(self.two_way is not None)}
@@ -83,7 +88,7 @@ class Auto:
     def load_state(self, state: dict) -> None:
         self.last_force = state.get("last_force")
         if bool(state["switched"]):
-            self.two_way = TWO_WAY[self.spec.switch_to](self.coupling)
+            self.two_way = _scheme(self.spec.switch_to)(self.coupling)
             self.two_way.load_state({k[len("two_way_"):]: v for k, v in state.items() if k.startswith("two_way_")})
 
 

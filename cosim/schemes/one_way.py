@@ -1,7 +1,11 @@
 """One-way: the DEM runs with rigid facets; at the exchange instants its forces load the FE body."""
 
 
-class OneWay:
+NAME = "one-way"
+DOC = "rigid facets, forces sent to the FEM at the exchange instants"
+
+
+class Scheme:
     def __init__(self, coupling):
         self.coupling = coupling
 

@@ -8,7 +8,11 @@ import numpy as np
 from .two_way_implicit import FORCE_KEYS
 
 
-class TwoWayExplicit:
+NAME = "two-way-explicit"
+DOC = "one exchange per window, the facets move toward the FE displacement across the next window"
+
+
+class Scheme:
     def __init__(self, coupling):
         self.coupling = coupling
         self.u_target = None

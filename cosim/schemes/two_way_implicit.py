@@ -17,6 +17,10 @@ import numpy as np
 from ..accelerators import make as make_accelerator
 from ..convergence import Convergence
 
+NAME = "two-way-implicit"
+DOC = "each window iterated until the particles and the deformed tool agree"
+
+
 FORCE_KEYS = {"window-end": "vertex_force_last", "window-mean": "vertex_force_mean"}
 DIVERGENCE_GROWTH = 1e3
 STALL_ITERATIONS = 6
@@ -40,7 +44,7 @@ def _diverging(norms: list[float]) -> bool:
     return len(recent) == STALL_ITERATIONS + 1 and all(b >= a for a, b in zip(recent, recent[1:]))
 
 
-class TwoWayImplicit:
+class Scheme:
     def __init__(self, coupling):
         self.coupling = coupling
         spec = coupling.scene.coupling

@@ -18,9 +18,13 @@ class SceneError(ValueError):
 
 
 def spec(default: Any = dataclasses.MISSING, *, doc: str = "", unit: str = "", gt=None, ge=None,
-         lt=None, le=None, length: int | None = None, factory=None):
-    """A dataclass field carrying its documentation and its admissible range."""
-    metadata = {"doc": doc, "unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "length": length}
+         lt=None, le=None, length: int | None = None, factory=None, rest: bool = False):
+    """A dataclass field carrying its documentation and its admissible range.
+
+    rest: this (dict) field takes the table's keys no other field names, for the layer above to build into the
+    dataclass it owns (a contact law's own parameters, declared by the law); to_dict writes them back in line.
+    """
+    metadata = {"doc": doc, "unit": unit, "gt": gt, "ge": ge, "lt": lt, "le": le, "length": length, "rest": rest}
     if factory is not None:
         return field(default_factory=factory, metadata=metadata)
     return field(default=default, metadata=metadata)
@@ -90,6 +94,8 @@ def _convert(tp: Any, value: Any, path: str, meta: dict) -> Any:
         if not isinstance(value, bool):
             raise SceneError(f"{path} must be true or false, got {_describe(value)}")
         return value
+    if tp is dict:
+        return dict(value)
     if tp is str:
         if not isinstance(value, str):
             raise SceneError(f"{path} must be a string, got {_describe(value)}")
@@ -104,7 +110,12 @@ def _join(path: str, key: str) -> str:
 def build(cls: type, data: dict, path: str = ""):
     """Builds dataclass `cls` from a TOML table, raising SceneError on the first bad key."""
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("rest")}
+    rest = [f.name for f in dataclasses.fields(cls) if f.metadata.get("rest")]
+    if rest:
+        data = dict(data)
+        data[rest[0]] = {key: data.pop(key) for key in list(data) if key not in fields}
+        fields[rest[0]] = next(f for f in dataclasses.fields(cls) if f.name == rest[0])
     for key in data:
         if key not in fields:
             close = difflib.get_close_matches(key, fields, n=1)
@@ -135,13 +146,34 @@ def build(cls: type, data: dict, path: str = ""):
     return obj
 
 
-
-
 def to_dict(obj: Any) -> Any:
     """Plain TOML-able data, every default filled in, absent options left out."""
     if dataclasses.is_dataclass(obj):
-        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                if getattr(obj, f.name) is not None}
+        out = {}
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if f.metadata.get("rest"):
+                out.update(to_dict(value))
+            elif value is not None:
+                out[f.name] = to_dict(value)
+        return out
+    if isinstance(obj, dict):
+        return {k: to_dict(v) for k, v in obj.items()}
     if isinstance(obj, list):
         return [to_dict(v) for v in obj]
     return obj
+
+
+def build_choice(chosen: type, choices: list[type], data: dict, path: str):
+    """The chosen variant's own keys of a table shared by the variants of one kind (a contact law's, an
+    accelerator's) as its dataclass: keys of another variant are left to it, so that one scene can try each in
+    turn; a key no variant knows is an error naming it."""
+    known = {f.name: cls for cls in choices for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise SceneError(f"unknown key '{_join(path, key)}'{hint}")
+    mine = {f.name for f in dataclasses.fields(chosen)}
+    return build(chosen, {k: v for k, v in data.items() if k in mine}, path)
+

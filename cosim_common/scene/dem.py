@@ -21,30 +21,17 @@ class MaterialSpec:
 
 @dataclass(kw_only=True)
 class ContactSpec:
+    """The keys every law shares; a law's own (its stiffnesses, say) are declared by the law's module in the
+    DEM's laws package and checked by the master's pre-flight, which knows the laws."""
     materials: list[str] = spec(doc="the material pair this law applies to (in [dem.contact]: every pair not "
                                 "listed in [[dem.contact_pairs]])", factory=list)
-    law: Literal["linear", "hertz_mindlin", "volumetric"] = spec(
-        "linear", doc="normal law: linear spring-dashpot, Hertz-Mindlin (no-slip) from the materials' E, nu, or "
-        "the volumetric law of polyhedra, F_n = k_n V (Elias 2014; contacts of polyhedra need it)")
-    stiffness: Optional[float] = spec(None, doc="normal spring stiffness (linear)", unit="N/m", gt=0)
-    volumetric_stiffness: Optional[float] = spec(None, doc="k_n of the volumetric law: normal force per "
-                                                 "overlap volume", unit="N/m^3", gt=0)
-    tangential_stiffness: Optional[float] = spec(None, doc="tangential spring stiffness (linear; left out: 2/7 "
-                                                 "of the normal one), k_s of the volumetric law (left out: no "
-                                                 "friction)", unit="N/m", gt=0)
-    friction_angle: float = spec(0.0, doc="friction angle of the volumetric law, |F_s| <= F_n tan(angle) (0: no "
-                                 "friction, no shear history)", unit="rad", ge=0, lt=math.pi / 2)
-    restitution: float = spec(0.5, doc="coefficient of normal restitution", gt=0, le=1)
+    law: str = spec("linear", doc="the contact law, by name; its own keys are listed under its name below")
+    restitution: float = spec(0.5, doc="coefficient of normal restitution (laws with a dashpot)", gt=0, le=1)
     friction: float = spec(0.0, doc="Coulomb friction coefficient (0: no friction, no tangential history)", ge=0)
     rolling_friction: float = spec(0.0, doc="rolling resistance coefficient (torque = mu_r R* F_n)", ge=0)
+    parameters: dict = spec(doc="the law's own keys, written in line with the others", factory=dict, rest=True)
 
     def check(self, path: str) -> None:
-        if self.law == "linear" and self.stiffness is None:
-            raise SceneError(f"{path}.stiffness is needed by the linear law")
-        if self.law == "volumetric" and self.volumetric_stiffness is None:
-            raise SceneError(f"{path}.volumetric_stiffness is needed by the volumetric law")
-        if self.law == "volumetric" and self.friction_angle > 0 and self.tangential_stiffness is None:
-            raise SceneError(f"{path}.tangential_stiffness is needed by the volumetric law's friction_angle")
         if self.materials and len(self.materials) != 2:
             raise SceneError(f"{path}.materials must name two materials, got {len(self.materials)}")
 
@@ -210,7 +197,7 @@ class DemSpec:
     contact: ContactSpec = spec(doc="contact law of every material pair not listed in contact_pairs")
     contact_pairs: list[ContactSpec] = spec(doc="contact laws of particular material pairs", factory=list)
     spheres: list[SphereSpec] = spec(doc="explicitly placed spheres", factory=list)
-    polyhedra: list[PolyhedronSpec] = spec(doc="convex polyhedral particles (volumetric contact law)",
+    polyhedra: list[PolyhedronSpec] = spec(doc="convex polyhedral particles (a law of polyhedra: volumetric)",
                                            factory=list)
     generate: list[GenerateSpec] = spec(doc="spheres generated in regions (fill or inflow)", factory=list)
     walls: list[WallSpec] = spec(doc="infinite rigid planes", factory=list)
@@ -218,38 +205,11 @@ class DemSpec:
     stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
 
     def law_for(self, a: str, b: str) -> ContactSpec:
+        """The contact law of a material pair: its own entry in contact_pairs, else the scene's contact."""
         for pair in self.contact_pairs:
             if sorted(pair.materials) == sorted([a, b]):
                 return pair
         return self.contact
-
-    def _check_volumetric(self, path: str) -> None:
-        """Polyhedra touch only through the volumetric law (spheres included), spheres never through it
-        otherwise."""
-        poly = {p.material for p in self.polyhedra}
-        spheres = {s.material for s in self.spheres} | {g.material for g in self.generate}
-        both = sorted(poly & spheres)
-        if both:
-            where = [f"spheres[{i}]" for i, s in enumerate(self.spheres) if s.material == both[0]] \
-                + [f"generate[{i}]" for i, g in enumerate(self.generate) if g.material == both[0]]
-            raise SceneError(f"{path}.{where[0]}.material = '{both[0]}' is the material of polyhedra too; give the "
-                             "spheres a material of their own (their pair with the polyhedra takes the volumetric "
-                             "law, their pairs with each other a sphere law)")
-        others = {self.facet_material} | {w.material for w in self.walls} | {m.material for m in self.meshes}
-        for a in sorted(poly):
-            for b in sorted(poly | spheres | others):
-                law = self.law_for(a, b)
-                if law.law != "volumetric":
-                    where = "contact" if law is self.contact else f"contact_pairs[{self.contact_pairs.index(law)}]"
-                    raise SceneError(f"{path}.{where}.law = '{law.law}' applies to polyhedra of '{a}' against "
-                                     f"'{b}': polyhedra need the volumetric law")
-        for a in sorted(spheres):
-            for b in sorted(spheres | others):
-                law = self.law_for(a, b)
-                if law.law == "volumetric":
-                    where = "contact" if law is self.contact else f"contact_pairs[{self.contact_pairs.index(law)}]"
-                    raise SceneError(f"{path}.{where}.law = 'volumetric' applies to spheres of '{a}' against "
-                                     f"'{b}': it is a law of polyhedra")
 
     def material(self, name: str) -> MaterialSpec:
         for m in self.materials:
@@ -290,12 +250,6 @@ class DemSpec:
                 raise SceneError(f"{path}.polyhedra[{i}]: material '{p.material}' needs a density")
             if not self.rotation and any(p.angular_velocity):
                 raise SceneError(f"{path}.polyhedra[{i}].angular_velocity must be zero with {path}.rotation = false")
-        self._check_volumetric(path)
-        for law in [self.contact] + self.contact_pairs:
-            if law.law == "hertz_mindlin":
-                mats = law.materials or names
-                if all(self.material(m).young is None for m in mats):
-                    raise SceneError(f"{path}: the Hertz-Mindlin law needs materials.young")
         stop = self.stop
         groups = ({s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
                   | {p.group for p in self.polyhedra})

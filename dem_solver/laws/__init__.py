@@ -1,5 +1,32 @@
 """Contact laws: force from overlap, overlap rate and tangential history, one module per law.
 
-`table.py` turns the scene's materials and per-pair laws into one parameter array indexed by material pair;
-`pair.py` evaluates the law of a pair, so the contact kernels never branch on the scene.
+A law module declares its NAME (the scene's `law`), its ID (its rows in the law table), the PARTICLES it acts
+on ("spheres" or "polyhedra"), a DOC line, its own scene keys (`Parameters`, a dataclass of `spec` fields),
+how it fills its row of the table (`fill`), its critical time step (`critical_dt`) and a line for `cosim check`
+(`describe`); a law of spheres adds its kernels `force_and_tangent_stiffness` and `unit_impact_force` (the
+dimensionless impact that sets its damping for a restitution), and may add `check` for scene rules of its own.
+Registering it is its line in LAWS; the table, the time step, the restitution, the contact kernels, the scene
+check and the scene reference all loop over LAWS.
 """
+from . import hertz_mindlin, linear, volumetric
+
+LAWS = (linear, hertz_mindlin, volumetric)
+
+
+def by_name(name: str):
+    for law in LAWS:
+        if law.NAME == name:
+            return law
+    raise KeyError(name)
+
+
+def names() -> list[str]:
+    return [law.NAME for law in LAWS]
+
+
+def own_parameters(contact, path: str = "dem.contact"):
+    """The law's own keys of a contact entry, as its Parameters dataclass (SceneError naming the key); keys of
+    the other laws are left alone, so that one scene can try each law in turn."""
+    from cosim_common.scene.core import build_choice
+    return build_choice(by_name(contact.law).Parameters, [law.Parameters for law in LAWS], contact.parameters,
+                        path)

@@ -4,9 +4,55 @@ F_n = k_h delta^(3/2) + alpha sqrt(m* k_h) delta^(1/4) d(delta)/dt with k_h = 4/
 makes the restitution independent of the impact speed, and alpha is solved once per restitution with the
 no-tension clamp in place (`restitution.py`). Tangential stiffness k_t = 8 G* sqrt(R* delta).
 """
+from __future__ import annotations
+
 import math
+from dataclasses import dataclass
 
 from numba import njit
+
+from cosim_common.scene import SceneError
+
+from .columns import DAMP, E_STAR, G_STAR, MU, MU_ROLL
+
+NAME = "hertz_mindlin"
+ID = 1
+PARTICLES = "spheres"
+DOC = "Hertz-Mindlin (no-slip) from the materials' young and poisson"
+
+
+@dataclass(kw_only=True)
+class Parameters:
+    """None of its own: E and nu are the materials'."""
+
+
+def _inverse_modulus(material) -> tuple[float, float]:
+    """(1 - nu^2)/E and 2 (2 - nu)(1 + nu)/E of one side of a contact (0 when rigid)."""
+    if material.young is None:
+        return 0.0, 0.0
+    nu = material.poisson
+    return (1.0 - nu * nu) / material.young, 2.0 * (2.0 - nu) * (1.0 + nu) / material.young
+
+
+def fill(row, contact, own: Parameters, material_a, material_b, damping) -> None:
+    ea, ga = _inverse_modulus(material_a)
+    eb, gb = _inverse_modulus(material_b)
+    # two rigid materials (e.g. the implicit 'default' no particle uses) make no Hertz contact
+    row[E_STAR] = 1.0 / (ea + eb) if ea + eb > 0 else 0.0
+    row[G_STAR] = 1.0 / (ga + gb) if ga + gb > 0 else 0.0
+    row[DAMP] = damping(ID, contact.restitution)
+    row[MU] = contact.friction
+    row[MU_ROLL] = contact.rolling_friction
+
+
+def check(dem, contact, own: Parameters, path: str) -> None:
+    materials = contact.materials or dem.material_names()
+    if all(dem.material(m).young is None for m in materials):
+        raise SceneError(f"{path}: the Hertz-Mindlin law needs materials.young")
+
+
+def describe(contact, own: Parameters) -> str:
+    return f"e = {contact.restitution:g}"
 
 
 @njit(cache=True, nogil=True)
@@ -20,3 +66,25 @@ def normal_force(overlap, overlap_rate, e_star, r_star, alpha, effective_mass):
 @njit(cache=True, nogil=True)
 def tangential_stiffness(overlap, g_star, r_star):
     return 8.0 * g_star * math.sqrt(r_star * overlap)
+
+
+@njit(inline="always")
+def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff):
+    return (normal_force(overlap, rate, p[E_STAR], r_eff, p[DAMP], m_eff),
+            tangential_stiffness(overlap, p[G_STAR], r_eff))
+
+
+@njit(inline="always")
+def unit_impact_force(x, v, c):
+    """The law in its dimensionless form, x'' = -(x^1.5 + alpha x^0.25 x'), for the damping of a restitution."""
+    xp = x if x > 0.0 else 0.0
+    return xp * math.sqrt(xp) + c * math.sqrt(math.sqrt(xp)) * v
+
+
+def critical_dt(rows, particle) -> float:
+    """The Rayleigh-wave time of the smallest sphere, pi R sqrt(rho/G)/(0.1631 nu + 0.8766)."""
+    material = particle.material
+    if not len(rows) or material.young is None:
+        return math.inf
+    shear = material.young / (2.0 * (1.0 + material.poisson))
+    return math.pi * particle.radius * math.sqrt(particle.density / shear) / (0.1631 * material.poisson + 0.8766)

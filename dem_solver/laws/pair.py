@@ -1,10 +1,11 @@
 """The contact law of a material pair, evaluated from the parameter table (`table.py`)."""
 from numba import njit
 
-from . import coulomb, hertz_mindlin, linear
-from .table import DAMP, E_STAR, G_STAR, KN, KS, LAW, MU
+from . import coulomb
+from .columns import LAW, MU
+from .dispatch import by_law
 
-LINEAR = 0
+force_and_tangent_stiffness = by_law("force_and_tangent_stiffness", "spheres")
 
 
 @njit(cache=True, nogil=True)
@@ -13,12 +14,7 @@ def contact_force(p, overlap, rate, nx, ny, nz, vtx, vty, vtz, hist, row, m_eff,
 
     `hist` has no rows when no pair of the scene has friction: then no tangential work is done at all.
     """
-    if p[LAW] == LINEAR:
-        fn = linear.normal_force(overlap, rate, p[KN], p[DAMP], m_eff)
-        kt = p[KS]
-    else:
-        fn = hertz_mindlin.normal_force(overlap, rate, p[E_STAR], r_eff, p[DAMP], m_eff)
-        kt = hertz_mindlin.tangential_stiffness(overlap, p[G_STAR], r_eff)
+    fn, kt = force_and_tangent_stiffness(p[LAW], p, overlap, rate, r_eff, m_eff)
     if hist.shape[0] == 0 or p[MU] == 0.0:
         return fn, 0.0, 0.0, 0.0
     ftx, fty, ftz = coulomb.tangential_force(hist, row, nx, ny, nz, vtx, vty, vtz, kt, p[MU], fn, dt)

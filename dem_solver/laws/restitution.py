@@ -1,10 +1,10 @@
 """Damping coefficients that give a wanted coefficient of restitution with the no-tension clamp in place.
 
 The textbook zeta(e) of a linear spring-dashpot assumes the dashpot may pull at the end of the contact; with the
-clamp the contact ends earlier (when the force reaches zero) and the restitution comes out higher. Both laws are
-scale-free in their dimensionless form (x'' = -(x + 2 zeta x') and x'' = -(x^1.5 + alpha x^0.25 x')), so the
-restitution depends on the damping coefficient alone: it is solved once per value by bisection on an accurate
-integration of that one equation.
+clamp the contact ends earlier (when the force reaches zero) and the restitution comes out higher. The laws are
+scale-free in their dimensionless form (each law's `unit_impact_force`, e.g. x'' = -(x + 2 zeta x') and
+x'' = -(x^1.5 + alpha x^0.25 x')), so the restitution depends on the damping coefficient alone: it is solved
+once per value by bisection on an accurate integration of that one equation.
 """
 from __future__ import annotations
 
@@ -13,16 +13,14 @@ from functools import lru_cache
 
 from numba import njit
 
-LINEAR, HERTZ = 0, 1
+from .dispatch import by_law
+
+unit_impact_force = by_law("unit_impact_force", "spheres")
 
 
 @njit(cache=True, nogil=True)
 def _accel(law, x, v, c):
-    if law == LINEAR:
-        f = x + 2.0 * c * v
-    else:
-        xp = x if x > 0.0 else 0.0
-        f = xp * math.sqrt(xp) + c * math.sqrt(math.sqrt(xp)) * v
+    f = unit_impact_force(law, x, v, c)
     return -f if f > 0.0 else 0.0
 
 
@@ -44,7 +42,8 @@ def _rebound_speed(law, c, h):
 
 @lru_cache(maxsize=None)
 def damping_for_restitution(law: int, restitution: float) -> float:
-    """zeta (linear) or alpha (Hertz) whose clamped impact rebounds at `restitution` times the impact speed."""
+    """zeta (linear) or alpha (Hertz) whose clamped impact rebounds at `restitution` times the impact speed;
+    law: the law's ID."""
     if restitution >= 1.0:
         return 0.0
     lo, hi = 0.0, 1.0

@@ -6,9 +6,65 @@ contact frame: first by the rotation taking the previous normal to the current o
 two bodies about the normal; it then grows by -k_s v_t dt and is capped by Coulomb, |F_s| <= F_n tan(phi).
 A contact that opens forgets its history (reset_history).
 """
+from __future__ import annotations
+
 import math
+from dataclasses import dataclass
+from typing import Optional
 
 from numba import njit
+
+from cosim_common.scene import SceneError
+from cosim_common.scene.core import spec
+
+from .columns import KN, KS, MU
+
+NAME = "volumetric"
+ID = 2
+PARTICLES = "polyhedra"
+DOC = ("the volumetric law of polyhedra, F_n = k_n V (Elias 2014), with an elastic-plastic shear spring; "
+       "contacts of polyhedra (spheres included) need it")
+
+
+@dataclass(kw_only=True)
+class Parameters:
+    volumetric_stiffness: float = spec(doc="k_n: normal force per overlap volume", unit="N/m^3", gt=0)
+    tangential_stiffness: Optional[float] = spec(None, doc="k_s of the shear spring (left out: no friction)",
+                                                 unit="N/m", gt=0)
+    friction_angle: float = spec(0.0, doc="the shear force is at most F_n tan(angle) (0: no friction, no shear history)",
+                                 unit="rad", ge=0, lt=math.pi / 2)
+
+
+def fill(row, contact, own: Parameters, material_a, material_b, damping) -> None:
+    row[KN] = own.volumetric_stiffness
+    if own.friction_angle > 0.0:
+        row[KS] = own.tangential_stiffness
+        row[MU] = math.tan(own.friction_angle)
+
+
+def check(dem, contact, own: Parameters, path: str) -> None:
+    if own.friction_angle > 0 and own.tangential_stiffness is None:
+        raise SceneError(f"{path}.tangential_stiffness is needed by the volumetric law's friction_angle")
+
+
+def describe(contact, own: Parameters) -> str:
+    return f"k_n = {own.volumetric_stiffness:g} N/m^3"
+
+
+def critical_dt(rows, particle) -> float:
+    """A polyhedron: tangent stiffness k_n A with A = pi r^2 (bounds any cross-section), plus the shear
+    springs of its simultaneous contacts (critical_time_step). A sphere against a polyhedron: the cap's
+    cross-section is at most pi r^2 and its normal force passes through the centre (no rocking); three shear
+    springs act at the surface, a lever of r on I = 0.4 m r^2 (omega^2 = 3.5 k_s / m each)."""
+    if not len(rows):
+        return math.inf
+    r = particle.radius
+    kn, ks = float(rows[:, KN].max()), float(rows[:, KS].max())
+    if particle.kind == "polyhedron":
+        return critical_time_step(particle.pair_mass, particle.pair_inertia, r, kn, math.pi * r * r,
+                                  particle.contacts * ks)
+    omega2 = (kn * math.pi * r ** 2 + 3.0 * 3.5 * ks) / particle.mass
+    return 2.0 / math.sqrt(omega2)
 
 
 @njit(cache=True, nogil=True)
