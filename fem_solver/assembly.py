@@ -1,7 +1,6 @@
 """Linear-elastic stiffness, mass and stress recovery on P1 (4-node) and P2 (10-node) straight tetrahedra.
 
-The numbering is scikit-fem's (checked in tests/test_fem_assembly.py): nodes are the mesh vertices, then (P2)
-the edges as unique sorted vertex pairs in lexicographic order; DOF c of node n is 3n + c. The element kernels
+The node numbering is `numbering.py`'s (scikit-fem's); DOF c of node n is 3n + c. The element kernels
 work on the constant barycentric gradients of each affine tet and integrate exactly, and the CSR pattern is
 built once on the node graph (3x3 blocks) with every element entry's position in `data` precomputed, so an
 assembly is a plain scatter-add: ~0.1 s at 50k DOF where scikit-fem's generic `asm` takes ~13 s.
@@ -12,17 +11,13 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-# local edge order of skfem's RefTet (t2e rows)
-TET_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]], dtype=np.int64)
-
+from .numbering import TET_EDGES, element_nodes, node_coordinates
 
 def lame_parameters(E, nu):
     """(lambda, mu) exactly as skfem.models.elasticity.lame_parameters."""
     return E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
 
 
-# ----------------------------------------------------------------------------
-# topology
 # ----------------------------------------------------------------------------
 def tet_edges(t):
     """Global edges (2, n_edges) and t2e (6, n_tets), same as skfem's."""

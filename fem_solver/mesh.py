@@ -10,6 +10,8 @@ from skfem import MeshTet
 
 from cosim_common.scene.fem import BLOCK_FACES, BoundarySpec, MeshSpec
 
+from .numbering import edge_nodes, node_coordinates
+
 
 class MeshError(ValueError):
     """A mesh file or a boundary selection the solver cannot use; the message is one line for the user."""
@@ -269,16 +271,8 @@ def surface(mesh: MeshTet, facets: np.ndarray, order: int) -> Surface:
     normal[inward] *= -1
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     if order == 2:
-        n_vertices = mesh.p.shape[1]
-        key = mesh.edges[0].astype(np.int64) * n_vertices + mesh.edges[1]
-        sort = np.argsort(key)
-
-        def edge_node(u, v):
-            k = np.minimum(u, v).astype(np.int64) * n_vertices + np.maximum(u, v)
-            return n_vertices + sort[np.searchsorted(key, k, sorter=sort)]
-
-        mids = np.column_stack([edge_node(corners[:, 0], corners[:, 1]), edge_node(corners[:, 1], corners[:, 2]),
-                                edge_node(corners[:, 2], corners[:, 0])])
+        nv = mesh.p.shape[1]
+        mids = np.column_stack([edge_nodes(mesh.t, nv, corners[:, k], corners[:, (k + 1) % 3]) for k in range(3)])
         global_tris = np.hstack([corners, mids])
     else:
         global_tris = corners
@@ -287,10 +281,8 @@ def surface(mesh: MeshTet, facets: np.ndarray, order: int) -> Surface:
 
 
 def node_coords(mesh: MeshTet, order: int) -> np.ndarray:
-    """Coordinates of the FE nodes: the mesh vertices, then (P2) the edge midpoints."""
-    if order == 1:
-        return mesh.p.T.copy()
-    return np.vstack([mesh.p.T, mesh.p[:, mesh.edges].mean(axis=1).T])
+    """Coordinates (n_nodes, 3) of the FE nodes in `numbering.py`'s order."""
+    return node_coordinates(mesh.p, mesh.t, order).T.copy()
 
 
 COMPONENT = {"x": 0, "y": 1, "z": 2}

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .assembly import TET_EDGES, ElasticityAssembler, shape_functions
+from .assembly import ElasticityAssembler, shape_functions
+from .numbering import TET_EDGES
 
 VOIGT = ("xx", "yy", "zz", "yz", "xz", "xy")
 

@@ -4,7 +4,6 @@ import pytest
 from skfem import Basis, BilinearForm, ElementTetP1, ElementTetP2, ElementVector, MeshTet, asm
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
-from fem_solver import mesh as meshing
 from fem_solver.assembly import ElasticityAssembler
 from fem_solver.mesh import block_tets, _positive_mesh
 
@@ -31,5 +30,5 @@ def test_stiffness_and_mass_equal_scikit_fem(order):
     assert abs(a.assemble(2e11, 0.3) - K_ref).max() <= 1e-12 * abs(K_ref).max()
     assert abs(a.mass(7850.0) - M_ref).max() <= 1e-12 * abs(M_ref).max()
     assert np.array_equal(a.element_dofs, basis.element_dofs)
-    assert np.allclose(a.node_coords.T, meshing.node_coords(mesh, order), atol=0)
+    assert np.allclose(a.node_coords, basis.doflocs[:, ::3], rtol=0, atol=1e-15)   # DOF c of node n: 3n + c
     assert np.isclose(a.mass(1.0).sum(), 3 * a.vol.sum(), rtol=1e-13)
