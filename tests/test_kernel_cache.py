@@ -1,7 +1,7 @@
 """numba's kernel cache: one directory per state of the solvers' sources, a user's own NUMBA_CACHE_DIR kept."""
 import os
 
-from cosim import kernel_cache
+from cosim_common import kernel_cache
 
 
 def test_a_changed_source_gets_a_cache_directory_of_its_own(tmp_path, monkeypatch):

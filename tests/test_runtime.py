@@ -8,7 +8,7 @@ import threading
 import pytest
 
 from conftest import CONFIGS, read_summary, run_cli
-from cosim import kernel_cache
+from cosim_common import kernel_cache
 from cosim_common.transport import WorkThread
 
 DEM_ONLY = """

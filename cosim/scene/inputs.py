@@ -128,7 +128,10 @@ def check_fem(fem, path: str = "fem") -> list[str]:
     the FE modules at all.
     """
     if fem.solver != "auto":
-        from fem_solver.solve import SolverUnavailable, resolve
+        from fem_solver.solve import BACKENDS, SolverUnavailable, resolve
+        if fem.solver not in BACKENDS:
+            raise SceneError(f"{path}.solver must be one of {', '.join(repr(n) for n in ['auto', *BACKENDS])}, "
+                             f"got '{fem.solver}'")
         try:
             resolve(fem.solver)
         except SolverUnavailable as exc:

@@ -5,11 +5,15 @@ from __future__ import annotations
 import dataclasses
 import typing
 
-from cosim_common.scene import ContactSpec
+from cosim_common.scene import ContactSpec, FemSpec
 from cosim_common.scene.core import _type_name
 from dem_solver import laws
+from fem_solver.solve import BACKENDS
 
 from . import Scene
+
+# Ground-floor keys whose choices the solvers own (the ground floor cannot import them): their registries.
+CHOSEN_BY_NAME = {(ContactSpec, "law"): laws.names, (FemSpec, "solver"): lambda: ["auto", *BACKENDS]}
 
 
 def _toml(value) -> str:
@@ -59,8 +63,9 @@ def sections(cls=Scene, prefix: str = "") -> list[str]:
         meta = dict(f.metadata)
         if meta.get("rest"):
             continue
-        if cls is ContactSpec and f.name == "law":
-            rows.append(f"| `{key}` | one of {', '.join(repr(n) for n in laws.names())} | | {_default(f)} | "
+        if (cls, f.name) in CHOSEN_BY_NAME:
+            names = CHOSEN_BY_NAME[cls, f.name]()
+            rows.append(f"| `{key}` | one of {', '.join(repr(n) for n in names)} | | {_default(f)} | "
                         f"{meta.get('doc', '')} |")
             continue
         if sub is not None:

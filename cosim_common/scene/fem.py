@@ -142,8 +142,8 @@ class FemSpec:
                                        factory=list)
     interface: str = spec("top", doc="boundary whose triangles are the coupling surface (the DEM's facets)")
     probes: list[ProbeSpec] = spec(doc="points where displacement and stress are reported", factory=list)
-    solver: Literal["auto", "cholmod", "pardiso", "superlu", "pyamg"] = spec(
-        "auto", doc="linear solver: auto picks the fastest installed (see BENCHMARKS.md)")
+    solver: str = spec("auto", doc="linear solver, a back-end of the FE solver by name; auto picks the fastest "
+                       "installed (see BENCHMARKS.md)")
     dynamics: DynamicsSpec = spec(doc="inertia of the body (off by default)", factory=DynamicsSpec)
     motion: MotionSpec = spec(doc="prescribed rigid motion of the body (at rest by default)", factory=MotionSpec)
 
