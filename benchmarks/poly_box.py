@@ -22,7 +22,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from cosim.scene import DemSpec, build  # noqa: E402
+from cosim_common.scene import DemSpec, build  # noqa: E402
 from dem_solver.polyhedra.bodies import _voronoi  # noqa: E402
 from dem_solver.shapes import FacetMesh  # noqa: E402
 from dem_solver.solver import DemSolver  # noqa: E402

@@ -13,49 +13,10 @@ from numba import njit
 
 from .numbering import TET_EDGES, element_nodes, node_coordinates
 
+
 def lame_parameters(E, nu):
     """(lambda, mu) exactly as skfem.models.elasticity.lame_parameters."""
     return E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
-
-
-# ----------------------------------------------------------------------------
-def tet_edges(t):
-    """Global edges (2, n_edges) and t2e (6, n_tets), same as skfem's."""
-    t = np.asarray(t, dtype=np.int64)
-    nv = int(t.max()) + 1
-    a = t[TET_EDGES[:, 0]]  # (6, ne)
-    b = t[TET_EDGES[:, 1]]
-    lo = np.minimum(a, b)
-    hi = np.maximum(a, b)
-    key = (lo * nv + hi).ravel()
-    uniq, inv = np.unique(key, return_inverse=True)
-    edges = np.vstack((uniq // nv, uniq % nv))
-    return edges, inv.reshape(6, t.shape[1])
-
-
-def element_nodes(p, t, order):
-    """Element -> node connectivity (nloc, nelem) int64 and number of nodes.
-
-    Local order: 4 vertices (as in t), then for P2 the 6 edges in skfem's
-    RefTet edge order.  Node ids: vertices as in p, edges nv + skfem edge id.
-    """
-    t = np.asarray(t, dtype=np.int64)
-    nv = np.asarray(p).shape[1]
-    if order == 1:
-        return np.ascontiguousarray(t), nv
-    if order == 2:
-        edges, t2e = tet_edges(t)
-        return np.ascontiguousarray(np.vstack((t, nv + t2e))), nv + edges.shape[1]
-    raise ValueError("order must be 1 or 2")
-
-
-def node_coordinates(p, t, order):
-    """Coordinates (3, n_nodes) of all nodes (vertices, then edge midpoints)."""
-    p = np.asarray(p, dtype=np.float64)
-    if order == 1:
-        return p
-    edges, _ = tet_edges(t)
-    return np.hstack((p, 0.5 * (p[:, edges[0]] + p[:, edges[1]])))
 
 
 # ----------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import pytest
 from conftest import CONFIGS, read_summary, run_cli
 from cosim.mapping import VertexMapping
 from cosim.scene import load_scene
+from dem_solver.laws import own_parameters
 
 SCENE = CONFIGS / "flexible_plate.toml"
 
@@ -50,7 +51,7 @@ def runs(tmp_path_factory):
 def test_contact_force_follows_the_series_spring_law(runs):
     scene = load_scene(SCENE)
     sphere = scene.dem.spheres[0]
-    k_c = scene.dem.contact.stiffness
+    k_c = own_parameters(scene.dem.contact).stiffness
     d = -sphere.velocity[2] * scene.run.end_time
     contact = np.array([sphere.position[0], sphere.position[1], scene.fem.mesh.size[2]])
     c = fe_compliance_at(scene, contact)

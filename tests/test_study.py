@@ -58,7 +58,7 @@ def test_parallel_study_says_its_timings_are_not_honest_and_runs_a_named_referen
     ("coupling.widow=1e-3,2e-3", "unknown key 'coupling.widow'"),
     ("coupling.window=5e-3,fast", "coupling.window must be a number, got 'fast'"),
     ("coupling.window", "must be KEY=V1,V2"),
-    ("dem.dt=1e-3,1e-2", "dem.dt = 0.01 s is above the critical time step"),
+    ("dem.dt=1e-3,4.5e-3", "dem.dt = 0.0045 s is above the critical time step"),
 ])
 def test_bad_vary_is_a_one_line_error_before_anything_runs(tmp_path, vary, expected):
     out = tmp_path / "study"
