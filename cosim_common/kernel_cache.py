@@ -25,12 +25,18 @@ def source_hash() -> str:
 
 
 def use_cache_per_source() -> None:
-    """Before numba is imported (it reads NUMBA_CACHE_DIR once); a user's own NUMBA_CACHE_DIR wins, and where
-    no cache directory can be made numba keeps its default (next to the sources)."""
-    if "NUMBA_CACHE_DIR" in os.environ:
+    """Before numba is imported (it reads NUMBA_CACHE_DIR once): one directory per state of the sources, under a
+    user's own NUMBA_CACHE_DIR if set (a developer's per-worktree cache included: there numba's own check by
+    file stamp would load a kernel that inlined an edited function of another file), else under the user's cache
+    directory. A process started by one that chose already (its NUMBA_CACHE_DIR ends in the hash) keeps it;
+    where no directory can be made numba keeps its default (next to the sources)."""
+    digest = source_hash()
+    chosen = os.environ.get("NUMBA_CACHE_DIR")
+    if chosen and Path(chosen).name == digest:
         return
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "dem-fem-cosim" / "numba"
-    path = base / source_hash()
+    base = (Path(chosen) if chosen
+            else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "dem-fem-cosim" / "numba")
+    path = base / digest
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError:
@@ -47,8 +53,7 @@ def _marker(variant: str) -> Path | None:
 
 
 def is_compiled(variant: str) -> bool:
-    """Whether a run of these sources, in this place, compiled this set of kernels into the cache already (a
-    user's own NUMBA_CACHE_DIR may hold kernels of other sources: the marker carries the sources' hash)."""
+    """Whether a run of these sources, in this place, compiled this set of kernels into the cache already."""
     marker = _marker(variant)
     return marker is not None and marker.exists()
 
