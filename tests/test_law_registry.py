@@ -5,10 +5,13 @@ import dataclasses
 import importlib
 import math
 import pkgutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
+from conftest import CONFIGS
 from cosim.scene.reference import render
 from cosim_common.scene.dem import MaterialSpec
 from dem_solver import laws
@@ -66,6 +69,16 @@ def test_a_law_has_a_finite_critical_step_that_shrinks_with_its_stiffness(law):
     if law.NAME == "hertz_mindlin":
         particle = dataclasses.replace(particle, material=MaterialSpec(name="steel", young=2e13, poisson=0.3))
     assert law.critical_dt(row(100.0), particle) < soft
+
+
+def test_the_masters_scene_check_reads_the_laws_without_loading_numba():
+    """The laws' kernels are compiled on first use: numba's import would add 0.25 s to every run's start."""
+    probe = ("import sys; from cosim.scene import load_scene; load_scene(sys.argv[1]); "
+             "print('numba' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", probe, str(CONFIGS / "sphere_on_plate.toml")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"
 
 
 def test_every_law_and_its_own_keys_are_in_the_scene_reference():

@@ -3,8 +3,9 @@
 A law module declares its NAME (the scene's `law`), its ID (its rows in the law table), the PARTICLES it acts
 on ("spheres" or "polyhedra"), a DOC line, its own scene keys (`Parameters`, a dataclass of `spec` fields),
 how it fills its row of the table (`fill`), its critical time step (`critical_dt`) and a line for `cosim check`
-(`describe`); a law of spheres adds its kernels `force_and_tangent_stiffness` and `unit_impact_force` (the
-dimensionless impact that sets its damping for a restitution), and may add `check` for scene rules of its own.
+(`describe`), and may add `check` for scene rules of its own. Its compiled kernels are made on first use
+(`_compiled`, named in KERNELS, `lazy.py`): a law of spheres has `force_and_tangent_stiffness` and
+`unit_impact_force` (the dimensionless impact that sets its damping for a restitution).
 Registering it is its line in LAWS; the table, the time step, the restitution, the contact kernels, the scene
 check and the scene reference all loop over LAWS.
 """

@@ -9,11 +9,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from numba import njit
 
 from cosim_common.scene import SceneError
 
 from .columns import DAMP, E_STAR, G_STAR, MU, MU_ROLL
+from .lazy import kernels_on_first_use
 
 NAME = "hertz_mindlin"
 ID = 1
@@ -55,32 +55,6 @@ def describe(contact, own: Parameters) -> str:
     return f"e = {contact.restitution:g}"
 
 
-@njit(cache=True, nogil=True)
-def normal_force(overlap, overlap_rate, e_star, r_star, alpha, effective_mass):
-    k_h = 4.0 / 3.0 * e_star * math.sqrt(r_star)
-    root = math.sqrt(overlap)
-    force = k_h * overlap * root + alpha * math.sqrt(effective_mass * k_h) * math.sqrt(root) * overlap_rate
-    return force if force > 0.0 else 0.0
-
-
-@njit(cache=True, nogil=True)
-def tangential_stiffness(overlap, g_star, r_star):
-    return 8.0 * g_star * math.sqrt(r_star * overlap)
-
-
-@njit(inline="always")
-def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff):
-    return (normal_force(overlap, rate, p[E_STAR], r_eff, p[DAMP], m_eff),
-            tangential_stiffness(overlap, p[G_STAR], r_eff))
-
-
-@njit(inline="always")
-def unit_impact_force(x, v, c):
-    """The law in its dimensionless form, x'' = -(x^1.5 + alpha x^0.25 x'), for the damping of a restitution."""
-    xp = x if x > 0.0 else 0.0
-    return xp * math.sqrt(xp) + c * math.sqrt(math.sqrt(xp)) * v
-
-
 def critical_dt(rows, particle) -> float:
     """The Rayleigh-wave time of the smallest sphere, pi R sqrt(rho/G)/(0.1631 nu + 0.8766)."""
     material = particle.material
@@ -88,3 +62,41 @@ def critical_dt(rows, particle) -> float:
         return math.inf
     shear = material.young / (2.0 * (1.0 + material.poisson))
     return math.pi * particle.radius * math.sqrt(particle.density / shear) / (0.1631 * material.poisson + 0.8766)
+
+
+KERNELS = ("normal_force", "tangential_stiffness", "force_and_tangent_stiffness", "unit_impact_force")
+
+
+def _compiled() -> dict:
+    """The law's kernels, compiled on first use (`lazy.py`)."""
+    from numba import njit
+
+    @njit(cache=True, nogil=True)
+    def normal_force(overlap, overlap_rate, e_star, r_star, alpha, effective_mass):
+        k_h = 4.0 / 3.0 * e_star * math.sqrt(r_star)
+        root = math.sqrt(overlap)
+        force = k_h * overlap * root + alpha * math.sqrt(effective_mass * k_h) * math.sqrt(root) * overlap_rate
+        return force if force > 0.0 else 0.0
+
+    @njit(cache=True, nogil=True)
+    def tangential_stiffness(overlap, g_star, r_star):
+        return 8.0 * g_star * math.sqrt(r_star * overlap)
+
+    @njit(inline="always")
+    def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff):
+        return (normal_force(overlap, rate, p[E_STAR], r_eff, p[DAMP], m_eff),
+                tangential_stiffness(overlap, p[G_STAR], r_eff))
+
+    @njit(inline="always")
+    def unit_impact_force(x, v, c):
+        """The law in its dimensionless form, x'' = -(x^1.5 + alpha x^0.25 x'), for the damping of a restitution."""
+        xp = x if x > 0.0 else 0.0
+        return xp * math.sqrt(xp) + c * math.sqrt(math.sqrt(xp)) * v
+
+    return {"normal_force": normal_force,
+            "tangential_stiffness": tangential_stiffness,
+            "force_and_tangent_stiffness": force_and_tangent_stiffness,
+            "unit_impact_force": unit_impact_force}
+
+
+__getattr__ = kernels_on_first_use(__name__, KERNELS, _compiled)

@@ -9,11 +9,11 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-from numba import njit
 
 from cosim_common.scene.core import spec
 
 from .columns import DAMP, KN, KS, MU, MU_ROLL
+from .lazy import kernels_on_first_use
 
 NAME = "linear"
 ID = 0
@@ -40,23 +40,6 @@ def describe(contact, own: Parameters) -> str:
     return f"e = {contact.restitution:g}, k = {own.stiffness:g} N/m"
 
 
-@njit(cache=True, nogil=True)
-def normal_force(overlap, overlap_rate, stiffness, damping_ratio, effective_mass):
-    force = stiffness * overlap + 2.0 * damping_ratio * math.sqrt(effective_mass * stiffness) * overlap_rate
-    return force if force > 0.0 else 0.0
-
-
-@njit(inline="always")
-def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff):
-    return normal_force(overlap, rate, p[KN], p[DAMP], m_eff), p[KS]
-
-
-@njit(inline="always")
-def unit_impact_force(x, v, c):
-    """The law in its dimensionless form, x'' = -(x + 2 zeta x'), for the damping of a restitution."""
-    return x + 2.0 * c * v
-
-
 def critical_dt(rows, particle) -> float:
     """A mass on a spring, with the effective mass of two equal spheres, and the tangential spring with the
     rotation (omega^2 = 3.5 k_t/m*); the dashpot lowers it to 2/w (sqrt(1+z^2) - z)."""
@@ -66,3 +49,32 @@ def critical_dt(rows, particle) -> float:
         zeta = p[DAMP]
         best = min(best, 2.0 / omega * (math.sqrt(1.0 + zeta ** 2) - zeta))
     return best
+
+
+KERNELS = ("normal_force", "force_and_tangent_stiffness", "unit_impact_force")
+
+
+def _compiled() -> dict:
+    """The law's kernels, compiled on first use (`lazy.py`)."""
+    from numba import njit
+
+    @njit(cache=True, nogil=True)
+    def normal_force(overlap, overlap_rate, stiffness, damping_ratio, effective_mass):
+        force = stiffness * overlap + 2.0 * damping_ratio * math.sqrt(effective_mass * stiffness) * overlap_rate
+        return force if force > 0.0 else 0.0
+
+    @njit(inline="always")
+    def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff):
+        return normal_force(overlap, rate, p[KN], p[DAMP], m_eff), p[KS]
+
+    @njit(inline="always")
+    def unit_impact_force(x, v, c):
+        """The law in its dimensionless form, x'' = -(x + 2 zeta x'), for the damping of a restitution."""
+        return x + 2.0 * c * v
+
+    return {"normal_force": normal_force,
+            "force_and_tangent_stiffness": force_and_tangent_stiffness,
+            "unit_impact_force": unit_impact_force}
+
+
+__getattr__ = kernels_on_first_use(__name__, KERNELS, _compiled)

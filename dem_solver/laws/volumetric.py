@@ -12,12 +12,12 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-from numba import njit
 
 from cosim_common.scene import SceneError
 from cosim_common.scene.core import spec
 
 from .columns import KN, KS, MU
+from .lazy import kernels_on_first_use
 
 NAME = "volumetric"
 ID = 2
@@ -67,74 +67,8 @@ def critical_dt(rows, particle) -> float:
     return 2.0 / math.sqrt(omega2)
 
 
-@njit(cache=True, nogil=True)
-def normal_force(volume, kn):
-    """Without friction only the normal force is needed (no history arrays)."""
-    return kn * volume if volume > 0.0 else 0.0
-
-
 SHEAR, NORMAL = 0, 3   # columns of a contact's history row: shear force (3), the normal it was built in (3)
 HISTORY_COLUMNS = 6
-
-
-@njit(cache=True, nogil=True)
-def reset_history(hist, row):
-    if hist.shape[0]:
-        for k in range(HISTORY_COLUMNS):
-            hist[row, k] = 0.0
-
-
-@njit(cache=True, nogil=True)
-def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt, hist, row):
-    """Force on body A (-force on B) of one touching contact (volume > 0); returns (fx, fy, fz).
-
-    n out of B into A, rv the velocity of A's material point at the contact point minus B's, twist the mean
-    angular velocity of the two bodies about n (rad/s). hist (m, 6) holds every contact's history (row `row`
-    is updated; a zero normal marks a new contact); with 0 rows there is no friction, only k_n V n.
-    """
-    fn = kn * volume
-    if hist.shape[0] == 0:
-        return fn * nx, fn * ny, fn * nz
-    sx, sy, sz = hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2]
-    px, py, pz = hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2]
-    if px != 0.0 or py != 0.0 or pz != 0.0:
-        # Minimal rotation p -> n (Rodrigues with v = p x n, c = p.n).
-        vx = py * nz - pz * ny
-        vy = pz * nx - px * nz
-        vz = px * ny - py * nx
-        c = px * nx + py * ny + pz * nz
-        if c > -0.999999:
-            vs = vx * sx + vy * sy + vz * sz
-            wx = vy * sz - vz * sy
-            wy = vz * sx - vx * sz
-            wz = vx * sy - vy * sx
-            scale = vs / (1.0 + c)
-            sx, sy, sz = c * sx + wx + scale * vx, c * sy + wy + scale * vy, c * sz + wz + scale * vz
-        else:
-            sx, sy, sz = 0.0, 0.0, 0.0
-        angle = twist * dt
-        if angle != 0.0:
-            ca, sa = math.cos(angle), math.sin(angle)
-            wx = ny * sz - nz * sy
-            wy = nz * sx - nx * sz
-            wz = nx * sy - ny * sx
-            sx, sy, sz = ca * sx + sa * wx, ca * sy + sa * wy, ca * sz + sa * wz
-    along = sx * nx + sy * ny + sz * nz
-    sx -= along * nx
-    sy -= along * ny
-    sz -= along * nz
-    vn = rvx * nx + rvy * ny + rvz * nz
-    sx -= ks * (rvx - vn * nx) * dt
-    sy -= ks * (rvy - vn * ny) * dt
-    sz -= ks * (rvz - vn * nz) * dt
-    limit = fn * tan_phi
-    magnitude = math.sqrt(sx * sx + sy * sy + sz * sz)
-    if magnitude > limit:
-        ratio = limit / magnitude
-        sx, sy, sz = sx * ratio, sy * ratio, sz * ratio
-    hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2] = sx, sy, sz
-    hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2] = nx, ny, nz
-    return fn * nx + sx, fn * ny + sy, fn * nz + sz
 
 
 def critical_time_step(mass: float, inertia_min: float, radius: float, kn: float, area: float,
@@ -155,3 +89,81 @@ def critical_time_step(mass: float, inertia_min: float, radius: float, kn: float
     effective_mass = min(mass, inertia_min / radius ** 2)
     omega2 = kn * area / effective_mass + shear_stiffness * (1.0 / mass + 0.25 * radius ** 2 / inertia_min)
     return 2.0 / math.sqrt(omega2)
+
+
+KERNELS = ("normal_force", "reset_history", "contact_force")
+
+
+def _compiled() -> dict:
+    """The law's kernels, compiled on first use (`lazy.py`)."""
+    from numba import njit
+
+    @njit(cache=True, nogil=True)
+    def normal_force(volume, kn):
+        """Without friction only the normal force is needed (no history arrays)."""
+        return kn * volume if volume > 0.0 else 0.0
+
+    @njit(cache=True, nogil=True)
+    def reset_history(hist, row):
+        if hist.shape[0]:
+            for k in range(HISTORY_COLUMNS):
+                hist[row, k] = 0.0
+
+    @njit(cache=True, nogil=True)
+    def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt, hist, row):
+        """Force on body A (-force on B) of one touching contact (volume > 0); returns (fx, fy, fz).
+
+        n out of B into A, rv the velocity of A's material point at the contact point minus B's, twist the mean
+        angular velocity of the two bodies about n (rad/s). hist (m, 6) holds every contact's history (row `row`
+        is updated; a zero normal marks a new contact); with 0 rows there is no friction, only k_n V n.
+        """
+        fn = kn * volume
+        if hist.shape[0] == 0:
+            return fn * nx, fn * ny, fn * nz
+        sx, sy, sz = hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2]
+        px, py, pz = hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2]
+        if px != 0.0 or py != 0.0 or pz != 0.0:
+            # Minimal rotation p -> n (Rodrigues with v = p x n, c = p.n).
+            vx = py * nz - pz * ny
+            vy = pz * nx - px * nz
+            vz = px * ny - py * nx
+            c = px * nx + py * ny + pz * nz
+            if c > -0.999999:
+                vs = vx * sx + vy * sy + vz * sz
+                wx = vy * sz - vz * sy
+                wy = vz * sx - vx * sz
+                wz = vx * sy - vy * sx
+                scale = vs / (1.0 + c)
+                sx, sy, sz = c * sx + wx + scale * vx, c * sy + wy + scale * vy, c * sz + wz + scale * vz
+            else:
+                sx, sy, sz = 0.0, 0.0, 0.0
+            angle = twist * dt
+            if angle != 0.0:
+                ca, sa = math.cos(angle), math.sin(angle)
+                wx = ny * sz - nz * sy
+                wy = nz * sx - nx * sz
+                wz = nx * sy - ny * sx
+                sx, sy, sz = ca * sx + sa * wx, ca * sy + sa * wy, ca * sz + sa * wz
+        along = sx * nx + sy * ny + sz * nz
+        sx -= along * nx
+        sy -= along * ny
+        sz -= along * nz
+        vn = rvx * nx + rvy * ny + rvz * nz
+        sx -= ks * (rvx - vn * nx) * dt
+        sy -= ks * (rvy - vn * ny) * dt
+        sz -= ks * (rvz - vn * nz) * dt
+        limit = fn * tan_phi
+        magnitude = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if magnitude > limit:
+            ratio = limit / magnitude
+            sx, sy, sz = sx * ratio, sy * ratio, sz * ratio
+        hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2] = sx, sy, sz
+        hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2] = nx, ny, nz
+        return fn * nx + sx, fn * ny + sy, fn * nz + sz
+
+    return {"normal_force": normal_force,
+            "reset_history": reset_history,
+            "contact_force": contact_force}
+
+
+__getattr__ = kernels_on_first_use(__name__, KERNELS, _compiled)
