@@ -103,7 +103,11 @@ def plan(dem, window: float, facet_area: float = 0.0) -> StepPlan:
     dt_crit = critical_dt(dem, facet_area)
     dt_wanted = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
     steps = steps_per_window(window, dt_wanted)
-    above = None
+    return StepPlan(dt_crit, window / steps, steps, above_critical(dem, dt_crit))
+
+
+def above_critical(dem, dt_crit: float) -> str | None:
+    """Why the scene's own step is above the critical one, or None (no step of its own, or a stable one)."""
     if dem.dt is not None and dem.dt > dt_crit:
-        above = f"dem.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s"
-    return StepPlan(dt_crit, window / steps, steps, above)
+        return f"dem.dt = {dem.dt:g} s is above the critical time step {dt_crit:.3g} s"
+    return None

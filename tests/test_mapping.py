@@ -88,7 +88,7 @@ def test_projection_is_exact_among_triangles_of_very_different_sizes():
     surface = FeSurface(coords, triangles)
     points = np.column_stack([rng.uniform(-1, 8, 300), rng.uniform(-1, 8, 300), rng.uniform(-0.5, 0.5, 300)])
     _, _, dist = surface.project(points)
-    from cosim.geometry import closest_on_triangles
+    from cosim.mapping.geometry import closest_on_triangles
     brute = np.full(len(points), np.inf)
     for t in triangles:
         _, d = closest_on_triangles(points, *(np.repeat(coords[t[k]][None], len(points), 0) for k in range(3)))

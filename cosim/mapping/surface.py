@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import closest_on_triangles
+from .geometry import closest_on_triangles
 
 
 class MappingError(ValueError):

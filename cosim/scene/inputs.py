@@ -40,8 +40,8 @@ def check_dem(dem, path: str = "dem") -> list[str]:
     if dem.dt is None:
         return []
     # only for a scene's own step: the estimate builds the polyhedra, which costs a run's start-up
-    from dem_solver.timestep import plan
-    above = plan(dem, dem.dt).above_critical
+    from dem_solver.timestep import above_critical, critical_dt
+    above = above_critical(dem, critical_dt(dem))
     if above is None:
         return []
     if not dem.allow_unstable_dt:
