@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dem_solver.laws import by_name, own_parameters, table
+from dem_solver.laws import LAWS, own_parameters, table
 from dem_solver.shapes import read_surface
 from dem_solver.timestep import plan
 
@@ -73,7 +73,7 @@ def describe(scene: Scene) -> list[str]:
                                                       if effects["rotation"] else " only (no rotation)"))
     if spheres:
         kernels.append("sphere-sphere (" + ", ".join(sorted({c.law for c in contacts
-                                                             if by_name(c.law).PARTICLES == "spheres"}))
+                                                             if LAWS[c.law].PARTICLES == "spheres"}))
                        + (", Coulomb friction with tangential history" if table.friction_used(params)
                           else ", frictionless: no tangential history arrays")
                        + (", rolling resistance" if effects["rolling_resistance"] else "") + ")")
@@ -107,7 +107,7 @@ def describe(scene: Scene) -> list[str]:
              f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated"
              + (f" + {len(dem.polyhedra)} polyhedra" if dem.polyhedra else "") + ", "
              f"{len(dem.walls)} walls, contact {dem.contact.law} ("
-             + by_name(dem.contact.law).describe(dem.contact, own_parameters(dem.contact))
+             + LAWS[dem.contact.law].describe(dem.contact, own_parameters(dem.contact))
              + f"), {len(dem.contact_pairs)} per-pair laws",
              f"dem time step: {step.dt:.4g} s ({'scene' if dem.dt else 'automatic'}; "
              f"critical {step.critical_dt:.4g} s), {step.steps_per_window} steps per window"

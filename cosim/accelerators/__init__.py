@@ -8,9 +8,9 @@ from typing import Protocol
 
 import numpy as np
 
+from cosim_common.registry import Registry
 from cosim_common.scene.core import build_choice
 
-from ..registry import Registry
 from . import aitken, constant, iqn_ils
 
 ACCELERATORS = Registry("accelerator", (constant, aitken, iqn_ils))

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..registry import Registry
+from cosim_common.registry import Registry
+
 from . import absolute, relative, residual_relative
 
 CRITERIA = Registry("convergence measure", (absolute, relative, residual_relative))

@@ -13,7 +13,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ..registry import Registry
+from cosim_common.registry import Registry
+
 from . import footprint, vertex
 from .footprint import FootprintMapping
 from .surface import FeSurface, MappingError, conservation, triangle_shape_functions

@@ -56,10 +56,10 @@ def _check_laws(dem, path: str) -> None:
     entries = [(f"{path}.contact", dem.contact)] + [(f"{path}.contact_pairs[{i}]", c)
                                                     for i, c in enumerate(dem.contact_pairs)]
     for where, contact in entries:
-        if contact.law not in laws.names():
-            raise SceneError(f"{where}.law must be one of {', '.join(repr(n) for n in laws.names())}, got "
+        if contact.law not in laws.LAWS.names():
+            raise SceneError(f"{where}.law must be one of {', '.join(repr(n) for n in laws.LAWS.names())}, got "
                              f"'{contact.law}'")
-        law = laws.by_name(contact.law)
+        law = laws.LAWS[contact.law]
         own = laws.own_parameters(contact, where)
         if hasattr(law, "check"):
             law.check(dem, contact, own, where)
@@ -79,7 +79,7 @@ def _check_laws(dem, path: str) -> None:
         for a in sorted(mine):
             for b in sorted(partners):
                 contact = dem.law_for(a, b)
-                if laws.by_name(contact.law).PARTICLES != kind:
+                if laws.LAWS[contact.law].PARTICLES != kind:
                     where = ("contact" if contact is dem.contact
                              else f"contact_pairs[{dem.contact_pairs.index(contact)}]")
                     need = (f"polyhedra need a law of polyhedra ({', '.join(of_polyhedra)})" if kind == "polyhedra"

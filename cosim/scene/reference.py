@@ -13,7 +13,7 @@ from fem_solver.solve import BACKENDS
 from . import Scene
 
 # Ground-floor keys whose choices the solvers own (the ground floor cannot import them): their registries.
-CHOSEN_BY_NAME = {(ContactSpec, "law"): laws.names, (FemSpec, "solver"): lambda: ["auto", *BACKENDS]}
+CHOSEN_BY_NAME = {(ContactSpec, "law"): laws.LAWS.names, (FemSpec, "solver"): lambda: ["auto", *BACKENDS]}
 
 
 def _toml(value) -> str:

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from ..registry import Registry
+from cosim_common.registry import Registry
+
 from . import auto, one_way, two_way_explicit, two_way_implicit
 
 SCHEMES = Registry("coupling mode", (one_way, two_way_explicit, two_way_implicit, auto))

@@ -9,25 +9,16 @@ how it fills its row of the table (`fill`), its critical time step (`critical_dt
 Registering it is its line in LAWS; the table, the time step, the restitution, the contact kernels, the scene
 check and the scene reference all loop over LAWS.
 """
+from cosim_common.registry import Registry
+
 from . import hertz_mindlin, linear, volumetric
 
-LAWS = (linear, hertz_mindlin, volumetric)
-
-
-def by_name(name: str):
-    for law in LAWS:
-        if law.NAME == name:
-            return law
-    raise KeyError(name)
-
-
-def names() -> list[str]:
-    return [law.NAME for law in LAWS]
+LAWS = Registry("contact law", (linear, hertz_mindlin, volumetric))
 
 
 def own_parameters(contact, path: str = "dem.contact"):
     """The law's own keys of a contact entry, as its Parameters dataclass (SceneError naming the key); keys of
     the other laws are left alone, so that one scene can try each law in turn."""
     from cosim_common.scene.core import build_choice
-    return build_choice(by_name(contact.law).Parameters, [law.Parameters for law in LAWS], contact.parameters,
+    return build_choice(LAWS[contact.law].Parameters, [law.Parameters for law in LAWS], contact.parameters,
                         path)

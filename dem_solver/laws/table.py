@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import LAWS, by_name, own_parameters
+from . import LAWS, own_parameters
 from .columns import DAMP, E_STAR, G_STAR, KN, KS, LAW, MU, MU_ROLL, N_COLUMNS  # noqa: F401 (the table's layout)
 from .restitution import damping_for_restitution
 
@@ -18,7 +18,7 @@ def build(dem) -> tuple[list[str], np.ndarray]:
     for i, a in enumerate(names):
         for j, b in enumerate(names):
             contact = dem.law_for(a, b)
-            law = by_name(contact.law)
+            law = LAWS[contact.law]
             params[i, j, LAW] = law.ID
             law.fill(params[i, j], contact, own_parameters(contact), dem.material(a), dem.material(b),
                      damping_for_restitution)

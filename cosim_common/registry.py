@@ -1,6 +1,6 @@
-"""The pluggable kinds of the master (accelerators, convergence criteria, coupling schemes, mappings): each
-variant is a module that declares its NAME and DOC; its package lists it once, and the scene's choices, their
-documentation and the factory all come from that list."""
+"""A pluggable kind (contact laws; the master's accelerators, convergence measures, coupling schemes, mappings):
+each variant is a module that declares its NAME and DOC; its package lists it once, and the scene's choices,
+their documentation and the factory all come from that list."""
 from __future__ import annotations
 
 from types import ModuleType
@@ -11,6 +11,12 @@ class Registry:
     def __init__(self, kind: str, modules: tuple[ModuleType, ...]):
         self.kind = kind
         self.modules = modules
+
+    def __iter__(self):
+        return iter(self.modules)
+
+    def __len__(self) -> int:
+        return len(self.modules)
 
     def names(self) -> tuple[str, ...]:
         return tuple(m.NAME for m in self.modules)
