@@ -70,6 +70,10 @@ class DemServer:
         arrays = {"vertex_force_mean": forces, "vertex_force_last": s.vertex_force_last}
         if s.contacts_output:
             arrays.update(s.facet_contacts(fe_only=True))
+        if msg.fields.get("tangent"):
+            k = s.facet_tangent(msg.fields["tangent"])
+            arrays.update(tangent_indptr=k.indptr.astype(np.int64), tangent_indices=k.indices.astype(np.int64),
+                          tangent_data=k.data)
         return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
                               "particles": s.n_particles, "max_penetration": s.max_penetration,

@@ -16,7 +16,7 @@ import numpy as np
 from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 
-from . import generate, poly_stepper, stepper
+from . import generate, poly_stepper, stepper, tangent
 from .contacts import poly_facet
 from .laws import table
 from .laws.volumetric import HISTORY_COLUMNS
@@ -495,6 +495,39 @@ class DemSolver:
                 "contact_normal": st["c_normal"][live],
                 "contact_polygon_start": np.zeros(len(live) + 1, np.int64),
                 "contact_polygon_body": np.zeros((0, 3))}
+
+    def facet_tangent(self, load: str):
+        """K_c of the FE facets' vertex forces against their end-of-window displacement (`tangent.py`), from the
+        last step's contacts: a CSR matrix over 3 x the FE facet vertices."""
+        return tangent.facet_tangent(self._tangent_contacts(), self.facets.triangles, self.n_fe_vertices, load,
+                                     self.steps_per_window, self.window)
+
+    def _tangent_contacts(self) -> list[tangent.FacetContacts]:
+        st, material = self.state, self.facets.material
+        live = np.flatnonzero((st["c_overlap"] > 0.0) & (st["cand_facet"] < self.n_fe_facets))
+        owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
+        facet = st["cand_facet"][live]
+        parts = [tangent.FacetContacts(
+            facet, st["c_weight"][live], tangent.point_spread(st["c_weight"][live]), st["c_normal"][live], st["c_force"][live],
+            self.params[st["material"][owner], material[facet]], st["c_overlap"][live], np.zeros(len(live)),
+            st["radius"][owner], st["mass"][owner], self.friction)]
+        if self.poly:
+            contact = st["pf_contact"]
+            live = np.flatnonzero((contact[:, 0] > 0.0) & (st["pf_facet"] < self.n_fe_facets))
+            owner = np.repeat(np.arange(len(st["p_pos"])), np.diff(st["pf_start"]))[live]
+            facet = st["pf_facet"][live]
+            # the footprints are the last step's: the facets one step's kinematic motion back
+            at_step = self.facet_positions() - self.dt * self.facets.velocity
+            spread = tangent.point_spread(st["pf_weight"][live])
+            for row, c in enumerate(live):
+                if st["pf_count"][c] >= 3:
+                    spread[row] = tangent.footprint_spread(at_step[self.facets.triangles[facet[row]]],
+                                                           st["pf_footprint"][c, :st["pf_count"][c]])
+            parts.append(tangent.FacetContacts(
+                facet, st["pf_weight"][live], spread, contact[live, 4:7], st["pf_force"][live],
+                self.params[self.p_material[owner], material[facet]], contact[live, 0], contact[live, 7],
+                self.poly.radius[owner], self.p_mass[owner], bool(self.p_friction)))
+        return parts
 
     def footprints(self) -> tuple[list[np.ndarray], np.ndarray]:
         """The last step's (after a penetration_peak stop: the deepest step's) polyhedron-facet footprint polygons

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 
 from cosim_common.scene import SceneError
 
@@ -62,6 +63,15 @@ def critical_dt(rows, particle) -> float:
         return math.inf
     shear = material.young / (2.0 * (1.0 + material.poisson))
     return math.pi * particle.radius * math.sqrt(particle.density / shear) / (0.1631 * material.poisson + 0.8766)
+
+
+def tangent(rows, contacts):
+    """(dF_n/d delta = 2 E* sqrt(R* delta), the dashpot's alpha sqrt(m* k_h) delta^(1/4), k_t = 8 G* sqrt(R* delta))
+    of touching contacts."""
+    r, delta = contacts.radius, contacts.overlap
+    k_h = 4.0 / 3.0 * rows[:, E_STAR] * np.sqrt(r)
+    return (2.0 * rows[:, E_STAR] * np.sqrt(r * delta), rows[:, DAMP] * np.sqrt(contacts.mass * k_h) * delta ** 0.25,
+            8.0 * rows[:, G_STAR] * np.sqrt(r * delta))
 
 
 KERNELS = ("normal_force", "tangential_stiffness", "force_and_tangent_stiffness", "unit_impact_force")

@@ -9,6 +9,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+import numpy as np
 
 from cosim_common.scene.core import spec
 
@@ -49,6 +50,12 @@ def critical_dt(rows, particle) -> float:
         zeta = p[DAMP]
         best = min(best, 2.0 / omega * (math.sqrt(1.0 + zeta ** 2) - zeta))
     return best
+
+
+def tangent(rows, contacts):
+    """(dF_n/d delta, the dashpot's c, the tangential spring) of touching contacts: k, 2 zeta sqrt(m* k), k_t."""
+    k = rows[:, KN]
+    return k, 2.0 * rows[:, DAMP] * np.sqrt(contacts.mass * k), rows[:, KS]
 
 
 KERNELS = ("normal_force", "force_and_tangent_stiffness", "unit_impact_force")

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+import numpy as np
 
 from cosim_common.scene import SceneError
 from cosim_common.scene.core import spec
@@ -65,6 +66,11 @@ def critical_dt(rows, particle) -> float:
                                   particle.contacts * ks)
     omega2 = (kn * math.pi * r ** 2 + 3.0 * 3.5 * ks) / particle.mass
     return 2.0 / math.sqrt(omega2)
+
+
+def tangent(rows, contacts):
+    """(dF_n/d delta = k_n A with A the overlap's cross-section, no dashpot, k_s) of touching contacts."""
+    return rows[:, KN] * contacts.area, np.zeros(len(rows)), rows[:, KS]
 
 
 SHEAR, NORMAL = 0, 3   # columns of a contact's history row: shear force (3), the normal it was built in (3)

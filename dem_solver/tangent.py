@@ -1,0 +1,129 @@
+"""The contact tangent K_c = -df/dx of the FE facets' vertex forces f with respect to the facets' end-of-window
+displacement x, the particles held where they are: a model of how the particles answer a deformed tool, for the
+master's interface Newton step (`cosim/accelerators/interface_newton.py`).
+
+Each touching contact on an FE facet contributes P_ab k_n n n^T + w_a w_b k_t (I - n n^T) to the 3x3 block of its
+facet's vertices a, b (w the barycentric weights that reduce its force to the vertices, n its normal): k_n the
+law's normal tangent dF_n/d delta (`tangent` of each law module) plus its dashpot, k_t the tangential spring
+where the contact sticks (none where it slides at the Coulomb limit or has no friction). A sphere touches at a
+point, P_ab = w_a w_b. A polyhedron presses on its whole footprint: tilting the facet moves the overlap's
+centroid, where its force acts, so P_ab = (1/A) integral of l_a l_b over the footprint (l the facet's linear
+shape functions), the consistent stiffness of a bed of springs, which w_a w_b alone underestimates by the
+footprint's second moment.
+
+How much of a spring the window-end displacement reaches follows the stepper (`stepper.advance_window`):
+step s of n places the facets at fraction s/n of the window, so the last step's normal force sees (n-1)/n of
+x and the window mean (n-1)/(2n); the tangential spring grows by the facet's velocity every step, all of x by
+the last step and (n+1)/(2n) of it on average; the dashpot sees the facets' velocity x/T the whole window.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .laws import LAWS
+from .laws.columns import LAW, MU
+
+# A spring at the Coulomb limit is sliding; rounding leaves a capped one a hair below it.
+STICK_MARGIN = 1e-9
+
+
+@dataclass
+class FacetContacts:
+    """Touching contacts on the FE facets: the state a law's `tangent` reads, and where they act."""
+    facet: np.ndarray         # (m,) facet index
+    weight: np.ndarray        # (m, 3) barycentric weights of the contact point on the facet
+    spread: np.ndarray        # (m, 3, 3) P_ab: how the normal stiffness spreads over the facet's vertices
+    normal: np.ndarray        # (m, 3) unit normal out of the facet
+    force: np.ndarray         # (m, 3) force on the particle
+    rows: np.ndarray          # (m, table columns) the pair's law table row
+    overlap: np.ndarray       # (m,) depth (spheres) or volume (polyhedra)
+    area: np.ndarray          # (m,) the overlap's cross-section (polyhedra; 0 for spheres)
+    radius: np.ndarray        # (m,) sphere radius (R* against a facet)
+    mass: np.ndarray          # (m,) particle mass (m* against a facet)
+    friction: bool            # the rows carry tangential springs
+
+
+def spring_shares(load: str, steps: int) -> tuple[float, float]:
+    """(normal, tangential) fraction of the end-of-window displacement the `load` forces see."""
+    if load == "window-end":
+        return (steps - 1) / steps, 1.0
+    return (steps - 1) / (2.0 * steps), (steps + 1) / (2.0 * steps)
+
+
+def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertices: int, load: str, steps: int,
+                  window: float):
+    """K_c over the FE facet vertices, a (3 n_vertices)^2 CSR matrix (DOF 3 v + k), symmetric positive
+    semi-definite."""
+    import scipy.sparse as sp
+    normal_share, tangential_share = spring_shares(load, steps)
+    blocks, vertex_a, vertex_b = [], [], []
+    for c in contacts:
+        if not len(c.facet):
+            continue
+        k_n = np.zeros(len(c.facet))
+        k_t = np.zeros(len(c.facet))
+        for law in LAWS:
+            mine = np.flatnonzero(c.rows[:, LAW] == law.ID)
+            if not len(mine):
+                continue
+            spring, dashpot, shear = law.tangent(c.rows[mine], _subset(c, mine))
+            k_n[mine] = normal_share * spring + dashpot / window
+            k_t[mine] = tangential_share * shear
+        f_n = np.einsum("ij,ij->i", c.force, c.normal)
+        f_t = np.linalg.norm(c.force - f_n[:, None] * c.normal, axis=1)
+        mu = c.rows[:, MU]
+        sticks = c.friction & (mu > 0.0) & (f_t < (1.0 - STICK_MARGIN) * mu * f_n)
+        k_t = np.where(sticks, k_t, 0.0)
+        k_n = np.where(f_n > 0.0, k_n, 0.0)      # a dashpot-clamped contact pushes with nothing
+        nn = c.normal[:, :, None] * c.normal[:, None, :]
+        corners = triangles[c.facet]
+        tangential = k_t[:, None, None] * (np.eye(3) - nn)
+        normal = k_n[:, None, None] * nn
+        for a in range(3):
+            for b in range(3):
+                blocks.append(c.spread[:, a, b, None, None] * normal
+                              + (c.weight[:, a] * c.weight[:, b])[:, None, None] * tangential)
+                vertex_a.append(corners[:, a])
+                vertex_b.append(corners[:, b])
+    n = 3 * n_vertices
+    if not blocks:
+        return sp.csr_matrix((n, n))
+    data = np.concatenate(blocks)
+    va, vb = np.concatenate(vertex_a), np.concatenate(vertex_b)
+    k = np.arange(3)
+    rows = (3 * va[:, None, None] + k[None, :, None]).repeat(3, axis=2)
+    cols = (3 * vb[:, None, None] + k[None, None, :]).repeat(3, axis=1)
+    matrix = sp.coo_matrix((data.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n)).tocsr()
+    matrix.eliminate_zeros()
+    return matrix
+
+
+def point_spread(weight: np.ndarray) -> np.ndarray:
+    """P_ab = w_a w_b of contacts at a point."""
+    return weight[:, :, None] * weight[:, None, :]
+
+
+def footprint_spread(corners: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """P_ab = (1/A) integral of l_a l_b over a convex footprint polygon (k, 3) on the triangle `corners` (3, 3):
+    exact for the linear l, the polygon cut into triangles fanning from its first point, on each
+    integral f g = A/12 (sum f_i g_i + sum f_i sum g_i)."""
+    e1, e2 = corners[1] - corners[0], corners[2] - corners[0]
+    gram = np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]])
+    st = np.linalg.solve(gram, np.array([(polygon - corners[0]) @ e1, (polygon - corners[0]) @ e2]))
+    shape = np.stack([1.0 - st[0] - st[1], st[0], st[1]], axis=1)    # (k, 3): l_a at the polygon's points
+    total, area = np.zeros((3, 3)), 0.0
+    for i in range(1, len(polygon) - 1):
+        tri = shape[[0, i, i + 1]]
+        a = 0.5 * np.linalg.norm(np.cross(polygon[i] - polygon[0], polygon[i + 1] - polygon[0]))
+        s = tri.sum(axis=0)
+        total += a / 12.0 * (tri.T @ tri + np.outer(s, s))
+        area += a
+    return total / area
+
+
+def _subset(c: FacetContacts, index: np.ndarray) -> FacetContacts:
+    return FacetContacts(c.facet[index], c.weight[index], c.spread[index], c.normal[index], c.force[index],
+                         c.rows[index], c.overlap[index], c.area[index], c.radius[index], c.mass[index],
+                         c.friction)
