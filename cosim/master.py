@@ -13,6 +13,7 @@ from cosim_common.transport import MasterTransport, SolverFault
 
 from . import processes
 from . import scene as scene_mod
+from .compliance import InterfaceCompliance
 from .mapping import MAPPINGS, Mapping
 from .results import ResultsDir
 from .scene import Scene
@@ -62,6 +63,7 @@ class Coupling:
         self.window = 0
         self.time = 0.0
         self.mapping: Mapping | None = None
+        self.compliance: InterfaceCompliance | None = None
         self.last_dem_reply = None
         self.last_exchange: Exchange | None = None
         self.exchanges = 0
@@ -128,18 +130,22 @@ class Coupling:
             self.mapping = MAPPINGS[self.scene.coupling.mapping].for_coupling(dem_vertices, coords, triangles,
                                                                                tolerance, size)
             self.n_facet_vertices = len(dem_vertices)
+            self.compliance = InterfaceCompliance(self, self.n_facet_vertices)
 
     def tool_displacement(self) -> list[float]:
         """The FE body's rigid displacement now (zero for a body at rest)."""
         return self.scene.fem.motion.displacement(self.time) if self.has_fem else [0.0, 0.0, 0.0]
 
     # ---------------------------------------------------------------- steps the schemes use
-    def advance_dem(self, u_end: np.ndarray | None = None):
+    def advance_dem(self, u_end: np.ndarray | None = None, tangent: str | None = None):
+        """One DEM window with the FE facets moving to u_end; with `tangent` (the load, window-end or
+        window-mean), the reply also carries the contact tangent of those forces."""
         self.fault_context = f"in window {self.window + 1} (t = {self.time:.6g} s)"
         started = time.perf_counter()
         arrays = {} if u_end is None else {"u_end": u_end}
         self.displacement_messages += u_end is not None
-        reply = self.transport.request("dem", "advance", {"window": self.window}, arrays)
+        fields = {"window": self.window} | ({"tangent": tangent} if tangent else {})
+        reply = self.transport.request("dem", "advance", fields, arrays)
         self.dem_time += time.perf_counter() - started
         self.last_dem_reply = reply
         return reply

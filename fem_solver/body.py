@@ -98,6 +98,19 @@ class ElasticBody:
         self.solve_nodal(f)
         return self.u.reshape(-1, 3)[self.interface.nodes]
 
+    def interface_response(self, interface_forces: np.ndarray) -> np.ndarray:
+        """Interface displacements (k, n_interface, 3) answering each of k extra interface loads (k, n_interface, 3)
+        on their own (the compliance of the interface), without changing the body's state."""
+        nodes = self.interface.nodes
+        loads = np.asarray(interface_forces, dtype=float)
+        if loads.ndim != 3 or loads.shape[1:] != (len(nodes), 3):
+            raise ValueError(f"interface loads of shape {loads.shape}, expected (k, {len(nodes)}, 3)")
+        dofs = (3 * nodes[:, None] + np.arange(3)).ravel()
+        f = np.zeros((self.n_dofs, len(loads)))
+        f[dofs] = loads.reshape(len(loads), -1).T
+        u = self.system.response(f)
+        return np.ascontiguousarray(u[dofs].T.reshape(len(loads), len(nodes), 3))
+
     def commit(self) -> None:
         self.system.commit()
 

@@ -1,5 +1,5 @@
-"""The FEM solver process: answers the master's commands (init, solve, accept, results, output, checkpoint,
-restore)."""
+"""The FEM solver process: answers the master's commands (init, solve, respond, accept, results, output,
+checkpoint, restore)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,7 +24,7 @@ class FemServer:
         self.last_window = None
 
     def handlers(self):
-        return {"init": self.init, "solve": self.solve, "accept": self.accept, "results": self.results,
+        return {"init": self.init, "solve": self.solve, "respond": self.respond, "accept": self.accept, "results": self.results,
                 "output": self.output, "checkpoint": self.checkpoint, "restore": self.restore}
 
     def init(self, msg: Message) -> Message:
@@ -61,6 +61,15 @@ class FemServer:
         except ValueError as exc:
             raise CommandError(f"fem solve: {exc}") from None
         return Message("ok", {"reaction_total": body.reaction_total().tolist()}, {"interface_displacement": u})
+
+    def respond(self, msg: Message) -> Message:
+        """The interface displacements answering a stack of interface loads, each on its own: the body's
+        compliance, for the coupling's interface Newton step. The body's state is left as it is."""
+        try:
+            u = self._body().interface_response(msg["interface_forces"])
+        except ValueError as exc:
+            raise CommandError(f"fem respond: {exc}") from None
+        return Message("ok", {}, {"interface_displacements": u})
 
     def accept(self, msg: Message) -> Message:
         self._body().commit()

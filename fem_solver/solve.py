@@ -58,6 +58,7 @@ class SuperLU:
     """scipy's SuperLU on the matrix in METIS's nested-dissection order (pymetis): 50k-DOF P2 set-up 7.4 s
     against 15-21 s with SuperLU's own MMD ordering, and 30 % less memory (BENCHMARKS.md, "FEM")."""
     name = "superlu"
+    solves_blocks = True
 
     def __init__(self, A, near_null=None, node_of_row=None):
         self.p = nested_dissection(A, np.arange(A.shape[0]) if node_of_row is None else node_of_row)
@@ -119,6 +120,7 @@ class Cholmod:
 
 class Pardiso:
     name = "pardiso"
+    solves_blocks = True
 
     def __init__(self, A, near_null=None, node_of_row=None):
         import pypardiso
@@ -273,6 +275,19 @@ class ElasticSystem:
         v = self.v + 0.5 * dt * (self.a + a)
         self.trial = (u, v, a)
         return u
+
+    def response(self, loads: np.ndarray) -> np.ndarray:
+        """Displacements (n_dofs, k) answering extra loads (n_dofs, k) on top of whatever the last solve carried:
+        the held DOFs stay, and under dynamics it is the Newmark step's effective stiffness that answers. Changes
+        no state (the coupling's interface Newton step asks it for its model of the tool)."""
+        rhs = np.asarray(loads, dtype=float)[self.free]
+        if getattr(self.backend, "solves_blocks", False):
+            x = self.backend.solve(rhs)
+        else:
+            x = np.column_stack([self.backend.solve(np.ascontiguousarray(rhs[:, j])) for j in range(rhs.shape[1])])
+        out = np.zeros((len(loads), rhs.shape[1]))
+        out[self.free] = x
+        return out
 
     def commit(self) -> None:
         if self.dynamic and self.trial is not None:

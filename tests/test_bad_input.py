@@ -136,6 +136,9 @@ def scene_cases():
                                   ["coupling.mode must be one of 'one-way'", "got 'sideways'"]),
         "unknown-accelerator": (lambda d: BASE + "\n[coupling.accelerator]\ntype = 'anderson'\n",
                                 ["coupling.accelerator.type must be one of", "got 'anderson'"]),
+        "interface-newton-without-fe-body": (lambda d: BASE[:BASE.index("[fem]")] + BASE[BASE.index("[coupling]"):]
+                                             + "\n[coupling.accelerator]\ntype = 'interface-newton'\n",
+                                             ["coupling.accelerator.type = 'interface-newton' needs an FE body"]),
         "unknown-convergence-criterion": (lambda d: BASE + "\n[coupling.convergence]\nmeasure = 'energy'\n",
                                           ["coupling.convergence.measure must be one of", "got 'energy'"]),
         "unknown-mapping": (lambda d: edit('mapping = "vertex"', 'mapping = "nearest"'),

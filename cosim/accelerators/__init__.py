@@ -11,18 +11,21 @@ import numpy as np
 from cosim_common.registry import Registry
 from cosim_common.scene.core import build_choice
 
-from . import aitken, constant, iqn_ils
+from . import aitken, constant, interface_newton, iqn_ils
 
-ACCELERATORS = Registry("accelerator", (constant, aitken, iqn_ils))
+ACCELERATORS = Registry("accelerator", (constant, aitken, iqn_ils, interface_newton))
 
 
 class Accelerator(Protocol):
     """Takes the current guess x (the interface displacement the DEM was driven with) and the operator's answer
-    x~ (the displacement the FEM returned), and proposes the next guess. `start_window`/`end_window` bracket
-    each coupling window; `state`/`load_state` carry everything across a restart."""
+    x~ (the displacement the FEM returned), and proposes the next guess. One with `uses_tangent` is also given
+    the DEM's contact tangent and the FE compliance (`interface_newton.InterfaceModel`); the others get None.
+    `start_window`/`end_window` bracket each coupling window (end_window with the converged iteration's x and
+    x~); `state`/`load_state` carry everything across a restart."""
+    uses_tangent: bool
     def start_window(self) -> None: ...
-    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray: ...
-    def end_window(self) -> None: ...
+    def update(self, x: np.ndarray, x_tilde: np.ndarray, model=None) -> np.ndarray: ...
+    def end_window(self, x: np.ndarray | None = None, x_tilde: np.ndarray | None = None) -> None: ...
     @property
     def relaxation(self) -> float | None: ...
     def state(self) -> dict: ...

@@ -1,4 +1,6 @@
 """Constant under-relaxation: x_next = x + omega (x~ - x)."""
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,16 +17,18 @@ class Parameters:
 
 
 class Accelerator:
+    uses_tangent = False
+
     def __init__(self, spec: Parameters):
         self.omega = spec.omega
 
     def start_window(self) -> None:
         pass
 
-    def update(self, x: np.ndarray, x_tilde: np.ndarray) -> np.ndarray:
+    def update(self, x: np.ndarray, x_tilde: np.ndarray, model=None) -> np.ndarray:
         return x + self.omega * (x_tilde - x)
 
-    def end_window(self) -> None:
+    def end_window(self, x: np.ndarray | None = None, x_tilde: np.ndarray | None = None) -> None:
         pass
 
     @property

@@ -25,9 +25,13 @@ MAPPINGS = Registry("mapping", (vertex, footprint))
 
 class Mapping(Protocol):
     """What the master exchanges through: the loads of one exchange (the DEM's forces as mapped, the FE nodal
-    forces, the relative force and moment errors), and the FE displacements at the DEM's facet vertices."""
+    forces, the relative force and moment errors), the FE displacements at the DEM's facet vertices, and the
+    DEM vertex forces through the transpose of that."""
     def loads(self, vertex_force: np.ndarray, dem_reply) -> tuple[np.ndarray, np.ndarray, float, float]: ...
     def displacements_to_dem(self, fe_displacement: np.ndarray) -> np.ndarray: ...
+    def vertex_forces_to_fe(self, vertex_force: np.ndarray) -> np.ndarray:
+        """DEM facet-vertex forces as FE nodal forces, the transpose of displacements_to_dem (the interface
+        compliance the implicit coupling's Newton step asks for)."""
 
 
 __all__ = ["FeSurface", "FootprintMapping", "MAPPINGS", "Mapping", "MappingError", "PointLoads", "VertexMapping",

@@ -192,6 +192,9 @@ class ContactFootprints:
     def displacements_to_dem(self, fe_displacement: np.ndarray) -> np.ndarray:
         return self.vertices.displacements_to_dem(fe_displacement)
 
+    def vertex_forces_to_fe(self, vertex_force: np.ndarray) -> np.ndarray:
+        return self.vertices.vertex_forces_to_fe(vertex_force)
+
 
 def for_coupling(dem_vertices, fe_coords, fe_triangles, tolerance: float, size: float) -> ContactFootprints:
     return ContactFootprints(FootprintMapping.build(fe_coords, fe_triangles, TOLERANCE * size),

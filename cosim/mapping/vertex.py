@@ -48,6 +48,9 @@ class VertexMapping:
     def displacements_to_dem(self, fe_displacement: np.ndarray) -> np.ndarray:
         return self.H @ fe_displacement
 
+    def vertex_forces_to_fe(self, vertex_force: np.ndarray) -> np.ndarray:
+        return self.H.T @ vertex_force
+
     def conservation(self, dem_force: np.ndarray, fe_force: np.ndarray) -> tuple[float, float]:
         """Relative errors of total force and of total moment about the interface centroid."""
         return conservation(self.dem_vertices, dem_force, self.fe_coords, fe_force)

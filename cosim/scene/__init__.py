@@ -14,6 +14,7 @@ import tomli_w
 
 from cosim_common.scene import DemSpec, FemSpec, SceneError, build, spec, to_dict
 
+from ..accelerators import ACCELERATORS
 from .coupling import CouplingSpec
 from .inputs import check_inputs
 
@@ -58,6 +59,10 @@ class Scene:
             raise SceneError("dem.facet_mesh is the FE body's facet mesh: the scene needs an FE body ([fem])")
         if self.fem is None and self.coupling.mode != "one-way":
             raise SceneError(f"coupling.mode = '{self.coupling.mode}' needs an FE body ([fem])")
+        accelerator = self.coupling.accelerator.type
+        if self.fem is None and getattr(ACCELERATORS[accelerator], "USES_TANGENT", False):
+            raise SceneError(f"coupling.accelerator.type = '{accelerator}' needs an FE body ([fem]): its Newton "
+                             "step uses the FE body's compliance")
 
     @property
     def n_windows(self) -> int:

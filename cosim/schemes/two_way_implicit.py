@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..accelerators import make as make_accelerator
+from ..accelerators import make as make_accelerator, own_parameters
+from ..accelerators.interface_newton import InterfaceModel
 from ..convergence import Convergence
 
 NAME = "two-way-implicit"
@@ -44,6 +45,28 @@ def _diverging(norms: list[float]) -> bool:
     return len(recent) == STALL_ITERATIONS + 1 and all(b >= a for a, b in zip(recent, recent[1:]))
 
 
+def advice(spec) -> str:
+    """What to try when a window will not converge, leaving out what the run already does."""
+    tries = ["a smaller coupling.window"]
+    acc = spec.accelerator
+    if acc.type != "interface-newton":
+        tries.append("coupling.accelerator.type = 'interface-newton' (the DEM's contact tangent in a Newton step)")
+    if acc.type in ("constant", "aitken"):
+        tries.append("coupling.accelerator.type = 'iqn-ils'")
+    if acc.type in ("constant", "aitken", "iqn-ils"):
+        omega = own_parameters(acc).omega
+        tries.append(f"a smaller coupling.accelerator.omega (now {omega:g})")
+    return ", ".join(tries[:-1]) + " or " + tries[-1] if len(tries) > 1 else tries[0]
+
+
+def _tangent(reply):
+    """The DEM's contact tangent of the reply, a CSR matrix over the facet vertex DOFs."""
+    import scipy.sparse as sp
+    indptr = np.array(reply["tangent_indptr"])
+    n = len(indptr) - 1
+    return sp.csr_matrix((np.array(reply["tangent_data"]), np.array(reply["tangent_indices"]), indptr), shape=(n, n))
+
+
 class Scheme:
     def __init__(self, coupling):
         self.coupling = coupling
@@ -51,7 +74,8 @@ class Scheme:
         self.accelerator = make_accelerator(spec.accelerator)
         self.convergence = Convergence(spec.convergence)
         self.accepted = [np.zeros((coupling.n_facet_vertices, 3))]
-        self.force_key = FORCE_KEYS[spec.load_for("two-way-implicit")]
+        self.load = spec.load_for("two-way-implicit")
+        self.force_key = FORCE_KEYS[self.load]
 
     def run(self) -> None:
         c = self.coupling
@@ -72,7 +96,7 @@ class Scheme:
         for iteration in range(1, spec.convergence.max_iterations + 1):
             if iteration > 1:
                 c.restore_dem()
-            reply = c.advance_dem(x)
+            reply = c.advance_dem(x, self.load if self.accelerator.uses_tangent else None)
             x_tilde = c.exchange(reply[self.force_key])
             r_norm, measure, converged = self.convergence.assess(iteration, x, x_tilde)
             norms.append(r_norm)
@@ -83,20 +107,20 @@ class Scheme:
                 raise CouplingDiverged(
                     f"two-way-implicit iteration diverged in window {c.window + 1} at iteration "
                     f"{iteration} (|r| = {r_norm:.3g} m, first {norms[0]:.3g} m, accelerator "
-                    f"'{spec.accelerator.type}'): try a smaller coupling.window, coupling.accelerator.type = "
-                    f"'iqn-ils' or 'aitken', or a smaller coupling.accelerator.omega")
+                    f"'{spec.accelerator.type}'): try {advice(spec)}")
             if iteration == spec.convergence.max_iterations:
                 break
-            x = np.ascontiguousarray(self.accelerator.update(x, x_tilde))
+            model = InterfaceModel(_tangent(reply), c.compliance) if self.accelerator.uses_tangent else None
+            x = np.ascontiguousarray(self.accelerator.update(x, x_tilde, model))
         c.window_iterations(iteration, converged)
         c.interface_residual = measure
         if not converged and spec.convergence.on_max_iterations == "stop":
             raise CouplingDiverged(
                 f"two-way-implicit window {c.window + 1} did not converge in {iteration} iterations "
                 f"(|r| = {norms[-1]:.3g} m, measure {measure:.3g} >= tolerance {spec.convergence.tolerance:g}); "
-                f"set coupling.convergence.on_max_iterations = 'continue' to go on with the window flagged, or "
-                f"raise coupling.convergence.max_iterations")
-        self.accelerator.end_window()
+                f"try {advice(spec)}, raise coupling.convergence.max_iterations, or set "
+                f"coupling.convergence.on_max_iterations = 'continue' to go on with the window flagged")
+        self.accelerator.end_window(x, x_tilde)
         self.accepted.append(x)
         del self.accepted[:-2]
         return reply

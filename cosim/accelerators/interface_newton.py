@@ -1,0 +1,165 @@
+"""Interface Newton: the Newton step of the interface residual with the DEM's contact tangent and the FE body's
+compliance as its model Jacobian, corrected by the window's own iterations (after Sicklinger et al., IJNME 2014).
+
+The window's fixed point is x = S f(x): x the facets' end-of-window displacement the DEM is driven with, f(x) the
+facet forces it answers, S the FE body's interface compliance (`cosim/compliance.py`). With the DEM's tangent
+K_c = -df/dx (particles held, `dem_solver/tangent.py`) the residual R(x) = S f(x) - x has the model Jacobian
+-(I + S K_c), and the Newton step from r = x~ - x is
+
+    d = M r,   M = (I + S K_c)^-1.
+
+K_c is non-zero on the DOFs P of the vertices a contact touches only, so d = r - S[:, P] K_PP d_P with d_P from
+(I + S_PP K_PP) d_P = r_P, solved by GMRES to `linear_tolerance`, S_PP applied from its kept columns (or one FE
+solve per product where they do not fit).
+
+The model is exact for kinematic particles on linear springs; particles that move within the window, contacts
+that open or close, the rotation of the contact normals are what it misses. The window's iterations correct it
+by a least-squares (multi-secant) update of the model's inverse Jacobian, IQN with a model Jacobian: with
+V = [r_k - r_(k-1), ...] and W = [x_k - x_(k-1), ...] from this window (and `reuse` earlier ones), the inverse
+Jacobian that maps V to -W exactly and is the model's -M on what V does not span gives the step
+
+    c = argmin |V c - r_k|,   x_(k+1) = x_k + M (r_k - V c) - W c,
+
+one Newton solve per iteration, whatever M was at the iterations the columns come from. The first iteration of
+a window with no history takes the plain Newton step x + M r. Where the FE body has no contact (K_c empty)
+M = I and the step is IQN-ILS's, relaxed by `omega` while there is no history; the log says so once.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim_common.scene.core import spec
+
+from .iqn_ils import filtered_qr, solve_triangular
+
+NAME = "interface-newton"
+DOC = "Newton step with the DEM's contact tangent and the FE compliance, corrected by IQN-ILS"
+USES_TANGENT = True
+
+
+@dataclass(kw_only=True)
+class Parameters:
+    omega: float = spec(0.1, doc="interface-newton: the relaxation of an iteration with neither a contact tangent "
+                        "nor history (no contact on the FE body yet)", gt=0, le=1)
+    reuse: int = spec(0, doc="interface-newton: past windows whose corrections are reused", ge=0)
+    filter: float = spec(1e-2, doc="interface-newton: QR filter limit of the corrections", gt=0, lt=1)
+    linear_tolerance: float = spec(1e-6, doc="interface-newton: relative tolerance of the Newton step's GMRES "
+                                   "solve (looser saves FE solves where the compliance is applied one vector at "
+                                   "a time)", gt=0, lt=1)
+
+
+@dataclass
+class InterfaceModel:
+    """What a tangent-using accelerator is given with each iteration: the DEM's K_c (CSR over the DEM facet
+    vertex DOFs) and the FE compliance (`cosim.compliance.InterfaceCompliance`)."""
+    tangent: object
+    compliance: object
+
+
+class Accelerator:
+    uses_tangent = True
+
+    def __init__(self, spec: Parameters):
+        self.omega = spec.omega
+        self.reuse = spec.reuse
+        self.filter = spec.filter
+        self.linear_tolerance = spec.linear_tolerance
+        self.past: list[tuple[list, list]] = []        # (V, W) of converged windows, newest first
+        self.V: list[np.ndarray] = []
+        self.W: list[np.ndarray] = []
+        self.last: tuple[np.ndarray, np.ndarray] | None = None      # (x, r) of the previous iteration
+        self.told_no_tangent = False
+        self.used_columns = 0
+        self.newton = False
+        self.gmres_iterations = 0
+
+    def start_window(self) -> None:
+        self.V, self.W = [], []
+        self.last = None
+
+    def _record(self, x: np.ndarray, r: np.ndarray) -> None:
+        if self.last is not None:
+            self.V.insert(0, r - self.last[1])
+            self.W.insert(0, x - self.last[0])
+        self.last = (x.copy(), r.copy())
+
+    def update(self, x: np.ndarray, x_tilde: np.ndarray, model: InterfaceModel | None = None) -> np.ndarray:
+        r = (x_tilde - x).ravel()
+        self._record(x.ravel(), r)
+        V = self.V + [v for pv, _ in self.past for v in pv]
+        W = self.W + [w for _, pw in self.past for w in pw]
+        Qt, R, kept = filtered_qr(V, self.filter)
+        self.used_columns = len(kept)
+        rest, secant = r, 0.0
+        if kept:
+            c = solve_triangular(R, Qt @ r, check_finite=False)
+            rest = r - c @ np.array([V[i] for i in kept])
+            secant = c @ np.array([W[i] for i in kept])
+        tangent = None if model is None else model.tangent
+        self.newton = tangent is not None and tangent.nnz > 0
+        if self.newton:
+            step = self.newton_step(rest, tangent, model.compliance)
+        else:
+            if not self.told_no_tangent:
+                print("interface-newton: no contact on the FE body, so no tangent: IQN-ILS steps until one forms",
+                      file=sys.stderr, flush=True)
+                self.told_no_tangent = True
+            step = rest if kept else self.omega * rest
+        return (x.ravel() + step - secant).reshape(x.shape)
+
+    def newton_step(self, r: np.ndarray, tangent, compliance) -> np.ndarray:
+        """d = (I + S K_c)^-1 r."""
+        from scipy.sparse.linalg import LinearOperator, gmres
+        touched = np.flatnonzero(np.diff(tangent.indptr))
+        k_pp = tangent[touched][:, touched]
+        if compliance.keeps(touched):
+            s_p = compliance.columns_for(touched)                  # S[:, P]
+
+            def s_times(v_p):
+                return s_p @ v_p
+        else:
+            def s_times(v_p):
+                full = np.zeros(compliance.n_dofs)
+                full[touched] = v_p
+                return compliance.apply(full)
+
+        def matvec(y):
+            return y + s_times(k_pp @ y)[touched]
+
+        count = [0]
+
+        def tick(_):
+            count[0] += 1
+        n = len(touched)
+        d_p, info = gmres(LinearOperator((n, n), matvec=matvec), r[touched], rtol=self.linear_tolerance, atol=0.0,
+                          restart=min(n, 60), maxiter=20, callback=tick, callback_type="pr_norm")
+        self.gmres_iterations += count[0]
+        return r - s_times(k_pp @ d_p)
+
+    def end_window(self, x: np.ndarray | None = None, x_tilde: np.ndarray | None = None) -> None:
+        if x is not None:
+            self._record(x.ravel(), (x_tilde - x).ravel())
+        if self.reuse > 0 and self.V:
+            self.past.insert(0, (list(self.V), list(self.W)))
+            del self.past[self.reuse:]
+        self.V, self.W = [], []
+        self.last = None
+
+    @property
+    def relaxation(self) -> float | None:
+        return None if self.newton or self.used_columns else self.omega
+
+    def state(self) -> dict:
+        state = {}
+        for i, (pv, pw) in enumerate(self.past):
+            state[f"V{i}"], state[f"W{i}"] = np.array(pv), np.array(pw)
+        return state
+
+    def load_state(self, state: dict) -> None:
+        self.past = []
+        while f"V{len(self.past)}" in state:
+            i = len(self.past)
+            self.past.append((list(state[f"V{i}"]), list(state[f"W{i}"])))
