@@ -507,10 +507,14 @@ class DemSolver:
         live = np.flatnonzero((st["c_overlap"] > 0.0) & (st["cand_facet"] < self.n_fe_facets))
         owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
         facet = st["cand_facet"][live]
+        mass = st["mass"][owner]
+        mobile = np.where(st["kinematic"][owner], np.inf, np.maximum(mass, self._carried_mass(st["c_force"][live])))
+        # a sphere that rolls gives way at its contact point as a mass m / (1 + m R^2 / I) = m / 3.5
         parts = [tangent.FacetContacts(
-            facet, st["c_weight"][live], tangent.point_spread(st["c_weight"][live]), st["c_normal"][live], st["c_force"][live],
-            self.params[st["material"][owner], material[facet]], st["c_overlap"][live], np.zeros(len(live)),
-            st["radius"][owner], st["mass"][owner], self.friction)]
+            facet, st["c_weight"][live], tangent.point_spread(st["c_weight"][live]), st["c_normal"][live],
+            st["c_force"][live], self.params[st["material"][owner], material[facet]], st["c_overlap"][live],
+            np.zeros(len(live)), st["radius"][owner], mass, mobile, mobile / 3.5 if self.rotation else mobile,
+            self.friction)]
         if self.poly:
             contact = st["pf_contact"]
             live = np.flatnonzero((contact[:, 0] > 0.0) & (st["pf_facet"] < self.n_fe_facets))
@@ -526,8 +530,16 @@ class DemSolver:
             parts.append(tangent.FacetContacts(
                 facet, st["pf_weight"][live], spread, contact[live, 4:7], st["pf_force"][live],
                 self.params[self.p_material[owner], material[facet]], contact[live, 0], contact[live, 7],
-                self.poly.radius[owner], self.p_mass[owner], bool(self.p_friction)))
+                self.poly.radius[owner], self.p_mass[owner],
+                np.maximum(self.p_mass[owner], self._carried_mass(st["pf_force"][live])), self.p_mass[owner],
+                bool(self.p_friction)))
         return parts
+
+    def _carried_mass(self, force: np.ndarray) -> np.ndarray:
+        """The mass a contact holds up against gravity, |F| / |g| (none without gravity): a grain at the bottom
+        of a heap carries the grains above it, and they move with it when the tool gives way slowly."""
+        g = float(np.linalg.norm(self.gravity))
+        return np.linalg.norm(force, axis=1) / g if g > 0.0 else np.zeros(len(force))
 
     def footprints(self) -> tuple[list[np.ndarray], np.ndarray]:
         """The last step's (after a penetration_peak stop: the deepest step's) polyhedron-facet footprint polygons

@@ -1,6 +1,6 @@
 """The contact tangent K_c = -df/dx of the FE facets' vertex forces f with respect to the facets' end-of-window
-displacement x, the particles held where they are: a model of how the particles answer a deformed tool, for the
-master's interface Newton step (`cosim/accelerators/interface_newton.py`).
+displacement x: a model of how the particles answer a deformed tool, for the master's interface Newton step
+(`cosim/accelerators/interface_newton.py`).
 
 Each touching contact on an FE facet contributes P_ab k_n n n^T + w_a w_b k_t (I - n n^T) to the 3x3 block of its
 facet's vertices a, b (w the barycentric weights that reduce its force to the vertices, n its normal): k_n the
@@ -12,9 +12,15 @@ shape functions), the consistent stiffness of a bed of springs, which w_a w_b al
 footprint's second moment.
 
 How much of a spring the window-end displacement reaches follows the stepper (`stepper.advance_window`):
-step s of n places the facets at fraction s/n of the window, so the last step's normal force sees (n-1)/n of
-x and the window mean (n-1)/(2n); the tangential spring grows by the facet's velocity every step, all of x by
-the last step and (n+1)/(2n) of it on average; the dashpot sees the facets' velocity x/T the whole window.
+step s of n places the facets at fraction s/n of the window and moves them at x/T, and the particle answers.
+Each contact is taken as its particle's mass m on the contact's spring and dashpot, every other force on it
+held (`window_response`, the stepper's own symplectic Euler over the window's n steps): a kinematic or heavy
+particle stays put (the last step's normal force then sees (n-1)/n k + c/T of x, the window mean
+(n-1)/(2n) k + c/T), a light one follows the facet and pushes back with little more than its inertia, m x/T^2
+for a window long against its contact's period. A grain at the bottom of a heap carries the grains
+above it, which move with it when the tool gives way over a window long against their contact periods: under
+gravity the mass a contact moves is at least the mass its force holds up, |F|/|g|. A particle also held by
+others (a grain wedged against a wall) is stiffer than this model, and the implicit iteration corrects it.
 """
 from __future__ import annotations
 
@@ -41,15 +47,32 @@ class FacetContacts:
     overlap: np.ndarray       # (m,) depth (spheres) or volume (polyhedra)
     area: np.ndarray          # (m,) the overlap's cross-section (polyhedra; 0 for spheres)
     radius: np.ndarray        # (m,) sphere radius (R* against a facet)
-    mass: np.ndarray          # (m,) particle mass (m* against a facet)
+    mass: np.ndarray          # (m,) particle mass (m* against a facet; the dashpot's)
+    mobile_mass: np.ndarray   # (m,) the mass that moves along the normal: m or what the contact carries, inf for a
+                              # kinematic particle
+    sliding_mass: np.ndarray  # (m,) the same at the contact point along the facet (a rolling sphere: m/3.5)
     friction: bool            # the rows carry tangential springs
 
 
-def spring_shares(load: str, steps: int) -> tuple[float, float]:
-    """(normal, tangential) fraction of the end-of-window displacement the `load` forces see."""
-    if load == "window-end":
-        return (steps - 1) / steps, 1.0
-    return (steps - 1) / (2.0 * steps), (steps + 1) / (2.0 * steps)
+def window_response(stiffness: np.ndarray, damping: np.ndarray, mass: np.ndarray, load: str, steps: int,
+                    window: float, tangential: bool = False) -> np.ndarray:
+    """Force on a particle of mass m (inf: held) per unit end-of-window displacement of its facet, the facet
+    placed at s/n of it at step s and moving at 1/T, on a spring k with a dashpot c: at the last step or the
+    window's mean (`load`), by the stepper's symplectic Euler. A tangential spring grows with the facet's
+    velocity every step instead of following its position (`coulomb.tangential_force`)."""
+    dt = window / steps
+    inverse_mass = np.where(np.isfinite(mass), 1.0 / np.where(mass > 0.0, mass, np.inf), 0.0)
+    y = np.zeros_like(stiffness)          # the particle's displacement and velocity, per unit x
+    v = np.zeros_like(stiffness)
+    total = np.zeros_like(stiffness)
+    force = total
+    for s in range(steps):
+        facet = (s + 1) / steps if tangential else s / steps
+        force = stiffness * (facet - y) + damping * (1.0 / window - v)
+        total = total + force
+        v = v + force * inverse_mass * dt
+        y = y + v * dt
+    return np.maximum(force if load == "window-end" else total / steps, 0.0)
 
 
 def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertices: int, load: str, steps: int,
@@ -57,7 +80,6 @@ def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertic
     """K_c over the FE facet vertices, a (3 n_vertices)^2 CSR matrix (DOF 3 v + k), symmetric positive
     semi-definite."""
     import scipy.sparse as sp
-    normal_share, tangential_share = spring_shares(load, steps)
     blocks, vertex_a, vertex_b = [], [], []
     for c in contacts:
         if not len(c.facet):
@@ -69,8 +91,9 @@ def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertic
             if not len(mine):
                 continue
             spring, dashpot, shear = law.tangent(c.rows[mine], _subset(c, mine))
-            k_n[mine] = normal_share * spring + dashpot / window
-            k_t[mine] = tangential_share * shear
+            k_n[mine] = window_response(spring, dashpot, c.mobile_mass[mine], load, steps, window)
+            k_t[mine] = window_response(shear, np.zeros(len(mine)), c.sliding_mass[mine], load, steps, window,
+                                        tangential=True)
         f_n = np.einsum("ij,ij->i", c.force, c.normal)
         f_t = np.linalg.norm(c.force - f_n[:, None] * c.normal, axis=1)
         mu = c.rows[:, MU]
@@ -126,4 +149,4 @@ def footprint_spread(corners: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 def _subset(c: FacetContacts, index: np.ndarray) -> FacetContacts:
     return FacetContacts(c.facet[index], c.weight[index], c.spread[index], c.normal[index], c.force[index],
                          c.rows[index], c.overlap[index], c.area[index], c.radius[index], c.mass[index],
-                         c.friction)
+                         c.mobile_mass[index], c.sliding_mass[index], c.friction)

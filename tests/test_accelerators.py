@@ -101,3 +101,43 @@ def test_residual_relative_measure_and_min_iterations():
     assert conv.assess(1, np.zeros(2), np.array([1.0, 0.0]))[1:] == (1.0, False)
     assert conv.assess(2, np.zeros(2), np.array([0.01, 0.0]))[1:] == (pytest.approx(0.01), False)
     assert conv.assess(3, np.zeros(2), np.array([0.01, 0.0]))[2] is True
+
+
+def test_iqn_ils_keeps_the_converged_iterations_difference_for_the_next_windows():
+    """preCICE stores the last iteration's difference before a window ends: at a loose tolerance that column is
+    as informative as any, and the next window converges sooner with it (end_window(x, x~)) than without
+    (end_window() alone, the converged iteration dropped)."""
+    def second_window(keep: bool, seed: int) -> int:
+        S, _ = linear_problem(n=8, seed=seed)
+        shift = np.linspace(0.0, 1.0, 8)
+        acc = make(AcceleratorSpec(type="iqn-ils", parameters={"omega": 0.5}))
+        conv = Convergence(ConvergenceSpec(measure="relative", tolerance=1e-3, max_iterations=100))
+        x = np.zeros(8)
+        for w in range(2):
+            acc.start_window()
+            conv.start_window()
+            for k in range(1, 101):
+                xt = S(x) + shift * w
+                if conv.assess(k, x, xt)[2]:
+                    break
+                x = acc.update(x, xt)
+            if w == 0:
+                acc.end_window(x, xt) if keep else acc.end_window()
+                assert sum(len(v) for v, _ in acc.past) == k - 2 + keep
+        return k
+    with_it = [second_window(True, seed) for seed in range(3)]
+    without = [second_window(False, seed) for seed in range(3)]
+    assert sum(with_it) < sum(without)
+
+
+def test_aitken_factor_stays_bounded_on_noisy_residuals():
+    """Residuals whose differences nearly cancel (contact noise) would make Irons-Tuck's factor explode."""
+    acc = make(AcceleratorSpec(type="aitken", parameters={"omega": 0.5}))
+    acc.start_window()
+    x = np.zeros(3)
+    rng = np.random.default_rng(4)
+    base = np.array([1.0, 0.5, -0.2])
+    for _ in range(30):
+        xt = x + base + 1e-9 * rng.normal(size=3)
+        x = acc.update(x, xt)
+        assert abs(acc.relaxation) <= 2.0

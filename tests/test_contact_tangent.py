@@ -100,3 +100,27 @@ def test_a_sliding_contact_has_no_tangential_stiffness():
     in_plane = np.abs(tangent[np.ix_(np.r_[0::3, 1::3], np.r_[0::3, 1::3])]).max()
     assert tangent[2::3, 2::3].max() > 0.0
     assert in_plane == 0.0
+
+
+def test_a_free_sphere_follows_the_facet_and_its_tangent_is_that_of_its_mass_on_the_spring():
+    """A free sphere pressing into the plate over a window as long as 0.3 of its contact period: it gives way
+    as the facet moves, and the force the facet feels is well below the held sphere's (here 0.23 of it at the
+    window's end); the tangent (`window_response`, the sphere's mass on its contact spring) follows the finite
+    differences within 1e-3, with and without friction (in-plane: the contact point of a rolling sphere gives
+    way as a mass m/3.5)."""
+    dt, steps = 1e-5, 200
+    for friction in (0.0, 0.5):
+        contact = {"law": "linear", "stiffness": 1e4, "restitution": 0.5, "friction": friction}
+        dem = {"gravity": [0.0, 0.0, 0.0], "dt": dt, "contact": contact,
+               "spheres": [sphere(RADIUS, (0.0312, 0.0118, RADIUS - DELTA), velocity=(0.0, 0.0, -0.01))]}
+        s = solver(dem, steps * dt, plate(2, 2, hi=(0.1, 0.1)))
+        s.checkpoint()
+        s.advance(np.zeros((s.n_fe_vertices, 3)))
+        tangent = s.facet_tangent("window-end").toarray()
+        touched = np.flatnonzero(np.abs(tangent).sum(axis=0) > 0)
+        fd = finite_difference(s, "window-end", touched)
+        scale = np.abs(tangent).max()
+        assert np.abs(fd - tangent[:, touched]).max() < 1e-3 * scale
+        held = s.spec.contact.parameters["stiffness"] * (steps - 1) / steps
+        vertical = [i for i, d in enumerate(touched) if d % 3 == 2]
+        assert 0.1 * held < fd[2::3, vertical].sum() < 0.4 * held
