@@ -82,6 +82,8 @@ class Coupling:
         self.iterations_total = 0
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
+        self.window_halvings = 0
+        self.smallest_window = scene.coupling.window
         self.interface_residual: float | None = None
         self._started = time.perf_counter()
         self._last_progress = 0.0
@@ -137,14 +139,16 @@ class Coupling:
         return self.scene.fem.motion.displacement(self.time) if self.has_fem else [0.0, 0.0, 0.0]
 
     # ---------------------------------------------------------------- steps the schemes use
-    def advance_dem(self, u_end: np.ndarray | None = None, tangent: str | None = None):
-        """One DEM window with the FE facets moving to u_end; with `tangent` (the load, window-end or
-        window-mean), the reply also carries the contact tangent of those forces."""
+    def advance_dem(self, u_end: np.ndarray | None = None, tangent: str | None = None, steps: int | None = None):
+        """One DEM window (of `steps` DEM steps; None: the coupling window) with the FE facets moving to u_end;
+        with `tangent` (the load, window-end or window-mean), the reply also carries the contact tangent of
+        those forces."""
         self.fault_context = f"in window {self.window + 1} (t = {self.time:.6g} s)"
         started = time.perf_counter()
         arrays = {} if u_end is None else {"u_end": u_end}
         self.displacement_messages += u_end is not None
-        fields = {"window": self.window} | ({"tangent": tangent} if tangent else {})
+        fields = ({"window": self.window} | ({"tangent": tangent} if tangent else {})
+                  | ({"steps": steps} if steps is not None else {}))
         reply = self.transport.request("dem", "advance", fields, arrays)
         self.dem_time += time.perf_counter() - started
         self.last_dem_reply = reply
@@ -156,10 +160,11 @@ class Coupling:
     def restore_dem(self) -> None:
         self.transport.request("dem", "restore", {"window": self.window})
 
-    def log_iteration(self, iteration: int, residual: float, measure: float, relaxation, converged: bool) -> None:
+    def log_iteration(self, iteration: int, residual: float, measure: float, relaxation, converged: bool,
+                      window_size: float) -> None:
         self.results.convergence_row({"window": self.window + 1, "iteration": iteration, "residual_norm": residual,
                                       "measure": measure, "relaxation": "" if relaxation is None else relaxation,
-                                      "converged": int(converged)})
+                                      "converged": int(converged), "window_size": window_size})
 
     def window_iterations(self, iterations: int, converged: bool) -> None:
         self.iterations_total += iterations
@@ -196,10 +201,12 @@ class Coupling:
         out = self.scene.output
         if self.window % out.history_every == 0 or self.window == self.scene.n_windows or self.stopped:
             wall = reply.fields["wall_force"]
-            self.results.history_row({
-                "time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
-                "facet_force_x": facet_force[0], "facet_force_y": facet_force[1], "facet_force_z": facet_force[2],
-                "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]})
+            row = {"time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
+                   "facet_force_x": facet_force[0], "facet_force_y": facet_force[1], "facet_force_z": facet_force[2],
+                   "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]}
+            if self.scene.coupling.adapt:
+                row["window_size"] = self.smallest_window      # the shortest piece this window was run in
+            self.results.history_row(row)
         if out.every and self.window % out.every == 0 and self.window != self.scene.n_windows:
             self.write_outputs()
         if out.checkpoint_every and self.window % out.checkpoint_every == 0 and self.window != self.scene.n_windows:
@@ -221,6 +228,7 @@ class Coupling:
                  "iterations_total": self.iterations_total,
                  "max_iterations_in_window": self.max_iterations_in_window,
                  "unconverged_windows": self.unconverged_windows, "events": self.events,
+                 "window_halvings": self.window_halvings,
                  "interface_residual": self.interface_residual,
                  "outputs": self.results.outputs_state(), "dem_time": self.dem_time, "fem_time": self.fem_time,
                  "exchange_errors": None if ex is None else [ex.force_error, ex.moment_error]}
@@ -233,7 +241,8 @@ class Coupling:
             self.transport.request("fem", "restore", {"path": str(path / "fem.npz")})
         for key in ("window", "time", "exchanges", "displacement_messages", "iterations_total",
                     "max_iterations_in_window",
-                    "unconverged_windows", "events", "dem_time", "fem_time", "interface_residual"):
+                    "unconverged_windows", "events", "dem_time", "fem_time", "interface_residual",
+                    "window_halvings"):
             setattr(self, key, state[key])
         if state["exchange_errors"] is not None:
             self.last_exchange = Exchange(arrays["exchange_dem_force"], arrays["exchange_fe_force"],
@@ -292,6 +301,8 @@ class Coupling:
                     "converged": not self.unconverged_windows}
         if self.unconverged_windows:
             coupling["unconverged_windows"] = self.unconverged_windows
+        if self.scene.coupling.adapt:
+            coupling["window_halvings"] = self.window_halvings
         if self.interface_residual is not None:
             coupling["interface_residual"] = self.interface_residual
         if self.has_fem and self.exchanges:

@@ -62,7 +62,7 @@ class DemServer:
 
     def advance(self, msg: Message) -> Message:
         s = self._solver()
-        forces = s.advance(msg.arrays.get("u_end"))
+        forces = s.advance(msg.arrays.get("u_end"), msg.fields.get("steps"))
         try:
             s.check_finite()
         except FloatingPointError as exc:

@@ -144,6 +144,7 @@ class DemSolver:
         }
         self.state.update(self._polyhedra_state(nv, nw))
         self.memory_checkpoint: dict | None = None
+        self.last_steps = self.steps_per_window
 
     # ------------------------------------------------------------------ set-up
     def _init_polyhedra(self) -> None:
@@ -236,9 +237,9 @@ class DemSolver:
                   file=sys.stderr, flush=True)
         return centres, radii
 
-    def _insert_inflow(self) -> None:
+    def _insert_inflow(self, steps: int) -> None:
         st = self.state
-        t_end = (st["counters"][0] + self.steps_per_window) * self.dt
+        t_end = (st["counters"][0] + steps) * self.dt
         for k, g in enumerate(self.inflows):
             due = min(g.count, int(g.rate * t_end)) - int(st["inflow_done"][k])
             if due <= 0:
@@ -262,11 +263,14 @@ class DemSolver:
             st["counters"][3] = 0
 
     # ------------------------------------------------------------------ stepping
-    def advance(self, u_end: np.ndarray | None) -> np.ndarray:
-        """One window with the FE facets moving to `u_end`; returns the window's mean FE vertex forces."""
+    def advance(self, u_end: np.ndarray | None, steps: int | None = None) -> np.ndarray:
+        """One window (of `steps` DEM steps; left out, the scene's window) with the FE facets moving to `u_end`;
+        returns the window's mean FE vertex forces."""
         st = self.state
+        steps = self.steps_per_window if steps is None else int(steps)
+        self.last_steps = steps
         if self.inflows:
-            self._insert_inflow()
+            self._insert_inflow(steps)
         nv = len(self.facets.vertices)
         target = st["u_start"].copy()
         if u_end is not None:
@@ -275,7 +279,7 @@ class DemSolver:
         if st["counters"][2] != 0:
             return st["vertex_force_last"][:self.n_fe_vertices].copy()
         if self.poly:
-            return self._advance_polyhedra(target, force_sum)
+            return self._advance_polyhedra(target, force_sum, steps)
         sp, f, w, c = self.spec, self.facets, self.walls, st["counters"]
         stop = sp.stop
         check_from = math.ceil(stop.min_time / self.dt)
@@ -283,7 +287,7 @@ class DemSolver:
         inv_inertia = self._sphere_inv_inertia()
         out = stepper.advance_window(
             st["pos"], st["vel"], st["omega"], radius, mass, 1.0 / mass, inv_inertia, st["material"],
-            st["kinematic"], self.params, self.gravity, sp.cundall_damping, self.dt, self.steps_per_window,
+            st["kinematic"], self.params, self.gravity, sp.cundall_damping, self.dt, steps,
             self.skin, self.rolling, self.friction, st["wall_point"], w.normal, w.velocity, w.material,
             f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, f.vf_start,
             f.vf_list, self.depth, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
@@ -296,13 +300,13 @@ class DemSolver:
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
          st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
          st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
-        return self._end_window(target, force_sum, done, reason, built, rebuilds)
+        return self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
 
-    def _end_window(self, target, force_sum, done, reason, built, rebuilds) -> np.ndarray:
+    def _end_window(self, target, force_sum, done, reason, built, rebuilds, steps) -> np.ndarray:
         """Counters and the facets' start for the next window (where a stop cut this one short, the facets got
         that far); returns the window's mean FE vertex forces."""
         st, c = self.state, self.state["counters"]
-        frac = done / self.steps_per_window
+        frac = done / steps
         st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
         c[0] += done
         c[1] += rebuilds
@@ -316,12 +320,12 @@ class DemSolver:
         st = self.state
         return 1.0 / (0.4 * st["mass"] * st["radius"] ** 2) if self.rotation else np.zeros_like(st["mass"])
 
-    def _advance_polyhedra(self, target: np.ndarray, force_sum: np.ndarray) -> np.ndarray:
+    def _advance_polyhedra(self, target: np.ndarray, force_sum: np.ndarray, steps: int) -> np.ndarray:
         st, sp, f, w, c, b = self.state, self.spec, self.facets, self.walls, self.state["counters"], self.poly
         stop = sp.stop
         out = poly_stepper.advance_window(
             st["p_pos"], st["p_vel"], st["p_quat"], st["p_angmom"], st["p_omega"], self.p_mass, self.p_inv_inertia,
-            self.p_material, self.params, self.gravity, sp.cundall_damping, self.dt, self.steps_per_window,
+            self.p_material, self.params, self.gravity, sp.cundall_damping, self.dt, steps,
             self.skin, self.p_friction, b.body_vertices, b.body_normals, b.body_offsets, b.face_start,
             b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
             st["wall_point"], w.normal, w.velocity, w.material, st["wall_active"], self.wall_waits, self.wall_gap,
@@ -350,7 +354,7 @@ class DemSolver:
         if started:
             print(f"dem: particles at rest at t = {(c[0] + done) * self.dt:.6g} s; the waiting walls start",
                   file=sys.stderr, flush=True)
-        return self._end_window(target, force_sum, done, reason, built, rebuilds)
+        return self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint(self, path: str | None = None) -> None:
@@ -500,7 +504,7 @@ class DemSolver:
         """K_c of the FE facets' vertex forces against their end-of-window displacement (`tangent.py`), from the
         last step's contacts: a CSR matrix over 3 x the FE facet vertices."""
         return tangent.facet_tangent(self._tangent_contacts(), self.facets.triangles, self.n_fe_vertices, load,
-                                     self.steps_per_window, self.window)
+                                     self.last_steps, self.last_steps * self.dt)
 
     def _tangent_contacts(self) -> list[tangent.FacetContacts]:
         st, material = self.state, self.facets.material

@@ -59,6 +59,9 @@ class Scene:
             raise SceneError("dem.facet_mesh is the FE body's facet mesh: the scene needs an FE body ([fem])")
         if self.fem is None and self.coupling.mode != "one-way":
             raise SceneError(f"coupling.mode = '{self.coupling.mode}' needs an FE body ([fem])")
+        if self.coupling.adapt and self.fem is not None and self.fem.dynamics.enabled:
+            raise SceneError("coupling.adapt = true needs a static FE body: fem.dynamics steps it with the coupling "
+                             "window as its time step, which the halved windows would change")
         accelerator = self.coupling.accelerator.type
         if self.fem is None and getattr(ACCELERATORS[accelerator], "USES_TANGENT", False):
             raise SceneError(f"coupling.accelerator.type = '{accelerator}' needs an FE body ([fem]): its Newton "

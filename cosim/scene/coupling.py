@@ -71,6 +71,12 @@ class CouplingSpec:
     convergence: ConvergenceSpec = spec(doc="two-way-implicit: when a window has converged",
                                         factory=ConvergenceSpec)
     auto: AutoSpec = spec(doc="auto: when to switch from one-way to two-way", factory=AutoSpec)
+    adapt: bool = spec(False, doc="two-way-implicit: a window that does not converge (or diverges) is run again "
+                       "as two halves, down to min_window; after grow_after converged windows in a row the window "
+                       "doubles again, never beyond window")
+    min_window: Optional[float] = spec(None, doc="adapt: the shortest window (left out: window / 16; at least one "
+                                       "DEM step)", unit="s", gt=0)
+    grow_after: int = spec(4, doc="adapt: converged windows in a row before the window doubles", ge=1)
 
     def load_for(self, mode: str) -> str:
         """The facet-force choice of `load` for a two-way mode."""
@@ -78,7 +84,16 @@ class CouplingSpec:
             return self.load
         return "window-end" if mode == "two-way-implicit" else "window-mean"
 
+    def shortest_window(self) -> float:
+        return self.min_window if self.min_window is not None else self.window / 16.0
+
     def check(self, path: str) -> None:
+        if self.min_window is not None and self.min_window > self.window:
+            raise SceneError(f"{path}.min_window = {self.min_window:g} s is longer than {path}.window "
+                             f"= {self.window:g} s")
+        if self.adapt and self.mode != "two-way-implicit":
+            raise SceneError(f"{path}.adapt = true works with {path}.mode = 'two-way-implicit' only (got "
+                             f"'{self.mode}')")
         if self.mapping == "footprint" and self.mode != "one-way":
             raise SceneError(f"{path}.mapping = 'footprint' works with {path}.mode = 'one-way' only (two-way "
                              f"couplings exchange window-mean vertex forces: use 'vertex')")

@@ -29,7 +29,7 @@ class Scheme:
             residual = float(np.linalg.norm(self.u_target - (0.0 if used is None else used)))
             scale = float(np.linalg.norm(self.u_target))
             relative = residual / scale if scale > 0 else 0.0
-            c.log_iteration(1, residual, relative, None, False)
+            c.log_iteration(1, residual, relative, None, False, c.dem_info["steps_per_window"] * c.dem_info["dt"])
             c.interface_residual = relative
             c.window_iterations(1, True)
             c.end_window(reply, self)

@@ -12,6 +12,8 @@ converged window is in equilibrium at its end. Impact-dominated scenes may prefe
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..accelerators import make as make_accelerator, own_parameters
@@ -31,10 +33,28 @@ class CouplingDiverged(RuntimeError):
     """The iteration of a window diverged; the message says where and what to try."""
 
 
-def _predict(history: list[np.ndarray], kind: str) -> np.ndarray:
+def _predict(history: list[tuple[int, np.ndarray]], kind: str, end_step: int) -> np.ndarray:
+    """The first guess of the window ending at DEM step `end_step`, from the accepted (end step, x) before it:
+    linear extrapolation in time (windows of unequal length under coupling.adapt) or the last one."""
+    last_step, last = history[-1]
     if kind == "linear" and len(history) >= 2:
-        return 2.0 * history[-1] - history[-2]
-    return history[-1].copy()
+        before_step, before = history[-2]
+        ratio = (end_step - last_step) / (last_step - before_step)
+        return 2.0 * last - before if ratio == 1.0 else last + ratio * (last - before)
+    return last.copy()
+
+
+def boundary(n_steps: int, level: int, i: int) -> int:
+    """Where piece i of a window of n_steps DEM steps cut into 2^level pieces starts (whole steps)."""
+    return (i * n_steps) >> level
+
+
+def piece(n_steps: int, level: int, start: int) -> int | None:
+    """The length (>= 1 step) of the piece at `level` that starts at step `start` of the window (None: no cut
+    of that level there). Where 2^level exceeds the steps some pieces are empty: the last of the cuts at
+    `start` begins the piece."""
+    i = -(-((start + 1) << level) // n_steps) - 1
+    return boundary(n_steps, level, i + 1) - start if boundary(n_steps, level, i) == start else None
 
 
 def _diverging(norms: list[float]) -> bool:
@@ -47,7 +67,8 @@ def _diverging(norms: list[float]) -> bool:
 
 def advice(spec) -> str:
     """What to try when a window will not converge, leaving out what the run already does."""
-    tries = ["a smaller coupling.window"]
+    tries = ["a smaller coupling.min_window"] if spec.adapt else [
+        "coupling.adapt = true (halves the windows that do not converge)", "a smaller coupling.window"]
     acc = spec.accelerator
     if acc.type != "interface-newton":
         tries.append("coupling.accelerator.type = 'interface-newton' (the DEM's contact tangent in a Newton step)")
@@ -73,37 +94,82 @@ class Scheme:
         spec = coupling.scene.coupling
         self.accelerator = make_accelerator(spec.accelerator)
         self.convergence = Convergence(spec.convergence)
-        self.accepted = [np.zeros((coupling.n_facet_vertices, 3))]
+        self.accepted: list[tuple[int, np.ndarray]] = [(0, np.zeros((coupling.n_facet_vertices, 3)))]
         self.load = spec.load_for("two-way-implicit")
         self.force_key = FORCE_KEYS[self.load]
+        self.level = 0              # coupling.adapt: windows of 1/2^level of coupling.window
+        self.in_a_row = 0           # converged windows in a row at this level
 
     def run(self) -> None:
         c = self.coupling
         while c.window < c.scene.n_windows and not c.stopped:
-            reply = self._window()
+            reply = self._adaptive_window() if c.scene.coupling.adapt else self._window(None, False)
             c.end_window(reply, self)
             if c.stopped:
                 break
 
-    def _window(self):
+    def _adaptive_window(self):
+        """One coupling window as pieces of 1/2^level of it: a piece that does not converge is restored and
+        run again as two halves (down to coupling.min_window), and after grow_after converged pieces in a row
+        the pieces double again where the coarser cut allows."""
         c = self.coupling
         spec = c.scene.coupling
-        x = _predict(self.accepted, spec.predictor)
+        n = c.dem_info["steps_per_window"]
+        dt = c.dem_info["dt"]
+        shortest = max(1, math.ceil(spec.shortest_window() / dt - 1e-9))
+        start = 0
+        c.smallest_window = n * dt
+        while start < n:
+            size = piece(n, self.level, start)
+            finer = piece(n, self.level + 1, start)
+            reply = self._window(size, finer is not None and shortest <= finer < size)
+            if reply is None:
+                self.level += 1
+                self.in_a_row = 0
+                c.window_halvings += 1
+                continue
+            start += size
+            c.smallest_window = min(c.smallest_window, size * dt)
+            if reply.fields.get("stopped"):
+                break
+            c.time = float(reply.fields["time"])
+            self.in_a_row += 1
+            if (self.in_a_row >= spec.grow_after and self.level > 0
+                    and piece(n, self.level - 1, start) is not None):
+                self.level -= 1
+                self.in_a_row = 0
+        return reply
+
+    def _window(self, steps: int | None, can_halve: bool):
+        """One window of `steps` DEM steps (None: the coupling window) iterated to convergence; None where it
+        did not converge and can be halved (the DEM is back at the window's start)."""
+        c = self.coupling
+        spec = c.scene.coupling
+        n_steps = c.dem_info["steps_per_window"] if steps is None else steps
+        end_step = self.accepted[-1][0] + n_steps
+        x = _predict(self.accepted, spec.predictor, end_step)
         c.checkpoint_dem()
         self.accelerator.start_window()
         self.convergence.start_window()
         norms: list[float] = []
+        size = n_steps * c.dem_info["dt"]
         for iteration in range(1, spec.convergence.max_iterations + 1):
             if iteration > 1:
                 c.restore_dem()
-            reply = c.advance_dem(x, self.load if self.accelerator.uses_tangent else None)
+            reply = c.advance_dem(x, self.load if self.accelerator.uses_tangent else None, steps)
             x_tilde = c.exchange(reply[self.force_key])
             r_norm, measure, converged = self.convergence.assess(iteration, x, x_tilde)
             norms.append(r_norm)
-            c.log_iteration(iteration, r_norm, measure, self.accelerator.relaxation, converged)
+            c.log_iteration(iteration, r_norm, measure, self.accelerator.relaxation, converged, size)
             if converged:
                 break
-            if _diverging(norms):
+            diverging = _diverging(norms)
+            if (diverging or iteration == spec.convergence.max_iterations) and can_halve:
+                c.iterations_total += iteration
+                c.restore_dem()
+                self.accelerator.end_window()
+                return None
+            if diverging:
                 raise CouplingDiverged(
                     f"two-way-implicit iteration diverged in window {c.window + 1} at iteration "
                     f"{iteration} (|r| = {r_norm:.3g} m, first {norms[0]:.3g} m, accelerator "
@@ -121,17 +187,21 @@ class Scheme:
                 f"try {advice(spec)}, raise coupling.convergence.max_iterations, or set "
                 f"coupling.convergence.on_max_iterations = 'continue' to go on with the window flagged")
         self.accelerator.end_window(x, x_tilde)
-        self.accepted.append(x)
+        self.accepted.append((end_step, x))
         del self.accepted[:-2]
         return reply
 
     def state(self) -> dict:
-        state = {f"accepted_{i}": a for i, a in enumerate(self.accepted)}
+        state = {f"accepted_{i}": a for i, (_, a) in enumerate(self.accepted)}
+        state["accepted_steps"] = np.array([step for step, _ in self.accepted], dtype=np.int64)
+        state["adapt"] = np.array([self.level, self.in_a_row], dtype=np.int64)
         for key, value in self.accelerator.state().items():
             state[f"accelerator_{key}"] = value
         return state
 
     def load_state(self, state: dict) -> None:
-        self.accepted = [state[k] for k in sorted(k for k in state if k.startswith("accepted_"))]
+        x = [state[k] for k in sorted(k for k in state if k.startswith("accepted_") and k != "accepted_steps")]
+        self.accepted = list(zip((int(step) for step in state["accepted_steps"]), x))
+        self.level, self.in_a_row = (int(v) for v in state["adapt"])
         self.accelerator.load_state({k[len("accelerator_"):]: v for k, v in state.items()
                                      if k.startswith("accelerator_")})
