@@ -47,14 +47,16 @@ class InterfaceCompliance:
     def columns_for(self, dofs: np.ndarray) -> np.ndarray:
         """S[:, dofs] (n_dofs, len(dofs)), fetching the columns not kept yet."""
         missing = [int(d) for d in dofs if int(d) not in self.column_of]
-        for start in range(0, len(missing), BATCH):
-            batch = missing[start:start + BATCH]
-            unit = np.zeros((len(batch), self.n_dofs))
-            unit[np.arange(len(batch)), batch] = 1.0
-            new = self._respond(unit)
+        if missing:
+            new = []
+            for start in range(0, len(missing), BATCH):
+                batch = missing[start:start + BATCH]
+                unit = np.zeros((len(batch), self.n_dofs))
+                unit[np.arange(len(batch)), batch] = 1.0
+                new.append(self._respond(unit))
             first = self.columns.shape[1]
-            self.columns = np.hstack([self.columns, new.T])
-            for i, d in enumerate(batch):
+            self.columns = np.hstack([self.columns] + [block.T for block in new])
+            for i, d in enumerate(missing):
                 self.column_of[d] = first + i
         return self.columns[:, [self.column_of[int(d)] for d in dofs]]
 

@@ -117,17 +117,21 @@ class Accelerator:
         k_pp = tangent[touched][:, touched]
         if compliance.keeps(touched):
             s_p = compliance.columns_for(touched)                  # S[:, P]
+            s_pp = np.ascontiguousarray(s_p[touched])
 
             def s_times(v_p):
                 return s_p @ v_p
+
+            def matvec(y):
+                return y + s_pp @ (k_pp @ y)
         else:
             def s_times(v_p):
                 full = np.zeros(compliance.n_dofs)
                 full[touched] = v_p
                 return compliance.apply(full)
 
-        def matvec(y):
-            return y + s_times(k_pp @ y)[touched]
+            def matvec(y):
+                return y + s_times(k_pp @ y)[touched]
 
         count = [0]
 

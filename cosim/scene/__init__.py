@@ -30,9 +30,9 @@ class RunSpec:
 
 @dataclass(kw_only=True)
 class OutputSpec:
-    every: int = spec(0, doc="write result files every k windows (0: at the end only)", ge=0)
-    history_every: int = spec(1, doc="write a history.csv row every k windows", ge=1)
-    checkpoint_every: int = spec(100, doc="write a restart checkpoint every k windows (0: never)", ge=0)
+    every: int = spec(0, doc="write result files every k coupling windows (0: at the end only); a window is coupling.window of simulated time, however coupling.adapt cuts it", ge=0)
+    history_every: int = spec(1, doc="write a history.csv row every k coupling windows (with coupling.adapt, its window_size: the shortest piece the window was run in)", ge=1)
+    checkpoint_every: int = spec(100, doc="write a restart checkpoint every k coupling windows (0: never)", ge=0)
 
 
 @dataclass(kw_only=True)

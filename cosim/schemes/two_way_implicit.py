@@ -9,6 +9,12 @@ By default the FEM is loaded with the facet forces of the window's last step: x 
 window's end, and a static (massless) tool's displacement answers the load of the same instant, so a
 converged window is in equilibrium at its end. Impact-dominated scenes may prefer the window mean
 (`coupling.load`), which a single step's force spike does not dominate.
+
+With `coupling.adapt` a window that does not converge in max_iterations, or diverges, is restored and run again
+as two halves (whole DEM steps, down to coupling.min_window); after grow_after converged pieces in a row they
+double again where the coarser cut allows, never beyond coupling.window. The predictor extrapolates in time
+over the unequal windows. A coupling window stays the unit of the outputs and checkpoints, which fall at its
+end only.
 """
 from __future__ import annotations
 
