@@ -83,6 +83,7 @@ class Coupling:
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
         self.window_halvings = 0
+        self.facet_displacement: np.ndarray | None = None   # two-way: the facets' displacement the DEM ran with
         self.smallest_window = scene.coupling.window
         self.interface_residual: float | None = None
         self._started = time.perf_counter()
@@ -204,6 +205,10 @@ class Coupling:
             row = {"time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
                    "facet_force_x": facet_force[0], "facet_force_y": facet_force[1], "facet_force_z": facet_force[2],
                    "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]}
+            if self.scene.coupling.mode != "one-way":
+                # the largest displacement of a facet vertex the DEM ran with (0 while auto runs one-way)
+                u = self.facet_displacement
+                row["facet_displacement_max"] = 0.0 if u is None else float(np.linalg.norm(u, axis=1).max(initial=0.0))
             if self.scene.coupling.adapt:
                 row["window_size"] = self.smallest_window      # the shortest piece this window was run in
             self.results.history_row(row)

@@ -13,7 +13,7 @@ DOC = "constant under-relaxation"
 
 @dataclass(kw_only=True)
 class Parameters:
-    omega: float = spec(0.5, doc="constant: the relaxation factor", gt=0, le=1)
+    omega: float = spec(0.3, doc="constant: the relaxation factor", gt=0, le=1)
 
 
 class Accelerator:

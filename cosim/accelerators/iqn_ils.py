@@ -21,7 +21,7 @@ DOC = "IQN-ILS quasi-Newton"
 
 @dataclass(kw_only=True)
 class Parameters:
-    omega: float = spec(0.5, doc="iqn-ils: the relaxation of an iteration with no usable history", gt=0, le=1)
+    omega: float = spec(0.1, doc="iqn-ils: the relaxation of an iteration with no usable history", gt=0, le=1)
     reuse: int = spec(8, doc="iqn-ils: past windows whose iterations are reused", ge=0)
     filter: float = spec(1e-2, doc="iqn-ils: QR filter limit (drop near-dependent columns)", gt=0, lt=1)
 

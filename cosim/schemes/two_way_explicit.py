@@ -23,6 +23,7 @@ class Scheme:
         while c.window < c.scene.n_windows and not c.stopped:
             reply = c.advance_dem(self.u_target)
             used = self.u_target
+            c.facet_displacement = used
             self.u_target = np.ascontiguousarray(c.exchange(reply[self.force_key]))
             # The staggering error: what the DEM assumed against what the FEM answered. It never shrinks by
             # iterating here; a large value at the end says the explicit answer is not a coupled equilibrium.

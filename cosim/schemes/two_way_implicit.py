@@ -195,6 +195,7 @@ class Scheme:
         self.accelerator.end_window(x, x_tilde)
         self.accepted.append((end_step, x))
         del self.accepted[:-2]
+        c.facet_displacement = x
         return reply
 
     def state(self) -> dict:
