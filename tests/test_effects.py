@@ -218,6 +218,8 @@ def test_one_way_sends_no_displacements_and_two_way_changes_nothing_where_the_to
     assert one_way["summary"]["coupling"]["displacement_messages"] == 0
     windows = two_way["summary"]["coupling"]["windows"]
     assert two_way["summary"]["coupling"]["displacement_messages"] == windows - 1
+    # two-way adds the facets' largest displacement to the history: nothing, the tool not loaded
+    assert all(float(r.pop("facet_displacement_max")) == 0.0 for r in two_way["history"])
     assert one_way["history"] == two_way["history"]
 
 
