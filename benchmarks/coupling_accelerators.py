@@ -49,7 +49,7 @@ def scene_table(name: str, end_time: float | None, extra: list[str], tmp: Path) 
     scene = SCENES[name]
     base = list(extra) + ([f"run.end_time={end_time}"] if end_time else [])
     adapt_as_shipped = "adapt = true" in scene.read_text()
-    variants = [("one-way", ["coupling.mode=one-way"])]
+    variants = [("one-way", ["coupling.mode=one-way", "coupling.adapt=false"])]
     variants += [(acc, [f"coupling.accelerator.type={acc}"]) for acc in ACCELERATORS]
     variants.append((f"interface-newton, adapt={str(not adapt_as_shipped).lower()}",
                      ["coupling.accelerator.type=interface-newton",

@@ -71,7 +71,7 @@ def main() -> None:
     base = [f"dem.generate.0.count={args.spheres}", f"run.end_time={args.end_time}"] + args.set
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        dt = run(tmp / "probe", base + ["coupling.mode=one-way", "run.end_time=0.002"])["dem"]["dt"]
+        dt = run(tmp / "probe", base + ["coupling.mode=one-way", "coupling.adapt=false", "run.end_time=0.002"])["dem"]["dt"]
         reference = run(tmp / "reference", base + [f"coupling.window={dt!r}", "coupling.adapt=false",
                                                    "output.checkpoint_every=0"])
         ref_history = history(tmp / "reference")
@@ -81,7 +81,8 @@ def main() -> None:
                           "unconverged_windows": len(reference["coupling"].get("unconverged_windows", []))}),
               flush=True)
         variants = {"as shipped": [], "window-end load": ["coupling.load=window-end"],
-                    "iqn-ils": ["coupling.accelerator.type=iqn-ils"], "one-way": ["coupling.mode=one-way"]}
+                    "iqn-ils": ["coupling.accelerator.type=iqn-ils"],
+                    "one-way": ["coupling.mode=one-way", "coupling.adapt=false"]}
         for name, extra in variants.items():
             out = tmp / name.replace(" ", "_")
             summary = run(out, base + [f"coupling.window={args.window}"] + extra)

@@ -31,7 +31,9 @@ def row_of(summary: dict) -> dict:
 def compare(scene, modes: list[str], out: Path, options: RunOptions) -> list[dict]:
     rows = []
     for mode in modes:
-        variant = dataclasses.replace(scene, coupling=dataclasses.replace(scene.coupling, mode=mode))
+        # coupling.adapt halves implicit windows only
+        variant = dataclasses.replace(scene, coupling=dataclasses.replace(
+            scene.coupling, mode=mode, adapt=scene.coupling.adapt and mode == "two-way-implicit"))
         print(f"{mode}:", file=sys.stderr, flush=True)
         summary = run(variant, dataclasses.replace(options, out=out / mode))
         rows.append(row_of(summary))

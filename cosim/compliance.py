@@ -45,20 +45,29 @@ class InterfaceCompliance:
         return len(self.column_of) + missing <= self.capacity
 
     def columns_for(self, dofs: np.ndarray) -> np.ndarray:
-        """S[:, dofs] (n_dofs, len(dofs)), fetching the columns not kept yet."""
+        """Where S[:, dofs] sits among the kept columns (fetching those not kept yet): S[:, dofs] is
+        self.columns[:, index]."""
         missing = [int(d) for d in dofs if int(d) not in self.column_of]
         if missing:
-            new = []
-            for start in range(0, len(missing), BATCH):
-                batch = missing[start:start + BATCH]
-                unit = np.zeros((len(batch), self.n_dofs))
-                unit[np.arange(len(batch)), batch] = 1.0
-                new.append(self._respond(unit))
+            new = [self._respond(self._units(missing[start:start + BATCH]))
+                   for start in range(0, len(missing), BATCH)]
             first = self.columns.shape[1]
             self.columns = np.hstack([self.columns] + [block.T for block in new])
             for i, d in enumerate(missing):
                 self.column_of[d] = first + i
-        return self.columns[:, [self.column_of[int(d)] for d in dofs]]
+        return np.array([self.column_of[int(d)] for d in dofs], dtype=np.int64)
+
+    def _units(self, dofs: list[int]) -> np.ndarray:
+        unit = np.zeros((len(dofs), self.n_dofs))
+        unit[np.arange(len(dofs)), dofs] = 1.0
+        return unit
+
+    def times(self, index: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """S[:, dofs] @ v with `index` from columns_for: the kept columns times v scattered over them (no copy of
+        the columns)."""
+        spread = np.zeros(self.columns.shape[1])
+        spread[index] = v
+        return self.columns @ spread
 
     def apply(self, vertex_force: np.ndarray) -> np.ndarray:
         """S v for one vertex force vector (n_dofs,), as one FE solve."""

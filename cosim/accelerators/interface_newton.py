@@ -116,11 +116,11 @@ class Accelerator:
         touched = np.flatnonzero(np.diff(tangent.indptr))
         k_pp = tangent[touched][:, touched]
         if compliance.keeps(touched):
-            s_p = compliance.columns_for(touched)                  # S[:, P]
-            s_pp = np.ascontiguousarray(s_p[touched])
+            index = compliance.columns_for(touched)
+            s_pp = compliance.columns[np.ix_(touched, index)]
 
             def s_times(v_p):
-                return s_p @ v_p
+                return compliance.times(index, v_p)
 
             def matvec(y):
                 return y + s_pp @ (k_pp @ y)
