@@ -112,3 +112,19 @@ def test_press_on_a_rock_bedded_in_gravel_loads_the_fe_block_through_the_grains(
     weight = summary["dem"]["total_mass"] * 9.81
     assert np.linalg.norm(summary["coupling"]["force_total"]) == pytest.approx(events["wall_force"] + weight,
                                                                                rel=0.2)
+
+
+def test_rocks_on_the_soft_plate_converge_in_every_window(tmp_path):
+    """configs/rocks_on_soft_plate.toml with its first three rocks and 0.1 s (they land at about 0.065 s): two-way
+    implicit on polyhedra converges in every window, and the plate carries them."""
+    text = (CONFIGS / "rocks_on_soft_plate.toml").read_text()
+    head, *rocks = text.split("[[dem.polyhedra]]")
+    tail = rocks[-1][rocks[-1].index("[fem]"):]
+    rocks[-1] = rocks[-1][:rocks[-1].index("[fem]")]
+    scene = tmp_path / "rocks.toml"
+    scene.write_text(head + "".join("[[dem.polyhedra]]" + r for r in rocks[:3]) + "\n" + tail)
+    summary = run_scene(scene, tmp_path / "out", "run.end_time=0.1", "output.every=0")
+    coupling = summary["coupling"]
+    assert coupling["converged"] and coupling["windows"] == 50
+    assert coupling["max_iterations_in_window"] <= 20 and not coupling.get("unconverged_windows")
+    assert coupling["force_total"][2] < 0 and summary["fem"]["max_displacement"] > 0
