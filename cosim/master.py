@@ -355,8 +355,10 @@ def run(scene: Scene, options: RunOptions) -> dict:
             print(f"waiting for solvers {', '.join(roles)} at {transport.endpoint}", file=sys.stderr, flush=True)
         else:
             for role in roles:
+                threads = processes.fem_threads(scene.fem.solver, options.threads) if role == "fem" \
+                    else options.threads
                 proc = processes.start_solver(role, transport.endpoint, options.out / "logs" / f"{role}.log",
-                                              options.threads, options.curve_keys)
+                                              threads, options.curve_keys)
                 started_procs[role] = proc
                 transport.watch_process(role, proc)
         transport.accept(roles, timeout=ACCEPT_TIMEOUT_S * (10 if options.wait_for_solvers else 1))

@@ -9,6 +9,19 @@ from pathlib import Path
 MODULES = {"dem": "dem_solver", "fem": "fem_solver"}
 
 
+def fem_threads(solver: str, threads: int | None) -> int | None:
+    """The FE process's BLAS threads: the run's --threads, else one for SuperLU where the user set none.
+
+    SuperLU solves sequentially, so more BLAS threads buy it nothing (74k DOFs: set-up 5.2-5.4 s and a solve
+    56-63 ms with one thread or two), and the idle ones spin between its calls and take a core from the DEM and
+    the master: the pile's first 0.1 s ran 7.6-8.7 s against 10.1-10.8 s (BENCHMARKS.md, issue 12)."""
+    from cosim_common.threads import BLAS_THREAD_VARIABLES
+    from fem_solver.solve import resolve
+    if threads or any(name in os.environ for name in BLAS_THREAD_VARIABLES):
+        return threads
+    return 1 if resolve(solver) == "superlu" else None
+
+
 def start_solver(role: str, endpoint: str, log_path: Path, threads: int | None,
                  curve_keys: Path | None = None) -> subprocess.Popen:
     cmd = [sys.executable, "-m", MODULES[role], "--connect", endpoint, "--die-with-parent"]

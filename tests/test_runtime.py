@@ -144,3 +144,13 @@ def test_the_compile_of_an_inflow_scene_starts_with_no_sphere_in_it():
     solver = DemSolver(scene.dem, stand_in_facets(scene.dem, True), STAND_IN_WINDOW)
     solver.advance(None)
     assert len(solver.state["pos"]) == 0
+
+
+def test_the_fe_process_gets_one_blas_thread_for_superlu_unless_the_user_chose(monkeypatch):
+    from cosim.processes import fem_threads
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.delenv(name, raising=False)
+    assert fem_threads("superlu", None) == 1
+    assert fem_threads("superlu", 2) == 2
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    assert fem_threads("superlu", None) is None
