@@ -17,10 +17,6 @@ from cosim.compliance import InterfaceCompliance
 from cosim.scene.coupling import AcceleratorSpec
 
 
-class Reply(dict):
-    fields: dict = {}
-
-
 class FeStandIn:
     """The `respond` command of an FE body whose interface compliance is the matrix S, identity mapping."""
     def __init__(self, S):
@@ -34,7 +30,7 @@ class FeStandIn:
         assert (role, command) == ("fem", "respond")
         self.messages += 1
         loads = arrays["interface_forces"]
-        return Reply(interface_displacements=np.array([(self.S @ f.ravel()).reshape(-1, 3) for f in loads]))
+        return {"interface_displacements": np.array([(self.S @ f.ravel()).reshape(-1, 3) for f in loads])}
 
 
 def spring_bed(n_vertices=6, seed=3):

@@ -74,7 +74,6 @@ class Accelerator:
         self.told_no_tangent = False
         self.used_columns = 0
         self.newton = False
-        self.gmres_iterations = 0
 
     def start_window(self) -> None:
         self.V, self.W = [], []
@@ -133,14 +132,10 @@ class Accelerator:
             def matvec(y):
                 return y + s_times(k_pp @ y)[touched]
 
-        count = [0]
-
-        def tick(_):
-            count[0] += 1
         n = len(touched)
-        d_p, info = gmres(LinearOperator((n, n), matvec=matvec), r[touched], rtol=self.linear_tolerance, atol=0.0,
-                          restart=min(n, 60), maxiter=20, callback=tick, callback_type="pr_norm")
-        self.gmres_iterations += count[0]
+        # an inexact step is still a step: the outer iteration corrects what GMRES leaves after its budget
+        d_p, _ = gmres(LinearOperator((n, n), matvec=matvec), r[touched], rtol=self.linear_tolerance, atol=0.0,
+                       restart=min(n, 60), maxiter=20)
         return r - s_times(k_pp @ d_p)
 
     def end_window(self, x: np.ndarray | None = None, x_tilde: np.ndarray | None = None) -> None:
