@@ -24,7 +24,7 @@ others (a grain wedged against a wall) is stiffer than this model, and the impli
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -147,6 +147,6 @@ def footprint_spread(corners: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 
 def _subset(c: FacetContacts, index: np.ndarray) -> FacetContacts:
-    return FacetContacts(c.facet[index], c.weight[index], c.spread[index], c.normal[index], c.force[index],
-                         c.rows[index], c.overlap[index], c.area[index], c.radius[index], c.mass[index],
-                         c.mobile_mass[index], c.sliding_mass[index], c.friction)
+    """The contacts `index` of c: every per-contact array cut, the flags kept."""
+    return FacetContacts(**{f.name: getattr(c, f.name)[index] if isinstance(getattr(c, f.name), np.ndarray)
+                            else getattr(c, f.name) for f in fields(c)})

@@ -123,7 +123,7 @@ def test_iqn_ils_keeps_the_converged_iterations_difference_for_the_next_windows(
                 x = acc.update(x, xt)
             if w == 0:
                 acc.end_window(x, xt) if keep else acc.end_window()
-                assert sum(len(v) for v, _ in acc.past) == k - 2 + keep
+                assert sum(len(v) for v, _ in acc.secants.past) == k - 2 + keep
         return k
     with_it = [second_window(True, seed) for seed in range(3)]
     without = [second_window(False, seed) for seed in range(3)]

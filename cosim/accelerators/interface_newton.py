@@ -33,7 +33,7 @@ import numpy as np
 
 from cosim_common.scene.core import spec
 
-from .iqn_ils import filtered_qr, solve_triangular
+from .secants import Secants
 
 NAME = "interface-newton"
 DOC = "Newton step with the DEM's contact tangent and the FE compliance, corrected by IQN-ILS"
@@ -64,39 +64,19 @@ class Accelerator:
 
     def __init__(self, spec: Parameters):
         self.omega = spec.omega
-        self.reuse = spec.reuse
-        self.filter = spec.filter
         self.linear_tolerance = spec.linear_tolerance
-        self.past: list[tuple[list, list]] = []        # (V, W) of converged windows, newest first
-        self.V: list[np.ndarray] = []
-        self.W: list[np.ndarray] = []
-        self.last: tuple[np.ndarray, np.ndarray] | None = None      # (x, r) of the previous iteration
+        self.secants = Secants(spec.reuse, spec.filter)      # columns of residuals (V) and guesses (W)
         self.told_no_tangent = False
-        self.used_columns = 0
         self.newton = False
 
     def start_window(self) -> None:
-        self.V, self.W = [], []
-        self.last = None
-
-    def _record(self, x: np.ndarray, r: np.ndarray) -> None:
-        if self.last is not None:
-            self.V.insert(0, r - self.last[1])
-            self.W.insert(0, x - self.last[0])
-        self.last = (x.copy(), r.copy())
+        self.secants.start_window()
 
     def update(self, x: np.ndarray, x_tilde: np.ndarray, model: InterfaceModel | None = None) -> np.ndarray:
         r = (x_tilde - x).ravel()
-        self._record(x.ravel(), r)
-        V = self.V + [v for pv, _ in self.past for v in pv]
-        W = self.W + [w for _, pw in self.past for w in pw]
-        Qt, R, kept = filtered_qr(V, self.filter)
-        self.used_columns = len(kept)
-        rest, secant = r, 0.0
-        if kept:
-            c = solve_triangular(R, Qt @ r, check_finite=False)
-            rest = r - c @ np.array([V[i] for i in kept])
-            secant = c @ np.array([W[i] for i in kept])
+        self.secants.record(r, x.ravel())
+        fit = self.secants.least_squares(r)
+        rest, secant = (r, 0.0) if fit is None else (r - fit[1], fit[2])
         tangent = None if model is None else model.tangent
         self.newton = tangent is not None and tangent.nnz > 0
         if self.newton:
@@ -106,7 +86,7 @@ class Accelerator:
                 print("interface-newton: no contact on the FE body, so no tangent: IQN-ILS steps until one forms",
                       file=sys.stderr, flush=True)
                 self.told_no_tangent = True
-            step = rest if kept else self.omega * rest
+            step = rest if fit is not None else self.omega * rest
         return (x.ravel() + step - secant).reshape(x.shape)
 
     def newton_step(self, r: np.ndarray, tangent, compliance) -> np.ndarray:
@@ -140,25 +120,15 @@ class Accelerator:
 
     def end_window(self, x: np.ndarray | None = None, x_tilde: np.ndarray | None = None) -> None:
         if x is not None:
-            self._record(x.ravel(), (x_tilde - x).ravel())
-        if self.reuse > 0 and self.V:
-            self.past.insert(0, (list(self.V), list(self.W)))
-            del self.past[self.reuse:]
-        self.V, self.W = [], []
-        self.last = None
+            self.secants.record((x_tilde - x).ravel(), x.ravel())
+        self.secants.end_window()
 
     @property
     def relaxation(self) -> float | None:
-        return None if self.newton or self.used_columns else self.omega
+        return None if self.newton or self.secants.used_columns else self.omega
 
     def state(self) -> dict:
-        state = {}
-        for i, (pv, pw) in enumerate(self.past):
-            state[f"V{i}"], state[f"W{i}"] = np.array(pv), np.array(pw)
-        return state
+        return self.secants.state()
 
     def load_state(self, state: dict) -> None:
-        self.past = []
-        while f"V{len(self.past)}" in state:
-            i = len(self.past)
-            self.past.append((list(state[f"V{i}"]), list(state[f"W{i}"])))
+        self.secants.load_state(state)
