@@ -29,18 +29,18 @@ def _link3(law_id, kernel, tail):
     return link
 
 
-def _link5(law_id, kernel, tail):
+def _link6(law_id, kernel, tail):
     if tail is None:
         @njit(inline="always")
-        def last(which, a, b, c, d, e):
-            return kernel(a, b, c, d, e)
+        def last(which, a, b, c, d, e, f):
+            return kernel(a, b, c, d, e, f)
         return last
 
     @njit(inline="always")
-    def link(which, a, b, c, d, e):
+    def link(which, a, b, c, d, e, f):
         if which == law_id:
-            return kernel(a, b, c, d, e)
-        return tail(which, a, b, c, d, e)
+            return kernel(a, b, c, d, e, f)
+        return tail(which, a, b, c, d, e, f)
     return link
 
 
@@ -68,15 +68,15 @@ def by_law(kernel_name: str, particles: str):
                 return chained(law_id, a, b, c)
             return impl
     else:
-        def call(law_id, a, b, c, d, e):
+        def call(law_id, a, b, c, d, e, f):
             raise NotImplementedError("for numba kernels only")
 
         @overload(call, inline="always")
-        def _call5(law_id, a, b, c, d, e):
-            chained = _chain(kernels, _link5)
+        def _call6(law_id, a, b, c, d, e, f):
+            chained = _chain(kernels, _link6)
 
-            def impl(law_id, a, b, c, d, e):
-                return chained(law_id, a, b, c, d, e)
+            def impl(law_id, a, b, c, d, e, f):
+                return chained(law_id, a, b, c, d, e, f)
             return impl
     call.__name__ = call.__qualname__ = f"{kernel_name}_by_law"
     return call

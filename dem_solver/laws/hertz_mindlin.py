@@ -2,7 +2,10 @@
 
 F_n = k_h delta^(3/2) + alpha sqrt(m* k_h) delta^(1/4) d(delta)/dt with k_h = 4/3 E* sqrt(R*); this damping
 makes the restitution independent of the impact speed, and alpha is solved once per restitution with the
-no-tension clamp in place (`restitution.py`). Tangential stiffness k_t = 8 G* sqrt(R* delta).
+no-tension clamp in place (`restitution.py`). The dashpot takes the velocity of `dashpot.py` and, in the step a
+contact starts, its impulse since that start, so the measured restitution is the input one at the automatic
+step (within 1 % on average and 3 % at any arrival phase, e = 0.1 to 0.95: tests/test_restitution_phases.py).
+Tangential stiffness k_t = 8 G* sqrt(R* delta).
 """
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ import numpy as np
 
 from cosim_common.scene import SceneError
 
+from . import dashpot
 from .columns import DAMP, E_STAR, G_STAR, MU, MU_ROLL
 from .lazy import kernels_on_first_use
 
@@ -82,10 +86,18 @@ def _compiled() -> dict:
     from numba import njit
 
     @njit(cache=True, nogil=True)
-    def normal_force(overlap, overlap_rate, e_star, r_star, alpha, effective_mass):
+    def normal_force(overlap, overlap_rate, e_star, r_star, alpha, effective_mass, dt):
         k_h = 4.0 / 3.0 * e_star * math.sqrt(r_star)
         root = math.sqrt(overlap)
-        force = k_h * overlap * root + alpha * math.sqrt(effective_mass * k_h) * math.sqrt(root) * overlap_rate
+        viscous = alpha * math.sqrt(effective_mass * k_h)  # the dashpot is viscous delta^(1/4) d(delta)/dt
+        rate = dashpot.velocity(overlap_rate, viscous * math.sqrt(root), effective_mass, dt)
+        if dashpot.starts_this_step(overlap, overlap_rate, dt):
+            # its impulse from the contact's start to the step's end, 4/5 viscous delta^(5/4), over the step
+            reached = overlap + 0.5 * dt * rate
+            damping = 0.8 * viscous * reached * math.sqrt(math.sqrt(reached)) / dt
+        else:
+            damping = viscous * math.sqrt(root) * rate
+        force = k_h * overlap * root + damping
         return force if force > 0.0 else 0.0
 
     @njit(cache=True, nogil=True)
@@ -93,8 +105,8 @@ def _compiled() -> dict:
         return 8.0 * g_star * math.sqrt(r_star * overlap)
 
     @njit(inline="always")
-    def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff):
-        return (normal_force(overlap, rate, p[E_STAR], r_eff, p[DAMP], m_eff),
+    def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff, dt):
+        return (normal_force(overlap, rate, p[E_STAR], r_eff, p[DAMP], m_eff, dt),
                 tangential_stiffness(overlap, p[G_STAR], r_eff))
 
     @njit(inline="always")

@@ -1,7 +1,9 @@
 """Linear spring-dashpot normal law, F = k*delta + c*d(delta)/dt, never pulling; a linear tangential spring.
 
 The dashpot is c = 2*zeta*sqrt(m* k) with zeta solved for the wanted restitution with the clamp in place
-(`restitution.py`), so the measured restitution is the input one.
+(`restitution.py`); the force of a step is the law's average over the step, its start and clamp included, with
+the dashpot's velocity of `dashpot.py`, so the measured restitution is the input one at the automatic step
+(within 1 % on average and 3 % at any arrival phase, e = 0.1 to 0.95: tests/test_restitution_phases.py).
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import numpy as np
 
 from cosim_common.scene.core import spec
 
+from . import dashpot
 from .columns import DAMP, KN, KS, MU, MU_ROLL
 from .lazy import kernels_on_first_use
 
@@ -66,13 +69,31 @@ def _compiled() -> dict:
     from numba import njit
 
     @njit(cache=True, nogil=True)
-    def normal_force(overlap, overlap_rate, stiffness, damping_ratio, effective_mass):
-        force = stiffness * overlap + 2.0 * damping_ratio * math.sqrt(effective_mass * stiffness) * overlap_rate
-        return force if force > 0.0 else 0.0
+    def normal_force(overlap, overlap_rate, stiffness, damping_ratio, effective_mass, dt):
+        """The force averaged over the step of length dt around now: over a step the overlap grows at a constant
+        rate, so the unclamped force is linear in time and its clamped average is exact."""
+        damping = 2.0 * damping_ratio * math.sqrt(effective_mass * stiffness)
+        rate = dashpot.velocity(overlap_rate, damping, effective_mass, dt)
+        first = -0.5 * dt
+        last = 0.5 * dt
+        if dashpot.starts_this_step(overlap, overlap_rate, dt):
+            first = -overlap / overlap_rate
+        force = stiffness * overlap + damping * rate
+        slope = stiffness * rate
+        # the clamp: the part of the step where the force would pull counts as zero
+        if slope > 0.0:
+            first = max(first, -force / slope)
+        elif slope < 0.0:
+            last = min(last, -force / slope)
+        elif force <= 0.0:
+            return 0.0
+        if last <= first:
+            return 0.0
+        return (last - first) / dt * (force + slope * 0.5 * (first + last))
 
     @njit(inline="always")
-    def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff):
-        return normal_force(overlap, rate, p[KN], p[DAMP], m_eff), p[KS]
+    def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff, dt):
+        return normal_force(overlap, rate, p[KN], p[DAMP], m_eff, dt), p[KS]
 
     @njit(inline="always")
     def unit_impact_force(x, v, c):

@@ -14,7 +14,7 @@ def contact_force(p, overlap, rate, nx, ny, nz, vtx, vty, vtz, hist, row, m_eff,
 
     `hist` has no rows when no pair of the scene has friction: then no tangential work is done at all.
     """
-    fn, kt = force_and_tangent_stiffness(p[LAW], p, overlap, rate, r_eff, m_eff)
+    fn, kt = force_and_tangent_stiffness(p[LAW], p, overlap, rate, r_eff, m_eff, dt)
     if hist.shape[0] == 0 or p[MU] == 0.0:
         return fn, 0.0, 0.0, 0.0
     ftx, fty, ftz = coulomb.tangential_force(hist, row, nx, ny, nz, vtx, vty, vtz, kt, p[MU], fn, dt)
