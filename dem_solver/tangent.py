@@ -28,7 +28,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .laws import LAWS
+from .laws import LAWS, dashpot
 from .laws.columns import LAW, MU
 
 # A spring at the Coulomb limit is sliding; rounding leaves a capped one a hair below it.
@@ -90,8 +90,10 @@ def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertic
             mine = np.flatnonzero(c.rows[:, LAW] == law.ID)
             if not len(mine):
                 continue
-            spring, dashpot, shear = law.tangent(c.rows[mine], _subset(c, mine))
-            k_n[mine] = window_response(spring, dashpot, c.mobile_mass[mine], load, steps, window)
+            spring, damping, shear = law.tangent(c.rows[mine], _subset(c, mine))
+            # the laws' dashpots act on the half-step rate as the stepper runs them (`laws/dashpot.py`)
+            damping = damping * dashpot.velocity.py_func(1.0, damping, c.mass[mine], window / steps)
+            k_n[mine] = window_response(spring, damping, c.mobile_mass[mine], load, steps, window)
             k_t[mine] = window_response(shear, np.zeros(len(mine)), c.sliding_mass[mine], load, steps, window,
                                         tangential=True)
         f_n = np.einsum("ij,ij->i", c.force, c.normal)

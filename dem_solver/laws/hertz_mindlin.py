@@ -16,7 +16,6 @@ import numpy as np
 
 from cosim_common.scene import SceneError
 
-from . import dashpot
 from .columns import DAMP, E_STAR, G_STAR, MU, MU_ROLL
 from .lazy import kernels_on_first_use
 
@@ -84,6 +83,8 @@ KERNELS = ("normal_force", "tangential_stiffness", "force_and_tangent_stiffness"
 def _compiled() -> dict:
     """The law's kernels, compiled on first use (`lazy.py`)."""
     from numba import njit
+
+    from . import dashpot
 
     @njit(cache=True, nogil=True)
     def normal_force(overlap, overlap_rate, e_star, r_star, alpha, effective_mass, dt):

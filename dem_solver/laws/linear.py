@@ -15,7 +15,6 @@ import numpy as np
 
 from cosim_common.scene.core import spec
 
-from . import dashpot
 from .columns import DAMP, KN, KS, MU, MU_ROLL
 from .lazy import kernels_on_first_use
 
@@ -67,6 +66,8 @@ KERNELS = ("normal_force", "force_and_tangent_stiffness", "unit_impact_force")
 def _compiled() -> dict:
     """The law's kernels, compiled on first use (`lazy.py`)."""
     from numba import njit
+
+    from . import dashpot
 
     @njit(cache=True, nogil=True)
     def normal_force(overlap, overlap_rate, stiffness, damping_ratio, effective_mass, dt):
