@@ -7,8 +7,8 @@ a wall at the default step, 8 to 22 steps a contact: e = 0.1 came out 0.070-0.10
 
 - the velocity of that step is the half-step one, half a step old: the dashpot over-damps. Taking instead the
   velocity half a step on under the contact's own dashpot (implicitly) under-damps by as much, to first order
-  in the step, for both laws (-12.7 % and +12.7 % at e = 0.1); their mean, the velocity a quarter step on,
-  cancels it (`velocity`);
+  in the step, for both laws (e = 0.1 with the rest of this rule: linear -12.7 % and +12.7 %, Hertz -8.8 %
+  and +9.1 %); their mean, the velocity a quarter step on, cancels it (`velocity`);
 - the dashpot force jumps from zero as the contact starts (linear) or rises steeply (Hertz), so which part
   of that first impulse a step catches depends on where in the step the contact began: the step in which it
   begins carries the dashpot from the contact's start on (`starts_this_step`; the start is where the

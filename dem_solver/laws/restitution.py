@@ -4,7 +4,8 @@ The textbook zeta(e) of a linear spring-dashpot assumes the dashpot may pull at 
 clamp the contact ends earlier (when the force reaches zero) and the restitution comes out higher. The laws are
 scale-free in their dimensionless form (each law's `unit_impact_force`, e.g. x'' = -(x + 2 zeta x') and
 x'' = -(x^1.5 + alpha x^0.25 x')), so the restitution depends on the damping coefficient alone: it is solved
-once per value by bisection on an accurate integration of that one equation.
+once per value by bisection on an accurate integration of that one equation. The stepper meets that continuous
+impact at its own step by the rule of `dashpot.py`.
 """
 from __future__ import annotations
 
