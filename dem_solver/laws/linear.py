@@ -75,12 +75,13 @@ def _compiled() -> dict:
         rate, so the unclamped force is linear in time and its clamped average is exact."""
         damping = 2.0 * damping_ratio * math.sqrt(effective_mass * stiffness)
         rate = dashpot.velocity(overlap_rate, damping, effective_mass, dt)
-        first = -0.5 * dt
-        last = 0.5 * dt
-        if dashpot.starts_this_step(overlap, overlap_rate, dt):
-            first = -overlap / overlap_rate
         force = stiffness * overlap + damping * rate
         slope = stiffness * rate
+        starts = dashpot.starts_this_step(overlap, overlap_rate, dt)
+        if not starts and force >= 0.5 * dt * abs(slope):
+            return force  # pushing over the whole step, as nearly every contact: its mean is its value now
+        first = -overlap / overlap_rate if starts else -0.5 * dt
+        last = 0.5 * dt
         # the clamp: the part of the step where the force would pull counts as zero
         if slope > 0.0:
             first = max(first, -force / slope)
