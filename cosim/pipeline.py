@@ -1,10 +1,7 @@
 """What a scene resolves to: processes, kernels and coupling, as `cosim check` prints it."""
 from __future__ import annotations
 
-import numpy as np
-
 from dem_solver.laws import LAWS, own_parameters, table
-from dem_solver.shapes import read_surface
 from dem_solver.timestep import plan
 
 from .scene import Scene
@@ -29,34 +26,9 @@ def resolved_effects(scene: Scene) -> dict[str, bool]:
             "two_way_feedback": fem is not None and scene.coupling.mode != "one-way"}
 
 
-def facet_area(scene: Scene) -> float:
-    """Median area of the DEM's facets (the FE coupling surface or its own facet mesh, and the mesh files), as
-    the DEM solver takes it for the time step of polyhedra; 0 without polyhedra or facets."""
-    dem, fem = scene.dem, scene.fem
-    if not dem.polyhedra:
-        return 0.0
-    corners = []
-    for m in dem.meshes:
-        verts, tri = read_surface(m.file, m.scale, m.offset)
-        corners.append(verts[tri])
-    if fem is not None and dem.facet_mesh is not None:
-        f = dem.facet_mesh
-        verts, tri = read_surface(f.file, f.scale, f.offset)
-        corners.append(verts[tri])
-    elif fem is not None:
-        from fem_solver import mesh as meshing
-        body = meshing.build_mesh(fem.mesh, fem.refine)
-        facets = meshing.select_facets(body, fem.interface, fem.boundaries)
-        corners.append(body.mesh.p.T[body.mesh.facets[:, facets].T])
-    if not corners:
-        return 0.0
-    c = np.concatenate(corners)
-    return float(np.median(0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)))
-
-
 def describe(scene: Scene) -> list[str]:
     dem, fem, cpl = scene.dem, scene.fem, scene.coupling
-    step = plan(dem, cpl.window, facet_area(scene))
+    step = plan(dem, cpl.window)
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
     effects = resolved_effects(scene)
     contacts = [dem.contact] + dem.contact_pairs
@@ -111,7 +83,7 @@ def describe(scene: Scene) -> list[str]:
              + f"), {len(dem.contact_pairs)} per-pair laws",
              f"dem time step: {step.dt:.4g} s ({'scene' if dem.dt else 'automatic'}; "
              f"critical {step.critical_dt:.4g} s), {step.steps_per_window} steps per window"
-             + ("; ABOVE the critical step of the polyhedra on these facets: the run refuses it"
+             + ("; ABOVE the critical step: the run refuses it"
                 if step.above_critical and not dem.allow_unstable_dt else ""),
              f"dem kernels: {'; '.join(kernels)}"]
     if fem:

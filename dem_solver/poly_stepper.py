@@ -2,7 +2,8 @@
 
 A step: world vertices and planes of every body; rebuild the neighbour lists (bounding spheres, as for spheres)
 if a centroid or a facet moved more than skin/2 since the last build; polyhedron-polyhedron pairs, polyhedron-
-facet rows and polyhedron-wall rows, each row with its own shear history; gather per body in row order,
+facet rows, whose overlaps on facets joined by an edge make one contact each (poly_facet.patch_forces), and
+polyhedron-wall rows, each contact with its own shear history; gather per body in row order,
 Cundall damping, integrate (translation: symplectic Euler; rotation: the full inertia tensor, rotation.py).
 Spheres in the same scene step alongside: their own kernels (stepper.py) for sphere pairs, walls and facets,
 and polyhedron-sphere rows (volumetric law) whose reactions the sphere pass adds before it integrates.
@@ -140,7 +141,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    skin, friction, body_verts, body_normals, body_offsets, face_start, face_index, vbeg, fbeg, ibeg,
                    radius, world_verts, world_normals, world_offsets,
                    wall_point, wall_normal, wall_vel, wall_mat, wall_active, wall_waits, wall_gap,
-                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, depth,
+                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, facet_neighbours, depth,
                    pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ref_vert, built,
                    vertex_force_sum, vertex_force_last, wall_force_last, body_force_last,
                    body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop,
@@ -174,6 +175,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     facet_offsets = np.empty((nf, poly_facet.PLANES_PER_FACET))
     facet_plane = np.empty(nf, np.int64)
     plane_count = np.empty(nf, np.int64)
+    facet_row = np.full(nf, -1, np.int64)
     ws_plane = poly_facet.plane_workspace(ws_facet)
     w_force = np.zeros((n * nw, 3))
     w_torque = np.zeros((n * nw, 3))
@@ -238,7 +240,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             pf_force = np.zeros((nc, 3))
             pf_weight = np.zeros((nc, 3))
             pf_torque = np.zeros((nc, 3))
-            pf_contact = np.zeros((nc, 8))
+            pf_contact = np.zeros((nc, poly_facet.CONTACT_COLUMNS))
             footprints = np.zeros((nc, footprints.shape[1], 3))
             fp_count = np.zeros(nc, np.int64)
             if spheres is not None and ns:
@@ -274,17 +276,16 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if plane_count[facet_plane[f]] > 1:
                 continue  # by shared plane, below
             if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
-                poly_facet._clear(c, hist_pf, pf_force, pf_weight, pf_torque, fp_count, pf_contact)
+                poly_facet.clear(c, hist_pf, pf_weight, fp_count, pf_contact)
                 continue
-            law = params[mat[b], facet_mat[f]]
-            poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius,
-                            facet_normals, facet_offsets, verts, tri, vert_vel, law[table.KN], law[table.KS],
-                            law[table.MU], dt, TOL_REL, hist_pf, pf_force, pf_weight, pf_torque, footprints,
-                            fp_count, pf_contact, ws_facet)
+            poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals,
+                            facet_offsets, verts, tri, TOL_REL, hist_pf, pf_weight, footprints, fp_count, pf_contact,
+                            ws_facet)
         poly_facet.facet_rows(pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start, face_index, vbeg,
-                              fbeg, ibeg, pos, vel, omega, radius, mat, facet_mat, params, facet_normals,
-                              facet_offsets, verts, tri, vert_vel, dt, TOL_REL, hist_pf, pf_force, pf_weight,
-                              pf_torque, footprints, fp_count, pf_contact, ws_facet, ws_plane)
+                              fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL, hist_pf,
+                              pf_weight, footprints, fp_count, pf_contact, ws_facet, ws_plane)
+        poly_facet.patch_forces(pf_start, pf_facet, facet_neighbours, facet_row, pos, vel, omega, mat, facet_mat,
+                                params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
         if nw:
             _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
                        wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,

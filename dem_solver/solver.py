@@ -103,13 +103,10 @@ class DemSolver:
         self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * r_spheres.max(initial=0.0)
         self.poly_depth = (spec.facet_depth if spec.facet_depth is not None
                            else 2.0 * self.poly.radius.max() if self.poly else 0.0)
-        corners = self.facets.vertices[self.facets.triangles]
-        areas = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
-        steps = plan(spec, window, float(np.median(areas)) if len(areas) else 0.0)
+        steps = plan(spec, window)
         if steps.above_critical and not spec.allow_unstable_dt:
-            # the scene check did not know the facets, which lower the step of polyhedra resting on them
-            raise ValueError(f"{steps.above_critical} with the polyhedra on these facets (set "
-                             "dem.allow_unstable_dt = true to run anyway)")
+            # a solver started without the master's scene check
+            raise ValueError(f"{steps.above_critical} (set dem.allow_unstable_dt = true to run anyway)")
         if steps.above_critical:
             print(f"warning: {steps.above_critical} (allowed by dem.allow_unstable_dt)", file=sys.stderr, flush=True)
         self.critical_dt, self.dt, self.steps_per_window = steps.critical_dt, steps.dt, steps.steps_per_window
@@ -171,8 +168,11 @@ class DemSolver:
         self.ws_facet = workspace_for(self.poly.vbeg, self.poly.fbeg, poly_facet.PLANES_PER_FACET)
         self.ws_pair = workspace_for(self.poly.vbeg, self.poly.fbeg, most_faces)
         self.footprint_size = most_faces + FOOTPRINT_SLACK
+        has_facets = len(self.facets.triangles) > 0
         self.edge_dir = (poly_facet.edge_directions(self.facets.vertices, self.facets.triangles)
-                         if len(self.facets.triangles) else np.zeros((0, 3, 3)))
+                         if has_facets else np.zeros((0, 3, 3)))
+        self.facet_neighbours = (poly_facet.facet_neighbours(self.facets.vertices, self.facets.triangles)
+                                 if has_facets else np.zeros((0, 3), np.int64))
         self.wall_waits = np.array([w.start == "at_rest" for w in spec.walls], bool).reshape(-1)
         self.wall_gap = np.array([-1.0 if w.start_gap is None else w.start_gap for w in spec.walls]).reshape(-1)
 
@@ -187,9 +187,11 @@ class DemSolver:
               "hist_pf": np.zeros((0, HISTORY_COLUMNS)),
               "hist_pw": np.zeros((n * nw if self.poly and self.p_friction else 0, HISTORY_COLUMNS)),
               "p_force_last": np.zeros((n, 3)), "pf_force": np.zeros((0, 3)), "pf_weight": np.zeros((0, 3)),
-              "pf_contact": np.zeros((0, 8)), "pf_footprint": np.zeros((0, k, 3)), "pf_count": np.zeros(0, np.int64),
+              "pf_contact": np.zeros((0, poly_facet.CONTACT_COLUMNS)), "pf_footprint": np.zeros((0, k, 3)),
+              "pf_count": np.zeros(0, np.int64),
               "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)), "pk_facet": np.zeros(0, np.int64),
-              "pk_contact": np.zeros((0, 8)), "pk_force": np.zeros((0, 3)), "pk_footprint": np.zeros((0, k, 3)),
+              "pk_contact": np.zeros((0, poly_facet.CONTACT_COLUMNS)), "pk_force": np.zeros((0, 3)),
+              "pk_footprint": np.zeros((0, k, 3)),
               "pk_count": np.zeros(0, np.int64),
               "ps_body": np.zeros(0, np.int64), "ps_sphere": np.zeros(0, np.int64),
               "hist_ps": np.zeros((0, HISTORY_COLUMNS))}
@@ -330,7 +332,8 @@ class DemSolver:
             b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
             st["wall_point"], w.normal, w.velocity, w.material, st["wall_active"], self.wall_waits, self.wall_gap,
             f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, self.edge_dir,
-            self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
+            self.facet_neighbours, self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"],
+            st["pf_start"], st["pf_facet"],
             st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
             st["vertex_force_last"], st["wall_force_last"], st["p_force_last"], self.p_in_group, self.wall_in_group,
             self.facet_in_group, self.force_limit, stop.rest_speed,
@@ -517,11 +520,11 @@ class DemSolver:
         parts = [tangent.FacetContacts(
             facet, st["c_weight"][live], tangent.point_spread(st["c_weight"][live]), st["c_normal"][live],
             st["c_force"][live], self.params[st["material"][owner], material[facet]], st["c_overlap"][live],
-            np.zeros(len(live)), st["radius"][owner], mass, mobile, mobile / 3.5 if self.rotation else mobile,
+            np.zeros(len(live)), np.ones(len(live)), st["radius"][owner], mass, mobile, mobile / 3.5 if self.rotation else mobile,
             self.friction)]
         if self.poly:
             contact = st["pf_contact"]
-            live = np.flatnonzero((contact[:, 0] > 0.0) & (st["pf_facet"] < self.n_fe_facets))
+            live = np.flatnonzero((contact[:, poly_facet.VOLUME] > 0.0) & (st["pf_facet"] < self.n_fe_facets))
             owner = np.repeat(np.arange(len(st["p_pos"])), np.diff(st["pf_start"]))[live]
             facet = st["pf_facet"][live]
             # the footprints are the last step's: the facets one step's kinematic motion back
@@ -532,9 +535,11 @@ class DemSolver:
                     spread[row] = tangent.footprint_spread(at_step[self.facets.triangles[facet[row]]],
                                                            st["pf_footprint"][c, :st["pf_count"][c]])
             parts.append(tangent.FacetContacts(
-                facet, st["pf_weight"][live], spread, contact[live, 4:7], st["pf_force"][live],
-                self.params[self.p_material[owner], material[facet]], contact[live, 0], contact[live, 7],
-                self.poly.radius[owner], self.p_mass[owner],
+                facet, st["pf_weight"][live], spread, contact[live, poly_facet.NORMAL:poly_facet.NORMAL + 3],
+                st["pf_force"][live],
+                self.params[self.p_material[owner], material[facet]], contact[live, poly_facet.VOLUME],
+                contact[live, poly_facet.AREA],
+                contact[live, poly_facet.VOLUME] / contact[live, poly_facet.PATCH_VOLUME], self.poly.radius[owner], self.p_mass[owner],
                 np.maximum(self.p_mass[owner], self._carried_mass(st["pf_force"][live])), self.p_mass[owner],
                 bool(self.p_friction)))
         return parts

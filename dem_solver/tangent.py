@@ -46,6 +46,8 @@ class FacetContacts:
     rows: np.ndarray          # (m, table columns) the pair's law table row
     overlap: np.ndarray       # (m,) depth (spheres) or volume (polyhedra)
     area: np.ndarray          # (m,) the overlap's cross-section (polyhedra; 0 for spheres)
+    share: np.ndarray         # (m,) the row's part of its contact's overlap (a polyhedron's contact on facets joined
+                              # by edges spans several rows, poly_facet.patch_forces; 1 for spheres)
     radius: np.ndarray        # (m,) sphere radius (R* against a facet)
     mass: np.ndarray          # (m,) particle mass (m* against a facet; the dashpot's)
     mobile_mass: np.ndarray   # (m,) the mass that moves along the normal: m or what the contact carries, inf for a

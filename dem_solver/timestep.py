@@ -38,7 +38,12 @@ def _smallest_spheres(dem) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _particles(dem, facet_area: float) -> list[Particle]:
+# A polyhedron's simultaneous contacts: each wall, body or patch of facets it rests on is one contact with one
+# shear spring (poly_facet.patch_forces), however finely the facets are cut; three hold a body in place.
+SIMULTANEOUS_CONTACTS = 3.0
+
+
+def _particles(dem) -> list[Particle]:
     several = len(dem.spheres) + sum(g.count for g in dem.generate) > 1
     out = []
     for name, (radius, density) in _smallest_spheres(dem).items():
@@ -49,20 +54,16 @@ def _particles(dem, facet_area: float) -> list[Particle]:
         pair = 2.0 if len(dem.polyhedra) > 1 else 1.0
         for p, (shape, _, _) in zip(dem.polyhedra, shapes_of(dem)):
             density = dem.material(p.material).density
-            r = shape.radius
-            # a plate cut into facets smaller than the body: a contact (and a shear spring) on each facet under it
-            contacts = max(3.0, math.ceil(math.pi * r * r / facet_area)) if facet_area > 0.0 else 3.0
-            out.append(Particle("polyhedron", dem.material(p.material), r, density, density * shape.volume,
-                                density * shape.volume / pair, density * float(np.diag(shape.inertia).min()) / pair,
-                                contacts))
+            out.append(Particle("polyhedron", dem.material(p.material), shape.radius, density,
+                                density * shape.volume, density * shape.volume / pair,
+                                density * float(np.diag(shape.inertia).min()) / pair, SIMULTANEOUS_CONTACTS))
     return out
 
 
-def critical_dt(dem, facet_area: float = 0.0) -> float:
+def critical_dt(dem) -> float:
     """Stability limit of the step for the stiffest contact the scene can form: the smallest of every law's
-    own limit (its module's critical_dt) over the particles it holds. facet_area: the typical (median) area of
-    the scene's facets once they are known (0: not known), which sets how many of them a polyhedron can rest
-    on at once.
+    own limit (its module's critical_dt) over the particles it holds. It does not depend on the facets: a
+    polyhedron on a finely cut tool makes one contact with it.
 
     A sphere meets a law of polyhedra only on a polyhedron: those rows are its pairs with the polyhedra's
     materials; every other law acts on a particle through any row of its material.
@@ -70,7 +71,7 @@ def critical_dt(dem, facet_area: float = 0.0) -> float:
     names, params = table.build(dem)
     poly = [names.index(p.material) for p in dem.polyhedra]
     best = math.inf
-    for particle in _particles(dem, facet_area):
+    for particle in _particles(dem):
         rows = params[names.index(particle.material.name)]
         for law in LAWS:
             if particle.kind == "sphere" and law.PARTICLES == "polyhedra":
@@ -97,10 +98,10 @@ def steps_per_window(window: float, dt_wanted: float) -> int:
     return max(1, math.ceil(window / dt_wanted - 1e-9))
 
 
-def plan(dem, window: float, facet_area: float = 0.0) -> StepPlan:
+def plan(dem, window: float) -> StepPlan:
     """The run's step for a coupling window: the scene's own, or dt_safety x the critical one, shortened to
-    a whole number of steps per window. facet_area as in critical_dt (0: the facets are not known yet)."""
-    dt_crit = critical_dt(dem, facet_area)
+    a whole number of steps per window."""
+    dt_crit = critical_dt(dem)
     dt_wanted = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
     steps = steps_per_window(window, dt_wanted)
     return StepPlan(dt_crit, window / steps, steps, above_critical(dem, dt_crit))

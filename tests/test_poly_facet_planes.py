@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from dem_solver.contacts import poly_facet
-from dem_solver.laws import table
 from dem_solver.laws.volumetric import HISTORY_COLUMNS
 from dem_solver.polyhedra.clip import workspace_for
 from dem_solver.poly_drop import square_plate
@@ -13,9 +12,7 @@ from dem_solver.polyhedra.rotation import quaternion_from_matrix, random_quatern
 from dem_solver.polyhedra.shape import PolyhedronSet
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
 
-KN, KS, TAN_PHI, DT, TOL_REL = 5e10, 1e10, np.tan(0.5), 1e-6, 1e-12
-PARAMS = np.zeros((1, 1, 8))
-PARAMS[0, 0, table.KN], PARAMS[0, 0, table.KS], PARAMS[0, 0, table.MU] = KN, KS, TAN_PHI
+TOL_REL = 1e-12
 
 
 def planes(verts, tri):
@@ -29,7 +26,7 @@ def planes(verts, tri):
 
 def rock(seed, depth, face_down=False):
     """A Voronoi rock at a random orientation (or resting on its largest face, as the press's rock comes to rest),
-    its lowest point `depth` below z = 0, moving and spinning."""
+    its lowest point `depth` below z = 0."""
     rng = np.random.default_rng(seed)
     shape = voronoi_polyhedron(rng)
     bodies = PolyhedronSet.build([shape])
@@ -44,7 +41,7 @@ def rock(seed, depth, face_down=False):
     bodies.update(pos, quat)
     pos[0, 2] -= bodies.world_vertices[:, 2].min() + depth
     bodies.update(pos, quat)
-    return bodies, pos, rng.normal(size=(1, 3)) * 0.1, rng.normal(size=(1, 3))
+    return bodies
 
 
 def face_area(shape, f):
@@ -53,55 +50,50 @@ def face_area(shape, f):
 
 
 def outputs(m, fill=0.0):
-    return [np.full((m, HISTORY_COLUMNS), fill), np.full((m, 3), fill), np.full((m, 3), fill),
-            np.full((m, 3), fill), np.full((m, 32, 3), fill), np.zeros(m, np.int64), np.full((m, 8), fill)]
+    """hist, weight, footprints, footprint counts, contact: what the row paths write."""
+    return [np.full((m, HISTORY_COLUMNS), fill), np.full((m, 3), fill), np.full((m, 32, 3), fill),
+            np.zeros(m, np.int64), np.full((m, poly_facet.CONTACT_COLUMNS), fill)]
 
 
-def both_paths(verts, tri, bodies, pos, vel, omega):
+def both_paths(verts, tri, bodies):
     """(per-facet rows, rows by shared plane with the lone facets' rows from the per-facet path, groups)."""
     normals, offsets, plane, count = planes(verts, tri)
     m = len(tri)
     owner, cand = np.zeros(m, np.int64), np.arange(m, dtype=np.int64)
     ws = workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET)
-    vert_vel = np.zeros_like(verts)
     common = (bodies.world_vertices, bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
-              pos, vel, omega)
+              bodies.radius, normals, offsets, verts, tri, TOL_REL)
     per_facet = outputs(m)
     per_facet[0][:] = 1e-9                                   # a shear history, carried where still touching
-    poly_facet.facet_forces(owner, cand, *common, bodies.radius, normals, offsets, verts, tri, vert_vel, KN, KS,
-                            TAN_PHI, DT, TOL_REL, *per_facet, ws)
+    poly_facet.facet_overlaps(owner, cand, *common, *per_facet, ws)
     grouped = [a.copy() for a in per_facet]
     shared = count[plane] > 1
     for a in grouped:                                        # every shared row must be written again
         a[shared] = -1 if a.dtype == np.int64 else np.nan
     grouped[0][shared] = 1e-9                                # the history they started from
-    poly_facet.facet_rows(np.array([0, m], np.int64), cand, plane, count, *common, bodies.radius,
-                          np.zeros(1, np.int64), np.zeros(m, np.int64), PARAMS, normals, offsets, verts, tri,
-                          vert_vel, DT, TOL_REL, *grouped, ws, poly_facet.plane_workspace(ws))
+    poly_facet.facet_rows(np.array([0, m], np.int64), cand, plane, count, *common, *grouped, ws,
+                          poly_facet.plane_workspace(ws))
     return per_facet, grouped, shared
 
 
 def assert_same_rows(a, b, rows, radius):
-    hist, force, weight, torque, footprint, count, contact = a
+    hist, weight, footprint, count, contact = a
     volume, area = contact[rows, 0].max(), contact[rows, 7].max()
     assert volume > 0
     # Both paths place their cut points to rounding of the rock's size, so a part thinner than the rock (a rock
     # resting on a face: 50 nm of 100 mm) carries a larger relative error in either: 1e-12, or that.
     r = max(1e-12, 1e-16 * radius * area / volume)
-    scale_f = np.abs(force[rows]).max()
-    np.testing.assert_allclose(b[6][rows, 0], contact[rows, 0], rtol=0, atol=r * volume)
+    np.testing.assert_allclose(b[4][rows, 0], contact[rows, 0], rtol=0, atol=r * volume)
     touching = rows & (contact[:, 0] > 1e-6 * volume)
-    np.testing.assert_allclose(b[6][touching, 1:4], contact[touching, 1:4], rtol=0, atol=1e-12 * radius)
-    np.testing.assert_array_equal(b[6][touching, 4:7], contact[touching, 4:7])
-    np.testing.assert_allclose(b[6][rows, 7], contact[rows, 7], rtol=0, atol=1e-12 * area)
-    np.testing.assert_allclose(b[1][rows], force[rows], rtol=0, atol=r * scale_f)
-    np.testing.assert_allclose(b[3][rows], torque[rows], rtol=0, atol=r * scale_f * radius)
-    np.testing.assert_allclose(b[2][touching], weight[touching], rtol=0, atol=1e-10)
-    np.testing.assert_allclose(b[0][rows], hist[rows], rtol=0, atol=r * np.abs(hist[rows]).max())
-    np.testing.assert_array_equal(b[5][touching], count[touching])
+    np.testing.assert_allclose(b[4][touching, 1:4], contact[touching, 1:4], rtol=0, atol=1e-12 * radius)
+    np.testing.assert_array_equal(b[4][touching, 4:7], contact[touching, 4:7])
+    np.testing.assert_allclose(b[4][rows, 7], contact[rows, 7], rtol=0, atol=1e-12 * area)
+    np.testing.assert_allclose(b[1][touching], weight[touching], rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(b[0][rows], hist[rows])       # kept where touching, reset elsewhere
+    np.testing.assert_array_equal(b[3][touching], count[touching])
     for c in np.flatnonzero(touching):                       # the same polygon, maybe from another first vertex
         n = count[c]
-        p, q = footprint[c, :n], b[4][c, :n]
+        p, q = footprint[c, :n], b[2][c, :n]
         shift = int(np.argmin(np.linalg.norm(q - p[0], axis=1)))
         np.testing.assert_allclose(np.roll(q, -shift, axis=0), p, rtol=0, atol=1e-12 * radius)
 
@@ -129,22 +121,22 @@ def test_a_lifted_vertex_takes_its_facets_out_of_the_group(rebuild):
 @pytest.mark.parametrize("seed,depth,face_down", [(3, 4e-3, False), (5, 4e-3, False), (7, 5e-8, True)])
 def test_rows_by_shared_plane_equal_the_per_facet_rows_on_a_flat_plate(seed, depth, face_down):
     verts, tri = square_plate()
-    bodies, pos, vel, omega = rock(seed, depth, face_down)
-    per_facet, grouped, shared = both_paths(verts, tri, bodies, pos, vel, omega)
-    assert shared.all() and np.count_nonzero(per_facet[6][:, 0]) >= (20 if face_down else 4)
+    bodies = rock(seed, depth, face_down)
+    per_facet, grouped, shared = both_paths(verts, tri, bodies)
+    assert shared.all() and np.count_nonzero(per_facet[4][:, 0]) >= (20 if face_down else 4)
     assert_same_rows(per_facet, grouped, shared, bodies.radius[0])
 
 
 def test_facets_off_the_plane_keep_the_per_facet_path():
     verts, tri = square_plate()
-    bodies, pos, vel, omega = rock(3, 4e-3)
+    bodies = rock(3, 4e-3)
     # lift the vertex nearest the deepest point of the rock a little: its facets leave the plate's plane
     deepest = bodies.world_vertices[np.argmin(bodies.world_vertices[:, 2])]
     lifted = int(np.argmin(np.linalg.norm(verts[:, :2] - deepest[:2], axis=1)))
     verts[lifted, 2] += 1e-7
-    per_facet, grouped, shared = both_paths(verts, tri, bodies, pos, vel, omega)
+    per_facet, grouped, shared = both_paths(verts, tri, bodies)
     alone = ~shared
-    assert alone.sum() == np.any(tri == lifted, axis=1).sum() and per_facet[6][alone, 0].max() > 0
+    assert alone.sum() == np.any(tri == lifted, axis=1).sum() and per_facet[4][alone, 0].max() > 0
     for a, b in zip(per_facet, grouped):                     # left alone: bit for bit
         np.testing.assert_array_equal(b[alone], a[alone])
     assert_same_rows(per_facet, grouped, shared, bodies.radius[0])

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from dem_solver.contacts import poly_facet, poly_poly
+from dem_solver.laws import table
 from dem_solver.laws.volumetric import HISTORY_COLUMNS
 from dem_solver.polyhedra.clip import workspace_for
 from dem_solver.poly_drop import square_plate
@@ -11,6 +12,13 @@ from dem_solver.polyhedra.shape import PolyhedronSet
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
 
 KN, KS, TAN_PHI, DT = 5e10, 1e10, np.tan(0.5), 1e-6
+
+
+def law_table():
+    """One material pair's row of the volumetric law (laws.table's columns)."""
+    params = np.zeros((1, 1, table.N_COLUMNS))
+    params[0, 0, table.KN], params[0, 0, table.KS], params[0, 0, table.MU] = KN, KS, TAN_PHI
+    return params
 
 
 def rocks_set(n, rng):
@@ -74,16 +82,21 @@ def test_facet_forces_and_their_vertex_reactions():
     c_force, c_weight, c_torque = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3))
     footprints = np.zeros((m, 32, 3))
     counts = np.zeros(m, dtype=np.int64)
-    contact = np.zeros((m, 8))
-    poly_facet.facet_forces(owner, cand, bodies.world_vertices, bodies.face_start, bodies.face_index,
-                            bodies.vbeg, bodies.fbeg, bodies.ibeg, pos, np.zeros((1, 3)), np.zeros((1, 3)),
-                            bodies.radius, normals, offsets, verts, tri, np.zeros_like(verts), KN, KS, TAN_PHI,
-                            DT, 1e-14, hist, c_force, c_weight, c_torque, footprints, counts, contact,
-                            workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET))
+    contact = np.zeros((m, poly_facet.CONTACT_COLUMNS))
+    poly_facet.facet_overlaps(owner, cand, bodies.world_vertices, bodies.face_start, bodies.face_index,
+                              bodies.vbeg, bodies.fbeg, bodies.ibeg, bodies.radius, normals, offsets, verts, tri, 1e-14,
+                              hist, c_weight, footprints, counts, contact,
+                              workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET))
+    start = np.array([0, m], dtype=np.int64)
+    poly_facet.patch_forces(start, cand, poly_facet.facet_neighbours(verts, tri), np.full(m, -1, np.int64), pos,
+                            np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(m, np.int64),
+                            law_table(), np.zeros_like(verts), tri, DT, hist, contact, c_weight, c_force, c_torque)
     touching = np.count_nonzero(contact[:, 0])
     assert touching >= 2 and np.count_nonzero(counts) == touching
     force, torque = np.zeros((1, 3)), np.zeros((1, 3))
-    poly_facet.gather(np.array([0, m], dtype=np.int64), c_force, c_torque, force, torque)
+    poly_facet.gather(start, c_force, c_torque, force, torque)
+    # one contact over the plate's joined facets: k_n times the whole overlap, along the plate's normal
+    assert force[0, 2] == pytest.approx(KN * contact[:, poly_facet.VOLUME].sum(), rel=1e-12)
     vertex_force = np.zeros((len(verts), 3))
     for c in range(m):
         for k in range(3):

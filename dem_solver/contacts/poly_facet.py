@@ -9,17 +9,35 @@ triangles). The side is fixed by the facet's orientation, never by where the par
 centre crosses the plane is still pushed out (no tunnelling).
 
 Planes per facet: 0 top, 1 bottom, 2..4 the sides of edges (a, b), (b, c), (c, a).
+
+A body's overlaps with facets joined by their edges make one contact (patch_forces), not one per facet: a rock
+on a finely cut plate is one contact, as on a wall, with one shear spring, so neither its stick stiffness nor the
+time step follows the facet count, and on a convex edge of the tool it is pushed by k_n V, not by the smaller
+resultant of one push per facet along each facet's own normal.
 """
+import math
+
 import numpy as np
 from numba import njit
 
 from ..laws.table import KN, KS, MU
-from ..laws.volumetric import contact_force, reset_history
+from ..laws.volumetric import HISTORY_COLUMNS, contact_force, reset_history
+from ..laws.volumetric import NORMAL as HISTORY_NORMAL
 from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector,
                               load, make_workspace, volume_centroid)
 
 TOP = 0
 PLANES_PER_FACET = 5
+# a row's contact[]: its overlap's volume, centroid, area on the facet; the normal and volume of the contact it
+# is part of (patch_forces)
+VOLUME, CENTROID, NORMAL, AREA, PATCH_VOLUME = 0, 1, 4, 7, 8
+CONTACT_COLUMNS = 9
+# Facets meeting at a concave fold sharper than this are apart: a body pinched between two faces of a tool is
+# pressed by both, which one contact along their summed normals would lose. Folds of a curved or deformed tool
+# (a few degrees per edge) and any convex edge up to a knife's keep one contact; a fold beyond a right angle
+# (the rim of a thin plate) would leave the union's normal undefined.
+CONCAVE_FOLD_LIMIT = math.pi / 6
+CONVEX_FOLD_LIMIT = 2 * math.pi / 3
 
 
 @njit(cache=True, nogil=True)
@@ -72,6 +90,31 @@ def edge_directions(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return out
 
 
+def facet_neighbours(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(nf, 3): per facet edge, the facet across it that makes one contact with it (patch_forces), -1 where none:
+    a border, an edge of three or more facets, or a fold past CONCAVE_FOLD_LIMIT or CONVEX_FOLD_LIMIT. Taken
+    once, on the facets as the scene gives them (a deformed tool keeps its patches)."""
+    e1 = verts[tri[:, 1]] - verts[tri[:, 0]]
+    e2 = verts[tri[:, 2]] - verts[tri[:, 0]]
+    n = np.cross(e1, e2)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    sharing: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for f, t in enumerate(tri):
+        for e in range(3):
+            sharing.setdefault(tuple(sorted((int(t[e]), int(t[(e + 1) % 3])))), []).append((f, e))
+    out = np.full((len(tri), 3), -1, np.int64)
+    for (p, _), pair in sharing.items():
+        if len(pair) != 2:
+            continue
+        (f, e), (g, d) = pair
+        fold = math.acos(min(1.0, max(-1.0, float(n[f] @ n[g]))))
+        beyond = tri[g][(d + 2) % 3]             # g's corner off the shared edge
+        concave = float(n[f] @ (verts[beyond] - verts[p])) > 0.0
+        if fold <= (CONCAVE_FOLD_LIMIT if concave else CONVEX_FOLD_LIMIT):
+            out[f, e], out[g, d] = g, f
+    return out
+
+
 @njit(cache=True, nogil=True)
 def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint):
     """The polyhedron's part inside one facet region (normals (5, 3), offsets (5,) from facet_planes).
@@ -116,72 +159,55 @@ def _measure(ws, buf, nv, nf, normals, footprint):
 
 
 @njit(cache=True, nogil=True)
-def facet_forces(owner, cand_facet, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega,
-                 radius, facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol_rel, hist,
-                 c_force, c_weight, c_torque, footprints, footprint_count, contact, ws):
-    """Volumetric force of each candidate row (body owner[c], facet cand_facet[c]), e.g. from the collider's
-    build_facet_candidates with the bodies' bounding radii and candidate_owner.
+def facet_overlaps(owner, cand_facet, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, radius,
+                   facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints, footprint_count,
+                   contact, ws):
+    """The overlap of each candidate row (body owner[c], facet cand_facet[c]), e.g. from the collider's
+    build_facet_candidates with the bodies' bounding radii and candidate_owner; patch_forces then turns the
+    overlaps into forces.
 
-    c_force[c] is the force on the body (its reaction goes to the facet's vertices with the barycentric
-    weights c_weight[c] of the contact point: sphere_facet.reduce_to_vertices), c_torque[c] its torque about
-    the body's centroid, footprints[c, :footprint_count[c]] the footprint polygon, contact[c] = (volume,
-    centroid xyz, normal xyz, footprint area); zeros for a row not touching. hist (m, 6): the rows' history
-    (0 rows: no friction). ws: a clip workspace (clip.workspace_for the set and PLANES_PER_FACET). Rows are
-    independent, so the result does not depend on the order they are evaluated in.
+    contact[c] = (volume, centroid xyz, the facet's normal xyz, footprint area, 0), c_weight[c] the barycentric
+    weights of the centroid on the facet, footprints[c, :footprint_count[c]] the footprint polygon; zeros and a
+    fresh history (hist (m, 6); 0 rows: no friction) for a row not touching. ws: a clip workspace
+    (clip.workspace_for the set and PLANES_PER_FACET). Rows are independent, so the result does not depend on
+    the order they are evaluated in.
     """
     for c in range(owner.shape[0]):
-        _row(c, owner[c], cand_facet[c], world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel,
-             omega, radius, facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol_rel,
-             hist, c_force, c_weight, c_torque, footprints, footprint_count, contact, ws)
+        _row(c, owner[c], cand_facet[c], world_vertices, face_start, face_index, vbeg, fbeg, ibeg, radius,
+             facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints, footprint_count,
+             contact, ws)
 
 
 @njit(cache=True, nogil=True)
-def _row(c, body, f, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius,
-         facet_normals, facet_offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, tol_rel, hist, c_force,
-         c_weight, c_torque, footprints, footprint_count, contact, ws):
+def _row(c, body, f, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets,
+         verts, tri, tol_rel, hist, c_weight, footprints, footprint_count, contact, ws):
     volume, cx, cy, cz, area, count = overlap(ws, world_vertices[vbeg[body]:vbeg[body + 1]],
                                               face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
                                               face_index[ibeg[body]:ibeg[body + 1]], facet_normals[f],
                                               facet_offsets[f], tol_rel * radius[body], footprints[c])
-    _row_force(c, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, facet_normals, verts, tri, vert_vel,
-               kn, ks, tan_phi, dt, hist, c_force, c_weight, c_torque, footprint_count, contact)
+    _row_overlap(c, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight,
+                 footprint_count, contact)
 
 
 @njit(cache=True, nogil=True)
-def _row_force(c, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, facet_normals, verts, tri, vert_vel,
-               kn, ks, tan_phi, dt, hist, c_force, c_weight, c_torque, footprint_count, contact):
-    """Row c's outputs from its overlap (zeros and a fresh history if there is none)."""
+def _row_overlap(c, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight, footprint_count,
+                 contact):
+    """Row c's overlap outputs (zeros and a fresh history if there is none)."""
     for k in range(3):
-        c_force[c, k] = 0.0
         c_weight[c, k] = 0.0
-        c_torque[c, k] = 0.0
-    for k in range(8):
+    for k in range(CONTACT_COLUMNS):
         contact[c, k] = 0.0
     footprint_count[c] = count
     if volume <= 0.0:
         reset_history(hist, c)
         return
     nx, ny, nz = facet_normals[f, 0, 0], facet_normals[f, 0, 1], facet_normals[f, 0, 2]
-    a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
-    wa, wb, wc = _barycentric(cx, cy, cz, verts, a, b, cc, nx, ny, nz)
-    rx, ry, rz = cx - pos[body, 0], cy - pos[body, 1], cz - pos[body, 2]
-    vx = vel[body, 0] + omega[body, 1] * rz - omega[body, 2] * ry
-    vy = vel[body, 1] + omega[body, 2] * rx - omega[body, 0] * rz
-    vz = vel[body, 2] + omega[body, 0] * ry - omega[body, 1] * rx
-    vx -= wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[cc, 0]
-    vy -= wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[cc, 1]
-    vz -= wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[cc, 2]
-    twist = 0.5 * (omega[body, 0] * nx + omega[body, 1] * ny + omega[body, 2] * nz)
-    fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt, hist, c)
-    c_force[c, 0], c_force[c, 1], c_force[c, 2] = fx, fy, fz
+    wa, wb, wc = _barycentric(cx, cy, cz, verts, tri[f, 0], tri[f, 1], tri[f, 2], nx, ny, nz)
     c_weight[c, 0], c_weight[c, 1], c_weight[c, 2] = wa, wb, wc
-    c_torque[c, 0] = ry * fz - rz * fy
-    c_torque[c, 1] = rz * fx - rx * fz
-    c_torque[c, 2] = rx * fy - ry * fx
-    contact[c, 0] = volume
-    contact[c, 1], contact[c, 2], contact[c, 3] = cx, cy, cz
-    contact[c, 4], contact[c, 5], contact[c, 6] = nx, ny, nz
-    contact[c, 7] = area
+    contact[c, VOLUME] = volume
+    contact[c, CENTROID], contact[c, CENTROID + 1], contact[c, CENTROID + 2] = cx, cy, cz
+    contact[c, NORMAL], contact[c, NORMAL + 1], contact[c, NORMAL + 2] = nx, ny, nz
+    contact[c, AREA] = area
 
 
 @njit(cache=True, nogil=True)
@@ -254,13 +280,13 @@ def plane_workspace(ws):
 
 @njit(cache=True, nogil=True)
 def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start, face_index, vbeg, fbeg, ibeg,
-               pos, vel, omega, radius, mat, facet_mat, params, facet_normals, facet_offsets, verts, tri, vert_vel,
-               dt, tol_rel, hist, c_force, c_weight, c_torque, footprints, footprint_count, contact, ws, ws_plane):
-    """The rows whose facet shares its top and bottom planes with others (plane_count > 1; the rest are left
-    alone): each body is clipped once by a group's two planes, and that thin part by each facet's three side
-    planes. The intersection of the same five half-spaces as overlap's, taken in another order, so the same
-    region up to rounding, at a fraction of the cost when many facets touch (a flat plate: one cut of the whole
-    body instead of one per facet). Rows are independent, as in facet_forces."""
+               radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints,
+               footprint_count, contact, ws, ws_plane):
+    """facet_overlaps of the rows whose facet shares its top and bottom planes with others (plane_count > 1; the
+    rest are left alone): each body is clipped once by a group's two planes, and that thin part by each facet's
+    three side planes. The intersection of the same five half-spaces as overlap's, taken in another order, so
+    the same region up to rounding, at a fraction of the cost when many facets touch (a flat plate: one cut of
+    the whole body instead of one per facet). Rows are independent, as in facet_overlaps."""
     for body in range(start.shape[0] - 1):
         verts_b = world_vertices[vbeg[body]:vbeg[body + 1]]
         faces_b = face_start[fbeg[body] + body:fbeg[body + 1] + body + 1]
@@ -279,7 +305,7 @@ def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start
                 f = cand_facet[r]
                 if plane[f] != g:
                     continue
-                # a typed zero count: a literal 0 would compile _row_force a second time
+                # a typed zero count: a literal 0 would compile _row_overlap a second time
                 volume, cx, cy, cz, area, count = 0.0, 0.0, 0.0, 0.0, 0.0, np.int64(0)
                 if status == CLIPPED and not _outside_a_side(ws_plane, buf, nv, facet_normals[f],
                                                              facet_offsets[f], tol):
@@ -292,23 +318,135 @@ def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start
                                                                        footprints[r])
                 if volume <= 0.0:
                     # most rows, and a call with this many arrays costs more than clearing them
-                    _clear(r, hist, c_force, c_weight, c_torque, footprint_count, contact)
+                    clear(r, hist, c_weight, footprint_count, contact)
                     continue
-                m, mf = mat[body], facet_mat[f]
-                _row_force(r, body, f, volume, cx, cy, cz, area, count, pos, vel, omega, facet_normals, verts, tri,
-                           vert_vel, params[m, mf, KN], params[m, mf, KS], params[m, mf, MU], dt, hist, c_force,
-                           c_weight, c_torque, footprint_count, contact)
+                _row_overlap(r, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight,
+                             footprint_count, contact)
+
+
+@njit(cache=True, nogil=True)
+def patch_forces(start, cand_facet, neighbours, facet_row, pos, vel, omega, mat, facet_mat, params, vert_vel, tri,
+                 dt, hist, contact, c_weight, c_force, c_torque):
+    """The forces of every body's contacts from its rows' overlaps (facet_overlaps, facet_rows; rows by body,
+    CSR `start`): the touching rows whose facets are joined by an edge (neighbours, from facet_neighbours) make
+    one contact, each of its rows gets its share of the contact's force by its share of the overlap volume.
+
+    One contact of the volumetric law on the union of the overlaps: the force k_n V (V the union's volume, k_n
+    its volume-weighted mean where the facets' materials differ) along the union's volume gradient, the sum of
+    the footprints' area vectors (the volume-weighted mean normal where the body reaches through the layer and
+    leaves no footprint), at the union's centroid; the relative velocity there against the facets' volume-
+    weighted velocity; one shear history, kept in every row of the contact, so that it goes on when the body
+    slides onto the next facet or the collider rebuilds its rows (the history of the contact's largest row
+    that had one wins when two contacts join). A row's moment is about the body's centroid with the contact's
+    lever, so that the rows add up to the contact's torque. contact[c]'s normal becomes the contact's and its
+    last column the contact's volume. facet_row: (n_facets,) scratch, -1 everywhere, left so.
+    """
+    members = np.empty(cand_facet.shape[0], np.int64)
+    in_patch = np.empty(cand_facet.shape[0], np.bool_)
+    for body in range(start.shape[0] - 1):
+        first, last = start[body], start[body + 1]
+        for r in range(first, last):
+            for k in range(3):
+                c_force[r, k] = 0.0
+                c_torque[r, k] = 0.0
+            in_patch[r] = False
+            if contact[r, VOLUME] > 0.0:
+                facet_row[cand_facet[r]] = r
+        for r in range(first, last):
+            if contact[r, VOLUME] <= 0.0 or in_patch[r]:
+                continue
+            # the patch of row r: breadth-first over the touching rows of facets joined by an edge
+            count = 1
+            members[0] = r
+            in_patch[r] = True
+            i = 0
+            while i < count:
+                f = cand_facet[members[i]]
+                for e in range(3):
+                    g = neighbours[f, e]
+                    if g >= 0 and facet_row[g] >= 0 and not in_patch[facet_row[g]]:
+                        members[count] = facet_row[g]
+                        in_patch[facet_row[g]] = True
+                        count += 1
+                i += 1
+            _patch_force(members[:count], body, pos, vel, omega, mat, facet_mat, params, vert_vel, tri, cand_facet,
+                         dt, hist, contact, c_weight, c_force, c_torque)
+        for r in range(first, last):
+            if contact[r, VOLUME] > 0.0:
+                facet_row[cand_facet[r]] = -1
+
+
+@njit(cache=True, nogil=True)
+def _patch_force(members, body, pos, vel, omega, mat, facet_mat, params, vert_vel, tri, cand_facet, dt, hist,
+                 contact, c_weight, c_force, c_torque):
+    """The force of one contact, the union of rows `members`, shared among them (patch_forces)."""
+    volume, cx, cy, cz, ax, ay, az, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    fn, ks, tan_phi, ux, uy, uz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    lead, lead_volume = members[0], -1.0
+    for r in members:
+        v = contact[r, VOLUME]
+        f = cand_facet[r]
+        p = params[mat[body], facet_mat[f]]
+        volume += v
+        cx += v * contact[r, CENTROID]
+        cy += v * contact[r, CENTROID + 1]
+        cz += v * contact[r, CENTROID + 2]
+        a = contact[r, AREA]
+        ax += a * contact[r, NORMAL]
+        ay += a * contact[r, NORMAL + 1]
+        az += a * contact[r, NORMAL + 2]
+        mx += v * contact[r, NORMAL]
+        my += v * contact[r, NORMAL + 1]
+        mz += v * contact[r, NORMAL + 2]
+        fn += p[KN] * v
+        ks += p[KS] * v
+        tan_phi += p[MU] * v
+        for k in range(3):
+            w, corner = c_weight[r, k], tri[f, k]
+            ux += v * w * vert_vel[corner, 0]
+            uy += v * w * vert_vel[corner, 1]
+            uz += v * w * vert_vel[corner, 2]
+        if hist.shape[0] and v > lead_volume and _has_history(hist, r):
+            lead, lead_volume = r, v
+    cx, cy, cz = cx / volume, cy / volume, cz / volume
+    length = (ax * ax + ay * ay + az * az) ** 0.5
+    if length <= 0.0:
+        ax, ay, az = mx, my, mz
+        length = (ax * ax + ay * ay + az * az) ** 0.5
+    nx, ny, nz = ax / length, ay / length, az / length
+    rx, ry, rz = cx - pos[body, 0], cy - pos[body, 1], cz - pos[body, 2]
+    vx = vel[body, 0] + omega[body, 1] * rz - omega[body, 2] * ry - ux / volume
+    vy = vel[body, 1] + omega[body, 2] * rx - omega[body, 0] * rz - uy / volume
+    vz = vel[body, 2] + omega[body, 0] * ry - omega[body, 1] * rx - uz / volume
+    twist = 0.5 * (omega[body, 0] * nx + omega[body, 1] * ny + omega[body, 2] * nz)
+    fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, fn / volume, ks / volume, tan_phi / volume,
+                               dt, hist, lead)
+    tx, ty, tz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+    for r in members:
+        share = contact[r, VOLUME] / volume
+        c_force[r, 0], c_force[r, 1], c_force[r, 2] = share * fx, share * fy, share * fz
+        c_torque[r, 0], c_torque[r, 1], c_torque[r, 2] = share * tx, share * ty, share * tz
+        contact[r, NORMAL], contact[r, NORMAL + 1], contact[r, NORMAL + 2] = nx, ny, nz
+        contact[r, PATCH_VOLUME] = volume
+        if hist.shape[0] and r != lead:
+            for k in range(HISTORY_COLUMNS):
+                hist[r, k] = hist[lead, k]
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _clear(c, hist, c_force, c_weight, c_torque, footprint_count, contact):
+def _has_history(hist, r):
+    """A row that touched at the last step carries its contact's frame (a zero normal marks a fresh one)."""
+    return hist[r, HISTORY_NORMAL] != 0.0 or hist[r, HISTORY_NORMAL + 1] != 0.0 or hist[r, HISTORY_NORMAL + 2] != 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def clear(c, hist, c_weight, footprint_count, contact):
+    """Row c without overlap: what _row_overlap writes for it, without measuring."""
     reset_history(hist, c)
     footprint_count[c] = 0
     for k in range(3):
-        c_force[c, k] = 0.0
         c_weight[c, k] = 0.0
-        c_torque[c, k] = 0.0
-    for k in range(contact.shape[1]):
+    for k in range(CONTACT_COLUMNS):
         contact[c, k] = 0.0
 
 

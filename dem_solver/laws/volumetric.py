@@ -69,8 +69,9 @@ def critical_dt(rows, particle) -> float:
 
 
 def tangent(rows, contacts):
-    """(dF_n/d delta = k_n A with A the overlap's cross-section, no dashpot, k_s) of touching contacts."""
-    return rows[:, KN] * contacts.area, np.zeros(len(rows)), rows[:, KS]
+    """(dF_n/d delta = k_n A with A the overlap's cross-section, no dashpot, k_s) of touching contact rows; a
+    contact's one shear spring is shared among its rows as its force is."""
+    return rows[:, KN] * contacts.area, np.zeros(len(rows)), rows[:, KS] * contacts.share
 
 
 SHEAR, NORMAL = 0, 3   # columns of a contact's history row: shear force (3), the normal it was built in (3)
