@@ -188,9 +188,7 @@ def main():
 
     # Facets: rock sunk 5 mm into the plate.
     pverts, tri = square_plate()
-    normals = np.empty((len(tri), 5, 3))
-    offsets = np.empty((len(tri), 5))
-    poly_facet.facet_planes(pverts, tri, poly_facet.edge_directions(pverts, tri), 0.05, normals, offsets)
+    normals, offsets = poly_facet.region_planes(pverts, tri, 0.05)
     rock = rocks[0]
     verts = rock.world_vertices(np.zeros(3), random_quaternion(rng))
     verts[:, 2] -= verts[:, 2].min() + 0.005

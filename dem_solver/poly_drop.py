@@ -12,6 +12,7 @@ from numba import njit
 
 from .contacts import poly_facet, poly_wall
 from .integrator import cundall_damping
+from .laws.columns import KN, KS, MU, N_COLUMNS
 from .laws.volumetric import HISTORY_COLUMNS, contact_force, critical_time_step, reset_history
 from .polyhedra.clip import make_workspace
 from .polyhedra.rotation import step_rotation, world_omega
@@ -21,12 +22,25 @@ from .polyhedra.shape import Polyhedron, update_world
 @njit(cache=True, nogil=True)
 def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, body_normals, body_offsets,
             face_start, face_index, vbeg, fbeg, world_verts, world_normals, world_offsets,
-            facet_normals, facet_offsets, facet_lo, facet_hi, wall_point, wall_normal,
-            kn, ks, tan_phi, damping, gravity, dt, ws, hist, contact_force_out, tol):
-    """n_steps of one body; contact slots: facets first, then walls. contact_force_out gets each slot's force
-    on the body at the last step. Returns the number of steps that had a contact."""
+            facet_verts, facet_tri, facet_neighbours, facet_normals, facet_offsets, facet_lo, facet_hi, wall_point,
+            wall_normal, params, damping, gravity, dt, ws, hist, contact_force_out, tol):
+    """n_steps of one body; contact slots: facets first (their overlaps joined into contacts as the stepper
+    joins them, poly_facet.patch_forces), then walls. params: the (1, 1) law table of the body's material
+    against the facets' and walls'. contact_force_out gets each slot's force on the body at the last step.
+    Returns the number of steps that had a contact."""
     n_facets = facet_normals.shape[0]
-    footprint = np.empty((64, 3))
+    footprints = np.empty((n_facets, 64, 3))
+    footprint_count = np.zeros(n_facets, np.int64)
+    weight = np.zeros((n_facets, 3))
+    contact = np.zeros((n_facets, poly_facet.CONTACT_COLUMNS))
+    facet_torque = np.zeros((n_facets, 3))
+    facet_row = np.full(n_facets, -1, np.int64)
+    rows = np.arange(n_facets)
+    start = np.array([0, n_facets])
+    materials = np.zeros(max(n_facets, 1), np.int64)
+    still = np.zeros_like(facet_verts)
+    hist_facets = hist[:n_facets] if hist.shape[0] else hist
+    p = params[0, 0]
     omega = np.empty((1, 3))
     force = np.empty(3)
     torque = np.empty((1, 3))
@@ -43,35 +57,43 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
         for k in range(3):
             force[k] = mass * gravity[k]
             torque[0, k] = 0.0
+        for slot in range(n_facets):
+            if (lo[0] > facet_hi[slot, 0] or hi[0] < facet_lo[slot, 0] or lo[1] > facet_hi[slot, 1]
+                    or hi[1] < facet_lo[slot, 1] or lo[2] > facet_hi[slot, 2] or hi[2] < facet_lo[slot, 2]):
+                poly_facet.clear(slot, hist_facets, weight, footprint_count, contact)
+                continue
+            volume, cx, cy, cz, area, count = poly_facet.overlap(ws, world_verts, face_start, face_index,
+                                                                 facet_normals[slot], facet_offsets[slot], tol,
+                                                                 footprints[slot])
+            poly_facet._row_overlap(slot, slot, volume, cx, cy, cz, area, count, facet_normals, facet_verts,
+                                    facet_tri, hist_facets, weight, footprint_count, contact)
+        poly_facet.patch_forces(start, rows, facet_neighbours, facet_row, pos, vel, omega, materials, materials,
+                                params, still, facet_tri, dt, hist_facets, contact, weight, contact_force_out,
+                                facet_torque)
         any_contact = False
-        for slot in range(n_facets + wall_point.shape[0]):
-            contact_force_out[slot, 0] = 0.0
-            contact_force_out[slot, 1] = 0.0
-            contact_force_out[slot, 2] = 0.0
-            if slot < n_facets:
-                if (lo[0] > facet_hi[slot, 0] or hi[0] < facet_lo[slot, 0] or lo[1] > facet_hi[slot, 1]
-                        or hi[1] < facet_lo[slot, 1] or lo[2] > facet_hi[slot, 2] or hi[2] < facet_lo[slot, 2]):
-                    volume = 0.0
-                else:
-                    volume, cx, cy, cz, area, _ = poly_facet.overlap(ws, world_verts, face_start, face_index,
-                                                                     facet_normals[slot], facet_offsets[slot],
-                                                                     tol, footprint)
-                nx, ny, nz = facet_normals[slot, 0, 0], facet_normals[slot, 0, 1], facet_normals[slot, 0, 2]
-            else:
-                w = slot - n_facets
-                volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts, face_start, face_index,
-                                                             wall_point[w], wall_normal[w], tol)
-                nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
+        for slot in range(n_facets):
+            if contact[slot, poly_facet.VOLUME] > 0.0:
+                any_contact = True
+                for k in range(3):
+                    force[k] += contact_force_out[slot, k]
+                    torque[0, k] += facet_torque[slot, k]
+        for w in range(wall_point.shape[0]):
+            slot = n_facets + w
+            for k in range(3):
+                contact_force_out[slot, k] = 0.0
+            volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts, face_start, face_index,
+                                                         wall_point[w], wall_normal[w], tol)
             if volume <= 0.0:
                 reset_history(hist, slot)
                 continue
+            nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
             any_contact = True
             rx, ry, rz = cx - pos[0, 0], cy - pos[0, 1], cz - pos[0, 2]
             vx = vel[0, 0] + omega[0, 1] * rz - omega[0, 2] * ry
             vy = vel[0, 1] + omega[0, 2] * rx - omega[0, 0] * rz
             vz = vel[0, 2] + omega[0, 0] * ry - omega[0, 1] * rx
             twist = 0.5 * (omega[0, 0] * nx + omega[0, 1] * ny + omega[0, 2] * nz)
-            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt, hist, slot)
+            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, p[KN], p[KS], p[MU], dt, hist, slot)
             contact_force_out[slot, 0] = fx
             contact_force_out[slot, 1] = fy
             contact_force_out[slot, 2] = fz
@@ -135,23 +157,26 @@ class Drop:
         self.world = (s.vertices.copy(), s.face_normal.copy(), s.face_offset.copy())
         if self.plate is not None:
             verts, tri = self.plate
-            self.facet_normals = np.empty((len(tri), 5, 3))
-            self.facet_offsets = np.empty((len(tri), 5))
-            poly_facet.facet_planes(verts, tri, poly_facet.edge_directions(verts, tri), self.facet_depth,
-                                    self.facet_normals, self.facet_offsets)
+            self.facets = (np.asarray(verts, float), np.asarray(tri, np.int64),
+                           poly_facet.facet_neighbours(verts, tri))
+            self.facet_normals, self.facet_offsets = poly_facet.region_planes(verts, tri, self.facet_depth)
             corners = verts[tri]                                   # (nf, 3, 3)
             n = self.facet_normals[:, 0]
             self.facet_lo = np.minimum(corners.min(axis=1), (corners - self.facet_depth * n[:, None]).min(axis=1))
             self.facet_hi = np.maximum(corners.max(axis=1), (corners - self.facet_depth * n[:, None]).max(axis=1))
         else:
-            self.facet_normals = np.zeros((0, 5, 3))
-            self.facet_offsets = np.zeros((0, 5))
+            self.facets = (np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3), np.int64))
+            self.facet_normals = np.zeros((0, poly_facet.PLANES_PER_FACET, 3))
+            self.facet_offsets = np.zeros((0, poly_facet.PLANES_PER_FACET))
             self.facet_lo = self.facet_hi = np.zeros((0, 3))
         self.wall_point = np.array([w[0] for w in self.walls], dtype=float).reshape(-1, 3)
         self.wall_normal = np.array([w[1] for w in self.walls], dtype=float).reshape(-1, 3)
         n_slots = len(self.facet_normals) + len(self.wall_point)
         self.hist = np.zeros((n_slots if self.friction_angle > 0 and self.ks > 0 else 0, HISTORY_COLUMNS))
         self.contact_forces = np.zeros((n_slots, 3))
+        self.params = np.zeros((1, 1, N_COLUMNS))
+        self.params[0, 0, KN], self.params[0, 0, KS] = self.kn, self.ks
+        self.params[0, 0, MU] = math.tan(self.friction_angle)
         self.ws = make_workspace(4 * len(s.vertices) + 64, 2 * s.n_faces + 32)
         self.tol = 1e-12 * s.radius
         r = s.radius
@@ -171,10 +196,9 @@ class Drop:
     def run(self, n_steps: int) -> int:
         g = np.asarray(self.gravity, dtype=float)
         return advance(n_steps, self.pos, self.vel, self.quat, self.ang_mom, self.mass, self.inv_inertia,
-                       *self._arrays, *self.world, self.facet_normals, self.facet_offsets, self.facet_lo,
-                       self.facet_hi, self.wall_point, self.wall_normal, self.kn, self.ks,
-                       math.tan(self.friction_angle), self.damping, g, self.dt, self.ws, self.hist,
-                       self.contact_forces, self.tol)
+                       *self._arrays, *self.world, *self.facets, self.facet_normals, self.facet_offsets,
+                       self.facet_lo, self.facet_hi, self.wall_point, self.wall_normal, self.params, self.damping, g,
+                       self.dt, self.ws, self.hist, self.contact_forces, self.tol)
 
     def omega(self) -> np.ndarray:
         out = np.empty((1, 3))

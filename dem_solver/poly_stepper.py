@@ -141,7 +141,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    skin, friction, body_verts, body_normals, body_offsets, face_start, face_index, vbeg, fbeg, ibeg,
                    radius, world_verts, world_normals, world_offsets,
                    wall_point, wall_normal, wall_vel, wall_mat, wall_active, wall_waits, wall_gap,
-                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, facet_neighbours, depth,
+                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, vertex_partner, facet_neighbours,
+                   depth,
                    pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ref_vert, built,
                    vertex_force_sum, vertex_force_last, wall_force_last, body_force_last,
                    body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop,
@@ -208,7 +209,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         frac = step / n_steps
         integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
         if step == 0 or moving_facets:
-            poly_facet.facet_planes(verts, tri, edge_dir, depth, facet_normals, facet_offsets)
+            poly_facet.facet_planes(verts, tri, edge_dir, vertex_partner, depth, facet_normals, facet_offsets)
             poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
             if spheres is not None and ns:
                 # the sphere kernels' facet normals

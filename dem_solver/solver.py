@@ -171,8 +171,10 @@ class DemSolver:
         has_facets = len(self.facets.triangles) > 0
         self.edge_dir = (poly_facet.edge_directions(self.facets.vertices, self.facets.triangles)
                          if has_facets else np.zeros((0, 3, 3)))
-        self.facet_neighbours = (poly_facet.facet_neighbours(self.facets.vertices, self.facets.triangles)
-                                 if has_facets else np.zeros((0, 3), np.int64))
+        self.vertex_partner, self.facet_neighbours = (
+            (poly_facet.vertex_partners(self.facets.vertices, self.facets.triangles),
+             poly_facet.facet_neighbours(self.facets.vertices, self.facets.triangles)) if has_facets
+            else (np.zeros((0, 3), np.int64), np.zeros((0, 3), np.int64)))
         self.wall_waits = np.array([w.start == "at_rest" for w in spec.walls], bool).reshape(-1)
         self.wall_gap = np.array([-1.0 if w.start_gap is None else w.start_gap for w in spec.walls]).reshape(-1)
 
@@ -332,7 +334,7 @@ class DemSolver:
             b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
             st["wall_point"], w.normal, w.velocity, w.material, st["wall_active"], self.wall_waits, self.wall_gap,
             f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, self.edge_dir,
-            self.facet_neighbours, self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"],
+            self.vertex_partner, self.facet_neighbours, self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"],
             st["pf_start"], st["pf_facet"],
             st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
             st["vertex_force_last"], st["wall_force_last"], st["p_force_last"], self.p_in_group, self.wall_in_group,

@@ -83,9 +83,7 @@ def plate(n=10, side=0.3, jitter=0.0, seed=0):
 
 
 def facet_overlaps(shape, verts, pverts, tri, depth):
-    normals = np.empty((len(tri), 5, 3))
-    offsets = np.empty((len(tri), 5))
-    poly_facet.facet_planes(pverts, tri, poly_facet.edge_directions(pverts, tri), depth, normals, offsets)
+    normals, offsets = poly_facet.region_planes(pverts, tri, depth)
     footprint = np.empty((64, 3))
     rows = []
     for f in range(len(tri)):

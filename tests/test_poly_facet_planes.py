@@ -17,8 +17,7 @@ TOL_REL = 1e-12
 
 def planes(verts, tri):
     m = len(tri)
-    normals, offsets = np.empty((m, 5, 3)), np.empty((m, 5))
-    poly_facet.facet_planes(verts, tri, poly_facet.edge_directions(verts, tri), 0.05, normals, offsets)
+    normals, offsets = poly_facet.region_planes(verts, tri, 0.05)
     plane, count = np.empty(m, np.int64), np.empty(m, np.int64)
     poly_facet.plane_groups(normals, offsets, plane, count, True)
     return normals, offsets, plane, count
@@ -110,7 +109,7 @@ def test_a_lifted_vertex_takes_its_facets_out_of_the_group(rebuild):
     normals, offsets, plane, count = planes(verts, tri)     # one group
     lifted = 60                                              # an inner vertex, 6 facets around it
     verts[lifted, 2] += 1e-9
-    poly_facet.facet_planes(verts, tri, poly_facet.edge_directions(verts, tri), 0.05, normals, offsets)
+    normals, offsets = poly_facet.region_planes(verts, tri, 0.05)
     poly_facet.plane_groups(normals, offsets, plane, count, rebuild)   # afresh, or as a moving plate does
     around = np.any(tri == lifted, axis=1)
     assert around.sum() == 6

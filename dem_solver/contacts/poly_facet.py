@@ -8,7 +8,13 @@ on a flat plate the overlaps over all facets add up to the volume under the plat
 triangles). The side is fixed by the facet's orientation, never by where the particle is, so a particle whose
 centre crosses the plane is still pushed out (no tunnelling).
 
-Planes per facet: 0 top, 1 bottom, 2..4 the sides of edges (a, b), (b, c), (c, a).
+Planes per facet: 0 top, 1 bottom, 2..4 the sides of edges (a, b), (b, c), (c, a), 5..7 one per vertex a, b, c.
+At a convex fold the side planes alone overlap: a facet that meets the fold with a corner only (every strip of
+triangles along a tool's edge has them) has its prism tilted along its own normal, under the facets across the
+fold, and a body there would be counted twice (3 % of the overlap at a 90 degree edge, 4 mm deep on 25 mm facets).
+A vertex's plane is the bisector of the facet's plane and that of the most folded facet across the vertex
+(vertex_partners): below the surface a point then belongs to the facet whose plane it is nearest, as it does
+across an edge. Without such a facet the vertex's plane lies `depth` above the top plane and cuts nothing.
 
 A body's overlaps with facets joined by their edges make one contact (patch_forces), not one per facet: a rock
 on a finely cut plate is one contact, as on a wall, with one shear spring, so neither its stick stiffness nor the
@@ -27,7 +33,8 @@ from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_b
                               load, make_workspace, volume_centroid)
 
 TOP = 0
-PLANES_PER_FACET = 5
+PLANES_PER_FACET = 8
+FIRST_VERTEX_PLANE = 5
 # a row's contact[]: its overlap's volume, centroid, area on the facet; the normal and volume of the contact it
 # is part of (patch_forces)
 VOLUME, CENTROID, NORMAL, AREA, PATCH_VOLUME = 0, 1, 4, 7, 8
@@ -41,18 +48,12 @@ CONVEX_FOLD_LIMIT = 2 * math.pi / 3
 
 
 @njit(cache=True, nogil=True)
-def facet_planes(verts, tri, edge_dir, depth, normals, offsets):
-    """Fills normals (nf, 5, 3) and offsets (nf, 5) of every facet's region, from its current vertices."""
+def facet_planes(verts, tri, edge_dir, partner, depth, normals, offsets):
+    """Fills normals (nf, 8, 3) and offsets (nf, 8) of every facet's region, from its current vertices; partner
+    from vertex_partners."""
     for f in range(tri.shape[0]):
-        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
-        e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
-        e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
-        nx = e1y * e2z - e1z * e2y
-        ny = e1z * e2x - e1x * e2z
-        nz = e1x * e2y - e1y * e2x
-        length = (nx * nx + ny * ny + nz * nz) ** 0.5
-        nx, ny, nz = nx / length, ny / length, nz / length
-        top = nx * verts[a, 0] + ny * verts[a, 1] + nz * verts[a, 2]
+        nx, ny, nz = _unit_normal(verts, tri, f)
+        top = nx * verts[tri[f, 0], 0] + ny * verts[tri[f, 0], 1] + nz * verts[tri[f, 0], 2]
         normals[f, 0, 0], normals[f, 0, 1], normals[f, 0, 2] = nx, ny, nz
         offsets[f, 0] = top
         normals[f, 1, 0], normals[f, 1, 1], normals[f, 1, 2] = -nx, -ny, -nz
@@ -69,6 +70,70 @@ def facet_planes(verts, tri, edge_dir, depth, normals, offsets):
             sx, sy, sz = sx / length, sy / length, sz / length
             normals[f, 2 + e, 0], normals[f, 2 + e, 1], normals[f, 2 + e, 2] = sx, sy, sz
             offsets[f, 2 + e] = sx * verts[p, 0] + sy * verts[p, 1] + sz * verts[p, 2]
+        for k in range(3):
+            plane = FIRST_VERTEX_PLANE + k
+            g = partner[f, k]
+            if g < 0:
+                normals[f, plane, 0], normals[f, plane, 1], normals[f, plane, 2] = nx, ny, nz
+                offsets[f, plane] = top + depth
+                continue
+            gx, gy, gz = _unit_normal(verts, tri, g)
+            bx, by, bz = gx - nx, gy - ny, gz - nz
+            length = (bx * bx + by * by + bz * bz) ** 0.5
+            bx, by, bz = bx / length, by / length, bz / length
+            v = tri[f, k]
+            normals[f, plane, 0], normals[f, plane, 1], normals[f, plane, 2] = bx, by, bz
+            offsets[f, plane] = bx * verts[v, 0] + by * verts[v, 1] + bz * verts[v, 2]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _unit_normal(verts, tri, f):
+    a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
+    e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+    e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    length = (nx * nx + ny * ny + nz * nz) ** 0.5
+    return nx / length, ny / length, nz / length
+
+
+def vertex_partners(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(nf, 3): per facet corner, the facet whose plane bisects with the facet's own into its vertex plane
+    (facet_planes), -1 for none: of the facets around the corner that share no edge with it, the most folded
+    one convex against it (the facet below its plane), unless that fold is already an edge's side plane (an
+    edge neighbour at the corner lies in the same plane). Taken once, on the facets as the scene gives them."""
+    e1 = verts[tri[:, 1]] - verts[tri[:, 0]]
+    e2 = verts[tri[:, 2]] - verts[tri[:, 0]]
+    n = np.cross(e1, e2)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    around: dict[int, list[int]] = {}
+    for f, t in enumerate(tri):
+        for v in t:
+            around.setdefault(int(v), []).append(f)
+    out = np.full((len(tri), 3), -1, np.int64)
+    for f, t in enumerate(tri):
+        own = {int(v) for v in t}
+        for k, v in enumerate(t):
+            others = [g for g in around[int(v)] if g != f]
+            by_edge = [g for g in others if len(own & {int(w) for w in tri[g]}) == 2]
+            planes = [n[f]] + [n[g] for g in by_edge]
+            best, fold = -1, 1.0 - 1e-9
+            for g in others:
+                if g in by_edge or any(float(m @ n[g]) > 1.0 - 1e-9 for m in planes):
+                    continue
+                convex = float(np.max((verts[t] - verts[v]) @ n[g])) <= 1e-12 * float(np.ptp(verts[t], axis=0).max())
+                if convex and float(n[f] @ n[g]) < fold:
+                    best, fold = g, float(n[f] @ n[g])
+            out[f, k] = best
+    return out
+
+
+def region_planes(verts: np.ndarray, tri: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
+    """(normals, offsets) of facet_planes for facets as given (a fixed tool, a test)."""
+    normals, offsets = np.empty((len(tri), PLANES_PER_FACET, 3)), np.empty((len(tri), PLANES_PER_FACET))
+    facet_planes(verts, tri, edge_directions(verts, tri), vertex_partners(verts, tri), depth, normals, offsets)
+    return normals, offsets
 
 
 def edge_directions(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
@@ -117,7 +182,7 @@ def facet_neighbours(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 @njit(cache=True, nogil=True)
 def overlap(ws, verts, face_start, face_index, normals, offsets, tol, footprint):
-    """The polyhedron's part inside one facet region (normals (5, 3), offsets (5,) from facet_planes).
+    """The polyhedron's part inside one facet region (normals (8, 3), offsets (8,) from facet_planes).
 
     Returns (volume, cx, cy, cz, area, n_footprint): the force acts along the facet normal normals[0] at the
     centroid (cx, cy, cz); footprint[:n_footprint] (rows of xyz) is the polygon where the overlap meets the facet
