@@ -1,7 +1,7 @@
 """Micro-benchmark: microseconds per polyhedron-facet and polyhedron-polyhedron contact evaluation (one thread).
 
 Random 100 mm Voronoi rocks (seeded). Facet: a rock pressed 5 mm into the seed's 200-facet plate, timing each
-facet whose region it overlaps; then rows of those facets with their forces, per facet (facet_forces) and by the
+facet whose region it overlaps; then rows of those facets with their forces, per facet (facet_overlaps) and by the
 plate's shared plane (facet_rows), for a rock 5 mm deep and for one resting on its largest face 50 nm deep.
 Polyhedron: pairs of rocks at random orientations and distances chosen so that they share 0.001-0.1 % ("shallow",
 typical DEM overlaps) or 0.1-5 % ("deep") of a rock's volume, and the deep pairs pulled apart (answered by the
@@ -39,22 +39,24 @@ def facet_loop(repeats, ws, verts, face_start, face_index, normals, offsets, fac
 
 
 @njit(cache=True, nogil=True)
-def rows_loop(repeats, by_plane, start, owner, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, pos, vel, omega,
-              radius, mat, facet_mat, params, normals, offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, hist,
-              c_force, c_weight, c_torque, footprints, fp_count, contact, ws, ws_plane):
+def rows_loop(repeats, by_plane, start, owner, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals,
+              offsets, verts, tri, hist, c_weight, footprints, fp_count, contact, ws, ws_plane, patch):
+    """The rows' overlaps by facet or by shared plane, then their contact's forces (patch: patch_forces's
+    arguments after the rows' own)."""
+    (neighbours, facet_row, pos, vel, omega, mat, facet_mat, params, vert_vel, dt, c_force, c_torque) = patch
     for _ in range(repeats):
         if by_plane:
-            poly_facet.facet_rows(start, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, pos, vel, omega, radius,
-                                  mat, facet_mat, params, normals, offsets, verts, tri, vert_vel, dt, 1e-12, hist,
-                                  c_force, c_weight, c_torque, footprints, fp_count, contact, ws, ws_plane)
+            poly_facet.facet_rows(start, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals, offsets,
+                                  verts, tri, 1e-12, hist, c_weight, footprints, fp_count, contact, ws, ws_plane)
         else:
-            poly_facet.facet_forces(owner, cand, wv, fs, fi, vbeg, fbeg, ibeg, pos, vel, omega, radius, normals,
-                                    offsets, verts, tri, vert_vel, kn, ks, tan_phi, dt, 1e-12, hist, c_force,
-                                    c_weight, c_torque, footprints, fp_count, contact, ws)
+            poly_facet.facet_overlaps(owner, cand, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals, offsets, verts, tri,
+                                      1e-12, hist, c_weight, footprints, fp_count, contact, ws)
+        poly_facet.patch_forces(start, cand, neighbours, facet_row, pos, vel, omega, mat, facet_mat, params,
+                                vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque)
 
 
 def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):
-    """µs per candidate row of facet_forces (every facet clips the whole rock) and of facet_rows (one cut by the
+    """µs per candidate row of facet_overlaps (every facet clips the whole rock) and of facet_rows (one cut by the
     plate's plane, then each facet's sides), the rock `sink` below the plate; rows: the facets it overlaps."""
     bodies = PolyhedronSet.build([rock])
     pos = np.zeros((1, 3))
@@ -70,14 +72,15 @@ def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):
 
     def run(repeats, by_plane, cand):
         n = len(cand)
-        args = (np.array([0, n], np.int64), np.zeros(n, np.int64), cand, plane, count, bodies.world_vertices,
-                bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg, pos, np.zeros((1, 3)),
-                np.zeros((1, 3)), bodies.radius, np.zeros(1, np.int64), np.zeros(m, np.int64), params, normals,
-                offsets, pverts, tri, np.zeros_like(pverts), 5e10, 1e10, np.tan(0.5), 1.875e-6,
-                np.zeros((n, HISTORY_COLUMNS)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)),
-                np.zeros((n, 64, 3)), np.zeros(n, np.int64), np.zeros((n, 8)), ws, poly_facet.plane_workspace(ws))
-        rows_loop(repeats, by_plane, *args)
-        return args[-3]
+        contact = np.zeros((n, poly_facet.CONTACT_COLUMNS))
+        patch = (poly_facet.facet_neighbours(pverts, tri), np.full(m, -1, np.int64), pos, np.zeros((1, 3)),
+                 np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(m, np.int64), params, np.zeros_like(pverts),
+                 1.875e-6, np.zeros((n, 3)), np.zeros((n, 3)))
+        rows_loop(repeats, by_plane, np.array([0, n], np.int64), np.zeros(n, np.int64), cand, plane, count,
+                  bodies.world_vertices, bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
+                  bodies.radius, normals, offsets, pverts, tri, np.zeros((n, HISTORY_COLUMNS)), np.zeros((n, 3)),
+                  np.zeros((n, 64, 3)), np.zeros(n, np.int64), contact, ws, poly_facet.plane_workspace(ws), patch)
+        return contact
 
     contact = run(1, False, np.arange(m, dtype=np.int64))
     cand = np.flatnonzero(contact[:, 0] > 0).astype(np.int64)

@@ -522,7 +522,7 @@ class DemSolver:
         parts = [tangent.FacetContacts(
             facet, st["c_weight"][live], tangent.point_spread(st["c_weight"][live]), st["c_normal"][live],
             st["c_force"][live], self.params[st["material"][owner], material[facet]], st["c_overlap"][live],
-            np.zeros(len(live)), np.ones(len(live)), st["radius"][owner], mass, mobile, mobile / 3.5 if self.rotation else mobile,
+            np.zeros(len(live)), np.ones(len(live)), np.arange(len(live)), st["radius"][owner], mass, mobile, mobile / 3.5 if self.rotation else mobile,
             self.friction)]
         if self.poly:
             contact = st["pf_contact"]
@@ -541,7 +541,8 @@ class DemSolver:
                 st["pf_force"][live],
                 self.params[self.p_material[owner], material[facet]], contact[live, poly_facet.VOLUME],
                 contact[live, poly_facet.AREA],
-                contact[live, poly_facet.VOLUME] / contact[live, poly_facet.PATCH_VOLUME], self.poly.radius[owner], self.p_mass[owner],
+                contact[live, poly_facet.VOLUME] / contact[live, poly_facet.PATCH_VOLUME],
+                len(live) + contact[live, poly_facet.PATCH].astype(np.int64), self.poly.radius[owner], self.p_mass[owner],
                 np.maximum(self.p_mass[owner], self._carried_mass(st["pf_force"][live])), self.p_mass[owner],
                 bool(self.p_friction)))
         return parts

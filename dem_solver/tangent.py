@@ -2,8 +2,9 @@
 displacement x: a model of how the particles answer a deformed tool, for the master's interface Newton step
 (`cosim/accelerators/interface_newton.py`).
 
-Each touching contact on an FE facet contributes P_ab k_n n n^T + w_a w_b k_t (I - n n^T) to the 3x3 block of its
-facet's vertices a, b (w the barycentric weights that reduce its force to the vertices, n its normal): k_n the
+Each touching contact on an FE facet contributes P_ab k_n n n^T + W_a W_b k_t (I - n n^T) to the 3x3 block of its
+facet's vertices a, b (w the barycentric weights that reduce its force to the vertices, n its normal; W = w for a
+contact on one facet, the share-weighted mean of its rows' w for a polyhedron's contact on joined facets): k_n the
 law's normal tangent dF_n/d delta (`tangent` of each law module) plus its dashpot, k_t the tangential spring
 where the contact sticks (none where it slides at the Coulomb limit or has no friction). A sphere touches at a
 point, P_ab = w_a w_b. A polyhedron presses on its whole footprint: tilting the facet moves the overlap's
@@ -48,6 +49,7 @@ class FacetContacts:
     area: np.ndarray          # (m,) the overlap's cross-section (polyhedra; 0 for spheres)
     share: np.ndarray         # (m,) the row's part of its contact's overlap (a polyhedron's contact on facets joined
                               # by edges spans several rows, poly_facet.patch_forces; 1 for spheres)
+    contact: np.ndarray       # (m,) which contact the row is part of (rows of one contact share its shear spring)
     radius: np.ndarray        # (m,) sphere radius (R* against a facet)
     mass: np.ndarray          # (m,) particle mass (m* against a facet; the dashpot's)
     mobile_mass: np.ndarray   # (m,) the mass that moves along the normal: m or what the contact carries, inf for a
@@ -94,8 +96,8 @@ def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertic
                 continue
             spring, dashpot, shear = law.tangent(c.rows[mine], _subset(c, mine))
             k_n[mine] = window_response(spring, dashpot, c.mobile_mass[mine], load, steps, window)
-            k_t[mine] = window_response(shear, np.zeros(len(mine)), c.sliding_mass[mine], load, steps, window,
-                                        tangential=True)
+            k_t[mine] = c.share[mine] * window_response(shear, np.zeros(len(mine)), c.sliding_mass[mine], load,
+                                                        steps, window, tangential=True)
         f_n = np.einsum("ij,ij->i", c.force, c.normal)
         f_t = np.linalg.norm(c.force - f_n[:, None] * c.normal, axis=1)
         mu = c.rows[:, MU]
@@ -104,14 +106,13 @@ def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertic
         k_n = np.where(f_n > 0.0, k_n, 0.0)      # a dashpot-clamped contact pushes with nothing
         nn = c.normal[:, :, None] * c.normal[:, None, :]
         corners = triangles[c.facet]
-        tangential = k_t[:, None, None] * (np.eye(3) - nn)
         normal = k_n[:, None, None] * nn
         for a in range(3):
             for b in range(3):
-                blocks.append(c.spread[:, a, b, None, None] * normal
-                              + (c.weight[:, a] * c.weight[:, b])[:, None, None] * tangential)
+                blocks.append(c.spread[:, a, b, None, None] * normal)
                 vertex_a.append(corners[:, a])
                 vertex_b.append(corners[:, b])
+        _add_shear(blocks, vertex_a, vertex_b, c, corners, k_t)
     n = 3 * n_vertices
     if not blocks:
         return sp.csr_matrix((n, n))
@@ -123,6 +124,32 @@ def facet_tangent(contacts: list[FacetContacts], triangles: np.ndarray, n_vertic
     matrix = sp.coo_matrix((data.ravel(), (rows.ravel(), cols.ravel())), shape=(n, n)).tocsr()
     matrix.eliminate_zeros()
     return matrix
+
+
+def _add_shear(blocks, vertex_a, vertex_b, c: FacetContacts, corners: np.ndarray, k_t: np.ndarray) -> None:
+    """The shear springs' blocks: k_t (I - n n^T) W_a W_b per contact, W_a the weight of vertex a in the slip its
+    spring sees, the share-weighted mean of its rows' barycentric weights (a sphere's row is a contact of its own:
+    W = w); its force goes back to the vertices by the same W."""
+    single = np.bincount(c.contact, minlength=int(c.contact.max()) + 1)[c.contact] == 1
+    tangential = k_t[:, None, None] * (np.eye(3) - c.normal[:, :, None] * c.normal[:, None, :])
+    for a in range(3):
+        for b in range(3):
+            blocks.append(((c.weight[:, a] * c.weight[:, b]) * single)[:, None, None] * tangential)
+            vertex_a.append(corners[:, a])
+            vertex_b.append(corners[:, b])
+    for contact in np.unique(c.contact[~single]):
+        rows = np.flatnonzero(c.contact == contact)
+        spring = k_t[rows].sum()
+        if spring == 0.0:
+            continue
+        vertices, index = np.unique(corners[rows], return_inverse=True)
+        weight = np.bincount(index.ravel(), (c.weight[rows] * (k_t[rows] / spring)[:, None]).ravel(),
+                             minlength=len(vertices))
+        n = c.normal[rows[0]]
+        block = spring * (np.eye(3) - np.outer(n, n))
+        blocks.append((weight[:, None] * weight[None, :]).reshape(-1)[:, None, None] * block)
+        vertex_a.append(np.repeat(vertices, len(vertices)))
+        vertex_b.append(np.tile(vertices, len(vertices)))
 
 
 def point_spread(weight: np.ndarray) -> np.ndarray:

@@ -67,15 +67,15 @@ def test_missing_scene_file(tmp_path):
     assert proc.returncode != 0 and "does not exist" in proc.stderr
 
 
-def test_cosim_check_takes_the_facets_the_dem_solver_takes_for_the_step_of_polyhedra():
-    from cosim.pipeline import describe, facet_area
+def test_cosim_check_reports_the_critical_step_of_polyhedra_the_dem_solver_takes():
+    """The facets no longer enter it (one contact per patch of joined facets), so the check knows it before the
+    FE body is built."""
+    from cosim.pipeline import describe
     from cosim.scene import load_scene
-    scene = load_scene(str(CONFIGS / "press.toml"))
-    # the DEM plate is the FE block's top: 10 x 10 squares of 30 mm, two triangles each
-    assert facet_area(scene) == pytest.approx(0.03 ** 2 / 2, rel=1e-12)
-    line = next(line for line in describe(scene) if line.startswith("dem time step"))
     from dem_solver.timestep import critical_dt
-    assert f"critical {critical_dt(scene.dem, 0.03 ** 2 / 2):.4g} s" in line
+    scene = load_scene(str(CONFIGS / "press.toml"))
+    line = next(line for line in describe(scene) if line.startswith("dem time step"))
+    assert f"critical {critical_dt(scene.dem):.4g} s" in line
 
 
 def test_check_reports_the_steps_per_window_the_solver_runs(write_scene, tmp_path):

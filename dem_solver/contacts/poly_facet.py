@@ -35,10 +35,10 @@ from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_b
 TOP = 0
 PLANES_PER_FACET = 8
 FIRST_VERTEX_PLANE = 5
-# a row's contact[]: its overlap's volume, centroid, area on the facet; the normal and volume of the contact it
-# is part of (patch_forces)
-VOLUME, CENTROID, NORMAL, AREA, PATCH_VOLUME = 0, 1, 4, 7, 8
-CONTACT_COLUMNS = 9
+# a row's contact[]: its overlap's volume, centroid, area on the facet; the normal, volume and first row of the
+# contact it is part of (patch_forces)
+VOLUME, CENTROID, NORMAL, AREA, PATCH_VOLUME, PATCH = 0, 1, 4, 7, 8, 9
+CONTACT_COLUMNS = 10
 # Facets meeting at a concave fold sharper than this are apart: a body pinched between two faces of a tool is
 # pressed by both, which one contact along their summed normals would lose. Folds of a curved or deformed tool
 # (a few degrees per edge) and any convex edge up to a knife's keep one contact; a fold beyond a right angle
@@ -403,8 +403,8 @@ def patch_forces(start, cand_facet, neighbours, facet_row, pos, vel, omega, mat,
     weighted velocity; one shear history, kept in every row of the contact, so that it goes on when the body
     slides onto the next facet or the collider rebuilds its rows (the history of the contact's largest row
     that had one wins when two contacts join). A row's moment is about the body's centroid with the contact's
-    lever, so that the rows add up to the contact's torque. contact[c]'s normal becomes the contact's and its
-    last column the contact's volume. facet_row: (n_facets,) scratch, -1 everywhere, left so.
+    lever, so that the rows add up to the contact's torque. contact[c]'s normal becomes the contact's, its last
+    columns the contact's volume and first row. facet_row: (n_facets,) scratch, -1 everywhere, left so.
     """
     members = np.empty(cand_facet.shape[0], np.int64)
     in_patch = np.empty(cand_facet.shape[0], np.bool_)
@@ -493,6 +493,7 @@ def _patch_force(members, body, pos, vel, omega, mat, facet_mat, params, vert_ve
         c_torque[r, 0], c_torque[r, 1], c_torque[r, 2] = share * tx, share * ty, share * tz
         contact[r, NORMAL], contact[r, NORMAL + 1], contact[r, NORMAL + 2] = nx, ny, nz
         contact[r, PATCH_VOLUME] = volume
+        contact[r, PATCH] = members[0]
         if hist.shape[0] and r != lead:
             for k in range(HISTORY_COLUMNS):
                 hist[r, k] = hist[lead, k]

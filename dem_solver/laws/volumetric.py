@@ -30,7 +30,8 @@ DOC = ("the volumetric law of polyhedra, F_n = k_n V (Elias 2014), with an elast
 @dataclass(kw_only=True)
 class Parameters:
     volumetric_stiffness: float = spec(doc="k_n: normal force per overlap volume", unit="N/m^3", gt=0)
-    tangential_stiffness: Optional[float] = spec(None, doc="k_s of the shear spring (left out: no friction)",
+    tangential_stiffness: Optional[float] = spec(None, doc="k_s of the shear spring of a contact (a body, a wall, or "
+                                                 "the facets joined by edges under a body; left out: no friction)",
                                                  unit="N/m", gt=0)
     friction_angle: float = spec(0.0, doc="the shear force is at most F_n tan(angle) (0: no friction, no shear history)",
                                  unit="rad", ge=0, lt=math.pi / 2)
@@ -69,9 +70,8 @@ def critical_dt(rows, particle) -> float:
 
 
 def tangent(rows, contacts):
-    """(dF_n/d delta = k_n A with A the overlap's cross-section, no dashpot, k_s) of touching contact rows; a
-    contact's one shear spring is shared among its rows as its force is."""
-    return rows[:, KN] * contacts.area, np.zeros(len(rows)), rows[:, KS] * contacts.share
+    """(dF_n/d delta = k_n A with A the overlap's cross-section, no dashpot, k_s) of touching contacts."""
+    return rows[:, KN] * contacts.area, np.zeros(len(rows)), rows[:, KS]
 
 
 SHEAR, NORMAL = 0, 3   # columns of a contact's history row: shear force (3), the normal it was built in (3)
