@@ -166,7 +166,13 @@ def _study(scene, args) -> int:
     study.write_csv(table, out / "study.csv")
     study.plot(variants, front, out / "study.png", scene.name)
     print(study.format_table(table, list(varied), converging))
-    print(f"table {out / 'study.csv'}, plot {out / 'study.png'}", file=sys.stderr)
+    orders = study.observed_orders(variants, list(varied), converging)
+    if orders:
+        (out / "study_orders.json").write_text(json.dumps(orders, indent=1))
+        print("\n".join(["convergence under refinement (the last three levels give the order):"]
+                        + study.format_orders(orders)))
+    print(f"table {out / 'study.csv'}, plot {out / 'study.png'}"
+          + (f", orders {out / 'study_orders.json'}" if orders else ""), file=sys.stderr)
     return 0 if not any(v.failure for v in variants) else 5
 
 

@@ -147,11 +147,14 @@ def run_study(scene_path: str, base_sets: list[str], variants: list[Variant], ou
 
 
 def quantities(summary: dict, footprint: bool) -> dict[str, tuple[object, bool]]:
-    """Name -> (value, converges). Vector values are compared as vectors."""
+    """Name -> (value, converges). Vector values are compared as vectors. Under point loads (the vertex mapping's
+    forces on FE nodes) the largest displacement and the peak stress are singular: they grow with every
+    refinement, so they are shown as peak_* (mesh-dependent) and kept out of the error; under the footprint
+    mapping's tractions they converge."""
     fem, cpl = summary.get("fem", {}), summary.get("coupling", {})
     q: dict[str, tuple[object, bool]] = {}
     if "max_displacement" in fem:
-        q["max_displacement"] = (fem["max_displacement"], True)
+        q["max_displacement" if footprint else "peak_displacement"] = (fem["max_displacement"], footprint)
     if "reaction_total" in fem:
         q["support_reaction"] = (fem["reaction_total"], True)
     if "force_total" in cpl:
@@ -160,10 +163,60 @@ def quantities(summary: dict, footprint: bool) -> dict[str, tuple[object, bool]]
         if probe.get("inside"):
             q[f"probe_{name}_von_mises"] = (probe["von_mises"], True)
     if "max_von_mises" in fem:
-        # Under the footprint mapping the contact stress is a traction over the contact circle and converges;
-        # under point loads (vertex forces) the nodal peak grows with refinement.
         q["max_von_mises" if footprint else "peak_von_mises"] = (fem["max_von_mises"], footprint)
     return q
+
+
+# What quantities() shows but leaves out of the error under point loads, and their units.
+MESH_DEPENDENT = {"peak_displacement": "m", "peak_von_mises": "Pa"}
+
+# Settings refined in steps: how much finer one step is (fem.refine halves the elements' size each level).
+REFINEMENT_RATIO = {"fem.refine": lambda coarse, fine: 2.0 ** (int(fine) - int(coarse)),
+                    "dem.dt": lambda coarse, fine: float(coarse) / float(fine),
+                    "coupling.window": lambda coarse, fine: float(coarse) / float(fine)}
+
+
+def observed_orders(variants: list[Variant], varied: list[str], converging: list[str]) -> list[dict]:
+    """For each refined setting and each converging quantity, along every sequence of three or more variants
+    that differ in that setting alone (coarse to fine): the changes between neighbours and the observed order
+    p = log(change_i / change_i+1) / log(ratio), the last pair's (h^p convergence: each refinement's change is
+    ratio^-p of the previous one)."""
+    out = []
+    done = [v for v in variants if v.summary is not None]
+    for key in (k for k in varied if k in REFINEMENT_RATIO):
+        others = [k for k in varied if k != key]
+        groups: dict[tuple, list[Variant]] = {}
+        for v in done:
+            groups.setdefault(tuple(v.settings.get(k) for k in others), []).append(v)
+        for fixed, members in groups.items():
+            # coarse to fine: finer is the setting's FINEST direction
+            members = sorted(members, key=lambda v: float(v.settings[key]), reverse=FINEST[key] is min)
+            if len(members) < 3:
+                continue
+            for name in converging:
+                values = [v.quantities.get(name, (None,))[0] for v in members]
+                if any(value is None for value in values):
+                    continue
+                changes = [float(np.linalg.norm(np.subtract(b, a, dtype=float))) for a, b in zip(values, values[1:])]
+                ratio = REFINEMENT_RATIO[key](members[-2].settings[key], members[-1].settings[key])
+                order = (float(np.log(changes[-2] / changes[-1]) / np.log(ratio))
+                         if changes[-1] > 0.0 and changes[-2] > 0.0 else None)
+                out.append({"setting": key, "values": [v.settings[key] for v in members],
+                            "fixed": dict(zip(others, fixed)), "quantity": name, "changes": changes,
+                            "halving": all(b <= 0.5 * a for a, b in zip(changes, changes[1:])),
+                            "observed_order": order})
+    return out
+
+
+def format_orders(orders: list[dict]) -> list[str]:
+    lines = []
+    for o in orders:
+        fixed = ", ".join(f"{k}={v}" for k, v in o["fixed"].items())
+        order = "-" if o["observed_order"] is None else f"{o['observed_order']:.2f}"
+        lines.append(f"{o['setting']} {','.join(o['values'])}{' (' + fixed + ')' if fixed else ''}: "
+                     f"{o['quantity']} changes {', '.join(f'{c:.3g}' for c in o['changes'])}, observed order "
+                     f"{order}{'' if o['halving'] else ' (a change not at most half the previous one)'}")
+    return lines
 
 
 def _relative(a, b) -> float:
@@ -240,10 +293,10 @@ def _fmt(value) -> str:
 
 
 def format_table(table: list[dict], varied: list[str], converging: list[str]) -> str:
+    singular = [k for k in MESH_DEPENDENT if any(k in r for r in table)]
     cols = (["variant"] + varied + ["wall_time_s", "dem_steps", "fem_dofs", "coupling_iterations", "error"]
-            + [f"err_{k}" for k in converging]
-            + (["peak_von_mises"] if any("peak_von_mises" in r for r in table) else []))
-    heads = [("peak_von_mises [Pa] (mesh-dependent, not in error)" if c == "peak_von_mises" else c)
+            + [f"err_{k}" for k in converging] + singular)
+    heads = [f"{c} [{MESH_DEPENDENT[c]}] (mesh-dependent, not in error)" if c in MESH_DEPENDENT else c
              for c in cols]
     cells = []
     for r in table:

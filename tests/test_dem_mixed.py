@@ -214,12 +214,11 @@ def test_a_grain_under_the_plate_is_not_pushed_through_it_by_the_rocks_facet_dep
     np.testing.assert_array_equal(s.state["pos"][0], [0.0, 0.0, -0.03])
 
 
-def test_a_scene_step_above_the_limit_of_the_rock_on_these_facets_is_refused():
-    # without the facets (the scene check) the limit is higher: the solver, which has them, refuses
-    loose = solver(scene([]), 1e-3, facets=None).critical_dt
-    plate_limit = solver(scene([]), 1e-3).critical_dt
-    assert plate_limit < loose
-    dt = 0.5 * (plate_limit + loose)
+def test_a_scene_step_above_the_limit_is_refused_by_a_solver_started_without_the_check():
+    limit = solver(scene([]), 1e-3).critical_dt
+    dt = 1.5 * limit
     with pytest.raises(ValueError, match=r"^dem.dt = .* is above the critical time step .*allow_unstable_dt"):
         solver(scene([], dt=dt), 1e-3)
-    assert solver(scene([], dt=dt, allow_unstable_dt=True), 1e-3).dt == pytest.approx(dt, rel=1e-3)  # whole steps
+    # shortened to a whole number of steps per window
+    assert solver(scene([], dt=dt, allow_unstable_dt=True), 1e-3).dt == pytest.approx(1e-3 / math.ceil(1e-3 / dt))
+

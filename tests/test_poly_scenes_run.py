@@ -115,8 +115,8 @@ def test_press_on_a_rock_bedded_in_gravel_loads_the_fe_block_through_the_grains(
 
 
 def test_rocks_on_the_soft_plate_converge_in_every_window(tmp_path):
-    """configs/rocks_on_soft_plate.toml with its first three rocks and 0.1 s (they land at about 0.065 s): two-way
-    implicit on polyhedra converges in every window, and the plate carries them."""
+    """configs/rocks_on_soft_plate.toml with its first three rocks and 0.1 s (they land at about 0.04-0.065 s and
+    bounce): two-way implicit on polyhedra converges in every window, and the plate carries them and bends."""
     text = (CONFIGS / "rocks_on_soft_plate.toml").read_text()
     head, *rocks = text.split("[[dem.polyhedra]]")
     tail = rocks[-1][rocks[-1].index("[fem]"):]
@@ -127,4 +127,6 @@ def test_rocks_on_the_soft_plate_converge_in_every_window(tmp_path):
     coupling = summary["coupling"]
     assert coupling["converged"] and coupling["windows"] == 50
     assert coupling["max_iterations_in_window"] <= 20 and not coupling.get("unconverged_windows")
-    assert coupling["force_total"][2] < 0 and summary["fem"]["max_displacement"] > 0
+    history = list(csv.DictReader(open(tmp_path / "out" / "history.csv")))
+    loaded = [r for r in history if float(r["facet_force_z"]) < 0.0]
+    assert len(loaded) >= 3 and max(float(r["facet_displacement_max"]) for r in loaded) > 0.0

@@ -5,7 +5,7 @@ import pytest
 
 from conftest import CONFIGS, run_cli
 from cosim_common.scene import SceneError
-from cosim.study import Variant, pareto, plan
+from cosim.study import Variant, evaluate, observed_orders, pareto, plan
 
 SCENE = CONFIGS / "flexible_plate.toml"
 SHORT = ["--set", "run.end_time=0.03"]
@@ -28,9 +28,11 @@ def test_study_runs_the_product_and_compares_with_the_finest(tmp_path):
     assert len(ref) == 1 and ref[0]["coupling.window"] == "5e-3" and ref[0]["coupling.convergence.tolerance"] == "1e-6"
     assert float(ref[0]["error"]) == 0.0
     for r in rows:
-        errs = [float(r[k]) for k in ("err_max_displacement", "err_support_reaction", "err_contact_force")]
+        errs = [float(r[k]) for k in ("err_support_reaction", "err_contact_force")]
         assert float(r["error"]) == pytest.approx(max(errs))
-        assert float(r["wall_time_s"]) > 0 and r["peak_von_mises"]
+        # under the vertex mapping's point loads the largest displacement and stress are singular: shown, not used
+        assert "err_max_displacement" not in r and "err_peak_displacement" not in r
+        assert float(r["wall_time_s"]) > 0 and r["peak_von_mises"] and float(r["peak_displacement"]) > 0
         assert (out / r["variant"] / "summary.json").is_file()
         assert not list((out / r["variant"]).glob("*.png"))  # variants run with --no-plots
     coarse = [r for r in rows if r["coupling.window"] == "1e-2"]
@@ -88,3 +90,25 @@ def test_pareto_front_keeps_only_variants_nothing_beats_in_both_time_and_error()
         return out
     front = pareto([v("a", 1.0, 0.1), v("b", 2.0, 0.2), v("c", 3.0, 0.01), v("d", 3.0, 0.05), v("ref", 5.0, 0.0)])
     assert front == {"a", "c", "ref"}
+
+
+def test_observed_order_of_a_refinement_sequence():
+    """Quantities converging as h^2 and h^1 with h = 2^-refine: orders 2 and 1; the point-load peak is no
+    quantity of the error and has no order."""
+    def v(refine, young):
+        h = 2.0 ** -refine
+        out = Variant(f"v{refine}", {"fem.refine": str(refine), "fem.E": young})
+        out.summary = {"wall_time_s": 1.0, "fem": {"reaction_total": [0.0, 0.0, 1.0 + 0.3 * h * h],
+                                                   "probes": {"centre": {"inside": True, "von_mises": 5.0 - h}},
+                                                   "max_displacement": 1.0 / h}}
+        return out
+    variants = [v(r, "1e9") for r in (0, 1, 2, 3)] + [v(0, "2e9"), v(1, "2e9")]
+    converging = evaluate(variants, variants[3], footprint=False)
+    assert converging == ["support_reaction", "probe_centre_von_mises"]
+    orders = {o["quantity"]: o for o in observed_orders(variants, ["fem.refine", "fem.E"], converging)}
+    assert orders["support_reaction"]["observed_order"] == pytest.approx(2.0, rel=1e-9)
+    assert orders["probe_centre_von_mises"]["observed_order"] == pytest.approx(1.0, rel=1e-9)
+    assert orders["support_reaction"]["halving"] and orders["probe_centre_von_mises"]["halving"]
+    assert orders["support_reaction"]["values"] == ["0", "1", "2", "3"]
+    assert orders["support_reaction"]["fixed"] == {"fem.E": "1e9"}   # E = 2e9 has two levels only: no order
+    assert len(orders) == 2

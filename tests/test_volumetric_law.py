@@ -60,17 +60,20 @@ def test_critical_time_step_uses_the_softer_of_translation_and_rocking():
     assert critical_time_step(1.0, 0.01, 0.5, 0.0, 1.0, 4.0) == pytest.approx(2 / math.sqrt(4 * (1 + 0.0625 / 0.01)))
 
 
-def test_the_step_of_polyhedra_counts_a_shear_spring_per_facet_under_the_body():
+def test_the_step_of_polyhedra_counts_the_shear_springs_of_three_contacts():
+    """A polyhedron resting on a wall, a body or the facets of a tool makes one contact with each (one shear
+    spring), however finely the tool is cut; three hold it in place."""
     from cosim_common.scene import DemSpec, build
+    from dem_solver.polyhedra.bodies import shapes_of
     from dem_solver.timestep import critical_dt
     dem = build(DemSpec, {"contact": {"law": "volumetric", "volumetric_stiffness": 5e10,
                                       "tangential_stiffness": 1e10, "friction_angle": 0.5},
                           "materials": [{"name": "default", "density": 2700.0}],
                           "polyhedra": [{"voronoi": {"size": [0.1, 0.1, 0.1], "seed": 1}}]}, "dem")
-    coarse, fine = critical_dt(dem, 0.03 ** 2 / 2), critical_dt(dem, 0.015 ** 2 / 2)
-    # the shear springs dominate: four times the facets under the rock, half the step
-    assert fine / coarse == pytest.approx(0.5, rel=0.02)
-    assert critical_dt(dem) > coarse     # unknown facets: three contacts, as between two bodies
+    shape = shapes_of(dem)[0][0]
+    mass, inertia, r = 2700.0 * shape.volume, 2700.0 * float(np.diag(shape.inertia).min()), shape.radius
+    expected = critical_time_step(mass, inertia, r, 5e10, np.pi * r * r, 3 * 1e10)
+    assert critical_dt(dem) == pytest.approx(expected, rel=1e-12)
 
 
 def test_tangent_stiffness_kn_area_sets_the_stability_limit():
