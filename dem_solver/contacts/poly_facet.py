@@ -155,28 +155,82 @@ def edge_directions(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return out
 
 
+def _unit_normals(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    n = np.cross(verts[tri[:, 1]] - verts[tri[:, 0]], verts[tri[:, 2]] - verts[tri[:, 0]])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def _edge_pairs(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Facet edges shared by exactly two facets: (f, e, g, d), edge e of f is edge d of g (edge e: corners e, e+1)."""
+    nf = len(tri)
+    a, b = tri, np.roll(tri, -1, axis=1)
+    keys = np.stack([np.minimum(a, b).ravel(), np.maximum(a, b).ravel()], axis=1)
+    order = np.lexsort((keys[:, 1], keys[:, 0]))
+    keys = keys[order]
+    start = np.r_[True, np.any(keys[1:] != keys[:-1], axis=1)]
+    group = np.cumsum(start) - 1
+    size = np.bincount(group)
+    first = np.flatnonzero(start)
+    two = first[size[group[first]] == 2]
+    one, other = order[two], order[two + 1]
+    return one // 3, one % 3, other // 3, other % 3
+
+
 def facet_neighbours(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """(nf, 3): per facet edge, the facet across it that makes one contact with it (patch_forces), -1 where none:
     a border, an edge of three or more facets, or a fold past CONCAVE_FOLD_LIMIT or CONVEX_FOLD_LIMIT. Taken
     once, on the facets as the scene gives them (a deformed tool keeps its patches)."""
-    e1 = verts[tri[:, 1]] - verts[tri[:, 0]]
-    e2 = verts[tri[:, 2]] - verts[tri[:, 0]]
-    n = np.cross(e1, e2)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    sharing: dict[tuple[int, int], list[tuple[int, int]]] = {}
-    for f, t in enumerate(tri):
-        for e in range(3):
-            sharing.setdefault(tuple(sorted((int(t[e]), int(t[(e + 1) % 3])))), []).append((f, e))
+    n = _unit_normals(verts, tri)
+    f, e, g, d = _edge_pairs(tri)
+    fold = np.arccos(np.clip(np.einsum("ij,ij->i", n[f], n[g]), -1.0, 1.0))
+    beyond = tri[g, (d + 2) % 3]                  # g's corner off the shared edge
+    concave = np.einsum("ij,ij->i", n[f], verts[beyond] - verts[tri[f, e]]) > 0.0
+    join = fold <= np.where(concave, CONCAVE_FOLD_LIMIT, CONVEX_FOLD_LIMIT)
     out = np.full((len(tri), 3), -1, np.int64)
-    for (p, _), pair in sharing.items():
-        if len(pair) != 2:
-            continue
-        (f, e), (g, d) = pair
-        fold = math.acos(min(1.0, max(-1.0, float(n[f] @ n[g]))))
-        beyond = tri[g][(d + 2) % 3]             # g's corner off the shared edge
-        concave = float(n[f] @ (verts[beyond] - verts[p])) > 0.0
-        if fold <= (CONCAVE_FOLD_LIMIT if concave else CONVEX_FOLD_LIMIT):
-            out[f, e], out[g, d] = g, f
+    out[f[join], e[join]] = g[join]
+    out[g[join], d[join]] = f[join]
+    return out
+
+
+def vertex_partners(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(nf, 3): per facet corner, the facet whose plane bisects with the facet's own into its vertex plane
+    (facet_planes), -1 for none: of the facets around the corner that share no edge with it, the most folded
+    one convex against it (the facet below its plane), unless that fold is already an edge's side plane (an
+    edge neighbour at the corner lies in the same plane). Taken once, on the facets as the scene gives them."""
+    nf = len(tri)
+    n = _unit_normals(verts, tri)
+    across = np.full((nf, 3), -1, np.int64)       # the facet across each edge, whatever the fold
+    f, e, g, d = _edge_pairs(tri)
+    across[f, e], across[g, d] = g, f
+    # every (facet, corner, other facet at that corner's vertex)
+    corner_facet = np.repeat(np.arange(nf), 3)
+    corner = np.tile(np.arange(3), nf)
+    vertex = tri.ravel()
+    order = np.argsort(vertex, kind="stable")
+    start = np.searchsorted(vertex[order], np.arange(verts.shape[0] + 1))
+    degree = np.diff(start)[vertex]
+    mine = np.repeat(np.arange(3 * nf), degree)
+    offset = np.arange(len(mine)) - np.repeat(np.cumsum(degree) - degree, degree)
+    other = corner_facet[order[start[vertex[mine]] + offset]]
+    f, k, g = corner_facet[mine], corner[mine], other
+    keep = g != f
+    f, k, g = f[keep], k[keep], g[keep]
+    shared = (tri[f][:, :, None] == tri[g][:, None, :]).any(axis=2).sum(axis=1)
+    edges_at_corner = np.stack([across[f, k], across[f, (k + 2) % 3]], axis=1)   # edges k and k-1 touch corner k
+    parallel = np.einsum("ij,ij->i", n[f], n[g]) > 1.0 - 1e-9
+    for column in range(2):
+        h = edges_at_corner[:, column]
+        parallel |= (h >= 0) & (np.einsum("ij,ij->i", n[np.maximum(h, 0)], n[g]) > 1.0 - 1e-9)
+    size = np.ptp(verts[tri[f]], axis=1).max(axis=1)
+    rise = np.einsum("ijk,ik->ij", verts[tri[f]] - verts[tri[f, k]][:, None, :], n[g]).max(axis=1)
+    ok = (shared < 2) & ~parallel & (rise <= 1e-12 * size)
+    f, k, g = f[ok], k[ok], g[ok]
+    key = 3 * f + k
+    order = np.lexsort((np.einsum("ij,ij->i", n[f], n[g]), key))     # per corner, the most folded first
+    _, first = np.unique(key[order], return_index=True)
+    pick = order[first]
+    out = np.full((nf, 3), -1, np.int64)
+    out[f[pick], k[pick]] = g[pick]
     return out
 
 
