@@ -109,28 +109,55 @@ def test_footprint_mapping_conserves_force_and_moment(curved):
     assert f_err <= 1e-10 and m_err <= 1e-10
 
 
-def test_footprint_of_a_large_disc_gives_the_consistent_loads_of_a_uniform_traction():
-    """Nodes whose triangles all lie inside the disc get the exact integrals of their shape functions times
-    the traction: 0 at P2 corners, (sum of the adjacent areas)/3 at mid-edge nodes."""
-    s = flat_top(2, divisions=(12, 12, 1), size=(0.3, 0.3, 0.05))
+def _reference_integral(corners2d, function, n=12):
+    """Integral of function(points (q, 2)) over a triangle, by a Gauss-Legendre rule on the collapsed square
+    (Duffy), exact far beyond the mapping's own rule."""
+    g, w = np.polynomial.legendre.leggauss(n)
+    u, wu = (g + 1) / 2, w / 2
+    uu, vv = np.meshgrid(u, u, indexing="ij")
+    weights = (np.outer(wu, wu) * (1 - uu)).ravel()
+    s_, t_ = uu.ravel(), (vv * (1 - uu)).ravel()
+    points = np.stack([1 - s_ - t_, s_, t_], axis=1) @ corners2d
+    e1, e2 = corners2d[1] - corners2d[0], corners2d[2] - corners2d[0]
+    return abs(e1[0] * e2[1] - e1[1] * e2[0]) * float(weights @ function(points))
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_footprint_of_a_disc_gives_the_consistent_loads_of_hertz_pressure(order):
+    """A sphere's contact circle: p = p0 sqrt(1 - r^2/a^2), p0 = 3F / (2 pi a^2). Nodes whose triangles all lie
+    inside the circle get the integrals of their shape functions times that pressure (computed here by a rule of
+    its own); a uniform traction (2/3 p0 at the centre) is far outside the tolerance."""
+    s = flat_top(order, divisions=(12, 12, 1), size=(0.3, 0.3, 0.05))
     centre, radius, force = np.array([0.15, 0.15, 0.0]), 0.1, np.array([0.0, 0.0, -1000.0])
     fe = FootprintMapping.build(s.coords, s.triangles, sides=256).forces_to_fe(centre[None], force[None],
                                                                                 [radius], [[0, 0, 1]])
-    traction = force / (np.pi * radius ** 2)
+    p0 = 3 * abs(force[2]) / (2 * np.pi * radius ** 2)
+
+    def pressure(points):
+        return p0 * np.sqrt(np.maximum(0.0, 1 - ((points - centre[:2]) ** 2).sum(axis=1) / radius ** 2))
+
+    def shape_functions(points, corners2d):
+        """(q, 3 or 6): the triangle's linear l_a, or the 6-node l_a (2 l_a - 1) and 4 l_a l_b (edges ab)."""
+        l_ = np.linalg.solve(np.vstack([corners2d.T, np.ones(3)]), np.vstack([points.T, np.ones(len(points))])).T
+        if order == 1:
+            return l_
+        return np.column_stack([l_ * (2 * l_ - 1), 4 * l_ * np.roll(l_, -1, axis=1)])
+
     corners = s.coords[s.triangles[:, :3]]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
     inside = np.all(np.linalg.norm(corners - centre, axis=2) < radius * 0.97, axis=1)
     expected = np.zeros(len(s.coords))
-    np.add.at(expected, s.triangles[:, 3:].ravel(), np.repeat(area / 3, 3))
+    for t in np.flatnonzero(inside):
+        c2 = corners[t, :, :2]
+        loads = [_reference_integral(c2, lambda q, i=i: pressure(q) * shape_functions(q, c2)[:, i])
+                 for i in range(s.triangles.shape[1])]
+        np.add.at(expected, s.triangles[t], loads)
     touched = np.zeros(len(s.coords), bool)
     touched[s.triangles[~inside].ravel()] = True
     interior = np.unique(s.triangles[inside].ravel())
     interior = interior[~touched[interior]]
-    mids = interior[np.isin(interior, s.triangles[:, 3:])]
-    corner_nodes = interior[~np.isin(interior, s.triangles[:, 3:])]
-    assert len(mids) > 20 and len(corner_nodes) > 5
-    assert np.allclose(fe[mids, 2], expected[mids] * traction[2], rtol=1e-9)
-    assert np.abs(fe[corner_nodes]).max() < 1e-9 * abs(force[2])
+    assert len(interior) > 20
+    scale = np.abs(expected[interior]).max()
+    np.testing.assert_allclose(fe[interior, 2], -expected[interior], rtol=0, atol=3e-3 * scale)
     assert np.allclose(fe.sum(axis=0), force, rtol=1e-12)
 
 

@@ -1,11 +1,15 @@
-"""The `footprint` mapping: each contact force spread as a uniform traction over its footprint on the FE surface.
+"""The `footprint` mapping: each contact force spread over its footprint on the FE surface with the contact's own
+pressure.
 
 A contact's footprint is a disc (for a sphere: the Hertz contact circle, radius a, centred at the contact point,
 in the plane normal to the contact normal), taken as the regular polygon of equal area, or the polygon itself
 where the DEM has one (a polyhedron's overlap where it meets the facet plane). Each FE surface triangle
 under it is projected onto the disc's plane, the polygon is clipped by it, the clipped piece is cut into a fan of
-triangles, and a degree-2 rule on each (exact for the 6-node shape functions times a constant traction)
-integrates the traction with the shape functions of all the face's nodes. Where the disc overhangs the surface,
+triangles, and a degree-2 rule on each (exact for the 6-node shape functions times a linear traction)
+integrates the traction with the shape functions of all the face's nodes. On a disc the pressure is Hertz's,
+p0 sqrt(1 - r^2/a^2) (a linear-law sphere's too, over its overlap circle): each fan triangle is cut into 16 for
+it. On a polygon it is the volumetric law's k_n d(x), linear in the depth d of a flat face under the facet: the
+linear traction below with its resultant at the overlap's centroid. Where the disc overhangs the surface,
 or the surface curves, the quadrature weights are corrected by the smallest linear traction variation that
 makes the resultant act at the contact point again, so total force and total moment are exact (as for a point
 load), and the stress under a contact converges under mesh refinement, which a point load's never does.
@@ -20,8 +24,8 @@ from .surface import FeSurface, conservation, triangle_shape_functions
 from .vertex import VertexMapping
 
 NAME = "footprint"
-DOC = ("each contact's force as a uniform traction over its contact circle or polygon: stresses under contacts "
-       "converge; one-way only")
+DOC = ("each contact's force as its own pressure over its contact circle (Hertz) or polygon: stresses under "
+       "contacts converge; one-way only")
 NEEDS_CONTACTS = True
 # A contact point lies on the FE surface to the DEM's precision only: this fraction of the surface's size.
 TOLERANCE = 1e-3
@@ -29,6 +33,23 @@ TOLERANCE = 1e-3
 # Degree-2 rule on a triangle: barycentric points and weights (sum 1).
 _RULE_POINTS = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
 _RULE_WEIGHTS = np.full(3, 1 / 3)
+
+
+def _subdivided_rule(levels: int) -> tuple[np.ndarray, np.ndarray]:
+    """The degree-2 rule on the 4^levels triangles of a triangle cut at its edges' midpoints, levels times."""
+    triangles = [np.eye(3)]
+    for _ in range(levels):
+        finer = []
+        for t in triangles:
+            ab, bc, ca = (t[0] + t[1]) / 2, (t[1] + t[2]) / 2, (t[2] + t[0]) / 2
+            finer += [np.stack(c) for c in ((t[0], ab, ca), (ab, t[1], bc), (ca, bc, t[2]), (ab, bc, ca))]
+        triangles = finer
+    points = np.concatenate([_RULE_POINTS @ t for t in triangles])
+    return points, np.tile(_RULE_WEIGHTS, len(triangles)) / len(triangles)
+
+
+# Hertz's pressure has an infinite slope at the disc's rim: a finer rule there.
+_DISC_POINTS, _DISC_WEIGHTS = _subdivided_rule(2)
 
 
 def _cross2(u: np.ndarray, v: np.ndarray) -> float:
@@ -101,6 +122,8 @@ class FootprintMapping:
                 return tri0, bary0, np.ones(1)
         else:
             disc = radius * self._unit_polygon()
+            hertz_radius = radius
+        rule_points, rule_weights = (_RULE_POINTS, _RULE_WEIGHTS) if has_polygon else (_DISC_POINTS, _DISC_WEIGHTS)
         near = np.asarray(s.tree.query_ball_point(point, radius * 1.1 + s.reach.max()), dtype=np.int64)
         near = near[facing * (s.normals[near] @ n) > 0.2]
         tris, barys, weights = [], [], []
@@ -126,13 +149,15 @@ class FootprintMapping:
                 sub_area = 0.5 * abs(_cross2(fan[1] - fan[0], fan[2] - fan[0]))
                 if sub_area == 0.0:
                     continue
-                q2 = _RULE_POINTS @ fan                                       # (3, 2)
-                lb = (q2 - flat[0]) @ Tinv.T                                  # (3, 2): weights of corners 1, 2
+                q2 = rule_points @ fan                                        # (q, 2)
+                lb = (q2 - flat[0]) @ Tinv.T                                  # (q, 2): weights of corners 1, 2
                 bary = np.clip(np.column_stack([1 - lb.sum(axis=1), lb]), 0.0, 1.0)
                 bary /= bary.sum(axis=1, keepdims=True)
-                tris.append(np.full(3, t))
+                tris.append(np.full(len(q2), t))
                 barys.append(bary)
-                weights.append(sub_area * _RULE_WEIGHTS)
+                pressure = (1.0 if has_polygon
+                            else np.sqrt(np.maximum(0.0, 1.0 - (q2 ** 2).sum(axis=1) / hertz_radius ** 2)))
+                weights.append(sub_area * rule_weights * pressure)
         if not tris:
             return tri0, bary0, np.ones(1)
         tri = np.concatenate(tris)
