@@ -30,7 +30,8 @@ DOC = ("the volumetric law of polyhedra, F_n = k_n V (Elias 2014), with an elast
 @dataclass(kw_only=True)
 class Parameters:
     volumetric_stiffness: float = spec(doc="k_n: normal force per overlap volume", unit="N/m^3", gt=0)
-    tangential_stiffness: Optional[float] = spec(None, doc="k_s of the shear spring (left out: no friction)",
+    tangential_stiffness: Optional[float] = spec(None, doc="k_s of the shear spring of a contact (a body, a wall, or "
+                                                 "the facets joined by edges under a body; left out: no friction)",
                                                  unit="N/m", gt=0)
     friction_angle: float = spec(0.0, doc="the shear force is at most F_n tan(angle) (0: no friction, no shear history)",
                                  unit="rad", ge=0, lt=math.pi / 2)
