@@ -170,6 +170,10 @@ def quantities(summary: dict, footprint: bool) -> dict[str, tuple[object, bool]]
 # What quantities() shows but leaves out of the error under point loads, and their units.
 MESH_DEPENDENT = {"peak_displacement": "m", "peak_von_mises": "Pa"}
 
+# Changes below this fraction of a quantity are the solvers' rounding (an iterative FE solve's 1e-10), not
+# convergence.
+ROUNDING = 1e-8
+
 # Settings refined in steps: how much finer one step is (fem.refine halves the elements' size each level).
 REFINEMENT_RATIO = {"fem.refine": lambda coarse, fine: 2.0 ** (int(fine) - int(coarse)),
                     "dem.dt": lambda coarse, fine: float(coarse) / float(fine),
@@ -198,12 +202,15 @@ def observed_orders(variants: list[Variant], varied: list[str], converging: list
                 if any(value is None for value in values):
                     continue
                 changes = [float(np.linalg.norm(np.subtract(b, a, dtype=float))) for a, b in zip(values, values[1:])]
+                # a quantity the refinement does not move (the load on a fixed DEM) changes by rounding only
+                settled = max(changes) <= ROUNDING * float(np.linalg.norm(np.asarray(values[-1], float)))
                 ratio = REFINEMENT_RATIO[key](members[-2].settings[key], members[-1].settings[key])
                 order = (float(np.log(changes[-2] / changes[-1]) / np.log(ratio))
-                         if changes[-1] > 0.0 and changes[-2] > 0.0 else None)
+                         if not settled and changes[-1] > 0.0 and changes[-2] > 0.0 else None)
                 out.append({"setting": key, "values": [v.settings[key] for v in members],
                             "fixed": dict(zip(others, fixed)), "quantity": name, "changes": changes,
-                            "halving": all(b <= 0.5 * a for a, b in zip(changes, changes[1:])),
+                            "settled": settled,
+                            "halving": settled or all(b <= 0.5 * a for a, b in zip(changes, changes[1:])),
                             "observed_order": order})
     return out
 
@@ -213,9 +220,10 @@ def format_orders(orders: list[dict]) -> list[str]:
     for o in orders:
         fixed = ", ".join(f"{k}={v}" for k, v in o["fixed"].items())
         order = "-" if o["observed_order"] is None else f"{o['observed_order']:.2f}"
+        verdict = (", unchanged (to rounding)" if o["settled"] else f", observed order {order}"
+                   + ("" if o["halving"] else " (a change not at most half the previous one)"))
         lines.append(f"{o['setting']} {','.join(o['values'])}{' (' + fixed + ')' if fixed else ''}: "
-                     f"{o['quantity']} changes {', '.join(f'{c:.3g}' for c in o['changes'])}, observed order "
-                     f"{order}{'' if o['halving'] else ' (a change not at most half the previous one)'}")
+                     f"{o['quantity']} changes {', '.join(f'{c:.3g}' for c in o['changes'])}{verdict}")
     return lines
 
 

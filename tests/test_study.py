@@ -93,22 +93,25 @@ def test_pareto_front_keeps_only_variants_nothing_beats_in_both_time_and_error()
 
 
 def test_observed_order_of_a_refinement_sequence():
-    """Quantities converging as h^2 and h^1 with h = 2^-refine: orders 2 and 1; the point-load peak is no
-    quantity of the error and has no order."""
+    """Quantities converging as h^2 and h^1 with h = 2^-refine: orders 2 and 1; one moving by rounding only is
+    unchanged; the point-load peak is no quantity of the error and has no order."""
     def v(refine, young):
         h = 2.0 ** -refine
         out = Variant(f"v{refine}", {"fem.refine": str(refine), "fem.E": young})
-        out.summary = {"wall_time_s": 1.0, "fem": {"reaction_total": [0.0, 0.0, 1.0 + 0.3 * h * h],
+        out.summary = {"wall_time_s": 1.0, "coupling": {"force_total": [0.0, 0.0, -1.0 + 1e-12 * refine]},
+                       "fem": {"reaction_total": [0.0, 0.0, 1.0 + 0.3 * h * h],
                                                    "probes": {"centre": {"inside": True, "von_mises": 5.0 - h}},
                                                    "max_displacement": 1.0 / h}}
         return out
     variants = [v(r, "1e9") for r in (0, 1, 2, 3)] + [v(0, "2e9"), v(1, "2e9")]
     converging = evaluate(variants, variants[3], footprint=False)
-    assert converging == ["support_reaction", "probe_centre_von_mises"]
+    assert converging == ["support_reaction", "contact_force", "probe_centre_von_mises"]
     orders = {o["quantity"]: o for o in observed_orders(variants, ["fem.refine", "fem.E"], converging)}
     assert orders["support_reaction"]["observed_order"] == pytest.approx(2.0, rel=1e-9)
     assert orders["probe_centre_von_mises"]["observed_order"] == pytest.approx(1.0, rel=1e-9)
     assert orders["support_reaction"]["halving"] and orders["probe_centre_von_mises"]["halving"]
     assert orders["support_reaction"]["values"] == ["0", "1", "2", "3"]
     assert orders["support_reaction"]["fixed"] == {"fem.E": "1e9"}   # E = 2e9 has two levels only: no order
-    assert len(orders) == 2
+    # the load of a fixed DEM: the same up to rounding at every level, no order
+    assert orders["contact_force"]["settled"] and orders["contact_force"]["observed_order"] is None
+    assert len(orders) == 3
