@@ -14,7 +14,7 @@ from cosim_common.transport import MasterTransport, SolverFault
 from . import processes
 from . import scene as scene_mod
 from .compliance import InterfaceCompliance
-from .mapping import MAPPINGS, Mapping
+from .mapping import MAPPINGS, Mapping, faces
 from .results import ResultsDir
 from .scene import Scene
 from .schemes import SCHEMES
@@ -93,6 +93,7 @@ class Coupling:
     def initialise(self) -> None:
         """Sets both solvers up. The DEM compiles its kernels, where it has to, while the FE body is built."""
         arrays, fields = {}, {}
+        fe_facets = self.scene.dem.facet_mesh is None     # the DEM meets the FE body on its surface's own facets
         dem_section = scene_mod.to_dict(self.scene.dem)
         kernels = self.transport.request("dem", "kernels", {"dem": dem_section}).fields
         compiling = None
@@ -113,25 +114,24 @@ class Coupling:
             coords = np.array(reply["interface_coords"])
             triangles = np.array(reply["interface_triangles"])
             self.interface_nodes, self.interface_triangles = np.array(reply["interface_nodes"]), triangles
-            if self.scene.dem.facet_mesh is None:
-                corner_nodes, dem_triangles = np.unique(triangles[:, :3], return_inverse=True)
-                arrays = {"facet_vertices": coords[corner_nodes],
-                          "facet_triangles": dem_triangles.reshape(-1, 3).astype(np.int64)}
+            if fe_facets:
+                facet_nodes, dem_triangles = faces.dem_facets(triangles)
+                arrays = {"facet_vertices": coords[facet_nodes], "facet_triangles": dem_triangles}
             fields["facet_velocity"] = self.scene.fem.motion.velocity
+            # 6-node faces of the FE surface are loaded from the contacts (`mapping.faces`)
+            fields["contacts_output"] = (MAPPINGS[self.scene.coupling.mapping].NEEDS_CONTACTS
+                                         or (fe_facets and faces.is_quadratic(triangles)))
         if compiling is not None:
             self.compile_time = self.transport.wait("dem", compiling).fields["seconds"]
         reply = self.transport.request("dem", "init", {"dem": dem_section,
-                                                       "window": self.scene.coupling.window,
-                                                       "contacts_output": self.has_fem
-                                                       and MAPPINGS[self.scene.coupling.mapping].NEEDS_CONTACTS,
-                                                       **fields}, arrays)
+                                                       "window": self.scene.coupling.window, **fields}, arrays)
         self.dem_info = reply.fields
         if self.has_fem:
             size = float(np.linalg.norm(np.ptp(coords, axis=0)))
-            tolerance = MAPPING_TOLERANCE if self.scene.dem.facet_mesh is None else OWN_FACET_MESH_TOLERANCE * size
+            tolerance = MAPPING_TOLERANCE if fe_facets else OWN_FACET_MESH_TOLERANCE * size
             dem_vertices = np.array(reply["facet_vertices"])
             self.mapping = MAPPINGS[self.scene.coupling.mapping].for_coupling(dem_vertices, coords, triangles,
-                                                                               tolerance, size)
+                                                                               tolerance, size, fe_facets)
             self.n_facet_vertices = len(dem_vertices)
             self.compliance = InterfaceCompliance(self, self.n_facet_vertices)
 

@@ -45,9 +45,12 @@ def facet_area(scene: Scene) -> float:
         corners.append(verts[tri])
     elif fem is not None:
         from fem_solver import mesh as meshing
+
+        from .mapping import faces
         body = meshing.build_mesh(fem.mesh, fem.refine)
-        facets = meshing.select_facets(body, fem.interface, fem.boundaries)
-        corners.append(body.mesh.p.T[body.mesh.facets[:, facets].T])
+        interface = meshing.surface(body.mesh, meshing.select_facets(body, fem.interface, fem.boundaries), fem.order)
+        nodes, tri = faces.dem_facets(interface.triangles)
+        corners.append(interface.coords[nodes][tri])
     if not corners:
         return 0.0
     c = np.concatenate(corners)

@@ -8,8 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-# P2 surface triangle (corners 0-2, edge nodes 3: 01, 4: 12, 5: 20) drawn as four linear ones
-P2_SPLIT = np.array([[0, 3, 5], [3, 1, 4], [5, 4, 2], [3, 4, 5]])
+from fem_solver.numbering import FACE_SUBTRIANGLES
 
 
 def _pyplot():
@@ -88,7 +87,8 @@ def surface_von_mises(results: Path, vtu: Path, nodes: np.ndarray, triangles: np
     mesh = meshio.read(vtu)
     vm = np.asarray(mesh.point_data["von_mises"])[nodes]
     points = np.asarray(mesh.points)[nodes]
-    tri = triangles if triangles.shape[1] == 3 else triangles[:, P2_SPLIT].reshape(-1, 3)
+    # a 6-node face drawn as its 4 straight sub-triangles
+    tri = triangles if triangles.shape[1] == 3 else triangles[:, FACE_SUBTRIANGLES].reshape(-1, 3)
     a, b, c = (points[triangles[:, k]] for k in range(3))
     normal = np.cross(b - a, c - a).sum(axis=0)
     view = int(np.argmax(np.abs(normal)))

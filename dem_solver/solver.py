@@ -442,8 +442,9 @@ class DemSolver:
 
     def facet_contacts(self, fe_only: bool = False) -> dict[str, np.ndarray]:
         """The last step's facet contacts (with `fe_only`, those on the FE body's facets): point, force on the
-        facet, facet, contact radius, normal, and the point in the frame of its facet mesh (its kinematic rigid
-        motion taken off).
+        facet, facet, the barycentric weights of the point on it (those its force went to the facet's vertices
+        with), contact radius, normal, and the point in the frame of its facet mesh (its kinematic rigid motion
+        taken off).
 
         A polyhedron's contact point is its overlap's centroid projected on the facet plane, its radius that of
         the disc as large as its footprint, and its footprint polygon contact c's rows polygon_start[c]:
@@ -474,8 +475,11 @@ class DemSolver:
         rigid = (st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]).mean(axis=1)
         sizes = np.where(count[live] >= 3, count[live], 0)
         polygons = [polygon[c, :k] - rigid[i] for i, (c, k) in enumerate(zip(live, sizes))]
+        # the deepest step kept no weights: the point's on the facet as it is now, which it was projected on
+        weight = _barycentric(point, self.facet_positions()[corners]) if self.at_peak else st["pf_weight"][live]
         return {"contact_point": point, "contact_force": -force[live],
-                "contact_facet": facet[live].astype(np.int64), "contact_point_body": point - rigid,
+                "contact_facet": facet[live].astype(np.int64), "contact_weight": weight,
+                "contact_point_body": point - rigid,
                 "contact_radius": np.sqrt(np.maximum(contact[live, 7], 0.0) / math.pi),
                 "contact_normal": normal,
                 "contact_polygon_start": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
@@ -494,6 +498,7 @@ class DemSolver:
         rigid = st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]
         point = st["c_point"][live]
         return {"contact_point": point, "contact_force": -st["c_force"][live], "contact_facet": facet,
+                "contact_weight": st["c_weight"][live],
                 "contact_point_body": point - np.einsum("ck,ckj->cj", st["c_weight"][live], rigid),
                 "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
                 "contact_normal": st["c_normal"][live],
@@ -601,3 +606,14 @@ class DemSolver:
             raise FloatingPointError(f"non-finite kinetic energy of particle {bad[0]} (velocity component "
                                      f"{np.abs(st['vel'][bad[0]]).max():.3g} m/s; {len(bad)} particles) at "
                                      f"t = {self.time:.6g} s")
+
+
+def _barycentric(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Barycentric weights (m, 3) of points (m, 3) in the planes of triangles (m, 3, 3) they lie on."""
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    rel = points - corners[:, 0]
+    g11, g12, g22 = (np.einsum("ij,ij->i", u, v) for u, v in ((e1, e1), (e1, e2), (e2, e2)))
+    r1, r2 = np.einsum("ij,ij->i", rel, e1), np.einsum("ij,ij->i", rel, e2)
+    det = g11 * g22 - g12 * g12
+    wb, wc = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+    return np.column_stack([1.0 - wb - wc, wb, wc])

@@ -10,7 +10,7 @@ from skfem import MeshTet
 
 from cosim_common.scene.fem import BLOCK_FACES, BoundarySpec, MeshSpec
 
-from .numbering import edge_nodes, node_coordinates
+from .numbering import FACE_EDGES, edge_nodes, node_coordinates
 
 
 class MeshError(ValueError):
@@ -251,7 +251,7 @@ class Surface:
     """Boundary triangles of the FE body: outward-oriented, with their FE node numbers.
 
     `nodes` are global node numbers (vertices first, then edge midpoints for P2); `triangles` index into
-    `nodes`, 3 corners then (P2) the mid-nodes of edges 01, 12, 20.
+    `nodes`, 3 corners then (P2) the mid-nodes of numbering.FACE_EDGES.
     """
     nodes: np.ndarray       # (ni,)
     coords: np.ndarray      # (ni, 3)
@@ -272,7 +272,7 @@ def surface(mesh: MeshTet, facets: np.ndarray, order: int) -> Surface:
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     if order == 2:
         nv = mesh.p.shape[1]
-        mids = np.column_stack([edge_nodes(mesh.t, nv, corners[:, k], corners[:, (k + 1) % 3]) for k in range(3)])
+        mids = np.column_stack([edge_nodes(mesh.t, nv, corners[:, a], corners[:, b]) for a, b in FACE_EDGES])
         global_tris = np.hstack([corners, mids])
     else:
         global_tris = corners

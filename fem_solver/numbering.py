@@ -1,12 +1,19 @@
 """The FE node numbering, its one owner (scikit-fem's, checked in tests/test_fem_assembly.py): nodes are the mesh
 vertices, then (P2) the edges as unique sorted vertex pairs in lexicographic order, an element's local nodes its 4
-vertices then its 6 edges in scikit-fem's RefTet order."""
+vertices then its 6 edges in scikit-fem's RefTet order; a boundary face's 6 local nodes its 3 corners then the mid-nodes
+of its edges 01, 12, 20 (FACE_EDGES)."""
 from __future__ import annotations
 
 import numpy as np
 
 # local edge order of skfem's RefTet (t2e rows)
 TET_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]], dtype=np.int64)
+# the edges of a boundary face whose mid-nodes are its local nodes 3, 4, 5
+FACE_EDGES = np.array([[0, 1], [1, 2], [2, 0]], dtype=np.int64)
+# a 6-node face's nodes in its own barycentric coordinates (corners, then the mid-nodes of FACE_EDGES)
+FACE_NODE_COORDINATES = np.vstack([np.eye(3), 0.5 * (np.eye(3)[FACE_EDGES[:, 0]] + np.eye(3)[FACE_EDGES[:, 1]])])
+# the 4 straight triangles of a 6-node face (local nodes), turned as the face: its 3 corner ones, then the middle one
+FACE_SUBTRIANGLES = np.array([[0, 3, 5], [3, 1, 4], [5, 4, 2], [3, 4, 5]], dtype=np.int64)
 
 
 def tet_edges(t):

@@ -1,10 +1,12 @@
 """Mappings between DEM loads and the FE surface: conservation on curved and non-matching surfaces, exact
-projection, clear errors, and the footprint mapping's consistent loads (hand values)."""
+projection, clear errors, the footprint mapping's consistent loads (hand values), and the consistent loads of
+contacts on the sub-triangle facets of 6-node faces (closed forms)."""
 import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
-from cosim.mapping import FeSurface, FootprintMapping, MappingError, PointLoads, VertexMapping, conservation
+from cosim.mapping import (ConsistentFaceLoads, FeSurface, FootprintMapping, MappingError, PointLoads, VertexMapping,
+                           conservation, faces, vertex)
 from fem_solver import mesh as meshing
 from fem_solver.mesh import block_tets, _positive_mesh
 
@@ -180,3 +182,101 @@ def test_footprint_polygons_conserve_force_and_moment_anywhere():
     fe = fm.forces_to_fe(points, forces, np.zeros(30), None, np.array(start), np.concatenate(polygons))
     f_err, m_err = fm.conservation(points, forces, fe)
     assert f_err <= 1e-10 and m_err <= 1e-10
+
+
+def one_p2_face():
+    """A single straight 6-node face (a scalene triangle, tilted out of every coordinate plane)."""
+    corners = np.array([[0.02, 0.01, 0.0], [0.13, 0.03, 0.02], [0.05, 0.11, 0.05]])
+    coords = np.vstack([corners, 0.5 * (corners[[0, 1, 2]] + corners[[1, 2, 0]])])
+    return coords, np.arange(6)[None]
+
+
+def grid_contacts(coords, n=20):
+    """A uniform pressure as point contacts: the face cut into n x n equal triangles, a contact at each centroid
+    carrying the pressure's force on it; as the DEM holds them, each on the sub-triangle facet it lies in with
+    its barycentric weights there (found from the geometry alone), and the DEM's vertex forces."""
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    up = np.column_stack([i.ravel(), j.ravel()])[(i + j).ravel() <= n - 1]
+    down = np.column_stack([i.ravel(), j.ravel()])[(i + j).ravel() <= n - 2]
+    centroids_st = np.vstack([(up + 1 / 3) / n, (down + 2 / 3) / n])         # (n^2, 2) in the face's (s, t)
+    corners = coords[:3]
+    points = corners[0] + centroids_st[:, :1] * (corners[1] - corners[0]) + centroids_st[:, 1:] * (corners[2] - corners[0])
+    normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+    area = 0.5 * np.linalg.norm(normal)
+    pressure = 2.5e4
+    force = np.tile(-pressure * area / len(points) * normal / (2 * area), (len(points), 1))
+    vertices, facets = faces.dem_facets(np.arange(6)[None])
+    vertex_xyz = coords[vertices]
+    facet, weight = np.zeros(len(points), np.int64), np.zeros((len(points), 3))
+    for k, p in enumerate(points):
+        for f, tri in enumerate(facets):
+            a, b, c = vertex_xyz[tri]
+            w = np.linalg.lstsq(np.column_stack([b - a, c - a]), p - a, rcond=None)[0]
+            w = np.r_[1 - w.sum(), w]
+            if w.min() >= -1e-12:
+                facet[k], weight[k] = f, w
+                break
+    vertex_force = np.zeros((len(vertices), 3))
+    np.add.at(vertex_force, facets[facet].ravel(), (weight[:, :, None] * force[:, None]).reshape(-1, 3))
+    reply = {"contact_facet": facet, "contact_weight": weight, "contact_force": force,
+             "vertex_force_last": vertex_force}
+    return points, force, vertex_xyz, vertex_force, reply, pressure * area
+
+
+def test_a_uniform_pressure_of_point_contacts_loads_a_p2_face_consistently():
+    """A 20 x 20 grid of point contacts on one 6-node face: 0 at the corners, pA/3 at each mid-node (the
+    consistent loads of the uniform pressure), where the DEM's own reduction to its sub-triangle facets spread
+    on as point loads gives pA/12 and pA/4."""
+    coords, triangles = one_p2_face()
+    points, force, vertex_xyz, vertex_force, reply, total = grid_contacts(coords)
+    assert len(points) == 400
+    mapping = vertex.for_coupling(vertex_xyz, coords, triangles, 1e-9, 0.2, fe_facets=True)
+    assert isinstance(mapping, ConsistentFaceLoads)
+    dem_force, fe, f_err, m_err = mapping.loads(vertex_force, reply)
+    direction = force[0] / np.linalg.norm(force[0])
+    along = fe @ direction
+    corner_error = np.abs(fe[:3]).max() / (total / 3)
+    mid_error = np.abs(along[3:] / (total / 3) - 1).max()
+    assert corner_error < 0.01 and mid_error < 0.01, (corner_error, mid_error)
+    assert np.allclose(fe[3:], np.outer(along[3:], direction), atol=1e-12 * total)
+    assert f_err < 1e-12 and m_err < 1e-12
+    linear = mapping.vertex_forces_to_fe(vertex_force) @ direction
+    np.testing.assert_allclose(linear, np.r_[np.full(3, total / 12), np.full(3, total / 4)], rtol=1e-9)
+
+
+def test_p2_face_loads_conserve_force_and_moment_for_any_contacts_and_window_mean_forces():
+    """Random contacts on the sub-triangles of a curved P2 surface: force and moment exact; loaded with other
+    vertex forces than the last step's (the window mean), their difference goes on through H^T, still
+    conservative; the displacements the DEM sees are the FE nodes' own, mid-nodes included."""
+    rng = np.random.default_rng(9)
+    s = curved_top(2)
+    nodes, facets = faces.dem_facets(s.triangles)
+    assert len(facets) == 4 * len(s.triangles) and len(nodes) == len(s.coords)
+    vertex_xyz = s.coords[nodes]
+    mapping = vertex.for_coupling(vertex_xyz, s.coords, s.triangles, 1e-9, float(np.ptp(s.coords, axis=0).max()), True)
+    facet = rng.integers(0, len(facets), 300)
+    weight = rng.dirichlet(np.ones(3), 300)
+    force = rng.normal(size=(300, 3)) * 40
+    last = np.zeros((len(nodes), 3))
+    np.add.at(last, facets[facet].ravel(), (weight[:, :, None] * force[:, None]).reshape(-1, 3))
+    reply = {"contact_facet": facet, "contact_weight": weight, "contact_force": force, "vertex_force_last": last}
+    mean = last + rng.normal(size=last.shape)
+    for given in (last, mean):
+        _, fe, f_err, m_err = mapping.loads(given, reply)
+        points = np.einsum("ck,ckj->cj", weight, vertex_xyz[facets[facet]])
+        extra = given - last
+        errors = conservation(np.vstack([points, vertex_xyz]), np.vstack([force, extra]), s.coords, fe)
+        assert max(errors) < 1e-12 and f_err < 1e-12 and m_err < 1e-12
+    u_fe = rng.normal(size=s.coords.shape)
+    np.testing.assert_allclose(mapping.displacements_to_dem(u_fe), u_fe[nodes], atol=1e-14)
+
+
+def test_p1_faces_and_own_facet_meshes_keep_the_plain_vertex_mapping():
+    s1, s2 = flat_top(1), flat_top(2)
+    nodes, facets = faces.dem_facets(s1.triangles)
+    corner_nodes, corner_facets = np.unique(s1.triangles, return_inverse=True)
+    np.testing.assert_array_equal(nodes, corner_nodes)
+    np.testing.assert_array_equal(facets.ravel(), corner_facets.ravel())
+    assert type(vertex.for_coupling(s1.coords[nodes], s1.coords, s1.triangles, 1e-9, 0.4, True)) is VertexMapping
+    corners = np.unique(s2.triangles[:, :3])
+    assert type(vertex.for_coupling(s2.coords[corners], s2.coords, s2.triangles, 1e-9, 0.4, False)) is VertexMapping

@@ -1,8 +1,11 @@
 """Mappings between the DEM's loads and the FE coupling surface, chosen by `coupling.mapping`; a coupling mapping
 is a module declaring NAME, DOC, NEEDS_CONTACTS (the DEM sends its contacts) and `for_coupling(...)`, which
-builds a `Mapping`, and its line in MAPPINGS.
+builds a `Mapping`, and its line in MAPPINGS. The DEM's facets of the FE body are the FE surface's own (`faces`:
+3-node faces, or the 4 sub-triangles of each 6-node face) unless the scene brings a facet mesh of its own; on
+6-node faces of its own the DEM always sends its contacts, and their forces are consistent loads.
 
-- `vertex`: one sparse matrix H from the DEM facet vertices to the FE surface nodes (forces H^T, displacements H).
+- `vertex`: one sparse matrix H from the DEM facet vertices to the FE surface nodes (forces H^T, displacements H;
+  on 6-node faces forces through the faces' shape functions at the contact points).
 - `footprint`: contact forces spread as uniform tractions over their footprints (stresses under contacts).
 - `PointLoads`: point forces anywhere on the surface (force files).
 Every mapping reports the relative force and moment conservation errors of an exchange.
@@ -15,10 +18,10 @@ import numpy as np
 
 from cosim_common.registry import Registry
 
-from . import footprint, vertex
+from . import faces, footprint, vertex
 from .footprint import FootprintMapping
 from .surface import FeSurface, MappingError, conservation, triangle_shape_functions
-from .vertex import PointLoads, VertexMapping
+from .vertex import ConsistentFaceLoads, PointLoads, VertexMapping
 
 MAPPINGS = Registry("mapping", (vertex, footprint))
 
@@ -34,5 +37,5 @@ class Mapping(Protocol):
         compliance the implicit coupling's Newton step asks for)."""
 
 
-__all__ = ["FeSurface", "FootprintMapping", "MAPPINGS", "Mapping", "MappingError", "PointLoads", "VertexMapping",
-           "conservation", "triangle_shape_functions"]
+__all__ = ["ConsistentFaceLoads", "FeSurface", "FootprintMapping", "MAPPINGS", "Mapping", "MappingError", "PointLoads", "VertexMapping",
+           "conservation", "faces", "triangle_shape_functions"]

@@ -196,7 +196,10 @@ class ContactFootprints:
         return self.vertices.vertex_forces_to_fe(vertex_force)
 
 
-def for_coupling(dem_vertices, fe_coords, fe_triangles, tolerance: float, size: float) -> ContactFootprints:
+def for_coupling(dem_vertices, fe_coords, fe_triangles, tolerance: float, size: float,
+                 fe_facets: bool = False) -> ContactFootprints:
+    """fe_facets (whether the DEM's facets are the FE surface's own) makes no difference: the footprints are
+    integrated over the FE faces themselves, with their 3 or 6 shape functions."""
     return ContactFootprints(FootprintMapping.build(fe_coords, fe_triangles, TOLERANCE * size),
                              VertexMapping.build(dem_vertices, fe_coords, fe_triangles, tolerance))
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fem_solver.numbering import FACE_EDGES
+
 from .geometry import closest_on_triangles
 
 
@@ -12,12 +14,11 @@ class MappingError(ValueError):
 
 
 def triangle_shape_functions(bary: np.ndarray, n_nodes: int) -> np.ndarray:
-    """Values (n, 3|6) of the 3-node or 6-node triangle shape functions (corners, then mid-edges 01, 12, 20)."""
-    l0, l1, l2 = bary.T
+    """Values (n, 3|6) of the 3-node or 6-node triangle shape functions in the FE's face node order (corners,
+    then the mid-nodes of numbering.FACE_EDGES)."""
     if n_nodes == 3:
         return bary.copy()
-    return np.column_stack([l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1),
-                            4 * l0 * l1, 4 * l1 * l2, 4 * l2 * l0])
+    return np.column_stack([bary * (2 * bary - 1), 4 * bary[:, FACE_EDGES[:, 0]] * bary[:, FACE_EDGES[:, 1]]])
 
 
 class FeSurface:
