@@ -280,3 +280,73 @@ def test_p1_faces_and_own_facet_meshes_keep_the_plain_vertex_mapping():
     assert type(vertex.for_coupling(s1.coords[nodes], s1.coords, s1.triangles, 1e-9, 0.4, True)) is VertexMapping
     corners = np.unique(s2.triangles[:, :3])
     assert type(vertex.for_coupling(s2.coords[corners], s2.coords, s2.triangles, 1e-9, 0.4, False)) is VertexMapping
+
+
+RESTING_SPHERE = """
+[run]
+end_time = 0.12
+[dem]
+gravity = [0.0, 0.0, -9.81]
+[dem.contact]
+law = "linear"
+stiffness = 1.0e5
+restitution = 0.3
+[[dem.spheres]]
+radius = 0.01
+density = 2600.0
+position = [{x}, {y}, 0.0105]
+[fem]
+order = 2
+fixed = ["bottom"]
+interface = "top"
+[fem.mesh]
+type = "block"
+size = [0.1, 0.1, 0.02]
+divisions = [4, 4, 1]
+origin = [0.0, 0.0, -0.02]
+[fem.material]
+E = {E}
+nu = 0.3
+rho = 7850.0
+[coupling]
+mode = "{mode}"
+window = 2.0e-3
+[coupling.accelerator]
+type = "interface-newton"
+[output]
+every = 0
+"""
+
+
+@pytest.mark.parametrize("mode, E", [("one-way", 210e9), ("two-way-implicit", 2e7)])
+def test_a_sphere_resting_on_a_p2_face_loads_its_six_nodes_with_the_shape_functions_mapping(tmp_path, mode, E):
+    """Through `cosim run`: a sphere at rest at face coordinates L = (0.6, 0.3, 0.1) of one 6-node face of the
+    block's top puts N_i(L) m g on the face's nodes (0.72, 0.12, 0.24 m g on the mid-nodes, 0.12, -0.12, -0.08
+    m g on the corners), nothing elsewhere; force and moment conserved. The DEM's reduction to its sub-triangle
+    facet alone would put 0.6 and 0.2 m g on two mid-nodes, 0.2 on a corner."""
+    import meshio
+    from conftest import read_summary, run_cli
+    from cosim.scene import load_scene
+    from fem_solver.body import ElasticBody
+    corners_of = flat_top(2, divisions=(4, 4, 1), size=(0.1, 0.1, 0.02))
+    face = 5
+    L = np.array([0.6, 0.3, 0.1])
+    x, y, _ = L @ corners_of.coords[corners_of.triangles[face, :3]]
+    path = tmp_path / "scene.toml"
+    path.write_text(RESTING_SPHERE.format(x=x, y=y, E=E, mode=mode))
+    proc = run_cli("cosim", "run", str(path), "--out", str(tmp_path / "run"), "--quiet", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    summary = read_summary(tmp_path / "run")
+    assert summary["coupling"]["force_conservation_error"] < 1e-9
+    assert summary["coupling"]["moment_conservation_error"] < 1e-9
+    weight = 2600.0 * 4 / 3 * np.pi * 0.01 ** 3 * 9.81
+    surface = ElasticBody(load_scene(path).fem).interface
+    applied = meshio.read(sorted((tmp_path / "run").rglob("fe_body_*.vtu"))[-1]).point_data["applied_force"]
+    expected = np.zeros((len(applied), 3))
+    face_nodes = surface.nodes[surface.triangles[face]]
+    # the block's interface numbering is the surface's own: the face is found by its geometry, not its index
+    assert np.allclose(surface.coords[surface.triangles[face, :3]], corners_of.coords[corners_of.triangles[face, :3]])
+    expected[face_nodes, 2] = -weight * np.array([0.12, -0.12, -0.08, 0.72, 0.12, 0.24])
+    assert np.abs(applied - expected).max() < 0.01 * weight
+    if mode != "one-way":
+        assert summary["coupling"]["converged"]

@@ -53,4 +53,7 @@ def contact_loads(fe_triangles: np.ndarray, n_nodes: int, facet: np.ndarray, wei
     phi = triangle_shape_functions(coordinates, 6)                          # (m, 6)
     node = np.asarray(fe_triangles, dtype=np.int64)[face].ravel()
     spread = (phi[:, :, None] * np.asarray(force, dtype=float).reshape(-1, 1, 3)).reshape(-1, 3)
-    return np.column_stack([np.bincount(node, spread[:, k], minlength=n_nodes) for k in range(3)])
+    loads = np.zeros((n_nodes, 3))
+    for k in range(3):
+        loads[:, k] = np.bincount(node, spread[:, k], minlength=n_nodes)
+    return loads
