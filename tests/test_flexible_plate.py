@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIGS, read_summary, run_cli
-from cosim.mapping import VertexMapping
+from cosim.mapping import faces, vertex
 from cosim.scene import load_scene
 from dem_solver.laws import own_parameters
 
@@ -15,24 +15,23 @@ SCENE = CONFIGS / "flexible_plate.toml"
 
 
 def fe_compliance_at(scene, point):
-    """Vertical displacement at `point` of the top face under a unit vertical load there (same path as coupling)."""
+    """Vertical displacement at `point` of the top face under a unit vertical load there (same path as coupling:
+    the load through the face's shape functions at the point, the displacement as the DEM's facet has it)."""
     from fem_solver.body import ElasticBody
     body = ElasticBody(scene.fem)
     surface = body.interface
-    corners, triangles = np.unique(surface.triangles[:, :3], return_inverse=True)
-    triangles = triangles.reshape(-1, 3)
-    vertices = surface.coords[corners]
-    mapping = VertexMapping.build(vertices, surface.coords, surface.triangles, 1e-9)
-    for tri in triangles:
+    nodes, facets = faces.dem_facets(surface.triangles)
+    vertices = surface.coords[nodes]
+    mapping = vertex.for_coupling(vertices, surface.coords, surface.triangles, 1e-9, 1.0, fe_facets=True)
+    for facet, tri in enumerate(facets):
         a, b, c = vertices[tri]
         m = np.column_stack([b[:2] - a[:2], c[:2] - a[:2]])
         wb, wc = np.linalg.solve(m, point[:2] - a[:2])
         weights = np.array([1 - wb - wc, wb, wc])
         if weights.min() >= -1e-12:
             break
-    load = np.zeros_like(vertices)
-    load[tri, 2] = -weights
-    u = mapping.displacements_to_dem(body.solve_interface_load(mapping.forces_to_fe(load)))
+    load = faces.contact_loads(surface.triangles, len(surface.coords), [facet], weights[None], [[0.0, 0.0, -1.0]])
+    u = mapping.displacements_to_dem(body.solve_interface_load(load))
     return -float(weights @ u[tri, 2])
 
 
