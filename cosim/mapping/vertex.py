@@ -21,7 +21,8 @@ if TYPE_CHECKING:
     import scipy.sparse
 
 NAME = "vertex"
-DOC = ("facet-vertex forces through H^T, conservative with the displacement mapping H")
+DOC = ("facet-vertex forces through H^T, conservative with the displacement mapping H; on the 6-node faces of "
+       "the FE surface's own facets each contact's force through the face's 6 shape functions at its point")
 NEEDS_CONTACTS = False
 
 

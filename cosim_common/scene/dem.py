@@ -192,7 +192,8 @@ class DemSpec:
     facet_mesh: Optional[FacetMeshSpec] = spec(None, doc="the FE body's facets from a surface mesh file "
                                                "(non-matching meshes: its vertices are projected onto the FE "
                                                "surface, coupling.mapping 'vertex' or 'footprint'); left out: "
-                                               "the corner triangles of the FE coupling surface")
+                                               "the FE coupling surface's own triangles, a 6-node (P2) face as "
+                                               "its 4 sub-triangles through the mid-nodes")
     materials: list[MaterialSpec] = spec(doc="materials; 'default' exists unless listed", factory=list)
     contact: ContactSpec = spec(doc="contact law of every material pair not listed in contact_pairs")
     contact_pairs: list[ContactSpec] = spec(doc="contact laws of particular material pairs", factory=list)
