@@ -71,11 +71,12 @@ def test_cosim_check_takes_the_facets_the_dem_solver_takes_for_the_step_of_polyh
     from cosim.pipeline import describe, facet_area
     from cosim.scene import load_scene
     scene = load_scene(str(CONFIGS / "press.toml"))
-    # the DEM plate is the FE block's top: 10 x 10 squares of 30 mm, two triangles each
-    assert facet_area(scene) == pytest.approx(0.03 ** 2 / 2, rel=1e-12)
+    # the DEM plate is the FE block's top: 10 x 10 squares of 30 mm, two 6-node faces each, 4 sub-triangles a face
+    assert scene.fem.order == 2
+    assert facet_area(scene) == pytest.approx(0.03 ** 2 / 8, rel=1e-12)
     line = next(line for line in describe(scene) if line.startswith("dem time step"))
     from dem_solver.timestep import critical_dt
-    assert f"critical {critical_dt(scene.dem, 0.03 ** 2 / 2):.4g} s" in line
+    assert f"critical {critical_dt(scene.dem, 0.03 ** 2 / 8):.4g} s" in line
 
 
 def test_check_reports_the_steps_per_window_the_solver_runs(write_scene, tmp_path):

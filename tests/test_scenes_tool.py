@@ -188,7 +188,8 @@ def test_tine_in_soil_smoke(tmp_path):
     reference = meshio.read(CONFIGS / "meshes" / "tine.msh").points
     assert np.allclose(fe.points[:len(reference)], reference + [0.15, 0.0, 0.0], atol=1e-12)
     gap, _ = cKDTree(fe.points).query(facets.points)
-    assert gap.max() <= 2 * s["fem"]["max_displacement"] + 1e-12
+    # apart by at most the deflection the DEM ran with in the last window plus the one the FE answered with
+    assert gap.max() <= float(rows[-1]["facet_displacement_max"]) + s["fem"]["max_displacement"] + 1e-12
 
 
 @pytest.mark.parametrize("mapping", ["vertex", "footprint"])

@@ -28,7 +28,8 @@ def test_spheres_come_to_rest_and_the_supports_carry_their_weight(tmp_path, mode
     assert np.linalg.norm(reaction + force) < 1e-9 * weight
     assert summary["coupling"]["force_conservation_error"] <= 1e-10
     assert summary["coupling"]["moment_conservation_error"] <= 1e-10
-    assert summary["dem"]["particles"] == 5 and summary["dem"]["facets"] == 200
+    # the block's top: 10 x 10 squares, two 6-node faces each, the DEM's facets their 4 sub-triangles
+    assert summary["dem"]["particles"] == 5 and summary["dem"]["facets"] == 10 * 10 * 2 * 4
     assert summary["fem"]["dofs"] == 3 * 21 * 21 * 5
     expected_exchanges = 1 if mode == "one-way" else summary["coupling"]["windows"]
     assert summary["coupling"]["exchanges"] == expected_exchanges
