@@ -1,6 +1,9 @@
 """The FE body's interface compliance S as the coupling sees it: DEM facet-vertex forces v to the displacement of
 the DEM facet vertices, S v = H S_fe H^T v (H the mapping, S_fe the FE body's answer to interface loads, the
-`respond` command: a solve with the factorization in hand that changes no FE state).
+`respond` command: a solve with the factorization in hand that changes no FE state). On 6-node faces an
+exchange loads the FE through the faces' shape functions at the contact points instead
+(`mapping.ConsistentFaceLoads`); S keeps H^T, which moves the same resultants to the same DEM vertices, the faces'
+nodes there.
 
 S is asked column by column for the vertex DOFs a contact touches, and the columns are kept: for a static body
 (or a dynamic one at a fixed step) S never changes, so every later window and iteration reuses them without a

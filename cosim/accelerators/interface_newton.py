@@ -13,7 +13,9 @@ K_c is non-zero on the DOFs P of the vertices a contact touches only, so d = r -
 solve per product where they do not fit).
 
 The model is exact for kinematic particles on linear springs; particles that move within the window, contacts
-that open or close, the rotation of the contact normals are what it misses. The window's iterations correct it
+that open or close, the rotation of the contact normals are what it misses, and on 6-node faces how a contact's
+force spreads within its face (S applies H^T to K_c's facet-vertex forces, the exchange the faces' shape
+functions: the same resultant and moment, `mapping.ConsistentFaceLoads`). The window's iterations correct it
 by a least-squares (multi-secant) update of the model's inverse Jacobian, IQN with a model Jacobian: with
 V = [r_k - r_(k-1), ...] and W = [x_k - x_(k-1), ...] from this window (and `reuse` earlier ones), the inverse
 Jacobian that maps V to -W exactly and is the model's -M on what V does not span gives the step
