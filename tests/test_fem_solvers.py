@@ -30,8 +30,14 @@ def test_every_installed_back_end_gives_the_displacement_of_a_plain_sparse_solve
     system = ElasticSystem(K, held, np.zeros(len(held)), solver=name, coords=X)
     u = system.solve(f)
     free = system.free
-    reference = spla.spsolve(K.tocsr()[free][:, free].tocsc(), f[free])
-    assert np.abs(u[free] - reference).max() <= 1e-10 * np.abs(reference).max()
+    A = K.tocsr()[free][:, free]
+    reference = spla.spsolve(A.tocsc(), f[free])
+    rtol = getattr(BACKENDS[name][0], "rtol", None)
+    if rtol is None:                # a direct factorization: the plain solve's answer to rounding
+        assert np.abs(u[free] - reference).max() <= 1e-10 * np.abs(reference).max()
+    else:                           # an iterative one stops at its residual; the error is the condition's multiple
+        assert np.linalg.norm(A @ u[free] - f[free]) <= 1.01 * rtol * np.linalg.norm(f[free])
+        assert np.abs(u[free] - reference).max() <= 1e-6 * np.abs(reference).max()
     assert np.all(u[held] == 0.0)
 
 
