@@ -117,7 +117,7 @@ def test_uniform_pressure_on_a_disc_through_the_footprint_mapping(tmp_path):
                         probes=[{"name": "below", "point": [0.0, 0.0, -a]}])
         body = ElasticBody(spec)
         s = body.interface
-        footprint = FootprintMapping.build(s.coords, s.triangles)
+        footprint = FootprintMapping.build(s.coords, s.triangles, hertz=False)
         force = np.array([[0.0, 0.0, -p * math.pi * a * a]])
         fe_force = footprint.forces_to_fe(np.zeros((1, 3)), force, [a], [[0, 0, 1]])
         f_err, m_err = footprint.conservation(np.zeros((1, 3)), force, fe_force)
@@ -130,6 +130,36 @@ def test_uniform_pressure_on_a_disc_through_the_footprint_mapping(tmp_path):
         errors.append(abs(probe["stress"][2] / sz_exact - 1))
     print(f"disc: sigma_z errors at depth a for h = a, a/2: {errors}")
     assert errors[1] < errors[0] and errors[1] < 0.05
+
+
+def test_hertz_footprint_gives_the_subsurface_maximum_shear(tmp_path):
+    """A sphere's contact circle through the footprint mapping (Hertz's pressure p0 sqrt(1 - r^2/a^2)) on a P2
+    half-space refined under the contact: the largest shear (sigma_1 - sigma_3)/2 on the axis is 0.31 p0 at depth
+    0.48 a for nu = 0.3 (Johnson, Contact Mechanics, 4.2). A uniform traction of the same force gives 0.22 p0
+    at 0.64 a. The maximum of a quartic fitted to probes 0.2-0.8 a deep: the stress is linear within an element,
+    so the largest sampled value sits on an element face."""
+    from cosim.mapping import FootprintMapping
+    a, force = 0.01, 1000.0
+    p0 = 3 * force / (2 * math.pi * a * a)
+    xs = graded_axis(a, a / 4, 25 * a)
+    zs = -graded_axis(a, a / 4, 25 * a, symmetric=False)[::-1]
+    path = tmp_path / "block.vtu"
+    write_graded_block(path, xs, xs, zs)
+    depths = np.linspace(0.2, 0.8, 25) * a
+    spec = fem_spec(order=2, mesh={"type": "file", "path": str(path)}, fixed=["bottom"], interface="top",
+                    probes=[{"name": f"z{i:02d}", "point": [0.0, 0.0, -d]} for i, d in enumerate(depths)])
+    body = ElasticBody(spec)
+    s = body.interface
+    body.solve_interface_load(FootprintMapping.build(s.coords, s.triangles).forces_to_fe(
+        np.zeros((1, 3)), np.array([[0.0, 0.0, -force]]), [a], [[0, 0, 1]]))
+    probes = body.results()["probes"]
+    shear = np.array([np.ptp(probes[f"z{i:02d}"]["principal_stress"]) / 2 for i in range(len(depths))]) / p0
+    fit = np.polyfit(depths / a, shear, 4)
+    z = np.linspace(0.2, 0.8, 601)
+    peak = int(np.argmax(np.polyval(fit, z)))
+    print(f"Hertz: max shear {np.polyval(fit, z[peak]):.4f} p0 at {z[peak]:.3f} a")
+    assert np.polyval(fit, z[peak]) == pytest.approx(0.31, rel=0.05)
+    assert z[peak] == pytest.approx(0.48, rel=0.10)
 
 
 def test_newmark_average_acceleration_conserves_energy_and_repeats_a_step():

@@ -87,12 +87,13 @@ class FootprintMapping:
     surface: FeSurface
     tolerance: float
     sides: int = 48
+    hertz: bool = True          # a disc's pressure: Hertz's (a sphere's contact), else uniform (a pad of pressure)
 
     @classmethod
     def build(cls, fe_coords: np.ndarray, fe_triangles: np.ndarray, tolerance: float | None = None,
-              sides: int = 48) -> "FootprintMapping":
+              sides: int = 48, hertz: bool = True) -> "FootprintMapping":
         surface = FeSurface(fe_coords, fe_triangles)
-        return cls(surface, 1e-9 * surface.size if tolerance is None else tolerance, sides)
+        return cls(surface, 1e-9 * surface.size if tolerance is None else tolerance, sides, hertz)
 
     def _unit_polygon(self) -> np.ndarray:
         angles = 2 * np.pi * np.arange(self.sides) / self.sides
@@ -123,7 +124,8 @@ class FootprintMapping:
         else:
             disc = radius * self._unit_polygon()
             hertz_radius = radius
-        rule_points, rule_weights = (_RULE_POINTS, _RULE_WEIGHTS) if has_polygon else (_DISC_POINTS, _DISC_WEIGHTS)
+        shaped = self.hertz and not has_polygon
+        rule_points, rule_weights = (_DISC_POINTS, _DISC_WEIGHTS) if shaped else (_RULE_POINTS, _RULE_WEIGHTS)
         near = np.asarray(s.tree.query_ball_point(point, radius * 1.1 + s.reach.max()), dtype=np.int64)
         near = near[facing * (s.normals[near] @ n) > 0.2]
         tris, barys, weights = [], [], []
@@ -155,8 +157,8 @@ class FootprintMapping:
                 bary /= bary.sum(axis=1, keepdims=True)
                 tris.append(np.full(len(q2), t))
                 barys.append(bary)
-                pressure = (1.0 if has_polygon
-                            else np.sqrt(np.maximum(0.0, 1.0 - (q2 ** 2).sum(axis=1) / hertz_radius ** 2)))
+                pressure = (np.sqrt(np.maximum(0.0, 1.0 - (q2 ** 2).sum(axis=1) / hertz_radius ** 2)) if shaped
+                            else 1.0)
                 weights.append(sub_area * rule_weights * pressure)
         if not tris:
             return tri0, bary0, np.ones(1)
