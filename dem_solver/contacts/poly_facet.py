@@ -29,6 +29,7 @@ from numba import njit
 from ..laws.table import KN, KS, MU
 from ..laws.volumetric import HISTORY_COLUMNS, contact_force, reset_history
 from ..laws.volumetric import NORMAL as HISTORY_NORMAL
+from .sphere_facet import unit_normal
 from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector,
                               load, make_workspace, volume_centroid)
 
@@ -52,7 +53,7 @@ def facet_planes(verts, tri, edge_dir, partner, depth, normals, offsets):
     """Fills normals (nf, 8, 3) and offsets (nf, 8) of every facet's region, from its current vertices; partner
     from vertex_partners."""
     for f in range(tri.shape[0]):
-        nx, ny, nz = _unit_normal(verts, tri, f)
+        nx, ny, nz = unit_normal(verts, tri, f)
         top = nx * verts[tri[f, 0], 0] + ny * verts[tri[f, 0], 1] + nz * verts[tri[f, 0], 2]
         normals[f, 0, 0], normals[f, 0, 1], normals[f, 0, 2] = nx, ny, nz
         offsets[f, 0] = top
@@ -77,56 +78,13 @@ def facet_planes(verts, tri, edge_dir, partner, depth, normals, offsets):
                 normals[f, plane, 0], normals[f, plane, 1], normals[f, plane, 2] = nx, ny, nz
                 offsets[f, plane] = top + depth
                 continue
-            gx, gy, gz = _unit_normal(verts, tri, g)
+            gx, gy, gz = unit_normal(verts, tri, g)
             bx, by, bz = gx - nx, gy - ny, gz - nz
             length = (bx * bx + by * by + bz * bz) ** 0.5
             bx, by, bz = bx / length, by / length, bz / length
             v = tri[f, k]
             normals[f, plane, 0], normals[f, plane, 1], normals[f, plane, 2] = bx, by, bz
             offsets[f, plane] = bx * verts[v, 0] + by * verts[v, 1] + bz * verts[v, 2]
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _unit_normal(verts, tri, f):
-    a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
-    e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
-    e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
-    nx = e1y * e2z - e1z * e2y
-    ny = e1z * e2x - e1x * e2z
-    nz = e1x * e2y - e1y * e2x
-    length = (nx * nx + ny * ny + nz * nz) ** 0.5
-    return nx / length, ny / length, nz / length
-
-
-def vertex_partners(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """(nf, 3): per facet corner, the facet whose plane bisects with the facet's own into its vertex plane
-    (facet_planes), -1 for none: of the facets around the corner that share no edge with it, the most folded
-    one convex against it (the facet below its plane), unless that fold is already an edge's side plane (an
-    edge neighbour at the corner lies in the same plane). Taken once, on the facets as the scene gives them."""
-    e1 = verts[tri[:, 1]] - verts[tri[:, 0]]
-    e2 = verts[tri[:, 2]] - verts[tri[:, 0]]
-    n = np.cross(e1, e2)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    around: dict[int, list[int]] = {}
-    for f, t in enumerate(tri):
-        for v in t:
-            around.setdefault(int(v), []).append(f)
-    out = np.full((len(tri), 3), -1, np.int64)
-    for f, t in enumerate(tri):
-        own = {int(v) for v in t}
-        for k, v in enumerate(t):
-            others = [g for g in around[int(v)] if g != f]
-            by_edge = [g for g in others if len(own & {int(w) for w in tri[g]}) == 2]
-            planes = [n[f]] + [n[g] for g in by_edge]
-            best, fold = -1, 1.0 - 1e-9
-            for g in others:
-                if g in by_edge or any(float(m @ n[g]) > 1.0 - 1e-9 for m in planes):
-                    continue
-                convex = float(np.max((verts[t] - verts[v]) @ n[g])) <= 1e-12 * float(np.ptp(verts[t], axis=0).max())
-                if convex and float(n[f] @ n[g]) < fold:
-                    best, fold = g, float(n[f] @ n[g])
-            out[f, k] = best
-    return out
 
 
 def region_planes(verts: np.ndarray, tri: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
@@ -162,7 +120,6 @@ def _unit_normals(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 def _edge_pairs(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Facet edges shared by exactly two facets: (f, e, g, d), edge e of f is edge d of g (edge e: corners e, e+1)."""
-    nf = len(tri)
     a, b = tri, np.roll(tri, -1, axis=1)
     keys = np.stack([np.minimum(a, b).ravel(), np.maximum(a, b).ravel()], axis=1)
     order = np.lexsort((keys[:, 1], keys[:, 0]))

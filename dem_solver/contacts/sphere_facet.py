@@ -225,14 +225,20 @@ def _overlap(p, r, f, verts, tri, facet_normal, vf_start, vf_list, depth, c_norm
 def unit_normals(verts, tri, out):
     """Outward unit normals of the facets (counter-clockwise vertex order seen from outside)."""
     for f in range(tri.shape[0]):
-        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
-        e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
-        e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
-        nx = e1y * e2z - e1z * e2y
-        ny = e1z * e2x - e1x * e2z
-        nz = e1x * e2y - e1y * e2x
-        nlen = math.sqrt(nx * nx + ny * ny + nz * nz)
-        out[f, 0], out[f, 1], out[f, 2] = nx / nlen, ny / nlen, nz / nlen
+        out[f, 0], out[f, 1], out[f, 2] = unit_normal(verts, tri, f)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def unit_normal(verts, tri, f):
+    """Facet f's outward unit normal."""
+    a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
+    e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+    e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
+    length = math.sqrt(nx * nx + ny * ny + nz * nz)
+    return nx / length, ny / length, nz / length
 
 
 @njit(cache=True, nogil=True)
