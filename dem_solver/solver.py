@@ -334,8 +334,8 @@ class DemSolver:
             b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
             st["wall_point"], w.normal, w.velocity, w.material, st["wall_active"], self.wall_waits, self.wall_gap,
             f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, self.edge_dir,
-            self.vertex_partner, self.facet_neighbours, self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"],
-            st["pf_start"], st["pf_facet"],
+            self.vertex_partner, self.facet_neighbours, self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"],
+            st["pp_cache"], st["pf_start"], st["pf_facet"],
             st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
             st["vertex_force_last"], st["wall_force_last"], st["p_force_last"], self.p_in_group, self.wall_in_group,
             self.facet_in_group, self.force_limit, stop.rest_speed,
@@ -527,8 +527,8 @@ class DemSolver:
         parts = [tangent.FacetContacts(
             facet, st["c_weight"][live], tangent.point_spread(st["c_weight"][live]), st["c_normal"][live],
             st["c_force"][live], self.params[st["material"][owner], material[facet]], st["c_overlap"][live],
-            np.zeros(len(live)), np.ones(len(live)), np.arange(len(live)), st["radius"][owner], mass, mobile, mobile / 3.5 if self.rotation else mobile,
-            self.friction)]
+            np.zeros(len(live)), np.ones(len(live)), np.arange(len(live)), st["radius"][owner], mass, mobile,
+            mobile / 3.5 if self.rotation else mobile, self.friction)]
         if self.poly:
             contact = st["pf_contact"]
             live = np.flatnonzero((contact[:, poly_facet.VOLUME] > 0.0) & (st["pf_facet"] < self.n_fe_facets))
@@ -543,11 +543,10 @@ class DemSolver:
                                                            st["pf_footprint"][c, :st["pf_count"][c]])
             parts.append(tangent.FacetContacts(
                 facet, st["pf_weight"][live], spread, contact[live, poly_facet.NORMAL:poly_facet.NORMAL + 3],
-                st["pf_force"][live],
-                self.params[self.p_material[owner], material[facet]], contact[live, poly_facet.VOLUME],
-                contact[live, poly_facet.AREA],
+                st["pf_force"][live], self.params[self.p_material[owner], material[facet]],
+                contact[live, poly_facet.VOLUME], contact[live, poly_facet.AREA],
                 contact[live, poly_facet.VOLUME] / contact[live, poly_facet.PATCH_VOLUME],
-                len(live) + contact[live, poly_facet.PATCH].astype(np.int64), self.poly.radius[owner], self.p_mass[owner],
+                contact[live, poly_facet.PATCH].astype(np.int64), self.poly.radius[owner], self.p_mass[owner],
                 np.maximum(self.p_mass[owner], self._carried_mass(st["pf_force"][live])), self.p_mass[owner],
                 bool(self.p_friction)))
         return parts

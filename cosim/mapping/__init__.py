@@ -6,7 +6,8 @@ builds a `Mapping`, and its line in MAPPINGS. The DEM's facets of the FE body ar
 
 - `vertex`: one sparse matrix H from the DEM facet vertices to the FE surface nodes (forces H^T, displacements H;
   on 6-node faces forces through the faces' shape functions at the contact points).
-- `footprint`: contact forces spread as uniform tractions over their footprints (stresses under contacts).
+- `footprint`: contact forces spread over their footprints with the contact's own pressure (stresses under
+  contacts).
 - `PointLoads`: point forces anywhere on the surface (force files).
 Every mapping reports the relative force and moment conservation errors of an exchange.
 """
@@ -37,5 +38,5 @@ class Mapping(Protocol):
         compliance the implicit coupling's Newton step asks for)."""
 
 
-__all__ = ["ConsistentFaceLoads", "FeSurface", "FootprintMapping", "MAPPINGS", "Mapping", "MappingError", "PointLoads", "VertexMapping",
-           "conservation", "faces", "triangle_shape_functions"]
+__all__ = ["ConsistentFaceLoads", "FeSurface", "FootprintMapping", "MAPPINGS", "Mapping", "MappingError", "PointLoads",
+           "VertexMapping", "conservation", "faces", "triangle_shape_functions"]

@@ -96,10 +96,7 @@ def region_planes(verts: np.ndarray, tri: np.ndarray, depth: float) -> tuple[np.
 
 def edge_directions(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """(nf, 3, 3): per facet edge, the mean unit normal of the facets sharing it (its own normal on a border)."""
-    e1 = verts[tri[:, 1]] - verts[tri[:, 0]]
-    e2 = verts[tri[:, 2]] - verts[tri[:, 0]]
-    n = np.cross(e1, e2)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    n = _unit_normals(verts, tri)
     sums: dict[tuple[int, int], np.ndarray] = {}
     for f, t in enumerate(tri):
         for e in range(3):
