@@ -51,8 +51,8 @@ def rows_loop(repeats, by_plane, start, owner, cand, plane, count, wv, fs, fi, v
         else:
             poly_facet.facet_overlaps(owner, cand, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals, offsets, verts, tri,
                                       1e-12, hist, c_weight, footprints, fp_count, contact, ws)
-        poly_facet.patch_forces(start, cand, neighbours, facet_row, pos, vel, omega, mat, facet_mat, params,
-                                vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque)
+        poly_facet.patch_forces(start, cand, neighbours, facet_row, pos, vel, omega, np.ones(len(pos)), mat,
+                                facet_mat, params, vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque)
 
 
 def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):

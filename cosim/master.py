@@ -69,6 +69,7 @@ class Coupling:
         self.exchanges = 0
         self.displacement_messages = 0
         self.events = {"peak_facet_force": 0.0}
+        self.energy = None    # the DEM's energy balance (scenes of polyhedra), as of the last window
         self.dem_info: dict = {}
         self.fem_info: dict = {}
         self.dem_time = 0.0
@@ -195,6 +196,8 @@ class Coupling:
         if "max_penetration" in reply.fields:
             self.events["max_penetration"] = max(self.events.get("max_penetration", 0.0),
                                                  float(reply.fields["max_penetration"]))
+        if reply.fields.get("energy") is not None:
+            self.energy = reply.fields["energy"]
         if reply.fields.get("stopped"):
             self.stopped = True
             self.events["stop_reason"] = reply.fields["stop_reason"]
@@ -205,6 +208,11 @@ class Coupling:
             row = {"time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
                    "facet_force_x": facet_force[0], "facet_force_y": facet_force[1], "facet_force_z": facet_force[2],
                    "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]}
+            if self.energy is not None:
+                row.update(elastic_energy=self.energy["elastic"],
+                           dissipated_energy=self.energy["dissipated_in_contacts"]
+                           + self.energy["dissipated_by_local_damping"],
+                           energy_error=self.energy["error"])
             if self.scene.coupling.mode != "one-way":
                 # the largest displacement of a facet vertex the DEM ran with (0 while auto runs one-way)
                 u = self.facet_displacement
@@ -322,6 +330,8 @@ class Coupling:
                             force_conservation_error=ex.force_error, moment_conservation_error=ex.moment_error)
         summary["coupling"] = coupling
         summary["events"] = dict(self.events)
+        if self.energy is not None:
+            summary["energy"] = dict(self.energy)
         if self.has_fem and any(self.scene.fem.motion.velocity):
             summary["events"]["tool_displacement"] = self.tool_displacement()
         return summary

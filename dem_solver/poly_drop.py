@@ -12,7 +12,7 @@ from numba import njit
 
 from .contacts import poly_facet, poly_wall
 from .integrator import cundall_damping
-from .laws.columns import KN, KS, MU, N_COLUMNS
+from .laws.columns import DAMP, KN, KS, MU, N_COLUMNS
 from .laws.volumetric import HISTORY_COLUMNS, contact_force, critical_time_step, reset_history
 from .polyhedra.clip import make_workspace
 from .polyhedra.rotation import step_rotation, world_omega
@@ -41,6 +41,7 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
     still = np.zeros_like(facet_verts)
     hist_facets = hist[:n_facets] if hist.shape[0] else hist
     p = params[0, 0]
+    body_mass = np.full(1, mass)
     omega = np.empty((1, 3))
     force = np.empty(3)
     torque = np.empty((1, 3))
@@ -67,9 +68,9 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
                                                                  footprints[slot])
             poly_facet._row_overlap(slot, slot, volume, cx, cy, cz, area, count, facet_normals, facet_verts,
                                     facet_tri, hist_facets, weight, footprint_count, contact)
-        poly_facet.patch_forces(start, rows, facet_neighbours, facet_row, pos, vel, omega, materials, materials,
-                                params, still, facet_tri, dt, hist_facets, contact, weight, contact_force_out,
-                                facet_torque)
+        poly_facet.patch_forces(start, rows, facet_neighbours, facet_row, pos, vel, omega, body_mass, materials,
+                                materials, params, still, facet_tri, dt, hist_facets, contact, weight,
+                                contact_force_out, facet_torque)
         any_contact = False
         for slot in range(n_facets):
             if contact[slot, poly_facet.VOLUME] > 0.0:
@@ -93,7 +94,8 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
             vy = vel[0, 1] + omega[0, 2] * rx - omega[0, 0] * rz
             vz = vel[0, 2] + omega[0, 0] * ry - omega[0, 1] * rx
             twist = 0.5 * (omega[0, 0] * nx + omega[0, 1] * ny + omega[0, 2] * nz)
-            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, p[KN], p[KS], p[MU], dt, hist, slot)
+            fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[KN], p[KS], p[MU], p[DAMP], mass,
+                                       dt, hist, slot)
             contact_force_out[slot, 0] = fx
             contact_force_out[slot, 1] = fy
             contact_force_out[slot, 2] = fz

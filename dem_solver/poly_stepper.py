@@ -13,7 +13,7 @@ taken in a fixed order, so a run continued from a checkpoint repeats the origina
 import numpy as np
 from numba import njit
 
-from . import collider, integrator, rows, stepper
+from . import collider, energy, integrator, rows, stepper
 from .contacts import poly_facet, poly_poly, poly_sphere, poly_wall, sphere_facet, sphere_sphere
 from .laws import table
 from .laws.volumetric import contact_force, reset_history
@@ -84,9 +84,10 @@ def _group_rows_sum(facet, in_group, force):
 
 
 @njit(cache=True, nogil=True)
-def _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
-               wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, ws):
-    """Row b * nw + w: body b against wall w."""
+def _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, params,
+               wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, w_elastic,
+               ws):
+    """Row b * nw + w: body b against wall w; w_elastic[row] its elastic energy (energy.plane_contact)."""
     nw = wall_point.shape[0]
     for b in range(pos.shape[0]):
         for w in range(nw):
@@ -94,12 +95,13 @@ def _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, 
             for k in range(3):
                 w_force[row, k] = 0.0
                 w_torque[row, k] = 0.0
+            w_elastic[row] = 0.0
             nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
             gap = ((pos[b, 0] - wall_point[w, 0]) * nx + (pos[b, 1] - wall_point[w, 1]) * ny
                    + (pos[b, 2] - wall_point[w, 2]) * nz)
             volume = 0.0
             if gap < radius[b]:
-                volume, cx, cy, cz, _ = poly_wall.overlap(ws, world_verts[vbeg[b]:vbeg[b + 1]],
+                volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts[vbeg[b]:vbeg[b + 1]],
                                                           face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
                                                           face_index[ibeg[b]:ibeg[b + 1]], wall_point[w],
                                                           wall_normal[w], TOL_REL * radius[b])
@@ -112,8 +114,10 @@ def _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, 
             vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
             vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
             twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
-            fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
-                                       p[table.MU], dt, hist_pw, row)
+            fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
+                                       p[table.MU], p[table.DAMP], mass[b], dt, hist_pw, row)
+            depth = ((wall_point[w, 0] - cx) * nx + (wall_point[w, 1] - cy) * ny + (wall_point[w, 2] - cz) * nz)
+            w_elastic[row] = energy.plane_contact(volume, depth, p[table.KN], p[table.KS], hist_pw, row)
             w_force[row, 0], w_force[row, 1], w_force[row, 2] = fx, fy, fz
             w_torque[row, 0] = ry * fz - rz * fy
             w_torque[row, 1] = rz * fx - rx * fz
@@ -148,7 +152,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop,
                    peak_stop,
                    check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
-                   pen, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint, pk_count, ws_facet,
+                   pen, balance, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint, pk_count, ws_facet,
                    ws_pair,
                    s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat, s_kinematic, rolling,
                    s_friction, vf_start, vf_list, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
@@ -159,7 +163,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without;
     s_depth the facets' depth for spheres (the polyhedra's, `depth`, is that of much larger bodies).
     `parallel` as in stepper; `spheres` None for a scene that never has spheres, `pairs` None for a scene of
-    one polyhedron (their kernels are then not compiled), else True.
+    one polyhedron (their kernels are then not compiled), else True. `balance` (energy.SIZE,) carries the
+    energy balance (energy.py) from step to step.
 
     Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
     rebuild count, whether a wall started, the peak copies, then the spheres' lists, histories and outputs).
@@ -180,6 +185,11 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     ws_plane = poly_facet.plane_workspace(ws_facet)
     w_force = np.zeros((n * nw, 3))
     w_torque = np.zeros((n * nw, 3))
+    w_elastic = np.zeros(n * nw)
+    contact_torque = np.empty((n, 3))
+    omega_before = np.empty((n, 3))
+    ang_mom_before = np.empty((n, 3))
+    omega_after = np.empty((n, 3))
     window = n_steps * dt
     moving_facets = integrator.facet_velocities(u_start, u_end, kin_vel, window, vert_vel)
     pf_owner = collider.candidate_owner(pf_start)
@@ -270,8 +280,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 a, b = pp_i[p], pp_j[p]
                 law = params[mat[a], mat[b]]
                 poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg,
-                                fbeg, ibeg, pos, vel, omega, radius, law[table.KN], law[table.KS], law[table.MU], dt,
-                                TOL_REL, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact, ws_pair)
+                                fbeg, ibeg, pos, vel, omega, radius, mass, law[table.KN], law[table.KS], law[table.MU],
+                                law[table.DAMP], dt, TOL_REL, hist_pp, pp_cache, pair_force, torque_i, torque_j,
+                                pp_contact, ws_pair)
         for c in range(pf_facet.shape[0]):
             b, f = pf_owner[c], pf_facet[c]
             if plane_count[facet_plane[f]] > 1:
@@ -285,16 +296,17 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         poly_facet.facet_rows(pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start, face_index, vbeg,
                               fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL, hist_pf,
                               pf_weight, footprints, fp_count, pf_contact, ws_facet, ws_plane)
-        poly_facet.patch_forces(pf_start, pf_facet, facet_neighbours, facet_row, pos, vel, omega, mat, facet_mat,
-                                params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
+        poly_facet.patch_forces(pf_start, pf_facet, facet_neighbours, facet_row, pos, vel, omega, mass, mat,
+                                facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force,
+                                pf_torque)
         if nw:
-            _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, params,
-                       wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
-                       ws_facet)
+            _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
+                       params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force,
+                       w_torque, w_elastic, ws_facet)
         if spheres is not None and ns:
             poly_sphere.rows(ps_body, ps_sphere, world_verts, world_normals, world_offsets, face_start, face_index,
-                             vbeg, fbeg, ibeg, pos, vel, omega, radius, mat, s_pos, s_vel, s_omega, s_radius, s_mat,
-                             params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
+                             vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius,
+                             s_mass, s_mat, params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
             sphere_sphere.pair_forces(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, pair_i,
                                       pair_j, hist_ss, dt, rolling, s_pair_force, s_torque_i, s_torque_j)
         # gather in a fixed order: pairs, facets, walls, spheres
@@ -318,17 +330,40 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         if spheres is not None and ns:
             poly_sphere.gather(ps_body, ps_sphere, ps_force, ps_torque_body, ps_torque_sphere, force, torque,
                                s_ext_force, s_ext_torque)
+        elastic = energy.facet_contacts(pf_facet, pf_owner, pf_contact, facet_normals, facet_offsets, mat, facet_mat,
+                                        params, hist_pf)
+        for row in range(n * nw):
+            elastic += w_elastic[row]
+        if pairs is not None:
+            elastic += energy.pair_contacts(pp_i, pp_j, pp_contact, mat, params, hist_pp)
+        kinetic, potential, contact_power, damping_power = 0.0, 0.0, 0.0, 0.0
+        rows.copy_into(contact_torque, torque)
+        rows.copy_into(omega_before, omega)
+        rows.copy_into(ang_mom_before, ang_mom)
         for b in range(n):
             for k in range(3):
                 body_force_last[b, k] = force[b, k]
                 force[b, k] += mass[b] * gravity[k]
+                potential -= mass[b] * gravity[k] * pos[b, k]
             if cundall > 0.0:
                 integrator.cundall_damping(force[b], vel[b], cundall)
                 integrator.cundall_damping(torque[b], omega[b], cundall)
             for k in range(3):
+                before = vel[b, k]
                 vel[b, k] += dt * force[b, k] / mass[b]
                 pos[b, k] += dt * vel[b, k]
+                centred = 0.5 * (before + vel[b, k])
+                kinetic += 0.5 * mass[b] * centred * centred
+                contact_power += body_force_last[b, k] * centred
+                damping_power += (body_force_last[b, k] + mass[b] * gravity[k] - force[b, k]) * centred
         step_rotation(quat, ang_mom, torque, inv_inertia, dt)
+        world_omega(quat, ang_mom, inv_inertia, omega_after)
+        for b in range(n):
+            for k in range(3):
+                centred = 0.5 * (omega_before[b, k] + omega_after[b, k])
+                kinetic += 0.125 * (ang_mom_before[b, k] + ang_mom[b, k]) * (omega_before[b, k] + omega_after[b, k])
+                contact_power += contact_torque[b, k] * centred
+                damping_power += (contact_torque[b, k] - torque[b, k]) * centred
         if spheres is not None and ns:
             for w in range(nw):
                 for k in range(3):
@@ -359,6 +394,17 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         for c in range(wcand_wall.shape[0]):
             for k in range(3):
                 wall_force_last[wcand_wall[c], k] += sw_force[c, k]
+        wall_power = 0.0
+        for v in range(nv):
+            for k in range(3):
+                wall_power -= vertex_force_last[v, k] * vert_vel[v, k]
+        for w in range(nw):
+            for k in range(3):
+                wall_power -= wall_force_last[w, k] * wall_active[w] * wall_vel[w, k]
+        energy.add_power(balance, energy.WALL_WORK, wall_power, dt)
+        energy.add_power(balance, energy.CONTACT_WORK, contact_power, dt)
+        energy.add_power(balance, energy.LOCAL_DAMPING, damping_power, dt)
+        energy.sample(balance, kinetic, potential, elastic)
         done = step + 1
         global_step = first_step + step + 1
         if nf:

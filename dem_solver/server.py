@@ -78,7 +78,8 @@ class DemServer:
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
                               "particles": s.n_particles, "max_penetration": s.max_penetration,
                               "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
-                              "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason}, arrays)
+                              "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
+                              "energy": s.energy_balance()}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()

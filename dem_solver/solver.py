@@ -16,7 +16,7 @@ import numpy as np
 from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 
-from . import generate, poly_stepper, stepper, tangent
+from . import energy, generate, poly_stepper, stepper, tangent
 from .contacts import poly_facet
 from .laws import table
 from .laws.volumetric import HISTORY_COLUMNS
@@ -40,7 +40,7 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          "pf_start",
          "pf_facet", "hist_pf", "hist_pw", "p_force_last", "pf_force", "pf_weight", "pf_contact", "pf_footprint",
          "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "pk_footprint",
-         "pk_count", "wall_active",
+         "pk_count", "wall_active", "energy",
          # polyhedron-sphere rows
          "ps_body", "ps_sphere", "hist_ps")
 FOOTPRINT_SLACK = 8
@@ -191,7 +191,8 @@ class DemSolver:
               "p_force_last": np.zeros((n, 3)), "pf_force": np.zeros((0, 3)), "pf_weight": np.zeros((0, 3)),
               "pf_contact": np.zeros((0, poly_facet.CONTACT_COLUMNS)), "pf_footprint": np.zeros((0, k, 3)),
               "pf_count": np.zeros(0, np.int64),
-              "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)), "pk_facet": np.zeros(0, np.int64),
+              "pen": np.zeros(4), "energy": np.zeros(energy.SIZE), "vertex_force_peak": np.zeros((nv, 3)),
+              "pk_facet": np.zeros(0, np.int64),
               "pk_contact": np.zeros((0, poly_facet.CONTACT_COLUMNS)), "pk_force": np.zeros((0, 3)),
               "pk_footprint": np.zeros((0, k, 3)),
               "pk_count": np.zeros(0, np.int64),
@@ -341,7 +342,7 @@ class DemSolver:
             self.facet_in_group, self.force_limit, stop.rest_speed,
             max(1, math.ceil(stop.rest_duration / self.dt)), stop.at_rest, stop.penetration_peak,
             math.ceil(stop.min_time / self.dt), int(c[0]), st["pf_force"], st["pf_weight"], st["pf_contact"],
-            st["pf_footprint"], st["pf_count"], st["pen"], st["vertex_force_peak"], st["pk_facet"],
+            st["pf_footprint"], st["pf_count"], st["pen"], st["energy"], st["vertex_force_peak"], st["pk_facet"],
             st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"], self.ws_facet, self.ws_pair,
             st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], self._sphere_inv_inertia(),
             st["material"], st["kinematic"], self.rolling, self.friction, f.vf_start, f.vf_list, st["pair_i"],
@@ -441,6 +442,13 @@ class DemSolver:
             return spheres
         return spheres + float(0.5 * np.sum(self.p_mass * np.einsum("ij,ij->i", st["p_vel"], st["p_vel"]))
                                + 0.5 * np.sum(np.einsum("ij,ij->i", st["p_omega"], st["p_angmom"])))
+
+    def energy_balance(self) -> dict | None:
+        """The energy balance at the last step (energy.py), for scenes of polyhedra without spheres (the sphere
+        kernels keep no balance yet); None for the others and before the first step."""
+        if not self.poly or len(self.state["radius"]) or not self.state["energy"][energy.STARTED]:
+            return None
+        return energy.balance(self.state["energy"])
 
     def facet_positions(self) -> np.ndarray:
         return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]

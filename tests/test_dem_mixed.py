@@ -69,7 +69,8 @@ def rows(bodies, pos, s_pos, s_vel, s_radius, hist, dt=1e-6):
     one = np.zeros(1, np.int64)
     poly_sphere.rows(one, one, bodies.world_vertices, bodies.world_normals, bodies.world_offsets,
                      bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg, pos, z3, z3,
-                     bodies.radius, one, s_pos, s_vel, z3, np.array([s_radius]), one, law_params(), dt, hist, *out)
+                     bodies.radius, np.ones(1), one, s_pos, s_vel, z3, np.array([s_radius]), np.ones(1), one,
+                     law_params(), dt, hist, *out)
     return out
 
 

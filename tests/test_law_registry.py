@@ -13,7 +13,7 @@ import pytest
 
 from conftest import CONFIGS
 from cosim.scene.reference import render
-from cosim_common.scene.dem import MaterialSpec
+from cosim_common.scene.dem import ContactSpec, MaterialSpec
 from dem_solver import laws
 from dem_solver.laws import columns
 from dem_solver.laws.restitution import damping_for_restitution
@@ -55,7 +55,7 @@ def test_a_law_has_a_finite_critical_step_that_shrinks_with_its_stiffness(law):
     def row(scale):
         own = {f.name: 1e5 * scale for f in dataclasses.fields(law.Parameters)
                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING}
-        contact = type("Contact", (), {"restitution": 0.5, "friction": 0.3, "rolling_friction": 0.0})()
+        contact = ContactSpec(law=law.NAME, restitution=0.5, friction=0.3)
         steel = MaterialSpec(name="steel", young=2e11 * scale, poisson=0.3)
         r = np.zeros(columns.N_COLUMNS)
         r[columns.LAW] = law.ID

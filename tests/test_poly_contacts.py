@@ -142,8 +142,8 @@ def test_separating_plane_is_cached_and_dropped_when_bodies_meet():
 def _finite_contact(result):
     assert np.all(np.isfinite(result))
     v, *_ = result
-    f = contact_force(v, *(result[4:7] if len(result) == 8 else (0.0, 0.0, 1.0)), 0.1, 0.0, 0.0, 1.0, 5e10,
-                      1e10, 0.5, 1e-6, np.zeros((1, 6)), 0)
+    f = contact_force(v, 0.0, *(result[4:7] if len(result) == 8 else (0.0, 0.0, 1.0)), 0.1, 0.0, 0.0, 1.0, 5e10,
+                      1e10, 0.5, 0.0, 1.0, 1e-6, np.zeros((1, 6)), 0)
     assert np.all(np.isfinite(f))
     return v
 

@@ -43,7 +43,8 @@ def test_pair_forces_balance_and_keep_history_per_row(friction):
     contact = np.zeros((3, 8))
     poly_poly.pair_forces(pi, pj, bodies.world_vertices, bodies.world_normals, bodies.world_offsets,
                           bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
-                          pos, vel, omega, bodies.radius, KN, KS, TAN_PHI, DT, 1e-12, hist, cache,
+                          pos, vel, omega, bodies.radius, np.ones(len(pos)), KN, KS, TAN_PHI, 0.0, DT, 1e-12, hist,
+                          cache,
                           pair_force, torque_i, torque_j, contact,
                           workspace_for(bodies.vbeg, bodies.fbeg, int(np.diff(bodies.fbeg).max())))
     assert np.count_nonzero(contact[:, 0]) == 1 and contact[0, 0] > 0
@@ -88,7 +89,8 @@ def test_facet_forces_and_their_vertex_reactions():
                               workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET))
     start = np.array([0, m], dtype=np.int64)
     poly_facet.patch_forces(start, cand, poly_facet.facet_neighbours(verts, tri), np.full(m, -1, np.int64), pos,
-                            np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(m, np.int64),
+                            np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1, np.int64),
+                            np.zeros(m, np.int64),
                             law_table(), np.zeros_like(verts), tri, DT, hist, contact, c_weight, c_force, c_torque)
     touching = np.count_nonzero(contact[:, 0])
     assert touching >= 2 and np.count_nonzero(counts) == touching

@@ -19,9 +19,9 @@ def test_normal_force_is_kn_times_volume():
     assert normal_force(2e-9, KN) == pytest.approx(100.0)
     assert normal_force(0.0, KN) == 0.0
     hist, _, _ = history(1)
-    f = contact_force(2e-9, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
+    f = contact_force(2e-9, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, KN, KS, TAN_PHI, 0.0, 1.0, DT, hist, 0)
     np.testing.assert_allclose(f, [0, 0, 100.0])
-    f = contact_force(2e-9, 0.0, 0.0, 1.0, 5.0, 0.0, 0.0, 0.0, KN, KS, TAN_PHI, DT, np.zeros((0, 6)), 0)
+    f = contact_force(2e-9, 0.0, 0.0, 0.0, 1.0, 5.0, 0.0, 0.0, 0.0, KN, KS, TAN_PHI, 0.0, 1.0, DT, np.zeros((0, 6)), 0)
     np.testing.assert_allclose(f, [0, 0, 100.0])          # no history rows: no friction
 
 
@@ -29,12 +29,12 @@ def test_shear_history_is_per_contact_and_capped_by_coulomb():
     hist, shear, prev = history(2)
     volume = 1e-8                                          # F_n = 500 N, Coulomb limit 273 N
     for _ in range(10):                                    # contact 0 slides along +x at 1 mm/s
-        contact_force(volume, 0, 0, 1.0, 1e-3, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
+        contact_force(volume, 0.0, 0, 0, 1.0, 1e-3, 0, 0, 0.0, KN, KS, TAN_PHI, 0.0, 1.0, DT, hist, 0)
     np.testing.assert_allclose(shear[0], [-KS * 1e-3 * DT * 10, 0, 0], rtol=1e-12)
-    f1 = contact_force(volume, 0, 0, 1.0, 0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 1)
+    f1 = contact_force(volume, 0.0, 0, 0, 1.0, 0, 0, 0, 0.0, KN, KS, TAN_PHI, 0.0, 1.0, DT, hist, 1)
     np.testing.assert_allclose(f1, [0, 0, 500.0])          # a new contact starts with no shear
     for _ in range(100):                                   # slides fast: the cap holds
-        contact_force(volume, 0, 0, 1.0, 1.0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
+        contact_force(volume, 0.0, 0, 0, 1.0, 1.0, 0, 0, 0.0, KN, KS, TAN_PHI, 0.0, 1.0, DT, hist, 0)
     assert np.linalg.norm(shear[0]) == pytest.approx(500.0 * TAN_PHI, rel=1e-12)
     reset_history(hist, 0)
     assert not shear[0].any() and not prev[0].any()         # an opened contact forgets
@@ -46,10 +46,10 @@ def test_shear_turns_with_the_contact_frame():
     prev[0] = [0, 0, 1.0]
     angle = 0.1                                            # the normal tips towards +x about y
     n = np.array([math.sin(angle), 0, math.cos(angle)])
-    contact_force(1e-6, *n, 0, 0, 0, 0.0, KN, KS, TAN_PHI, DT, hist, 0)
+    contact_force(1e-6, 0.0, *n, 0, 0, 0, 0.0, KN, KS, TAN_PHI, 0.0, 1.0, DT, hist, 0)
     np.testing.assert_allclose(shear[0], [10 * math.cos(angle), 0, -10 * math.sin(angle)], atol=1e-12)
     # A twist about the normal turns it in the tangent plane.
-    contact_force(1e-6, *n, 0, 0, 0, (math.pi / 2) / DT, KN, KS, TAN_PHI, DT, hist, 0)
+    contact_force(1e-6, 0.0, *n, 0, 0, 0, (math.pi / 2) / DT, KN, KS, TAN_PHI, 0.0, 1.0, DT, hist, 0)
     np.testing.assert_allclose(shear[0], [0, 10.0, 0], atol=1e-9)
 
 

@@ -9,6 +9,7 @@ from typing import Literal, Optional
 from .core import SceneError, spec
 
 DEFAULT_MATERIAL = "default"
+SPHERE_RESTITUTION = 0.5   # what a sphere law's dashpot takes where the scene gives no restitution
 
 
 @dataclass(kw_only=True)
@@ -26,10 +27,15 @@ class ContactSpec:
     materials: list[str] = spec(doc="the material pair this law applies to (in [dem.contact]: every pair not "
                                 "listed in [[dem.contact_pairs]])", factory=list)
     law: str = spec("linear", doc="the contact law, by name; its own keys are listed under its name below")
-    restitution: float = spec(0.5, doc="coefficient of normal restitution (laws with a dashpot)", gt=0, le=1)
+    restitution: Optional[float] = spec(None, doc="coefficient of normal restitution (left out: 0.5 for the "
+                                        "laws of spheres, no dashpot for the volumetric law)", gt=0, le=1)
     friction: float = spec(0.0, doc="Coulomb friction coefficient (0: no friction, no tangential history)", ge=0)
     rolling_friction: float = spec(0.0, doc="rolling resistance coefficient (torque = mu_r R* F_n)", ge=0)
     parameters: dict = spec(doc="the law's own keys, written in line with the others", factory=dict, rest=True)
+
+    @property
+    def sphere_restitution(self) -> float:
+        return SPHERE_RESTITUTION if self.restitution is None else self.restitution
 
     def check(self, path: str) -> None:
         if self.materials and len(self.materials) != 2:

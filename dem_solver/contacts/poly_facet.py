@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..laws.table import KN, KS, MU
+from ..laws.table import DAMP, KN, KS, MU
 from ..laws.volumetric import HISTORY_COLUMNS, contact_force, reset_history
 from ..laws.volumetric import NORMAL as HISTORY_NORMAL
 from .sphere_facet import unit_normal
@@ -398,8 +398,8 @@ def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start
 
 
 @njit(cache=True, nogil=True)
-def patch_forces(start, cand_facet, neighbours, facet_row, pos, vel, omega, mat, facet_mat, params, vert_vel, tri,
-                 dt, hist, contact, c_weight, c_force, c_torque):
+def patch_forces(start, cand_facet, neighbours, facet_row, pos, vel, omega, mass, mat, facet_mat, params, vert_vel,
+                 tri, dt, hist, contact, c_weight, c_force, c_torque):
     """The forces of every body's contacts from its rows' overlaps (facet_overlaps, facet_rows; rows by body,
     CSR `start`): the touching rows whose facets are joined by an edge (neighbours, from facet_neighbours) make
     one contact, each of its rows gets its share of the contact's force by its share of the overlap volume.
@@ -442,19 +442,19 @@ def patch_forces(start, cand_facet, neighbours, facet_row, pos, vel, omega, mat,
                         in_patch[facet_row[g]] = True
                         count += 1
                 i += 1
-            _patch_force(members[:count], body, pos, vel, omega, mat, facet_mat, params, vert_vel, tri, cand_facet,
-                         dt, hist, contact, c_weight, c_force, c_torque)
+            _patch_force(members[:count], body, pos, vel, omega, mass, mat, facet_mat, params, vert_vel, tri,
+                         cand_facet, dt, hist, contact, c_weight, c_force, c_torque)
         for r in range(first, last):
             if contact[r, VOLUME] > 0.0:
                 facet_row[cand_facet[r]] = -1
 
 
 @njit(cache=True, nogil=True)
-def _patch_force(members, body, pos, vel, omega, mat, facet_mat, params, vert_vel, tri, cand_facet, dt, hist,
+def _patch_force(members, body, pos, vel, omega, mass, mat, facet_mat, params, vert_vel, tri, cand_facet, dt, hist,
                  contact, c_weight, c_force, c_torque):
     """The force of one contact, the union of rows `members`, shared among them (patch_forces)."""
     volume, cx, cy, cz, ax, ay, az, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    fn, ks, tan_phi, ux, uy, uz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    fn, ks, tan_phi, zeta, ux, uy, uz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     lead, lead_volume = members[0], -1.0
     for r in members:
         v = contact[r, VOLUME]
@@ -474,6 +474,7 @@ def _patch_force(members, body, pos, vel, omega, mat, facet_mat, params, vert_ve
         fn += p[KN] * v
         ks += p[KS] * v
         tan_phi += p[MU] * v
+        zeta += p[DAMP] * v
         for k in range(3):
             w, corner = c_weight[r, k], tri[f, k]
             ux += v * w * vert_vel[corner, 0]
@@ -483,6 +484,7 @@ def _patch_force(members, body, pos, vel, omega, mat, facet_mat, params, vert_ve
             lead, lead_volume = r, v
     cx, cy, cz = cx / volume, cy / volume, cz / volume
     length = (ax * ax + ay * ay + az * az) ** 0.5
+    area = length
     if length <= 0.0:
         ax, ay, az = mx, my, mz
         length = (ax * ax + ay * ay + az * az) ** 0.5
@@ -492,8 +494,8 @@ def _patch_force(members, body, pos, vel, omega, mat, facet_mat, params, vert_ve
     vy = vel[body, 1] + omega[body, 2] * rx - omega[body, 0] * rz - uy / volume
     vz = vel[body, 2] + omega[body, 0] * ry - omega[body, 1] * rx - uz / volume
     twist = 0.5 * (omega[body, 0] * nx + omega[body, 1] * ny + omega[body, 2] * nz)
-    fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, fn / volume, ks / volume, tan_phi / volume,
-                               dt, hist, lead)
+    fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, fn / volume, ks / volume,
+                               tan_phi / volume, zeta / volume, mass[body], dt, hist, lead)
     tx, ty, tz = ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
     for r in members:
         share = contact[r, VOLUME] / volume

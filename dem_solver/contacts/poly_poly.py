@@ -96,7 +96,7 @@ def overlap(ws, verts_a, face_start_a, face_index_a, normals_a, offsets_a, verts
 
 @njit(cache=True, nogil=True)
 def pair_forces(pair_i, pair_j, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg,
-                fbeg, ibeg, pos, vel, omega, radius, kn, ks, tan_phi, dt, tol_rel, hist, cache,
+                fbeg, ibeg, pos, vel, omega, radius, mass, kn, ks, tan_phi, zeta, dt, tol_rel, hist, cache,
                 pair_force, torque_i, torque_j, contact, ws):
     """Volumetric force of each candidate pair (i, j) of a PolyhedronSet's bodies, one output row per pair.
 
@@ -108,14 +108,14 @@ def pair_forces(pair_i, pair_j, world_vertices, world_normals, world_offsets, fa
     """
     for p in range(pair_i.shape[0]):
         _pair(p, pair_i[p], pair_j[p], world_vertices, world_normals, world_offsets, face_start, face_index,
-              vbeg, fbeg, ibeg, pos, vel, omega, radius, kn, ks, tan_phi, dt, tol_rel, hist, cache,
+              vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, kn, ks, tan_phi, zeta, dt, tol_rel, hist, cache,
               pair_force, torque_i, torque_j, contact, ws)
 
 
 @njit(cache=True, nogil=True)
 def _pair(p, a, b, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-          pos, vel, omega, radius, kn, ks, tan_phi, dt, tol_rel, hist, cache, pair_force, torque_i, torque_j,
-          contact, ws):
+          pos, vel, omega, radius, mass, kn, ks, tan_phi, zeta, dt, tol_rel, hist, cache, pair_force, torque_i,
+          torque_j, contact, ws):
     for k in range(3):
         pair_force[p, k] = 0.0
         torque_i[p, k] = 0.0
@@ -141,7 +141,8 @@ def _pair(p, a, b, world_vertices, world_normals, world_offsets, face_start, fac
     vz = vel[a, 2] + omega[a, 0] * ray - omega[a, 1] * rax - (vel[b, 2] + omega[b, 0] * rby - omega[b, 1] * rbx)
     twist = 0.5 * ((omega[a, 0] + omega[b, 0]) * nx + (omega[a, 1] + omega[b, 1]) * ny
                    + (omega[a, 2] + omega[b, 2]) * nz)
-    fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, dt, hist, p)
+    fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, kn, ks, tan_phi, zeta,
+                               mass[a] * mass[b] / (mass[a] + mass[b]), dt, hist, p)
     pair_force[p, 0], pair_force[p, 1], pair_force[p, 2] = fx, fy, fz
     torque_i[p, 0] = ray * fz - raz * fy
     torque_i[p, 1] = raz * fx - rax * fz

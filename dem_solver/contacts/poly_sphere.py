@@ -96,8 +96,8 @@ def overlap(verts, face_start, face_index, normals, offsets, centre, radius):
 
 @njit(cache=True, nogil=True)
 def rows(body, sphere, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-         pos, vel, omega, radius, mat, s_pos, s_vel, s_omega, s_radius, s_mat, params, dt, hist, row_force,
-         row_torque_body, row_torque_sphere):
+         pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, dt, hist,
+         row_force, row_torque_body, row_torque_sphere):
     """Force of each candidate row (polyhedron body[c], sphere sphere[c]): row_force[c] on the polyhedron
     (-row_force[c] on the sphere), and the torques about each one's centre. hist (m, 6): the rows' shear
     history (0 rows: no friction)."""
@@ -129,8 +129,11 @@ def rows(body, sphere, world_vertices, world_normals, world_offsets, face_start,
               - (s_vel[s, 2] + s_omega[s, 0] * rsy - s_omega[s, 1] * rsx))
         twist = 0.5 * ((omega[b, 0] + s_omega[s, 0]) * nx + (omega[b, 1] + s_omega[s, 1]) * ny
                        + (omega[b, 2] + s_omega[s, 2]) * nz)
-        fx, fy, fz = contact_force(volume, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS], p[table.MU],
-                                   dt, hist, c)
+        # the cap's cross-section at a small overlap: V = pi r h^2, A = 2 pi r h
+        area = math.sqrt(4.0 * math.pi * s_radius[s] * volume)
+        fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
+                                   p[table.MU], p[table.DAMP], mass[b] * s_mass[s] / (mass[b] + s_mass[s]), dt,
+                                   hist, c)
         row_force[c, 0], row_force[c, 1], row_force[c, 2] = fx, fy, fz
         row_torque_body[c, 0] = rby * fz - rbz * fy
         row_torque_body[c, 1] = rbz * fx - rbx * fz

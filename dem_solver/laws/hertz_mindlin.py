@@ -44,7 +44,7 @@ def fill(row, contact, own: Parameters, material_a, material_b, damping) -> None
     # two rigid materials (e.g. the implicit 'default' no particle uses) make no Hertz contact
     row[E_STAR] = 1.0 / (ea + eb) if ea + eb > 0 else 0.0
     row[G_STAR] = 1.0 / (ga + gb) if ga + gb > 0 else 0.0
-    row[DAMP] = damping(ID, contact.restitution)
+    row[DAMP] = damping(ID, contact.sphere_restitution)
     row[MU] = contact.friction
     row[MU_ROLL] = contact.rolling_friction
 
@@ -56,7 +56,7 @@ def check(dem, contact, own: Parameters, path: str) -> None:
 
 
 def describe(contact, own: Parameters) -> str:
-    return f"e = {contact.restitution:g}"
+    return f"e = {contact.sphere_restitution:g}"
 
 
 def critical_dt(rows, particle) -> float:

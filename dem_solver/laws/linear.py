@@ -34,13 +34,13 @@ class Parameters:
 def fill(row, contact, own: Parameters, material_a, material_b, damping) -> None:
     row[KN] = own.stiffness
     row[KS] = own.tangential_stiffness if own.tangential_stiffness is not None else 2 / 7 * own.stiffness
-    row[DAMP] = damping(ID, contact.restitution)
+    row[DAMP] = damping(ID, contact.sphere_restitution)
     row[MU] = contact.friction
     row[MU_ROLL] = contact.rolling_friction
 
 
 def describe(contact, own: Parameters) -> str:
-    return f"e = {contact.restitution:g}, k = {own.stiffness:g} N/m"
+    return f"e = {contact.sphere_restitution:g}, k = {own.stiffness:g} N/m"
 
 
 def critical_dt(rows, particle) -> float:

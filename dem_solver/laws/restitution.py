@@ -9,7 +9,6 @@ impact at its own step by the rule of `dashpot.py`.
 """
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 
 from numba import njit

@@ -1,5 +1,13 @@
 """Volumetric contact law of polyhedra (Eliáš 2014): F_n = k_n V_c at the overlap's centroid, elastic-plastic shear.
 
+Against a plane the normal force is the gradient of U = k_n V d (d the depth of the overlap's centroid below
+the plane: dU/d(depth) = k_n V), so without a dashpot and friction a bounce keeps its energy (`energy.py`
+counts it). The optional dashpot is the linear law's on the contact's tangent stiffness k_n A (A the overlap's
+cross-section): c = 2 zeta sqrt(m* k_n A), zeta solved for the scene's restitution as for the linear law, and
+its rule for the step (the force averaged over the step, `linear.normal_force`), so a face-first impact (a
+linear spring k_n A) rebounds at the restitution asked; an edge or a corner first stiffens as it goes in and
+rebounds somewhat higher. Left out, the law has no dashpot.
+
 The shear force is the contact's own history (an array owned by the solver, one row per contact, which the
 collider's `carry_history` keeps across pair-list rebuilds), carried from step to step by rotating it with the
 contact frame: first by the rotation taking the previous normal to the current one, then by the twist of the
@@ -17,7 +25,8 @@ import numpy as np
 from cosim_common.scene import SceneError
 from cosim_common.scene.core import spec
 
-from .columns import KN, KS, MU
+from . import linear
+from .columns import DAMP, KN, KS, MU
 from .lazy import kernels_on_first_use
 
 NAME = "volumetric"
@@ -33,12 +42,15 @@ class Parameters:
     tangential_stiffness: Optional[float] = spec(None, doc="k_s of the shear spring of a contact (a body, a wall, or "
                                                  "the facets joined by edges under a body; left out: no friction)",
                                                  unit="N/m", gt=0)
-    friction_angle: float = spec(0.0, doc="the shear force is at most F_n tan(angle) (0: no friction, no shear history)",
+    friction_angle: float = spec(0.0, doc="the shear force is at most F_n tan(angle) (0: no friction, no shear "
+                                 "history)",
                                  unit="rad", ge=0, lt=math.pi / 2)
 
 
 def fill(row, contact, own: Parameters, material_a, material_b, damping) -> None:
     row[KN] = own.volumetric_stiffness
+    # the restitution is optional here: the law is conservative without it
+    row[DAMP] = damping(linear.ID, contact.restitution) if contact.restitution is not None else 0.0
     if own.friction_angle > 0.0:
         row[KS] = own.tangential_stiffness
         row[MU] = math.tan(own.friction_angle)
@@ -50,28 +62,32 @@ def check(dem, contact, own: Parameters, path: str) -> None:
 
 
 def describe(contact, own: Parameters) -> str:
-    return f"k_n = {own.volumetric_stiffness:g} N/m^3"
+    damped = f", e = {contact.restitution:g}" if contact.restitution is not None else ", no dashpot"
+    return f"k_n = {own.volumetric_stiffness:g} N/m^3" + damped
 
 
 def critical_dt(rows, particle) -> float:
     """A polyhedron: tangent stiffness k_n A with A = pi r^2 (bounds any cross-section), plus the shear
     springs of its simultaneous contacts (critical_time_step). A sphere against a polyhedron: the cap's
     cross-section is at most pi r^2 and its normal force passes through the centre (no rocking); three shear
-    springs act at the surface, a lever of r on I = 0.4 m r^2 (omega^2 = 3.5 k_s / m each)."""
+    springs act at the surface, a lever of r on I = 0.4 m r^2 (omega^2 = 3.5 k_s / m each). A dashpot lowers
+    it as the linear law's does, to 2/w (sqrt(1+z^2) - z)."""
     if not len(rows):
         return math.inf
     r = particle.radius
-    kn, ks = float(rows[:, KN].max()), float(rows[:, KS].max())
+    kn, ks, zeta = float(rows[:, KN].max()), float(rows[:, KS].max()), float(rows[:, DAMP].max())
+    damped = math.sqrt(1.0 + zeta ** 2) - zeta
     if particle.kind == "polyhedron":
-        return critical_time_step(particle.pair_mass, particle.pair_inertia, r, kn, math.pi * r * r,
-                                  particle.contacts * ks)
+        return damped * critical_time_step(particle.pair_mass, particle.pair_inertia, r, kn, math.pi * r * r,
+                                           particle.contacts * ks)
     omega2 = (kn * math.pi * r ** 2 + 3.0 * 3.5 * ks) / particle.mass
-    return 2.0 / math.sqrt(omega2)
+    return damped * 2.0 / math.sqrt(omega2)
 
 
 def tangent(rows, contacts):
-    """(dF_n/d delta = k_n A with A the overlap's cross-section, no dashpot, k_s) of touching contacts."""
-    return rows[:, KN] * contacts.area, np.zeros(len(rows)), rows[:, KS]
+    """(dF_n/d delta = k_n A with A the overlap's cross-section, the dashpot's c, k_s) of touching contacts."""
+    stiffness = rows[:, KN] * contacts.area
+    return stiffness, 2.0 * rows[:, DAMP] * np.sqrt(contacts.mass * stiffness), rows[:, KS]
 
 
 SHEAR, NORMAL = 0, 3   # columns of a contact's history row: shear force (3), the normal it was built in (3)
@@ -105,6 +121,8 @@ def _compiled() -> dict:
     """The law's kernels, compiled on first use (`lazy.py`)."""
     from numba import njit
 
+    linear_normal_force = linear.normal_force
+
     @njit(cache=True, nogil=True)
     def normal_force(volume, kn):
         """Without friction only the normal force is needed (no history arrays)."""
@@ -117,14 +135,19 @@ def _compiled() -> dict:
                 hist[row, k] = 0.0
 
     @njit(cache=True, nogil=True)
-    def contact_force(volume, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, dt, hist, row):
+    def contact_force(volume, area, nx, ny, nz, rvx, rvy, rvz, twist, kn, ks, tan_phi, zeta, mass, dt, hist, row):
         """Force on body A (-force on B) of one touching contact (volume > 0); returns (fx, fy, fz).
 
         n out of B into A, rv the velocity of A's material point at the contact point minus B's, twist the mean
-        angular velocity of the two bodies about n (rad/s). hist (m, 6) holds every contact's history (row `row`
-        is updated; a zero normal marks a new contact); with 0 rows there is no friction, only k_n V n.
+        angular velocity of the two bodies about n (rad/s). area: the overlap's cross-section, zeta the
+        dashpot's damping ratio (0: none), mass the pair's effective mass. hist (m, 6) holds every contact's
+        history (row `row` is updated; a zero normal marks a new contact); with 0 rows there is no friction.
         """
         fn = kn * volume
+        if zeta > 0.0 and area > 0.0:
+            # the linear law's spring-dashpot, step average and clamp on the tangent stiffness k_n A, whose
+            # overlap V / A makes its spring force k_n V
+            fn = linear_normal_force(volume / area, -(rvx * nx + rvy * ny + rvz * nz), kn * area, zeta, mass, dt)
         if hist.shape[0] == 0:
             return fn * nx, fn * ny, fn * nz
         sx, sy, sz = hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2]
