@@ -40,16 +40,16 @@ def test_k_n_volume_times_centroid_depth_is_the_work_of_pressing_into_a_plane(sh
     np.testing.assert_allclose(energy[200::200], work[200::200], rtol=1e-4)   # the trapezoid rule's error: 3e-5
 
 
-def bouncer(support: str, restitution=None, tilted=True, window=2e-4, height=0.02):
+def bouncer(support: str, restitution=None, tilted=True, window=2e-4, height=0.02, speed=0.0):
     """The 0.1 m cube dropped from `height` onto a wall or a plate of 200 facets, turned so that it lands on an
-    edge and tumbles (or flat), no friction."""
+    edge and tumbles (or flat), no friction; with a `speed` it is thrown down at it, without gravity."""
     contact = {"law": "volumetric", "volumetric_stiffness": KN}
     if restitution is not None:
         contact["restitution"] = restitution
     verts = np.array(CUBE) @ (rotation([1.0, 0.4, 0.0], 0.5) if tilted else np.eye(3)).T
-    dem = {"gravity": [0.0, 0.0, -9.81], "dt_safety": 0.5, "contact": contact,
+    dem = {"gravity": [0.0, 0.0, 0.0 if speed else -9.81], "dt_safety": 0.5, "contact": contact,
            "materials": [{"name": "default", "density": RHO}],
-           "polyhedra": [{"vertices": verts.tolist(), "lowest_z": height}]}
+           "polyhedra": [{"vertices": verts.tolist(), "lowest_z": height, "velocity": [0.0, 0.0, -speed]}]}
     facets = None
     if support == "wall":
         dem["walls"] = [{"point": [0.0, 0.0, 0.0], "normal": [0.0, 0.0, 1.0]}]
@@ -78,13 +78,13 @@ def test_an_undamped_frictionless_polyhedron_bouncing_five_times_keeps_its_energ
     assert worst < 0.01 and worst_dissipated < 0.01
 
 
-@pytest.mark.parametrize("restitution", [0.3, 0.7])
+@pytest.mark.parametrize("restitution", [0.1, 0.5, 0.9])
 def test_a_volumetric_dashpot_rebounds_a_flat_face_at_the_restitution_and_counts_what_it_took(restitution):
+    impact = 0.6
     for phase in (0.0, 0.25, 0.5, 0.75):            # where in a step the face arrives
-        first = bouncer("wall", restitution=restitution, tilted=False)
-        impact = math.sqrt(2 * 9.81 * 0.02)
-        s = bouncer("wall", restitution=restitution, tilted=False, window=1e-4,
-                    height=0.02 + phase * impact * first.dt)
+        dt = bouncer("wall", restitution=restitution, tilted=False, speed=impact).dt
+        s = bouncer("wall", restitution=restitution, tilted=False, window=1e-4, height=1e-3 + phase * impact * dt,
+                    speed=impact)
         touched = False
         while not touched or s.energy_balance()["elastic"] > 0.0:
             s.advance(None)
@@ -93,5 +93,5 @@ def test_a_volumetric_dashpot_rebounds_a_flat_face_at_the_restitution_and_counts
         rebound = s.state["p_vel"][0, 2]
         assert rebound / impact == pytest.approx(restitution, rel=0.01)
         lost = 0.5 * MASS * (impact ** 2 - rebound ** 2)
-        assert balance["dissipated_in_contacts"] == pytest.approx(lost, rel=0.01)
-        assert abs(balance["relative_error"]) < 0.01
+        assert balance["dissipated_in_contacts"] == pytest.approx(lost, rel=1e-3)
+        assert abs(balance["relative_error"]) < 1e-3

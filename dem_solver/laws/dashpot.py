@@ -29,5 +29,8 @@ def velocity(overlap_rate, damping, effective_mass, dt):
 
 @njit(inline="always")
 def starts_this_step(overlap, overlap_rate, dt):
-    """Whether the contact began since the last step (that step's overlap, overlap - rate dt, was none)."""
-    return overlap <= overlap_rate * dt
+    """Whether the contact began since the last step (that step's overlap, overlap - rate dt, was none).
+    An overlap of a millionth of the step's travel counts as none: a body that arrives on a step's boundary
+    had, within rounding, no overlap there, and its contact (a polyhedron's is measured with a tolerance)
+    no force."""
+    return overlap <= overlap_rate * dt * (1.0 + 1e-6)
