@@ -70,6 +70,7 @@ class Coupling:
         self.displacement_messages = 0
         self.events = {"peak_facet_force": 0.0}
         self.energy = None    # the DEM's energy balance (scenes of polyhedra), as of the last window
+        self.wear = None      # the facets' wear so far ([dem.wear])
         self.dem_info: dict = {}
         self.fem_info: dict = {}
         self.dem_time = 0.0
@@ -80,6 +81,7 @@ class Coupling:
         self.n_facet_vertices = 0
         self.interface_nodes: np.ndarray | None = None
         self.interface_triangles: np.ndarray | None = None
+        self.fe_facet_nodes: np.ndarray | None = None   # the FE surface nodes that are the DEM facets' vertices
         self.iterations_total = 0
         self.max_iterations_in_window = 0
         self.unconverged_windows: list[int] = []
@@ -116,8 +118,8 @@ class Coupling:
             triangles = np.array(reply["interface_triangles"])
             self.interface_nodes, self.interface_triangles = np.array(reply["interface_nodes"]), triangles
             if fe_facets:
-                facet_nodes, dem_triangles = faces.dem_facets(triangles)
-                arrays = {"facet_vertices": coords[facet_nodes], "facet_triangles": dem_triangles}
+                self.fe_facet_nodes, dem_triangles = faces.dem_facets(triangles)
+                arrays = {"facet_vertices": coords[self.fe_facet_nodes], "facet_triangles": dem_triangles}
             fields["facet_velocity"] = self.scene.fem.motion.velocity
             # 6-node faces of the FE surface are loaded from the contacts (`mapping.faces`)
             fields["contacts_output"] = (MAPPINGS[self.scene.coupling.mapping].NEEDS_CONTACTS
@@ -198,6 +200,8 @@ class Coupling:
                                                  float(reply.fields["max_penetration"]))
         if reply.fields.get("energy") is not None:
             self.energy = reply.fields["energy"]
+        if reply.fields.get("wear") is not None:
+            self.wear = reply.fields["wear"]
         if reply.fields.get("stopped"):
             self.stopped = True
             self.events["stop_reason"] = reply.fields["stop_reason"]
@@ -265,13 +269,22 @@ class Coupling:
 
     def write_outputs(self) -> None:
         index = self.results.output_count()
+        depth = None
         for role in (["dem"] + (["fem"] if self.has_fem and self.exchanges else [])):
             name = "fe_body" if role == "fem" else "dem"
             fields = {"path": str(self.results.path / f"{name}_{index:04d}")}
+            arrays = {}
             if role == "fem":
                 # Written where the body is now, so it lines up with the particles and facets.
                 fields["offset"] = self.tool_displacement()
-            reply = self.transport.request(role, "output", fields)
+                if depth is not None:
+                    arrays = {"wear_depth_nodes": self.interface_nodes[self.fe_facet_nodes], "wear_depth": depth}
+            reply = self.transport.request(role, "output", fields, arrays)
+            if role == "dem":
+                # the FE facets' worn depth at their vertices, the FE surface nodes the facets are made of (a
+                # facet mesh of its own, dem.facet_mesh, is not drawn on the FE body)
+                depth = (np.asarray(reply["fe_vertex_wear_depth"])
+                         if "fe_vertex_wear_depth" in reply.arrays and self.fe_facet_nodes is not None else None)
             for file_name in reply.fields["files"]:
                 series = "fe_body" if role == "fem" else file_name.split("_")[-1].removesuffix(".vtu")
                 self.results.add_output(series, self.time, file_name)
@@ -332,6 +345,8 @@ class Coupling:
         summary["events"] = dict(self.events)
         if self.energy is not None:
             summary["energy"] = dict(self.energy)
+        if self.wear is not None:
+            summary["wear"] = dict(self.wear)
         if self.has_fem and any(self.scene.fem.motion.velocity):
             summary["events"]["tool_displacement"] = self.tool_displacement()
         return summary
@@ -347,6 +362,9 @@ def write_plots(c: Coupling) -> list[Path]:
     if fe_files:
         made.append(plots.surface_von_mises(path, path / fe_files[-1], c.interface_nodes, c.interface_triangles,
                                             name))
+    facet_files = c.results.series("facets")
+    if c.scene.dem.wear is not None and facet_files:
+        made.append(plots.wear_map(path, path / facet_files[-1], name))
     return [p for p in made if p is not None]
 
 

@@ -10,7 +10,8 @@ from .scene import Scene
 LABELS = {"gravity": "gravity", "friction": "friction", "rolling_resistance": "rolling resistance",
           "damping": "damping (Cundall)", "rotation": "particle rotation",
           "deformable_tool": "deformable tool (FE body)",
-          "tool_inertia": "tool inertia (FE dynamics)", "two_way_feedback": "two-way feedback"}
+          "tool_inertia": "tool inertia (FE dynamics)", "two_way_feedback": "two-way feedback",
+          "wear": "wear of the facets (Archard)"}
 
 
 def resolved_effects(scene: Scene) -> dict[str, bool]:
@@ -23,7 +24,7 @@ def resolved_effects(scene: Scene) -> dict[str, bool]:
             "rolling_resistance": table.rolling_used(params), "damping": dem.cundall_damping > 0.0,
             "rotation": dem.rotation, "deformable_tool": fem is not None,
             "tool_inertia": fem is not None and fem.dynamics.enabled,
-            "two_way_feedback": fem is not None and scene.coupling.mode != "one-way"}
+            "two_way_feedback": fem is not None and scene.coupling.mode != "one-way", "wear": dem.wear is not None}
 
 
 def describe(scene: Scene) -> list[str]:

@@ -1,5 +1,5 @@
 """The plots `cosim run` leaves in the results directory (PNG): contact force history, coupling convergence
-per window (implicit runs), von Mises on the FE body's loaded surface. Each one only when there is something to
+per window (implicit runs), von Mises on the FE body's loaded surface, the facets' wear (dem.wear). Each one only when there is something to
 plot; every one is drawn from files already in the results directory."""
 from __future__ import annotations
 
@@ -105,6 +105,35 @@ def surface_von_mises(results: Path, vtu: Path, nodes: np.ndarray, triangles: np
     ax.set_title(f"{title}: von Mises on the loaded surface (seen along {'xyz'[view]}), max {vm.max():.3g} Pa",
                  fontsize=9)
     return _save(plt, fig, results / "surface_von_mises.png")
+
+
+def wear_map(results: Path, facets_vtu: Path, title: str) -> Path | None:
+    """The facets' worn depth (dem.wear), seen along the coordinate axis closest to the worn facets' mean
+    normal; only when something wore."""
+    import meshio
+    mesh = meshio.read(facets_vtu)
+    if "wear_depth" not in mesh.cell_data:
+        return None
+    depth = np.asarray(mesh.cell_data["wear_depth"][0])
+    if not np.any(depth > 0.0):
+        return None
+    points, tri = np.asarray(mesh.points), np.asarray(mesh.cells_dict["triangle"])
+    a, b, c = (points[tri[:, k]] for k in range(3))
+    normal = (np.cross(b - a, c - a) * (depth > 0.0)[:, None]).sum(axis=0)
+    view = int(np.argmax(np.abs(normal)))
+    u, v = [k for k in range(3) if k != view]
+    plt = _pyplot()
+    extent = np.ptp(points, axis=0)
+    aspect = extent[v] / extent[u] if extent[u] > 0 else 1.0
+    fig, ax = plt.subplots(figsize=(7.5, max(2.2, min(7.0, 6.5 * aspect + 1.2))))
+    shade = ax.tripcolor(points[:, u], points[:, v], tri, facecolors=depth, cmap="magma")
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"{'xyz'[u]} [m]")
+    ax.set_ylabel(f"{'xyz'[v]} [m]")
+    fig.colorbar(shade, ax=ax, label="worn depth [m]", shrink=0.9)
+    ax.set_title(f"{title}: Archard wear of the facets (seen along {'xyz'[view]}), deepest {depth.max():.3g} m",
+                 fontsize=9)
+    return _save(plt, fig, results / "wear.png")
 
 
 def _save(plt, fig, path: Path) -> Path:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import meshio
 import numpy as np
 
+from . import wear
+
 CSV_HEADER = "x,y,z,fx,fy,fz"
 
 
@@ -50,8 +52,17 @@ def write_footprints(path, polygons: list[np.ndarray], forces: np.ndarray) -> No
     meshio.write(path, meshio.Mesh(points, cells, cell_data={"force": data} if cells else {}))
 
 
-def write_facets(path, positions, triangles, vertex_force) -> None:
-    meshio.write(path, meshio.Mesh(positions, [("triangle", triangles)], point_data={"force": vertex_force}))
+def write_facets(path, positions, triangles, vertex_force, facet_wear=None, areas=None) -> None:
+    """The facets with their vertex forces; with wear on, per facet the worn volume and depth (volume over
+    area) and the energy measures (wear.py)."""
+    cells = {}
+    if facet_wear is not None:
+        cells = {"wear_volume": [facet_wear[:, wear.VOLUME]],
+                 "wear_depth": [facet_wear[:, wear.VOLUME] / np.where(areas > 0.0, areas, np.inf)],
+                 "normal_force_times_slip": [facet_wear[:, wear.NORMAL_WORK]],
+                 "friction_work": [facet_wear[:, wear.SHEAR_WORK]]}
+    meshio.write(path, meshio.Mesh(positions, [("triangle", triangles)], point_data={"force": vertex_force},
+                                   cell_data=cells))
 
 
 def write_force_csvs(folder, instant: str, contacts: dict, facet_forces) -> list[str]:

@@ -13,7 +13,7 @@ taken in a fixed order, so a run continued from a checkpoint repeats the origina
 import numpy as np
 from numba import njit
 
-from . import collider, energy, integrator, rows, stepper
+from . import collider, energy, integrator, rows, stepper, wear
 from .contacts import poly_facet, poly_poly, poly_sphere, poly_wall, sphere_facet, sphere_sphere
 from .laws import table
 from .laws.volumetric import contact_force, reset_history
@@ -152,8 +152,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop,
                    peak_stop,
                    check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
-                   pen, balance, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint, pk_count, ws_facet,
-                   ws_pair,
+                   pen, balance, facet_wear, wear_coefficient, facet_hardness, vertex_force_peak, pk_facet,
+                   pk_contact, pk_force, pk_footprint, pk_count, ws_facet, ws_pair,
                    s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat, s_kinematic, rolling,
                    s_friction, vf_start, vf_list, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
                    wcand_start, wcand_wall, hist_sw, s_ref_pos, ref_wall, sphere_force_last, sphere_in_group,
@@ -164,7 +164,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     s_depth the facets' depth for spheres (the polyhedra's, `depth`, is that of much larger bodies).
     `parallel` as in stepper; `spheres` None for a scene that never has spheres, `pairs` None for a scene of
     one polyhedron (their kernels are then not compiled), else True. `balance` (energy.SIZE,) carries the
-    energy balance (energy.py) from step to step.
+    energy balance (energy.py) from step to step; facet_wear (n_facets, wear.COLUMNS), or no rows without
+    wear, the facets' wear (wear.py).
 
     Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
     rebuild count, whether a wall started, the peak copies, then the spheres' lists, histories and outputs).
@@ -299,6 +300,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         poly_facet.patch_forces(pf_start, pf_facet, facet_neighbours, facet_row, pos, vel, omega, mass, mat,
                                 facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force,
                                 pf_torque)
+        if facet_wear.shape[0]:
+            wear.polyhedron_rows(pf_facet, pf_force, pf_contact, hist_pf, wear_coefficient, facet_hardness,
+                                 facet_wear)
         if nw:
             _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
                        params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force,
@@ -374,6 +378,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                                 wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
                                 vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,
                                 c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque)
+            if facet_wear.shape[0]:
+                wear.sphere_rows(cand_facet, c_force, c_normal, c_overlap, hist_sf, wear_coefficient,
+                                 facet_hardness, facet_wear)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += dt * wall_active[w] * wall_vel[w, k]

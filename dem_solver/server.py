@@ -79,7 +79,7 @@ class DemServer:
                               "particles": s.n_particles, "max_penetration": s.max_penetration,
                               "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
-                              "energy": s.energy_balance()}, arrays)
+                              "energy": s.energy_balance(), "wear": s.wear_summary()}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()
@@ -97,7 +97,8 @@ class DemServer:
         csv_files = []
         if len(s.facets.triangles):
             facets = stem.with_name(stem.name + "_facets.vtu")
-            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.vertex_force_last_all)
+            output.write_facets(facets, s.facet_positions(), s.facets.triangles, s.vertex_force_last_all,
+                                s.state["wear"] if s.spec.wear is not None else None, s.facet_areas())
             files.append(facets.name)
             if s.poly:
                 footprints = stem.with_name(stem.name + "_footprints.vtu")
@@ -106,7 +107,10 @@ class DemServer:
                 files.append(footprints.name)
             instant = stem.name.rsplit("_", 1)[-1]
             csv_files = output.write_force_csvs(stem.parent, instant, s.facet_contacts(), s.facet_forces())
-        return Message("ok", {"files": files, "csv_files": csv_files})
+        arrays = {}
+        if s.spec.wear is not None and s.n_fe_facets:
+            arrays["fe_vertex_wear_depth"] = s.fe_vertex_wear_depth()
+        return Message("ok", {"files": files, "csv_files": csv_files}, arrays)
 
     def checkpoint(self, msg: Message) -> Message:
         s = self._solver()

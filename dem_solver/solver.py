@@ -16,10 +16,12 @@ import numpy as np
 from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 
-from . import energy, generate, poly_stepper, stepper, tangent
+from . import energy, generate, poly_stepper, stepper, tangent, wear
 from .contacts import poly_facet
 from .laws import table
+from .laws.coulomb import SLIP as SPHERE_SLIP
 from .laws.volumetric import HISTORY_COLUMNS
+from .laws.volumetric import SLIP as POLYHEDRON_SLIP
 from .polyhedra.bodies import shapes_of
 from .polyhedra.clip import workspace_for
 from .polyhedra.rotation import rotation_matrix
@@ -40,7 +42,7 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          "pf_start",
          "pf_facet", "hist_pf", "hist_pw", "p_force_last", "pf_force", "pf_weight", "pf_contact", "pf_footprint",
          "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "pk_footprint",
-         "pk_count", "wall_active", "energy",
+         "pk_count", "wall_active", "energy", "wear",
          # polyhedron-sphere rows
          "ps_body", "ps_sphere", "hist_ps")
 FOOTPRINT_SLACK = 8
@@ -89,6 +91,13 @@ class DemSolver:
                                           np.tile(m.velocity, (len(verts), 1)), [m.group] * len(tri)))
         self.facets = FacetMesh.concatenate(meshes)
         self.walls = Walls.from_specs(spec.walls, self.material_index)
+        # wear on: the facets' hardness, and the facet rows' histories one column longer for the slip (wear.py)
+        self.wear_coefficient = spec.wear.coefficient if spec.wear is not None else 0.0
+        hardness = [spec.material(name).hardness or 0.0 for name in names]
+        self.facet_hardness = (np.array([hardness[m] for m in self.facets.material], dtype=float)
+                               if spec.wear is not None else np.zeros(0))
+        self.sphere_facet_columns = SPHERE_SLIP + 1 if spec.wear is not None else 3
+        self.poly_facet_columns = POLYHEDRON_SLIP + 1 if spec.wear is not None else HISTORY_COLUMNS
         self.spheres = self._initial_spheres()
         self.inflows = [g for g in spec.generate if g.rate > 0.0]
         self.gravity = np.array(spec.gravity, dtype=float)
@@ -126,7 +135,8 @@ class DemSolver:
             "wall_point": self.walls.point.copy(), "kin_disp": np.zeros((nv, 3)), "u_start": np.zeros((nv, 3)),
             "pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "hist_ss": np.zeros((0, 3)),
             "cand_start": np.zeros(len(s.radius) + 1, np.int64), "cand_facet": np.zeros(0, np.int64),
-            "hist_sf": np.zeros((0, 3)),
+            "hist_sf": np.zeros((0, self.sphere_facet_columns)),
+            "wear": np.zeros((len(self.facets.triangles) if spec.wear is not None else 0, wear.COLUMNS)),
             "wcand_start": np.zeros(len(s.radius) + 1, np.int64), "wcand_wall": np.zeros(0, np.int64),
             "hist_sw": np.zeros((0, 3)),
             "ref_pos": s.pos.copy(), "ref_vert": np.zeros((nv, 3)), "ref_wall": self.walls.point.copy(),
@@ -186,7 +196,7 @@ class DemSolver:
               "pp_i": np.zeros(0, np.int64), "pp_j": np.zeros(0, np.int64),
               "hist_pp": np.zeros((0, HISTORY_COLUMNS)), "pp_cache": np.zeros(0, np.int64),
               "pf_start": np.zeros(n + 1, np.int64), "pf_facet": np.zeros(0, np.int64),
-              "hist_pf": np.zeros((0, HISTORY_COLUMNS)),
+              "hist_pf": np.zeros((0, self.poly_facet_columns)),
               "hist_pw": np.zeros((n * nw if self.poly and self.p_friction else 0, HISTORY_COLUMNS)),
               "p_force_last": np.zeros((n, 3)), "pf_force": np.zeros((0, 3)), "pf_weight": np.zeros((0, 3)),
               "pf_contact": np.zeros((0, poly_facet.CONTACT_COLUMNS)), "pf_footprint": np.zeros((0, k, 3)),
@@ -301,7 +311,8 @@ class DemSolver:
             st["vertex_force_last"], st["wall_force_last"], st["sphere_force_last"], st["sphere_in_group"],
             self.wall_in_group, self.facet_in_group, self.force_limit, stop.kinetic_energy_below or 0.0,
             stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
-            st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], self.parallel)
+            st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], st["wear"],
+            self.wear_coefficient, self.facet_hardness, self.parallel)
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
          st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
          st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
@@ -342,7 +353,8 @@ class DemSolver:
             self.facet_in_group, self.force_limit, stop.rest_speed,
             max(1, math.ceil(stop.rest_duration / self.dt)), stop.at_rest, stop.penetration_peak,
             math.ceil(stop.min_time / self.dt), int(c[0]), st["pf_force"], st["pf_weight"], st["pf_contact"],
-            st["pf_footprint"], st["pf_count"], st["pen"], st["energy"], st["vertex_force_peak"], st["pk_facet"],
+            st["pf_footprint"], st["pf_count"], st["pen"], st["energy"], st["wear"], self.wear_coefficient,
+            self.facet_hardness, st["vertex_force_peak"], st["pk_facet"],
             st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"], self.ws_facet, self.ws_pair,
             st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], self._sphere_inv_inertia(),
             st["material"], st["kinematic"], self.rolling, self.friction, f.vf_start, f.vf_list, st["pair_i"],
@@ -449,6 +461,27 @@ class DemSolver:
         if not self.poly or len(self.state["radius"]) or not self.state["energy"][energy.STARTED]:
             return None
         return energy.balance(self.state["energy"])
+
+    def wear_summary(self) -> dict | None:
+        """The facets' wear so far (wear.py), None without [dem.wear]."""
+        if self.spec.wear is None:
+            return None
+        return wear.summary(self.state["wear"], self.facet_areas())
+
+    def fe_vertex_wear_depth(self) -> np.ndarray:
+        """The FE facets' worn depth at their vertices: the mean of the touching facets' depths weighted by their
+        areas (the worn volume over the area around the vertex)."""
+        tri = self.facets.triangles[:self.n_fe_facets]
+        areas = self.facet_areas()[:self.n_fe_facets]
+        volume, around = np.zeros(self.n_fe_vertices), np.zeros(self.n_fe_vertices)
+        for k in range(3):
+            np.add.at(volume, tri[:, k], self.state["wear"][:self.n_fe_facets, wear.VOLUME])
+            np.add.at(around, tri[:, k], areas)
+        return volume / np.where(around > 0.0, around, np.inf)
+
+    def facet_areas(self) -> np.ndarray:
+        corners = self.facet_positions()[self.facets.triangles]
+        return 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
 
     def facet_positions(self) -> np.ndarray:
         return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
@@ -590,7 +623,7 @@ class DemSolver:
         return {"gravity": bool(np.any(self.gravity != 0.0)),
                 "friction": self.friction or bool(self.poly and self.p_friction),
                 "rolling_resistance": self.rolling, "damping": self.spec.cundall_damping > 0.0,
-                "rotation": self.rotation}
+                "rotation": self.rotation, "wear": self.spec.wear is not None}
 
     def tangential_history_rows(self) -> int:
         st = self.state

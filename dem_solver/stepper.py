@@ -8,7 +8,7 @@ fixed order, so a run continued from a checkpoint repeats the original bit for b
 import numpy as np
 from numba import njit, prange
 
-from . import collider, integrator, rows
+from . import collider, integrator, rows, wear
 from .contacts import sphere_facet, sphere_sphere, sphere_wall
 
 NO_STOP, STOP_FORCE, STOP_KINETIC, STOP_UNBALANCED = 0, 1, 2, 3
@@ -168,8 +168,10 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                    vertex_force_sum, vertex_force_last, wall_force_last, sphere_force_last,
                    sphere_in_group, wall_in_group, facet_in_group, force_limit,
                    kinetic_limit, unbalanced_limit, check_from_step, first_step,
-                   c_force, c_point, c_normal, c_weight, c_overlap, parallel):
+                   c_force, c_point, c_normal, c_weight, c_overlap, facet_wear, wear_coefficient, facet_hardness,
+                   parallel):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
+    facet_wear (n_facets, wear.COLUMNS), or no rows without wear, gathers the facets' wear (wear.py).
 
     Returns (steps done, stop reason, the neighbour lists and histories as they are now, rebuild count).
     """
@@ -223,6 +225,9 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                     verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, no_ext, no_ext, force,
                     torque)
+        if facet_wear.shape[0]:
+            wear.sphere_rows(cand_facet, c_force, c_normal, c_overlap, hist_sf, wear_coefficient, facet_hardness,
+                             facet_wear)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += dt * wall_vel[w, k]

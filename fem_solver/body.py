@@ -180,8 +180,9 @@ class ElasticBody:
             out["probes"] = probes
         return out
 
-    def write_vtu(self, path, offset=(0.0, 0.0, 0.0)) -> None:
-        """The body's fields at its nodes, the mesh translated by `offset` (a moving body's rigid displacement)."""
+    def write_vtu(self, path, offset=(0.0, 0.0, 0.0), extra=None) -> None:
+        """The body's fields at its nodes, the mesh translated by `offset` (a moving body's rigid displacement);
+        `extra`: more point fields by name (the coupling's, e.g. the wear depth)."""
         import meshio
         u = self.u.reshape(-1, 3)
         s = self.nodal_stress()
@@ -192,4 +193,4 @@ class ElasticBody:
         points = self.node_coords + np.asarray(offset, dtype=float)
         meshio.write(path, meshio.Mesh(points, [(cell_type, cells)], point_data={
             "displacement": u, "von_mises": von_mises(s), "applied_force": self.f.reshape(-1, 3), "fixed": fixed,
-            "stress": s, "principal_stress": principal(s), "reaction_force": self.reactions()}))
+            "stress": s, "principal_stress": principal(s), "reaction_force": self.reactions(), **(extra or {})}))

@@ -82,7 +82,13 @@ class FemServer:
     def output(self, msg: Message) -> Message:
         path = Path(msg.fields["path"] + ".vtu")
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._body().write_vtu(path, msg.fields.get("offset", (0.0, 0.0, 0.0)))
+        extra = {}
+        if "wear_depth" in msg.arrays:
+            # the facets' worn depth on the coupling surface (dem.wear), zero elsewhere
+            depth = np.zeros(self._body().n_nodes)
+            depth[np.asarray(msg.arrays["wear_depth_nodes"], dtype=np.int64)] = msg.arrays["wear_depth"]
+            extra["wear_depth"] = depth
+        self._body().write_vtu(path, msg.fields.get("offset", (0.0, 0.0, 0.0)), extra)
         return Message("ok", {"files": [path.name]})
 
     def checkpoint(self, msg: Message) -> Message:

@@ -55,6 +55,8 @@ class Scene:
                 and self.coupling.exchange_every != 1):
             raise SceneError("fem.dynamics.enabled steps the FE body once per coupling window: set "
                              "coupling.exchange_every = 1 (or use a two-way mode)")
+        if self.fem is not None:
+            self.dem.wear_hardness_missing([("dem.facet_material", self.dem.facet_material)])
         if self.fem is None and self.dem.facet_mesh is not None:
             raise SceneError("dem.facet_mesh is the FE body's facet mesh: the scene needs an FE body ([fem])")
         if self.fem is None and self.coupling.mode != "one-way":

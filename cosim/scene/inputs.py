@@ -26,6 +26,7 @@ def check_inputs(scene) -> list[str]:
 
 def check_dem(dem, path: str = "dem") -> list[str]:
     _check_laws(dem, path)
+    _check_wear(dem, path)
     # The solvers' modules (and numba, ~0.5 s) only where a check needs them: every run pays this before its
     # solvers start.
     for key, items in (("meshes", dem.meshes), ("generate", [g for g in dem.generate if g.region == "mesh"])):
@@ -47,6 +48,17 @@ def check_dem(dem, path: str = "dem") -> list[str]:
     if not dem.allow_unstable_dt:
         raise SceneError(f"{above} (set {path}.allow_unstable_dt = true to run anyway)")
     return [f"{above} (allowed by {path}.allow_unstable_dt): the run may blow up"]
+
+
+def _check_wear(dem, path: str) -> None:
+    """Wear counts the contacts' Coulomb slip, which only a law with friction keeps."""
+    if dem.wear is None:
+        return
+    from dem_solver.laws import table
+    _, params = table.build(dem)
+    if not (table.friction_used(params) or table.volumetric_friction_used(params)):
+        raise SceneError(f"{path}.wear counts the contacts' Coulomb slip: it needs friction ({path}.contact.friction, "
+                         "or friction_angle and tangential_stiffness for the volumetric law)")
 
 
 def _check_laws(dem, path: str) -> None:

@@ -18,6 +18,8 @@ class MaterialSpec:
     density: Optional[float] = spec(None, doc="density of particles of this material", unit="kg/m^3", gt=0)
     young: Optional[float] = spec(None, doc="Young's modulus (Hertz-Mindlin); left out: rigid", unit="Pa", gt=0)
     poisson: float = spec(0.25, doc="Poisson's ratio (Hertz-Mindlin)", ge=0, lt=0.5)
+    hardness: Optional[float] = spec(None, doc="hardness of a facet material (Archard's wear, dem.wear)",
+                                     unit="Pa", gt=0)
 
 
 @dataclass(kw_only=True)
@@ -179,6 +181,13 @@ class StopSpec:
 
 
 @dataclass(kw_only=True)
+class WearSpec:
+    coefficient: float = spec(doc="Archard's dimensionless wear coefficient k: a facet loses k F_n ds / H of "
+                              "volume over a slip ds of a contact pressing on it with F_n (H its material's "
+                              "hardness)", gt=0)
+
+
+@dataclass(kw_only=True)
 class DemSpec:
     dt: Optional[float] = spec(None, doc="time step; left out: automatic from the critical step", unit="s", gt=0)
     dt_safety: float = spec(0.2, doc="automatic time step = dt_safety x critical step", gt=0, le=1)
@@ -210,6 +219,19 @@ class DemSpec:
     walls: list[WallSpec] = spec(doc="infinite rigid planes", factory=list)
     meshes: list[MeshSpec] = spec(doc="rigid facet surfaces from mesh files", factory=list)
     stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
+    wear: Optional[WearSpec] = spec(None, doc="Archard's wear of the facets (the FE body's and the meshes'); "
+                                    "left out: none, and no wear arrays")
+
+    def wear_hardness_missing(self, materials: list[tuple[str, str]]) -> None:
+        """With wear on, each (key, material) of a facet needs the material's hardness."""
+        if self.wear is None:
+            return
+        listed = [m.name for m in self.materials]
+        for key, name in materials:
+            if self.material(name).hardness is None:
+                where = (f"dem.materials[{listed.index(name)}].hardness" if name in listed
+                         else f"dem.materials: an entry '{name}' with a hardness")
+                raise SceneError(f"{where} is needed by dem.wear ({key} = '{name}')")
 
     def law_for(self, a: str, b: str) -> ContactSpec:
         """The contact law of a material pair: its own entry in contact_pairs, else the scene's contact."""
@@ -274,6 +296,7 @@ class DemSpec:
         if waiting and not self.polyhedra:
             raise SceneError(f"{path}.walls[{waiting[0]}].start = 'at_rest' needs polyhedra in the scene (a wall "
                              "among spheres alone starts now)")
+        self.wear_hardness_missing([(f"{path}.meshes[{i}].material", m.material) for i, m in enumerate(self.meshes)])
         for key in ("kinetic_energy_below", "unbalanced_force_below"):
             if getattr(stop, key) is not None and self.polyhedra:
                 raise SceneError(f"{path}.stop.{key} is a stop of scenes of spheres alone (with polyhedra: "

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from ..laws.table import DAMP, KN, KS, MU
-from ..laws.volumetric import HISTORY_COLUMNS, contact_force, reset_history
+from ..laws.volumetric import contact_force, reset_history
 from ..laws.volumetric import NORMAL as HISTORY_NORMAL
 from .sphere_facet import unit_normal
 from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector,
@@ -505,7 +505,7 @@ def _patch_force(members, body, pos, vel, omega, mass, mat, facet_mat, params, v
         contact[r, PATCH_VOLUME] = volume
         contact[r, PATCH] = members[0]
         if hist.shape[0] and r != lead:
-            for k in range(HISTORY_COLUMNS):
+            for k in range(hist.shape[1]):
                 hist[r, k] = hist[lead, k]
 
 

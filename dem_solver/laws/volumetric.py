@@ -90,7 +90,9 @@ def tangent(rows, contacts):
     return stiffness, 2.0 * rows[:, DAMP] * np.sqrt(contacts.mass * stiffness), rows[:, KS]
 
 
-SHEAR, NORMAL = 0, 3   # columns of a contact's history row: shear force (3), the normal it was built in (3)
+# columns of a contact's history row: shear force (3), the normal it was built in (3); with wear on
+# (`wear.py`) a seventh, the last step's Coulomb slip (m)
+SHEAR, NORMAL, SLIP = 0, 3, 6
 HISTORY_COLUMNS = 6
 
 
@@ -131,7 +133,7 @@ def _compiled() -> dict:
     @njit(cache=True, nogil=True)
     def reset_history(hist, row):
         if hist.shape[0]:
-            for k in range(HISTORY_COLUMNS):
+            for k in range(hist.shape[1]):
                 hist[row, k] = 0.0
 
     @njit(cache=True, nogil=True)
@@ -184,9 +186,13 @@ def _compiled() -> dict:
         sz -= ks * (rvz - vn * nz) * dt
         limit = fn * tan_phi
         magnitude = math.sqrt(sx * sx + sy * sy + sz * sz)
+        slip = 0.0
         if magnitude > limit:
             ratio = limit / magnitude
             sx, sy, sz = sx * ratio, sy * ratio, sz * ratio
+            slip = (magnitude - limit) / ks
+        if hist.shape[1] > SLIP:
+            hist[row, SLIP] = slip
         hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2] = sx, sy, sz
         hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2] = nx, ny, nz
         return fn * nx + sx, fn * ny + sy, fn * nz + sz
