@@ -63,7 +63,9 @@ def describe(scene: Scene) -> list[str]:
                   if any(fem.motion.velocity) else "")
         kernels.append(f"{particle}-facet (oriented, {facets}{moving})")
     if dem.meshes:
-        kernels.append(f"{particle}-facet x{len(dem.meshes)} mesh files")
+        moving = sum(m.rigid_motion.moves for m in dem.meshes)
+        kernels.append(f"{particle}-facet x{len(dem.meshes)} mesh files"
+                       + (f" ({moving} moving rigidly, placed every step)" if moving else ""))
     kernels.append("integrator: " + motion + (", gravity" if effects["gravity"] else "")
                    + (f", Cundall damping {dem.cundall_damping:g}" if effects["damping"] else ""))
     on = [LABELS[k] for k, v in effects.items() if v]

@@ -37,22 +37,43 @@ def cundall_damping(force, velocity, alpha):
 
 
 @njit(cache=True, nogil=True)
-def facet_velocities(u_start, u_end, kin_vel, window, vert_vel):
-    """Facet vertex velocities over a window (the FE displacement's rate plus the kinematic motion); returns
-    whether any facet moves, so that their planes need updating every step."""
-    moving = False
-    for v in range(vert_vel.shape[0]):
-        for k in range(3):
-            vert_vel[v, k] = (u_end[v, k] - u_start[v, k]) / window + kin_vel[v, k]
-            if vert_vel[v, k] != 0.0:
-                moving = True
-    return moving
+def place_facets(vert_local, u_start, u_end, frac, vert_body, rot, centre, verts):
+    """Facet vertices at fraction `frac` of the window: the FE displacement interpolated in time, then, for a
+    vertex of a moving body (vert_body >= 0, its position relative to the body's centre as drawn in
+    vert_local), the body's rigid motion at this step (rot, centre: (n_bodies, 3, 3), (n_bodies, 3))."""
+    for v in range(verts.shape[0]):
+        x = vert_local[v, 0] + u_start[v, 0] + frac * (u_end[v, 0] - u_start[v, 0])
+        y = vert_local[v, 1] + u_start[v, 1] + frac * (u_end[v, 1] - u_start[v, 1])
+        z = vert_local[v, 2] + u_start[v, 2] + frac * (u_end[v, 2] - u_start[v, 2])
+        b = vert_body[v]
+        if b < 0:
+            verts[v, 0], verts[v, 1], verts[v, 2] = x, y, z
+            continue
+        r = rot[b]
+        verts[v, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + centre[b, 0]
+        verts[v, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + centre[b, 1]
+        verts[v, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + centre[b, 2]
 
 
 @njit(cache=True, nogil=True)
-def place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts):
-    """Facet vertices at fraction `frac` of the window: FE displacement interpolated in time, plus the rigid
-    kinematic displacement."""
-    for v in range(verts.shape[0]):
-        for k in range(3):
-            verts[v, k] = vert_ref[v, k] + u_start[v, k] + frac * (u_end[v, k] - u_start[v, k]) + kin_disp[v, k]
+def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, omega, verts, vert_vel):
+    """Facet vertex velocities at this step: the FE displacement's rate, turned with its body, plus the rigid
+    motion's surface velocity d' + omega x (x - c) (velocity, omega: (n_bodies, 3)); returns whether any
+    facet moves, so that their planes need updating every step."""
+    moving = velocity.shape[0] > 0
+    for v in range(vert_vel.shape[0]):
+        rx = (u_end[v, 0] - u_start[v, 0]) / window
+        ry = (u_end[v, 1] - u_start[v, 1]) / window
+        rz = (u_end[v, 2] - u_start[v, 2]) / window
+        if rx != 0.0 or ry != 0.0 or rz != 0.0:
+            moving = True
+        b = vert_body[v]
+        if b < 0:
+            vert_vel[v, 0], vert_vel[v, 1], vert_vel[v, 2] = rx, ry, rz
+            continue
+        r, w = rot[b], omega[b]
+        dx, dy, dz = verts[v, 0] - centre[b, 0], verts[v, 1] - centre[b, 1], verts[v, 2] - centre[b, 2]
+        vert_vel[v, 0] = r[0, 0] * rx + r[0, 1] * ry + r[0, 2] * rz + velocity[b, 0] + w[1] * dz - w[2] * dy
+        vert_vel[v, 1] = r[1, 0] * rx + r[1, 1] * ry + r[1, 2] * rz + velocity[b, 1] + w[2] * dx - w[0] * dz
+        vert_vel[v, 2] = r[2, 0] * rx + r[2, 1] * ry + r[2, 2] * rz + velocity[b, 2] + w[0] * dy - w[1] * dx
+    return moving

@@ -144,8 +144,8 @@ def _penetration(owner, cand_facet, pf_contact, world_verts, vbeg, facet_normals
 def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, params, gravity, cundall, dt, n_steps,
                    skin, friction, body_verts, body_normals, body_offsets, face_start, face_index, vbeg, fbeg, ibeg,
                    radius, world_verts, world_normals, world_offsets,
-                   wall_point, wall_normal, wall_vel, wall_mat, wall_active, wall_waits, wall_gap,
-                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, edge_dir, vertex_partner,
+                   wall_point, wall_normal, wall_vel, wall_step, wall_mat, wall_active, wall_waits, wall_gap,
+                   vert_ref, u_start, u_end, vert_body, body_rot, body_centre, body_vel, body_omega, tri, facet_mat, edge_dir, vertex_partner,
                    facet_neighbours, depth,
                    pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ref_vert, built,
                    vertex_force_sum, vertex_force_last, wall_force_last, body_force_last,
@@ -159,7 +159,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                    wcand_start, wcand_wall, hist_sw, s_ref_pos, ref_wall, sphere_force_last, sphere_in_group,
                    c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps, s_depth, parallel,
                    spheres, pairs):
-    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
+    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window, the
+    moving bodies' and the walls' as in stepper.advance_window (a wall that waits moves once it starts).
     The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without;
     s_depth the facets' depth for spheres (the polyhedra's, `depth`, is that of much larger bodies).
     `parallel` as in stepper; `spheres` None for a scene that never has spheres, `pairs` None for a scene of
@@ -192,7 +193,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     ang_mom_before = np.empty((n, 3))
     omega_after = np.empty((n, 3))
     window = n_steps * dt
-    moving_facets = integrator.facet_velocities(u_start, u_end, kin_vel, window, vert_vel)
+    bodies = body_vel.shape[1]
+    moving_facets = False
     pf_owner = collider.candidate_owner(pf_start)
     pair_force = np.zeros((pp_i.shape[0], 3))
     torque_i = np.zeros((pp_i.shape[0], 3))
@@ -205,7 +207,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     s_ext_force = np.zeros((ns, 3))
     s_ext_torque = np.zeros((ns, 3))
     facet_unit_normal = np.empty((nf, 3))
-    wall_vel_now = np.empty_like(wall_vel)
+    wall_vel_now = np.empty((nw, 3))
     s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
     (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
      c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
@@ -218,7 +220,11 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     started = False
     for step in range(n_steps):
         frac = step / n_steps
-        integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
+        integrator.place_facets(vert_ref, u_start, u_end, frac, vert_body, body_rot[step], body_centre[step], verts)
+        if step == 0 or bodies:
+            moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
+                                                        body_centre[step], body_vel[step], body_omega[step], verts,
+                                                        vert_vel)
         if step == 0 or moving_facets:
             poly_facet.facet_planes(verts, tri, edge_dir, vertex_partner, depth, facet_normals, facet_offsets)
             poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
@@ -305,7 +311,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                                  facet_wear)
         if nw:
             _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
-                       params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force,
+                       params, wall_point, wall_normal, wall_vel[step], wall_active, wall_mat, dt, hist_pw, w_force,
                        w_torque, w_elastic, ws_facet)
         if spheres is not None and ns:
             poly_sphere.rows(ps_body, ps_sphere, world_verts, world_normals, world_offsets, face_start, face_index,
@@ -371,7 +377,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         if spheres is not None and ns:
             for w in range(nw):
                 for k in range(3):
-                    wall_vel_now[w, k] = wall_active[w] * wall_vel[w, k]
+                    wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
             stepper.sphere_pass(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat,
                                 s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
                                 s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
@@ -383,10 +389,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                                  facet_hardness, facet_wear)
         for w in range(nw):
             for k in range(3):
-                wall_point[w, k] += dt * wall_active[w] * wall_vel[w, k]
-        for v in range(nv):
-            for k in range(3):
-                kin_disp[v, k] += dt * kin_vel[v, k]
+                wall_point[w, k] += wall_active[w] * wall_step[step, w, k]
         vertex_force_last[:] = 0.0
         if nv:
             sphere_facet.reduce_to_vertices(pf_facet, tri, pf_force, pf_weight, vertex_force_last)
@@ -407,7 +410,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                 wall_power -= vertex_force_last[v, k] * vert_vel[v, k]
         for w in range(nw):
             for k in range(3):
-                wall_power -= wall_force_last[w, k] * wall_active[w] * wall_vel[w, k]
+                wall_power -= wall_force_last[w, k] * wall_active[w] * wall_vel[step, w, k]
         energy.add_power(balance, energy.WALL_WORK, wall_power, dt)
         energy.add_power(balance, energy.CONTACT_WORK, contact_power, dt)
         energy.add_power(balance, energy.LOCAL_DAMPING, damping_power, dt)

@@ -7,6 +7,7 @@ import numpy as np
 
 from cosim_common.protocol import Message
 from cosim_common.scene import DemSpec, build
+from cosim_common.scene.motion import MotionSpec
 from cosim_common.transport import CommandError
 
 from . import output, warmup
@@ -45,10 +46,10 @@ class DemServer:
                 facets = FacetMesh.build(msg["facet_vertices"], msg["facet_triangles"])
             else:
                 facets = FacetMesh.empty()
-            # The FE body's rigid motion: the stepper accumulates it per vertex, on top of the elastic part.
-            facets.velocity[:] = np.asarray(msg.fields.get("facet_velocity", [0.0, 0.0, 0.0]), dtype=float)
+            # the FE body's rigid motion, on top of the elastic displacement
+            motion = MotionSpec(velocity=[float(v) for v in msg.fields.get("facet_velocity", [0.0, 0.0, 0.0])])
             self.solver = DemSolver(spec, facets, float(msg.fields["window"]),
-                                    bool(msg.fields.get("contacts_output", False)))
+                                    bool(msg.fields.get("contacts_output", False)), motion)
         except (OSError, ValueError) as exc:
             raise CommandError(f"dem init: {exc}") from None
         s = self.solver

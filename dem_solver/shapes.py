@@ -68,11 +68,11 @@ class FacetMesh:
     vf_start: np.ndarray   # (nv + 1,)
     vf_list: np.ndarray    # (3 nf,)
     material: np.ndarray   # (nf,) int64
-    velocity: np.ndarray   # (nv, 3) prescribed (kinematic) vertex velocity
+    body: np.ndarray       # (nv,) int64: the moving body (its rigid motion) a vertex belongs to, -1 at rest
     group: list            # (nf,) group names
 
     @classmethod
-    def build(cls, vertices: np.ndarray, triangles: np.ndarray, material=None, velocity=None,
+    def build(cls, vertices: np.ndarray, triangles: np.ndarray, material=None, body=None,
               group=None) -> "FacetMesh":
         vertices = np.ascontiguousarray(vertices, dtype=float).reshape(-1, 3)
         triangles = np.ascontiguousarray(triangles, dtype=np.int64).reshape(-1, 3)
@@ -84,7 +84,7 @@ class FacetMesh:
         nf = len(triangles)
         return cls(vertices, triangles, np.cumsum(vf_start), owner[order].astype(np.int64),
                    np.zeros(nf, np.int64) if material is None else np.asarray(material, dtype=np.int64),
-                   np.zeros_like(vertices) if velocity is None else np.asarray(velocity, dtype=float),
+                   np.full(len(vertices), -1, np.int64) if body is None else np.asarray(body, dtype=np.int64),
                    [""] * nf if group is None else list(group))
 
     @classmethod
@@ -99,7 +99,7 @@ class FacetMesh:
         return cls.build(np.concatenate([m.vertices for m in meshes]),
                          np.concatenate([m.triangles + o for m, o in zip(meshes, offsets)]),
                          np.concatenate([m.material for m in meshes]),
-                         np.concatenate([m.velocity for m in meshes]), sum((m.group for m in meshes), []))
+                         np.concatenate([m.body for m in meshes]), sum((m.group for m in meshes), []))
 
 
 class SurfaceError(ValueError):

@@ -15,6 +15,7 @@ import numpy as np
 
 from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
+from cosim_common.scene.motion import MotionSpec, RigidMotion
 
 from . import energy, generate, poly_stepper, stepper, tangent, wear
 from .contacts import poly_facet
@@ -34,7 +35,7 @@ STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kineti
                 poly_stepper.STOP_PEAK: "penetration_peak"}
 # arrays that change during a run; the rest follows from the scene
 STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphere_in_group", "wall_point",
-         "kin_disp", "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
+         "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
          "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last",
          "sphere_force_last", "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters",
          # polyhedra: centroid, velocity, orientation, angular momentum (world, half a step behind), contacts
@@ -69,7 +70,8 @@ def kernel_variant(spec: DemSpec) -> str:
 
 
 class DemSolver:
-    def __init__(self, spec: DemSpec, fe_facets: FacetMesh, window: float, contacts_output: bool = False):
+    def __init__(self, spec: DemSpec, fe_facets: FacetMesh, window: float, contacts_output: bool = False,
+                 fe_motion: MotionSpec | None = None):
         # The steppers run parallel kernels inside serial ones. Loaded from the cache, a serial kernel does not
         # start numba's threads as compiling it would, and its parallel part then crashes (signal 11 in a
         # solver process whose kernels another process had compiled): start them here.
@@ -84,13 +86,29 @@ class DemSolver:
         self.n_fe_vertices = len(fe_facets.vertices)
         self.n_fe_facets = len(fe_facets.triangles)
         fe_facets.material[:] = self.material_index[spec.facet_material]
+        # the bodies that move rigidly (the FE body, rigid meshes), each its vertices' rigid motion
+        self.motions: list[RigidMotion] = []
+
+        def body_of(motion: MotionSpec | None, n: int) -> np.ndarray:
+            if motion is None or not motion.moves:
+                return np.full(n, -1, np.int64)
+            self.motions.append(RigidMotion(motion))
+            return np.full(n, len(self.motions) - 1, np.int64)
+
+        fe_facets.body[:] = body_of(fe_motion, len(fe_facets.vertices))
         meshes = [fe_facets]
         for m in spec.meshes:
             verts, tri = read_surface(m.file, m.scale, m.offset, m.flip_normals)
             meshes.append(FacetMesh.build(verts, tri, np.full(len(tri), self.material_index[m.material]),
-                                          np.tile(m.velocity, (len(verts), 1)), [m.group] * len(tri)))
+                                          body_of(m.rigid_motion, len(verts)), [m.group] * len(tri)))
         self.facets = FacetMesh.concatenate(meshes)
+        centres = np.array([m.center for m in self.motions]).reshape(-1, 3)
+        moving = self.facets.body >= 0
+        # a moving vertex relative to its body's centre, as the scene draws it
+        self.vert_local = self.facets.vertices.copy()
+        self.vert_local[moving] -= centres[self.facets.body[moving]]
         self.walls = Walls.from_specs(spec.walls, self.material_index)
+        self.wall_motions = [RigidMotion(w.rigid_motion) if w.rigid_motion.moves else None for w in spec.walls]
         # wear on: the facets' hardness, and the facet rows' histories one column longer for the slip (wear.py)
         self.wear_coefficient = spec.wear.coefficient if spec.wear is not None else 0.0
         hardness = [spec.material(name).hardness or 0.0 for name in names]
@@ -132,7 +150,7 @@ class DemSolver:
             "pos": s.pos, "vel": s.vel, "omega": s.omega, "radius": s.radius, "mass": s.mass,
             "material": s.material, "kinematic": s.kinematic,
             "sphere_in_group": np.array([g == stop.force_group and self.force_limit > 0 for g in s.group], bool),
-            "wall_point": self.walls.point.copy(), "kin_disp": np.zeros((nv, 3)), "u_start": np.zeros((nv, 3)),
+            "wall_point": self.walls.point.copy(), "u_start": np.zeros((nv, 3)),
             "pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "hist_ss": np.zeros((0, 3)),
             "cand_start": np.zeros(len(s.radius) + 1, np.int64), "cand_facet": np.zeros(0, np.int64),
             "hist_sf": np.zeros((0, self.sphere_facet_columns)),
@@ -278,6 +296,30 @@ class DemSolver:
             st["counters"][3] = 0
 
     # ------------------------------------------------------------------ stepping
+    def _kinematics(self, steps: int) -> tuple:
+        """The moving bodies' poses and velocities at each step of the coming window (rotation, centre, the
+        centre's velocity, angular velocity: (steps, n_bodies, ...)) and the walls' velocity and displacement
+        over each step ((steps, nw, 3)); at rest, no bodies and zeros."""
+        times = (int(self.state["counters"][0]) + np.arange(steps)) * self.dt
+        nb, nw = len(self.motions), len(self.wall_motions)
+        rot, centre = np.empty((steps, nb, 3, 3)), np.empty((steps, nb, 3))
+        velocity, omega = np.empty((steps, nb, 3)), np.empty((steps, nb, 3))
+        for b, motion in enumerate(self.motions):
+            rot[:, b], d, velocity[:, b], omega[:, b] = motion.at(times)
+            centre[:, b] = motion.center + d
+        wall_vel, wall_step = np.zeros((steps, nw, 3)), np.zeros((steps, nw, 3))
+        for w, motion in enumerate(self.wall_motions):
+            if motion is None:
+                continue
+            if not (motion.spec.oscillation or motion.spec.table):
+                # a constant velocity, as a wall that waits has it: the same step whenever it starts
+                wall_vel[:, w] = motion.spec.velocity
+                wall_step[:, w] = self.dt * np.asarray(motion.spec.velocity, dtype=float)
+                continue
+            _, d, wall_vel[:, w], _ = motion.at(times)
+            wall_step[:, w] = motion.at(times + self.dt)[1] - d
+        return rot, centre, velocity, omega, wall_vel, wall_step
+
     def advance(self, u_end: np.ndarray | None, steps: int | None = None) -> np.ndarray:
         """One window (of `steps` DEM steps; left out, the scene's window) with the FE facets moving to `u_end`;
         returns the window's mean FE vertex forces."""
@@ -300,11 +342,13 @@ class DemSolver:
         check_from = math.ceil(stop.min_time / self.dt)
         radius, mass = st["radius"], st["mass"]
         inv_inertia = self._sphere_inv_inertia()
+        rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
         out = stepper.advance_window(
             st["pos"], st["vel"], st["omega"], radius, mass, 1.0 / mass, inv_inertia, st["material"],
             st["kinematic"], self.params, self.gravity, sp.cundall_damping, self.dt, steps,
-            self.skin, self.rolling, self.friction, st["wall_point"], w.normal, w.velocity, w.material,
-            f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, f.vf_start,
+            self.skin, self.rolling, self.friction, st["wall_point"], w.normal, wall_vel, wall_step, w.material,
+            self.vert_local, st["u_start"], target, f.body, rot, centre, velocity, omega, f.triangles, f.material,
+            f.vf_start,
             f.vf_list, self.depth, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
             st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_vert"],
             st["ref_wall"], bool(c[3]), force_sum,
@@ -339,13 +383,15 @@ class DemSolver:
     def _advance_polyhedra(self, target: np.ndarray, force_sum: np.ndarray, steps: int) -> np.ndarray:
         st, sp, f, w, c, b = self.state, self.spec, self.facets, self.walls, self.state["counters"], self.poly
         stop = sp.stop
+        rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
         out = poly_stepper.advance_window(
             st["p_pos"], st["p_vel"], st["p_quat"], st["p_angmom"], st["p_omega"], self.p_mass, self.p_inv_inertia,
             self.p_material, self.params, self.gravity, sp.cundall_damping, self.dt, steps,
             self.skin, self.p_friction, b.body_vertices, b.body_normals, b.body_offsets, b.face_start,
             b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
-            st["wall_point"], w.normal, w.velocity, w.material, st["wall_active"], self.wall_waits, self.wall_gap,
-            f.vertices, st["u_start"], target, st["kin_disp"], f.velocity, f.triangles, f.material, self.edge_dir,
+            st["wall_point"], w.normal, wall_vel, wall_step, w.material, st["wall_active"], self.wall_waits,
+            self.wall_gap, self.vert_local, st["u_start"], target, f.body, rot, centre, velocity, omega,
+            f.triangles, f.material, self.edge_dir,
             self.vertex_partner, self.facet_neighbours, self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"],
             st["pp_cache"], st["pf_start"], st["pf_facet"],
             st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
@@ -483,8 +529,35 @@ class DemSolver:
         corners = self.facet_positions()[self.facets.triangles]
         return 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
 
-    def facet_positions(self) -> np.ndarray:
-        return self.facets.vertices + self.state["u_start"] + self.state["kin_disp"]
+    def facet_positions(self, time: float | None = None) -> np.ndarray:
+        """The facet vertices at `time` (left out: now), as the stepper places them."""
+        rot, centre = self._poses(self.time if time is None else time)
+        x = self.vert_local + self.state["u_start"]
+        body = self.facets.body
+        moving = body >= 0
+        x[moving] = np.einsum("vij,vj->vi", rot[body[moving]], x[moving]) + centre[body[moving]]
+        return x
+
+    def _poses(self, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """(rotation (nb, 3, 3), centre (nb, 3)) of the moving bodies at `time`."""
+        rot, centre = np.empty((len(self.motions), 3, 3)), np.empty((len(self.motions), 3))
+        for b, motion in enumerate(self.motions):
+            r, d, _, _ = motion.at(np.array([time]))
+            rot[b], centre[b] = r[0], motion.center + d[0]
+        return rot, centre
+
+    def _in_body_frame(self, points: np.ndarray, facets: np.ndarray) -> np.ndarray:
+        """Points on facets (m, 3), as the last step saw them, in the frame of the facets' body as the scene
+        draws it (their rigid motion taken off)."""
+        rot, centre = self._poses(self.time - self.dt)
+        body = self.facets.body[self.facets.triangles[facets, 0]]
+        out = np.array(points, dtype=float, copy=True).reshape(-1, 3)
+        moving = body >= 0
+        if np.any(moving):
+            b = body[moving]
+            local = np.einsum("mji,mj->mi", rot[b], out[moving] - centre[b])
+            out[moving] = local + np.array([m.center for m in self.motions])[b]
+        return out
 
     def facet_contacts(self, fe_only: bool = False) -> dict[str, np.ndarray]:
         """The last step's facet contacts (with `fe_only`, those on the FE body's facets): point, force on the
@@ -517,15 +590,13 @@ class DemSolver:
         on_plane = self.facet_positions()[corners[:, 0]]
         centroid = contact[live, 1:4]
         point = centroid - np.einsum("ij,ij->i", centroid - on_plane, normal)[:, None] * normal
-        # a facet group moves rigidly: its corners share one kinematic displacement
-        rigid = (st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]).mean(axis=1)
         sizes = np.where(count[live] >= 3, count[live], 0)
-        polygons = [polygon[c, :k] - rigid[i] for i, (c, k) in enumerate(zip(live, sizes))]
+        polygons = [self._in_body_frame(polygon[c, :k], np.full(k, facet[c])) for c, k in zip(live, sizes)]
         # the deepest step kept no weights: the point's on the facet as it is now, which it was projected on
         weight = _barycentric(point, self.facet_positions()[corners]) if self.at_peak else st["pf_weight"][live]
         return {"contact_point": point, "contact_force": -force[live],
                 "contact_facet": facet[live].astype(np.int64), "contact_weight": weight,
-                "contact_point_body": point - rigid,
+                "contact_point_body": self._in_body_frame(point, facet[live]),
                 "contact_radius": np.sqrt(np.maximum(contact[live, 7], 0.0) / math.pi),
                 "contact_normal": normal,
                 "contact_polygon_start": np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
@@ -540,12 +611,10 @@ class DemSolver:
         owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
         facet = st["cand_facet"][live].astype(np.int64)
         corners = self.facets.triangles[facet]
-        # The stepper moves kinematic facets after a step's forces: the last contacts saw them one dt back.
-        rigid = st["kin_disp"][corners] - self.dt * self.facets.velocity[corners]
         point = st["c_point"][live]
         return {"contact_point": point, "contact_force": -st["c_force"][live], "contact_facet": facet,
                 "contact_weight": st["c_weight"][live],
-                "contact_point_body": point - np.einsum("ck,ckj->cj", st["c_weight"][live], rigid),
+                "contact_point_body": self._in_body_frame(point, facet),
                 "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
                 "contact_normal": st["c_normal"][live],
                 "contact_polygon_start": np.zeros(len(live) + 1, np.int64),
@@ -576,7 +645,7 @@ class DemSolver:
             owner = np.repeat(np.arange(len(st["p_pos"])), np.diff(st["pf_start"]))[live]
             facet = st["pf_facet"][live]
             # the footprints are the last step's: the facets one step's kinematic motion back
-            at_step = self.facet_positions() - self.dt * self.facets.velocity
+            at_step = self.facet_positions(self.time - self.dt)
             spread = tangent.point_spread(st["pf_weight"][live])
             for row, c in enumerate(live):
                 if st["pf_count"][c] >= 3:

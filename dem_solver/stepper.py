@@ -161,8 +161,9 @@ def contact_arrays(n_pairs, n_wall_rows, n_facet_rows):
 @njit(cache=True, nogil=True)
 def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic,
                    params, gravity, cundall, dt, n_steps, skin, rolling, friction,
-                   wall_point, wall_normal, wall_vel, wall_mat,
-                   vert_ref, u_start, u_end, kin_disp, kin_vel, tri, facet_mat, vf_start, vf_list, depth,
+                   wall_point, wall_normal, wall_vel, wall_step, wall_mat,
+                   vert_ref, u_start, u_end, vert_body, body_rot, body_centre, body_vel, body_omega, tri, facet_mat,
+                   vf_start, vf_list, depth,
                    pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
                    ref_pos, ref_vert, ref_wall, built,
                    vertex_force_sum, vertex_force_last, wall_force_last, sphere_force_last,
@@ -170,8 +171,10 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                    kinetic_limit, unbalanced_limit, check_from_step, first_step,
                    c_force, c_point, c_normal, c_weight, c_overlap, facet_wear, wear_coefficient, facet_hardness,
                    parallel):
-    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window.
-    facet_wear (n_facets, wear.COLUMNS), or no rows without wear, gathers the facets' wear (wear.py).
+    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window, the
+    moving bodies' (vert_body >= 0) by their rigid motion at each step (body_*: (n_steps, n_bodies, ...), rot
+    and centre the pose, vel and omega the centre's velocity and the angular velocity), the walls by
+    wall_step[step] at wall_vel[step] (n_steps, nw, 3). facet_wear (n_facets, wear.COLUMNS), or no rows without wear, gathers the facets' wear (wear.py).
 
     Returns (steps done, stop reason, the neighbour lists and histories as they are now, rebuild count).
     """
@@ -185,7 +188,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     facet_normal = np.empty((tri.shape[0], 3))
     vert_vel = np.empty_like(vert_ref)
     window = n_steps * dt
-    moving_facets = integrator.facet_velocities(u_start, u_end, kin_vel, window, vert_vel)
+    bodies = body_vel.shape[1]
+    moving_facets = False
     p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
     pair_force = np.zeros((pair_i.shape[0], 3))
     torque_i = np.zeros((pair_i.shape[0], 3))
@@ -196,7 +200,11 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     reason = NO_STOP
     for step in range(n_steps):
         frac = step / n_steps
-        integrator.place_facets(vert_ref, u_start, u_end, kin_disp, frac, verts)
+        integrator.place_facets(vert_ref, u_start, u_end, frac, vert_body, body_rot[step], body_centre[step], verts)
+        if step == 0 or bodies:
+            moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
+                                                        body_centre[step], body_vel[step], body_omega[step], verts,
+                                                        vert_vel)
         if step == 0 or moving_facets:
             sphere_facet.unit_normals(verts, tri, facet_normal)
         move = np.sqrt(_max_move2(parallel, pos, ref_pos)) if built else np.inf
@@ -221,7 +229,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                                   dt, rolling, pair_force, torque_i, torque_j)
         sphere_pass(parallel, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params,
                     gravity, cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
-                    wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
+                    wall_point, wall_normal, wall_vel[step], wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                     verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, no_ext, no_ext, force,
                     torque)
@@ -230,10 +238,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                              facet_wear)
         for w in range(nw):
             for k in range(3):
-                wall_point[w, k] += dt * wall_vel[w, k]
-        for v in range(nv):
-            for k in range(3):
-                kin_disp[v, k] += dt * kin_vel[v, k]
+                wall_point[w, k] += wall_step[step, w, k]
         vertex_force_last[:] = 0.0
         if nv:
             sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)

@@ -146,6 +146,9 @@ def resolve_paths(data: dict, base: Path) -> None:
         for key in ("meshes", "generate"):
             for table in dem.get(key, []) if isinstance(dem.get(key), list) else []:
                 absolute(table, "file")
+        for key in ("meshes", "walls"):
+            for table in dem.get(key, []) if isinstance(dem.get(key), list) else []:
+                absolute(table.get("motion") if isinstance(table, dict) else None, "table")
 
 
 def scene_from_dict(data: dict) -> Scene:

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Literal, Optional
 
 from .core import SceneError, spec
+from .motion import MotionSpec
 
 DEFAULT_MATERIAL = "default"
 SPHERE_RESTITUTION = 0.5   # what a sphere law's dashpot takes where the scene gives no restitution
@@ -91,8 +92,10 @@ class PolyhedronSpec:
 class WallSpec:
     point: list[float] = spec(doc="a point of the plane", unit="m", length=3)
     normal: list[float] = spec(doc="outward normal (towards the particles)", length=3)
-    velocity: list[float] = spec(doc="prescribed velocity (a press plate)", unit="m/s", length=3,
-                                 factory=lambda: [0.0, 0.0, 0.0])
+    velocity: list[float] = spec(doc="prescribed velocity (a press plate); the same as motion.velocity",
+                                 unit="m/s", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    motion: MotionSpec = spec(doc="prescribed motion: velocity, oscillation or a table of positions (a plane "
+                              "does not turn: a turning surface is a mesh)", factory=MotionSpec)
     material: str = spec(DEFAULT_MATERIAL, doc="material name")
     group: str = spec("", doc="body group for forces and stop conditions")
     start: Literal["now", "at_rest"] = spec("now", doc="when it starts moving: at once, or once every "
@@ -104,6 +107,25 @@ class WallSpec:
     def check(self, path: str) -> None:
         if math.hypot(*self.normal) == 0.0:
             raise SceneError(f"{path}.normal must not be the zero vector")
+        _one_velocity(self, path)
+        if self.motion.turns:
+            raise SceneError(f"{path}.motion turns the wall: a plane only translates (a turning surface is a "
+                             "[[dem.meshes]] entry)")
+        if self.start == "at_rest" and self.rigid_motion.moves and not _constant_velocity(self.rigid_motion):
+            raise SceneError(f"{path}.motion: a wall that starts at rest moves at a constant velocity only")
+
+    @property
+    def rigid_motion(self) -> MotionSpec:
+        return self.motion if self.motion.moves else MotionSpec(velocity=list(self.velocity))
+
+
+def _one_velocity(item, path: str) -> None:
+    if any(item.velocity) and item.motion.moves:
+        raise SceneError(f"{path}.velocity and {path}.motion both move it: give the velocity as motion.velocity")
+
+
+def _constant_velocity(motion: MotionSpec) -> bool:
+    return not (any(motion.angular_velocity) or motion.oscillation is not None or motion.table is not None)
 
 
 @dataclass(kw_only=True)
@@ -113,9 +135,19 @@ class MeshSpec:
     scale: float = spec(1.0, doc="factor applied to the file's coordinates", gt=0)
     offset: list[float] = spec(doc="translation after scaling", unit="m", length=3, factory=lambda: [0.0, 0.0, 0.0])
     flip_normals: bool = spec(False, doc="reverse the triangles' orientation (inward-facing files)")
-    velocity: list[float] = spec(doc="prescribed velocity", unit="m/s", length=3, factory=lambda: [0.0, 0.0, 0.0])
+    velocity: list[float] = spec(doc="prescribed velocity; the same as motion.velocity", unit="m/s", length=3,
+                                 factory=lambda: [0.0, 0.0, 0.0])
+    motion: MotionSpec = spec(doc="prescribed rigid motion: velocity, rotation about a centre, oscillation, or a "
+                              "motion table", factory=MotionSpec)
     material: str = spec(DEFAULT_MATERIAL, doc="material name")
     group: str = spec("", doc="body group for forces and stop conditions")
+
+    def check(self, path: str) -> None:
+        _one_velocity(self, path)
+
+    @property
+    def rigid_motion(self) -> MotionSpec:
+        return self.motion if self.motion.moves else MotionSpec(velocity=list(self.velocity))
 
 
 @dataclass(kw_only=True)

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Literal, Optional
 
 from .core import SceneError, spec
+from .motion import MotionSpec
 
 BLOCK_FACES = ("bottom", "top", "xmin", "xmax", "ymin", "ymax")
 
@@ -116,19 +117,6 @@ class DynamicsSpec:
 
 
 @dataclass(kw_only=True)
-class MotionSpec:
-    velocity: list[float] = spec(doc="constant velocity of the body's prescribed rigid motion (a tool dragged "
-                                 "through the bulk). The FE body is solved in its own frame, inertial at "
-                                 "constant velocity: the mesh, supports and loads stay put there; the DEM "
-                                 "facets follow the rigid motion plus the elastic displacement", unit="m/s",
-                                 length=3, factory=lambda: [0.0, 0.0, 0.0])
-
-    def displacement(self, time: float) -> list[float]:
-        """The rigid displacement at `time` (the body's frame origin in the world)."""
-        return [v * time for v in self.velocity]
-
-
-@dataclass(kw_only=True)
 class FemSpec:
     order: Literal[1, 2] = spec(2, doc="element order: 1 (4-node) or 2 (10-node tetrahedra)")
     refine: int = spec(0, doc="uniform refinements of the mesh", ge=0, le=4)
@@ -145,9 +133,17 @@ class FemSpec:
     solver: str = spec("auto", doc="linear solver, a back-end of the FE solver by name; auto picks the fastest "
                        "installed (see BENCHMARKS.md)")
     dynamics: DynamicsSpec = spec(doc="inertia of the body (off by default)", factory=DynamicsSpec)
-    motion: MotionSpec = spec(doc="prescribed rigid motion of the body (at rest by default)", factory=MotionSpec)
+    motion: MotionSpec = spec(doc="prescribed rigid motion of the body (at rest by default): a constant velocity "
+                              "(a tool dragged through the bulk). The FE body is solved in its own frame, "
+                              "inertial at constant velocity: the mesh, supports and loads stay put there; the "
+                              "DEM facets follow the rigid motion plus the elastic displacement",
+                              factory=MotionSpec)
 
     def check(self, path: str) -> None:
+        m = self.motion
+        if any(m.angular_velocity) or m.oscillation is not None or m.table is not None:
+            raise SceneError(f"{path}.motion: the FE body moves at a constant velocity only so far (turning or "
+                             "accelerating, its frame's loads would be needed); a rigid tool can: [[dem.meshes]]")
         if self.interface in self.fixed:
             raise SceneError(f"{path}.interface '{self.interface}' is also in {path}.fixed")
         if not self.fixed and not self.supports:
