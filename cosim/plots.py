@@ -1,6 +1,6 @@
 """The plots `cosim run` leaves in the results directory (PNG): contact force history, coupling convergence
-per window (implicit runs), von Mises on the FE body's loaded surface, the facets' wear (dem.wear). Each one only when there is something to
-plot; every one is drawn from files already in the results directory."""
+per window (implicit runs), von Mises on the FE body's loaded surface, the facets' wear (dem.wear). Each one
+only when there is something to plot; every one is drawn from files already in the results directory."""
 from __future__ import annotations
 
 import csv

@@ -190,6 +190,11 @@ def test_tine_in_soil_smoke(tmp_path):
     gap, _ = cKDTree(fe.points).query(facets.points)
     # apart by at most the deflection the DEM ran with in the last window plus the one the FE answered with
     assert gap.max() <= float(rows[-1]["facet_displacement_max"]) + s["fem"]["max_displacement"] + 1e-12
+    # the soil sliding over the tine wears it: on the skin only, where the VTUs and the summary say
+    assert s["wear"]["volume"] > 0.0 and (out / "wear.png").is_file()
+    # the facets' depths, averaged at the skin's nodes: somewhere worn, nowhere deeper than the deepest facet
+    assert 0.0 < fe.point_data["wear_depth"].max() <= s["wear"]["max_depth"]
+    assert facets.cell_data["wear_depth"][0].max() == pytest.approx(s["wear"]["max_depth"], rel=1e-9)
 
 
 @pytest.mark.parametrize("mapping", ["vertex", "footprint"])
