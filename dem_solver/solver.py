@@ -610,7 +610,6 @@ class DemSolver:
         live = np.flatnonzero(live)
         owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
         facet = st["cand_facet"][live].astype(np.int64)
-        corners = self.facets.triangles[facet]
         point = st["c_point"][live]
         return {"contact_point": point, "contact_force": -st["c_force"][live], "contact_facet": facet,
                 "contact_weight": st["c_weight"][live],

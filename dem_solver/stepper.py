@@ -174,7 +174,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window, the
     moving bodies' (vert_body >= 0) by their rigid motion at each step (body_*: (n_steps, n_bodies, ...), rot
     and centre the pose, vel and omega the centre's velocity and the angular velocity), the walls by
-    wall_step[step] at wall_vel[step] (n_steps, nw, 3). facet_wear (n_facets, wear.COLUMNS), or no rows without wear, gathers the facets' wear (wear.py).
+    wall_step[step] at wall_vel[step] (n_steps, nw, 3). facet_wear (n_facets, wear.COLUMNS), or no rows
+    without wear, gathers the facets' wear (wear.py).
 
     Returns (steps done, stop reason, the neighbour lists and histories as they are now, rebuild count).
     """
