@@ -220,9 +220,10 @@ def _facet_grid(verts, tri, reach, cell):
         lo[k] -= reach
         hi[k] += reach
     while True:
-        total = 1
+        # counted in floating point: facets far apart (a stand-in far away beside a tool) overflow an int64
+        total = 1.0
         for k in range(3):
-            total *= int((hi[k] - lo[k]) / cell) + 1
+            total *= math.floor((hi[k] - lo[k]) / cell) + 1.0
         if total <= max(64, 16 * nf):
             break
         cell *= 1.5

@@ -4,6 +4,7 @@ Cundall's non-viscous damping takes alpha*|F| off each component of the net forc
 against that component's velocity; it removes energy without a viscous drag on steady motion. A kinematic
 sphere keeps its velocity (free = 0). Written without branches: this runs for every sphere every step.
 """
+import numpy as np
 from numba import njit
 
 
@@ -76,4 +77,17 @@ def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, o
         vert_vel[v, 0] = r[0, 0] * rx + r[0, 1] * ry + r[0, 2] * rz + velocity[b, 0] + w[1] * dz - w[2] * dy
         vert_vel[v, 1] = r[1, 0] * rx + r[1, 1] * ry + r[1, 2] * rz + velocity[b, 1] + w[2] * dx - w[0] * dz
         vert_vel[v, 2] = r[2, 0] * rx + r[2, 1] * ry + r[2, 2] * rz + velocity[b, 2] + w[0] * dy - w[1] * dx
+    return moving
+
+
+@njit(cache=True, nogil=True)
+def moving_facets(tri, vert_body, u_start, u_end):
+    """(nf,) whether a facet moves in this window: a corner of a moving body or displaced by the FE body."""
+    moving = np.zeros(tri.shape[0], np.bool_)
+    for f in range(tri.shape[0]):
+        for c in range(3):
+            v = tri[f, c]
+            if vert_body[v] >= 0 or u_end[v, 0] != u_start[v, 0] or u_end[v, 1] != u_start[v, 1] \
+                    or u_end[v, 2] != u_start[v, 2]:
+                moving[f] = True
     return moving

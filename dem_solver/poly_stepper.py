@@ -195,6 +195,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     window = n_steps * dt
     bodies = body_vel.shape[1]
     moving_facets = False
+    every_facet = np.ones(nf, np.bool_)
+    facet_moving = integrator.moving_facets(tri, vert_body, u_start, u_end)
     pf_owner = collider.candidate_owner(pf_start)
     pair_force = np.zeros((pp_i.shape[0], 3))
     torque_i = np.zeros((pp_i.shape[0], 3))
@@ -226,7 +228,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                                                         body_centre[step], body_vel[step], body_omega[step], verts,
                                                         vert_vel)
         if step == 0 or moving_facets:
-            poly_facet.facet_planes(verts, tri, edge_dir, vertex_partner, depth, facet_normals, facet_offsets)
+            # every facet's region at the window's start, then those of the facets that move
+            poly_facet.facet_planes(verts, tri, edge_dir, vertex_partner, depth, facet_normals, facet_offsets,
+                                    every_facet if step == 0 else facet_moving)
             poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
             if spheres is not None and ns:
                 # the sphere kernels' facet normals

@@ -150,3 +150,17 @@ def test_motions_a_body_cannot_take_are_one_line_errors(sets, message):
                           capture_output=True, text=True, timeout=120)
     lines = done.stderr.strip().splitlines()
     assert done.returncode != 0 and len(lines) == 1 and message in lines[0], done.stderr
+
+
+def test_facets_far_apart_do_not_overflow_the_facet_grid():
+    """A tool of small facets beside one far away (`cosim warmup`'s stand-in for an FE body far off): the
+    grid's cell count, 1e24 at the tool's cell size, is counted without overflowing."""
+    from dem_helpers import plate
+    from dem_solver import collider
+    verts, tri = plate(10, 10, (-0.15, -0.15), (0.15, 0.15))
+    far = np.array([[1e6, 1e6, 1e6], [3e6, 1e6, 1e6], [1e6, 3e6, 1e6]])
+    verts, tri = np.r_[verts, far], np.r_[tri, [[len(verts), len(verts) + 1, len(verts) + 2]]]
+    start, facets = collider.build_facet_candidates(np.array([[0.01, 0.02, 0.004]]), np.array([0.005]), verts,
+                                                    tri, 0.01, 0.001)
+    near = facets[start[0]:start[1]]
+    assert len(near) > 0 and np.all(near < len(tri) - 1)

@@ -49,10 +49,12 @@ CONVEX_FOLD_LIMIT = 2 * math.pi / 3
 
 
 @njit(cache=True, nogil=True)
-def facet_planes(verts, tri, edge_dir, partner, depth, normals, offsets):
-    """Fills normals (nf, 8, 3) and offsets (nf, 8) of every facet's region, from its current vertices; partner
-    from vertex_partners."""
+def facet_planes(verts, tri, edge_dir, partner, depth, normals, offsets, moving):
+    """Fills normals (nf, 8, 3) and offsets (nf, 8) of the region of every facet with moving[f], from its current
+    vertices; partner from vertex_partners (a facet's partners are of its own mesh, moving with it)."""
     for f in range(tri.shape[0]):
+        if not moving[f]:
+            continue
         nx, ny, nz = unit_normal(verts, tri, f)
         top = nx * verts[tri[f, 0], 0] + ny * verts[tri[f, 0], 1] + nz * verts[tri[f, 0], 2]
         normals[f, 0, 0], normals[f, 0, 1], normals[f, 0, 2] = nx, ny, nz
@@ -90,7 +92,8 @@ def facet_planes(verts, tri, edge_dir, partner, depth, normals, offsets):
 def region_planes(verts: np.ndarray, tri: np.ndarray, depth: float) -> tuple[np.ndarray, np.ndarray]:
     """(normals, offsets) of facet_planes for facets as given (a fixed tool, a test)."""
     normals, offsets = np.empty((len(tri), PLANES_PER_FACET, 3)), np.empty((len(tri), PLANES_PER_FACET))
-    facet_planes(verts, tri, edge_directions(verts, tri), vertex_partners(verts, tri), depth, normals, offsets)
+    facet_planes(verts, tri, edge_directions(verts, tri), vertex_partners(verts, tri), depth, normals, offsets,
+                 np.ones(len(tri), np.bool_))
     return normals, offsets
 
 
