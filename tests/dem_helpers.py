@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from cosim_common.scene import DemSpec, build
+from cosim_common.scene.motion import MotionSpec
 from dem_solver.shapes import FacetMesh
 from dem_solver.solver import DemSolver
 
@@ -22,10 +23,12 @@ def plate(nx: int, ny: int, lo=(0.0, 0.0), hi=(1.0, 1.0), z: float = 0.0):
     return verts, np.array(tri, dtype=np.int64)
 
 
-def solver(dem: dict, window: float, facets=None, contacts_output=False) -> DemSolver:
+def solver(dem: dict, window: float, facets=None, contacts_output=False, fe_motion=None) -> DemSolver:
+    """fe_motion: the facets' rigid motion (a `motion` table), as the FE body's `fem.motion`."""
     spec = build(DemSpec, dem, "dem")
     mesh = FacetMesh.build(*facets) if facets is not None else FacetMesh.empty()
-    return DemSolver(spec, mesh, window, contacts_output)
+    motion = build(MotionSpec, fe_motion, "fem.motion") if fe_motion is not None else None
+    return DemSolver(spec, mesh, window, contacts_output, motion)
 
 
 def sphere(radius, position, density=2600.0, velocity=(0.0, 0.0, 0.0), **extra):

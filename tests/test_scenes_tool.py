@@ -24,8 +24,7 @@ def test_moving_facets_are_the_rigid_motion_plus_the_elastic_displacement():
     dem = {"gravity": [0.0, 0.0, 0.0], "dt": 1e-4,
            "contact": {"law": "linear", "stiffness": 1e3, "restitution": 0.5},
            "spheres": [sphere(0.005, (0.5, 0.5, 0.5), kinematic=True)]}
-    s = solver(dem, 1e-3, (verts, tri))
-    s.facets.velocity[:] = TOOL_V
+    s = solver(dem, 1e-3, (verts, tri), fe_motion={"velocity": TOOL_V.tolist()})
     rng = np.random.default_rng(0)
     for _ in range(3):
         u = 1e-4 * rng.standard_normal(verts.shape)
@@ -40,8 +39,7 @@ def test_contact_points_in_the_tool_frame():
     dem = {"gravity": [0.0, 0.0, 0.0], "dt": 1e-4,
            "contact": {"law": "linear", "stiffness": 1e3, "restitution": 0.5},
            "spheres": [sphere(0.005, start, velocity=TOOL_V + [0.0, 0.0, -0.01], kinematic=True)]}
-    s = solver(dem, 1e-3, (verts, tri), contacts_output=True)
-    s.facets.velocity[:] = TOOL_V
+    s = solver(dem, 1e-3, (verts, tri), contacts_output=True, fe_motion={"velocity": TOOL_V.tolist()})
     for _ in range(4):
         s.advance(None)
     contacts = s.facet_contacts()
