@@ -212,6 +212,8 @@ class Coupling:
             row = {"time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
                    "facet_force_x": facet_force[0], "facet_force_y": facet_force[1], "facet_force_z": facet_force[2],
                    "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]}
+            if reply.fields.get("tool_torque") is not None:
+                row.update(zip(("tool_torque_x", "tool_torque_y", "tool_torque_z"), reply.fields["tool_torque"]))
             if self.energy is not None:
                 row.update(elastic_energy=self.energy["elastic"],
                            dissipated_energy=self.energy["dissipated_in_contacts"]

@@ -80,7 +80,8 @@ class DemServer:
                               "particles": s.n_particles, "max_penetration": s.max_penetration,
                               "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
-                              "energy": s.energy_balance(), "wear": s.wear_summary()}, arrays)
+                              "energy": s.energy_balance(), "wear": s.wear_summary(),
+                              "tool_torque": s.tool_torque()}, arrays)
 
     def output(self, msg: Message) -> Message:
         s = self._solver()

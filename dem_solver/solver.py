@@ -508,6 +508,18 @@ class DemSolver:
             return None
         return energy.balance(self.state["energy"])
 
+    def tool_torque(self) -> list[float] | None:
+        """The moment of the last step's forces on the FE body's facets about its motion's centre (as it is at
+        that step; the origin for a body at rest), None without FE facets."""
+        if not self.n_fe_facets:
+            return None
+        at = self.time - self.dt
+        points = self.facet_positions(at)[:self.n_fe_vertices]
+        body = self.facets.body[0] if self.n_fe_vertices else -1
+        centre = self._poses(at)[1][body] if body >= 0 else np.zeros(3)
+        force = self.vertex_force_last
+        return np.cross(points - centre, force).sum(axis=0).tolist()
+
     def wear_summary(self) -> dict | None:
         """The facets' wear so far (wear.py), None without [dem.wear]."""
         if self.spec.wear is None:

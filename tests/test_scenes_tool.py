@@ -49,6 +49,23 @@ def test_contact_points_in_the_tool_frame():
     assert np.allclose(contacts["contact_point_body"][0], [*start[:2], 0.0], atol=1e-12)
 
 
+def test_the_tool_torque_is_the_moment_of_its_facet_forces_about_its_moving_centre():
+    """The sphere pressing on the moving plate at (0.037, 0.061): the plate's torque about the point its frame's
+    origin has moved to is that point's lever times the contact force."""
+    verts, tri = plate(4, 4, (0.0, 0.0), (0.1, 0.1))
+    start = np.array([0.037, 0.061, 0.005 - 1e-5])
+    dem = {"gravity": [0.0, 0.0, 0.0], "dt": 1e-4,
+           "contact": {"law": "linear", "stiffness": 1e3, "restitution": 0.5},
+           "spheres": [sphere(0.005, start, velocity=TOOL_V + [0.0, 0.0, -0.01], kinematic=True)]}
+    s = solver(dem, 1e-3, (verts, tri), contacts_output=True, fe_motion={"velocity": TOOL_V.tolist()})
+    for _ in range(4):
+        s.advance(None)
+    force = s.vertex_force_last.sum(axis=0)
+    assert force[2] < 0.0                                   # the sphere pushes the plate down
+    lever = np.array([*start[:2], 0.0])                     # in the plate's frame, where its origin is
+    np.testing.assert_allclose(s.tool_torque(), np.cross(lever, force), rtol=1e-9, atol=1e-15)
+
+
 def test_only_contacts_on_the_fe_body_go_to_the_footprint_mapping(tmp_path):
     """A chute (a mesh file) and the FE body's facets both touched: the coupling gets the FE body's contact."""
     verts, tri = plate(2, 2, (0.0, 0.0), (0.1, 0.1))
@@ -176,6 +193,9 @@ def test_tine_in_soil_smoke(tmp_path):
     rows = _history(out)
     draft = [-float(r["facet_force_x"]) for r in rows]
     assert max(draft) > 0.1                                   # the soil resists the tine's motion
+    # the draft acts below the frame's origin (z = 0 at the floor, the tine reaches down to 14 mm): about y
+    torque = [float(r["tool_torque_y"]) for r in rows]
+    assert all(math.isfinite(t) for t in torque) and max(abs(t) for t in torque) > 0.0
     assert s["fem"]["probes"]["shank"]["von_mises"] > 0 and s["coupling"]["force_conservation_error"] < 1e-9
     # static: the mount carries what the soil puts on the tine
     assert np.allclose(np.array(s["fem"]["reaction_total"]), -np.array(s["coupling"]["force_total"]),
