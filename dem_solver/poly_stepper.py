@@ -389,8 +389,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                                 vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,
                                 c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque)
             if facet_wear.shape[0]:
-                wear.sphere_rows(cand_facet, c_force, c_normal, c_overlap, hist_sf, wear_coefficient,
-                                 facet_hardness, facet_wear)
+                wear.sphere_rows(cand_start, cand_facet, s_pos, s_vel, s_omega, s_mat, facet_mat, params, tri,
+                                 vert_vel, c_point, c_force, c_normal, c_weight, c_overlap, wear_coefficient,
+                                 facet_hardness, dt, facet_wear)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += wall_active[w] * wall_step[step, w, k]

@@ -20,7 +20,6 @@ from cosim_common.scene.motion import MotionSpec, RigidMotion
 from . import energy, generate, poly_stepper, stepper, tangent, wear
 from .contacts import poly_facet
 from .laws import table
-from .laws.coulomb import SLIP as SPHERE_SLIP
 from .laws.volumetric import HISTORY_COLUMNS
 from .laws.volumetric import SLIP as POLYHEDRON_SLIP
 from .polyhedra.bodies import shapes_of
@@ -109,12 +108,12 @@ class DemSolver:
         self.vert_local[moving] -= centres[self.facets.body[moving]]
         self.walls = Walls.from_specs(spec.walls, self.material_index)
         self.wall_motions = [RigidMotion(w.rigid_motion) if w.rigid_motion.moves else None for w in spec.walls]
-        # wear on: the facets' hardness, and the facet rows' histories one column longer for the slip (wear.py)
+        # wear on: the facets' hardness, and the polyhedra's facet rows' histories one column longer for the slip
+        # (wear.py)
         self.wear_coefficient = spec.wear.coefficient if spec.wear is not None else 0.0
         hardness = [spec.material(name).hardness or 0.0 for name in names]
         self.facet_hardness = (np.array([hardness[m] for m in self.facets.material], dtype=float)
                                if spec.wear is not None else np.zeros(0))
-        self.sphere_facet_columns = SPHERE_SLIP + 1 if spec.wear is not None else 3
         self.poly_facet_columns = POLYHEDRON_SLIP + 1 if spec.wear is not None else HISTORY_COLUMNS
         self.spheres = self._initial_spheres()
         self.inflows = [g for g in spec.generate if g.rate > 0.0]
@@ -153,7 +152,7 @@ class DemSolver:
             "wall_point": self.walls.point.copy(), "u_start": np.zeros((nv, 3)),
             "pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "hist_ss": np.zeros((0, 3)),
             "cand_start": np.zeros(len(s.radius) + 1, np.int64), "cand_facet": np.zeros(0, np.int64),
-            "hist_sf": np.zeros((0, self.sphere_facet_columns)),
+            "hist_sf": np.zeros((0, 3)),
             "wear": np.zeros((len(self.facets.triangles) if spec.wear is not None else 0, wear.COLUMNS)),
             "wcand_start": np.zeros(len(s.radius) + 1, np.int64), "wcand_wall": np.zeros(0, np.int64),
             "hist_sw": np.zeros((0, 3)),

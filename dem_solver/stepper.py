@@ -235,8 +235,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, no_ext, no_ext, force,
                     torque)
         if facet_wear.shape[0]:
-            wear.sphere_rows(cand_facet, c_force, c_normal, c_overlap, hist_sf, wear_coefficient, facet_hardness,
-                             facet_wear)
+            wear.sphere_rows(cand_start, cand_facet, pos, vel, omega, mat, facet_mat, params, tri, vert_vel, c_point,
+                             c_force, c_normal, c_weight, c_overlap, wear_coefficient, facet_hardness, dt, facet_wear)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += wall_step[step, w, k]

@@ -2,14 +2,11 @@
 
 The elongation `xi` lives in the contact's history row. Each step it is first turned into the current tangent
 plane (keeping its length: the contact frame rotated), then grows by the tangential slip; the spring force is
-capped at mu*F_n, and on sliding the elongation is shortened to match the cap. A fourth history column, where
-the history has one (wear on: `wear.py`), gets the step's Coulomb slip, the length the cap took off.
+capped at mu*F_n, and on sliding the elongation is shortened to match the cap.
 """
 import math
 
 from numba import njit
-
-SLIP = 3   # the history column of the last step's slip, where there is one
 
 
 @njit(cache=True, nogil=True)
@@ -29,15 +26,11 @@ def tangential_force(hist, row, nx, ny, nz, vtx, vty, vtz, kt, mu, fn, dt):
     fx, fy, fz = -kt * hx, -kt * hy, -kt * hz
     f = math.sqrt(fx * fx + fy * fy + fz * fz)
     cap = mu * fn
-    slip = 0.0
     if f > cap:
         scale = cap / f
         fx, fy, fz = fx * scale, fy * scale, fz * scale
-        slip = (1.0 - scale) * math.sqrt(hx * hx + hy * hy + hz * hz)
         hx, hy, hz = hx * scale, hy * scale, hz * scale
     hist[row, 0], hist[row, 1], hist[row, 2] = hx, hy, hz
-    if hist.shape[1] > SLIP:
-        hist[row, SLIP] = slip
     return fx, fy, fz
 
 

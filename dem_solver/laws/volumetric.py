@@ -186,13 +186,12 @@ def _compiled() -> dict:
         sz -= ks * (rvz - vn * nz) * dt
         limit = fn * tan_phi
         magnitude = math.sqrt(sx * sx + sy * sy + sz * sz)
-        slip = 0.0
         if magnitude > limit:
             ratio = limit / magnitude
             sx, sy, sz = sx * ratio, sy * ratio, sz * ratio
-            slip = (magnitude - limit) / ks
-        if hist.shape[1] > SLIP:
-            hist[row, SLIP] = slip
+            if hist.shape[1] > SLIP:
+                # taken and cleared by the wear kernel each step (coulomb.py says why only here)
+                hist[row, SLIP] = (magnitude - limit) / ks
         hist[row, SHEAR], hist[row, SHEAR + 1], hist[row, SHEAR + 2] = sx, sy, sz
         hist[row, NORMAL], hist[row, NORMAL + 1], hist[row, NORMAL + 2] = nx, ny, nz
         return fn * nx + sx, fn * ny + sy, fn * nz + sz
