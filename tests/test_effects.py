@@ -210,7 +210,10 @@ def test_no_fe_body_starts_no_fem_process_and_changes_nothing_else(runs):
     assert not (rigid["dir"] / "logs" / "fem.log").exists() and not list(rigid["dir"].glob("fe_body*"))
     assert "fem" not in rigid["summary"]
     assert one_way["summary"]["processes"] == ["dem-solver", "fem-solver"]
-    assert rigid["history"] == one_way["history"]
+    # the same physics; only a tool has a torque to report (it sees none here: nothing touches it)
+    tool_only = ("tool_torque_x", "tool_torque_y", "tool_torque_z")
+    assert all(float(row[k]) == 0.0 for row in one_way["history"] for k in tool_only)
+    assert rigid["history"] == [{k: v for k, v in row.items() if k not in tool_only} for row in one_way["history"]]
 
 
 def test_one_way_sends_no_displacements_and_two_way_changes_nothing_where_the_tool_is_not_loaded(runs):
