@@ -90,21 +90,27 @@ def surface_von_mises(results: Path, vtu: Path, nodes: np.ndarray, triangles: np
     # a 6-node face drawn as its 4 straight sub-triangles
     tri = triangles if triangles.shape[1] == 3 else triangles[:, FACE_SUBTRIANGLES].reshape(-1, 3)
     a, b, c = (points[triangles[:, k]] for k in range(3))
-    normal = np.cross(b - a, c - a).sum(axis=0)
-    view = int(np.argmax(np.abs(normal)))
+    view = int(np.argmax(np.abs(np.cross(b - a, c - a).sum(axis=0))))
+    plt, fig, ax, u, v = _surface_axes(points, view)
+    shade = ax.tripcolor(points[:, u], points[:, v], tri, vm, shading="gouraud", cmap="viridis")
+    fig.colorbar(shade, ax=ax, label="von Mises [Pa]", shrink=0.9)
+    ax.set_title(f"{title}: von Mises on the loaded surface (seen along {'xyz'[view]}), max {vm.max():.3g} Pa",
+                 fontsize=9)
+    return _save(plt, fig, results / "surface_von_mises.png")
+
+
+def _surface_axes(points: np.ndarray, view: int):
+    """A figure of a surface seen along axis `view`, sized to its extent: (plt, fig, ax, u, v), u and v the
+    axes drawn."""
     u, v = [k for k in range(3) if k != view]
     plt = _pyplot()
     extent = np.ptp(points, axis=0)
     aspect = extent[v] / extent[u] if extent[u] > 0 else 1.0
     fig, ax = plt.subplots(figsize=(7.5, max(2.2, min(7.0, 6.5 * aspect + 1.2))))
-    shade = ax.tripcolor(points[:, u], points[:, v], tri, vm, shading="gouraud", cmap="viridis")
     ax.set_aspect("equal")
     ax.set_xlabel(f"{'xyz'[u]} [m]")
     ax.set_ylabel(f"{'xyz'[v]} [m]")
-    fig.colorbar(shade, ax=ax, label="von Mises [Pa]", shrink=0.9)
-    ax.set_title(f"{title}: von Mises on the loaded surface (seen along {'xyz'[view]}), max {vm.max():.3g} Pa",
-                 fontsize=9)
-    return _save(plt, fig, results / "surface_von_mises.png")
+    return plt, fig, ax, u, v
 
 
 def wear_map(results: Path, facets_vtu: Path, title: str) -> Path | None:
@@ -121,15 +127,8 @@ def wear_map(results: Path, facets_vtu: Path, title: str) -> Path | None:
     a, b, c = (points[tri[:, k]] for k in range(3))
     normal = (np.cross(b - a, c - a) * (depth > 0.0)[:, None]).sum(axis=0)
     view = int(np.argmax(np.abs(normal)))
-    u, v = [k for k in range(3) if k != view]
-    plt = _pyplot()
-    extent = np.ptp(points, axis=0)
-    aspect = extent[v] / extent[u] if extent[u] > 0 else 1.0
-    fig, ax = plt.subplots(figsize=(7.5, max(2.2, min(7.0, 6.5 * aspect + 1.2))))
+    plt, fig, ax, u, v = _surface_axes(points, view)
     shade = ax.tripcolor(points[:, u], points[:, v], tri, facecolors=depth, cmap="magma")
-    ax.set_aspect("equal")
-    ax.set_xlabel(f"{'xyz'[u]} [m]")
-    ax.set_ylabel(f"{'xyz'[v]} [m]")
     fig.colorbar(shade, ax=ax, label="worn depth [m]", shrink=0.9)
     ax.set_title(f"{title}: Archard wear of the facets (seen along {'xyz'[view]}), deepest {depth.max():.3g} m",
                  fontsize=9)
