@@ -120,7 +120,7 @@ class Coupling:
             if fe_facets:
                 self.fe_facet_nodes, dem_triangles = faces.dem_facets(triangles)
                 arrays = {"facet_vertices": coords[self.fe_facet_nodes], "facet_triangles": dem_triangles}
-            fields["facet_velocity"] = self.scene.fem.motion.velocity
+            fields["fe_motion"] = scene_mod.to_dict(self.scene.fem.motion)
             # 6-node faces of the FE surface are loaded from the contacts (`mapping.faces`)
             fields["contacts_output"] = (MAPPINGS[self.scene.coupling.mapping].NEEDS_CONTACTS
                                          or (fe_facets and faces.is_quadratic(triangles)))
@@ -181,7 +181,10 @@ class Coupling:
         returns the displacement of the DEM vertices."""
         dem_force, fe_force, force_error, moment_error = self.mapping.loads(dem_force, self.last_dem_reply)
         started = time.perf_counter()
-        reply = self.transport.request("fem", "solve", {"window": self.window}, {"interface_force": fe_force})
+        # the DEM's forces are in the FE body's own axes; its frame's loads are taken at the window's end
+        reply = self.transport.request("fem", "solve", {"window": self.window,
+                                                        "time": float(self.last_dem_reply.fields["time"])},
+                                       {"interface_force": fe_force})
         self.fem_time += time.perf_counter() - started
         self.last_exchange = Exchange(dem_force, fe_force, force_error, moment_error)
         self.exchanges += 1
@@ -193,7 +196,8 @@ class Coupling:
         self.time = float(reply.fields["time"])
         for key in ("particles", "total_mass"):                    # an inflow adds particles as it runs
             self.dem_info[key] = reply.fields[key]
-        facet_force = np.array(reply["vertex_force_last"]).sum(axis=0)
+        facet_force = np.array(reply.fields["tool_force"] if reply.fields.get("tool_force") is not None
+                               else [0.0, 0.0, 0.0])
         self.events["peak_facet_force"] = max(self.events["peak_facet_force"], float(np.linalg.norm(facet_force)))
         if "max_penetration" in reply.fields:
             self.events["max_penetration"] = max(self.events.get("max_penetration", 0.0),
@@ -278,7 +282,7 @@ class Coupling:
             arrays = {}
             if role == "fem":
                 # Written where the body is now, so it lines up with the particles and facets.
-                fields["offset"] = self.tool_displacement()
+                fields["time"] = self.time
                 if depth is not None:
                     arrays = {"wear_depth_nodes": self.interface_nodes[self.fe_facet_nodes], "wear_depth": depth}
             reply = self.transport.request(role, "output", fields, arrays)
@@ -349,7 +353,7 @@ class Coupling:
             summary["energy"] = dict(self.energy)
         if self.wear is not None:
             summary["wear"] = dict(self.wear)
-        if self.has_fem and any(self.scene.fem.motion.velocity):
+        if self.has_fem and self.scene.fem.motion.moves:
             summary["events"]["tool_displacement"] = self.tool_displacement()
         return summary
 

@@ -1,6 +1,7 @@
 """What a scene resolves to: processes, kernels and coupling, as `cosim check` prints it."""
 from __future__ import annotations
 
+from cosim_common.scene.motion import describe_motion
 from dem_solver.laws import LAWS, own_parameters, table
 from dem_solver.timestep import plan
 
@@ -59,8 +60,10 @@ def describe(scene: Scene) -> list[str]:
     if fem:
         facets = (f"own facet mesh {dem.facet_mesh.file}, projected onto FE surface '{fem.interface}'"
                   if dem.facet_mesh else f"FE surface '{fem.interface}'")
-        moving = (f", moving at {fem.motion.velocity} m/s plus the elastic displacement"
-                  if any(fem.motion.velocity) else "")
+        frame = ((", the loads turned into its frame" + (" with the frame's inertial loads" if fem.dynamics.enabled
+                                                          else ""))
+                 if fem.motion.turns else "")
+        moving = f", {describe_motion(fem.motion)} plus the elastic displacement{frame}" if fem.motion.moves else ""
         kernels.append(f"{particle}-facet (oriented, {facets}{moving})")
     if dem.meshes:
         moving = sum(m.rigid_motion.moves for m in dem.meshes)

@@ -57,6 +57,25 @@ def place_facets(vert_local, u_start, u_end, frac, vert_body, rot, centre, verts
 
 
 @njit(cache=True, nogil=True)
+def add_in_body_frame(vertex_force_sum, vertex_force, vert_body, rot):
+    """Adds this step's vertex forces into the window's sum, those on a moving body's vertices turned into its
+    own axes with this step's rotation (R^T f), as its elastic solve wants them: a turning body's load summed in
+    the world's axes would be smeared over the window's turn."""
+    for v in range(vertex_force_sum.shape[0]):
+        fx, fy, fz = vertex_force[v, 0], vertex_force[v, 1], vertex_force[v, 2]
+        b = vert_body[v]
+        if b < 0:
+            vertex_force_sum[v, 0] += fx
+            vertex_force_sum[v, 1] += fy
+            vertex_force_sum[v, 2] += fz
+            continue
+        r = rot[b]
+        vertex_force_sum[v, 0] += r[0, 0] * fx + r[1, 0] * fy + r[2, 0] * fz
+        vertex_force_sum[v, 1] += r[0, 1] * fx + r[1, 1] * fy + r[2, 1] * fz
+        vertex_force_sum[v, 2] += r[0, 2] * fx + r[1, 2] * fy + r[2, 2] * fz
+
+
+@njit(cache=True, nogil=True)
 def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, omega, verts, vert_vel):
     """Facet vertex velocities at this step: the FE displacement's rate, turned with its body, plus the rigid
     motion's surface velocity d' + omega x (x - c) (velocity, omega: (n_bodies, 3)); returns whether any

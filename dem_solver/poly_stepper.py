@@ -400,7 +400,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             sphere_facet.reduce_to_vertices(pf_facet, tri, pf_force, pf_weight, vertex_force_last)
             if spheres is not None and ns:
                 sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
-            rows.add_into(vertex_force_sum, vertex_force_last)
+            integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, body_rot[step])
         wall_force_last[:] = 0.0
         for b in range(n):
             for w in range(nw):

@@ -1,6 +1,6 @@
-"""Whole-array copies and sums of row arrays, as loops.
+"""Whole-array copies of row arrays, as loops.
 
-numba compiles `a[:] = b` and `a += b` between arrays with their broadcasting checks and error messages: ~6 s
+numba compiles `a[:] = b` between arrays with their broadcasting checks and error messages: ~6 s
 of compile for the first one in a kernel set, against well under a second for these loops.
 """
 from numba import njit
@@ -12,9 +12,3 @@ def copy_into(dst, src):
         for k in range(dst.shape[1]):
             dst[i, k] = src[i, k]
 
-
-@njit(cache=True, nogil=True)
-def add_into(dst, src):
-    for i in range(dst.shape[0]):
-        for k in range(dst.shape[1]):
-            dst[i, k] += src[i, k]

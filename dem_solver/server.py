@@ -47,7 +47,7 @@ class DemServer:
             else:
                 facets = FacetMesh.empty()
             # the FE body's rigid motion, on top of the elastic displacement
-            motion = MotionSpec(velocity=[float(v) for v in msg.fields.get("facet_velocity", [0.0, 0.0, 0.0])])
+            motion = build(MotionSpec, msg.fields.get("fe_motion") or {}, "fem.motion")
             self.solver = DemSolver(spec, facets, float(msg.fields["window"]),
                                     bool(msg.fields.get("contacts_output", False)), motion)
         except (OSError, ValueError) as exc:
@@ -68,9 +68,10 @@ class DemServer:
             s.check_finite()
         except FloatingPointError as exc:
             raise CommandError(str(exc)) from None
-        arrays = {"vertex_force_mean": forces, "vertex_force_last": s.vertex_force_last}
+        # the coupling's forces in the FE body's own axes; the tool's force for the history in the world's
+        arrays = {"vertex_force_mean": forces, "vertex_force_last": s.coupling_force_last}
         if s.contacts_output:
-            arrays.update(s.facet_contacts(fe_only=True))
+            arrays.update(s.coupling_contacts())
         if msg.fields.get("tangent"):
             k = s.facet_tangent(msg.fields["tangent"])
             arrays.update(tangent_indptr=k.indptr.astype(np.int64), tangent_indices=k.indices.astype(np.int64),
@@ -81,6 +82,7 @@ class DemServer:
                               "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
                               "energy": s.energy_balance(), "wear": s.wear_summary(),
+                              "tool_force": s.vertex_force_last.sum(axis=0).tolist() if s.n_fe_facets else None,
                               "tool_torque": s.tool_torque()}, arrays)
 
     def output(self, msg: Message) -> Message:

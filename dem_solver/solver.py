@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+import scipy.sparse as sparse
 
 from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
@@ -333,7 +334,7 @@ class DemSolver:
             target[:self.n_fe_vertices] = np.ascontiguousarray(u_end, dtype=float).reshape(-1, 3)
         force_sum = np.zeros((nv, 3))
         if st["counters"][2] != 0:
-            return st["vertex_force_last"][:self.n_fe_vertices].copy()
+            return self.coupling_force_last
         if self.poly:
             return self._advance_polyhedra(target, force_sum, steps)
         sp, f, w, c = self.spec, self.facets, self.walls, st["counters"]
@@ -468,6 +469,19 @@ class DemSolver:
         """The last step's facet vertex forces; after a penetration_peak stop, those of the deepest step."""
         key = "vertex_force_peak" if self.at_peak else "vertex_force_last"
         return self.state[key][:self.n_fe_vertices]
+
+    @property
+    def coupling_force_last(self) -> np.ndarray:
+        """vertex_force_last in the FE body's own axes (the frame its elastic solve and its displacements are in:
+        turned by the last step's rotation when the body turns), as the coupling exchanges them."""
+        return self._in_fe_axes(self.vertex_force_last)
+
+    def _in_fe_axes(self, vectors: np.ndarray) -> np.ndarray:
+        """Vectors (n, 3) of the world turned into the FE body's axes as the last step had them (R^T v)."""
+        body = self.facets.body[0] if self.n_fe_vertices else -1
+        if body < 0:
+            return np.array(vectors, dtype=float, copy=True)
+        return np.asarray(vectors, dtype=float) @ self._poses(self.time - self.dt)[0][body]
 
     @property
     def vertex_force_last_all(self) -> np.ndarray:
@@ -630,11 +644,26 @@ class DemSolver:
                 "contact_polygon_start": np.zeros(len(live) + 1, np.int64),
                 "contact_polygon_body": np.zeros((0, 3))}
 
+    def coupling_contacts(self) -> dict[str, np.ndarray]:
+        """The last step's contacts on the FE body's facets (facet_contacts), their forces and normals in the
+        body's own axes, as the coupling's mappings load the FE body with them."""
+        out = self.facet_contacts(fe_only=True)
+        for key in ("contact_force", "contact_normal"):
+            out[key] = self._in_fe_axes(out[key])
+        return out
+
     def facet_tangent(self, load: str):
         """K_c of the FE facets' vertex forces against their end-of-window displacement (`tangent.py`), from the
-        last step's contacts: a CSR matrix over 3 x the FE facet vertices."""
-        return tangent.facet_tangent(self._tangent_contacts(), self.facets.triangles, self.n_fe_vertices, load,
-                                     self.last_steps, self.last_steps * self.dt)
+        last step's contacts: a CSR matrix over 3 x the FE facet vertices, in the FE body's own axes (R^T K R,
+        the last step's rotation R)."""
+        k = tangent.facet_tangent(self._tangent_contacts(), self.facets.triangles, self.n_fe_vertices, load,
+                                  self.last_steps, self.last_steps * self.dt)
+        body = self.facets.body[0] if self.n_fe_vertices else -1
+        if body < 0 or not self.motions[body].spec.turns:
+            return k
+        turn = sparse.kron(sparse.identity(self.n_fe_vertices), self._poses(self.time - self.dt)[0][body],
+                           format="csr")
+        return (turn.T @ k @ turn).tocsr()
 
     def _tangent_contacts(self) -> list[tangent.FacetContacts]:
         st, material = self.state, self.facets.material

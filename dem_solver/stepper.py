@@ -243,7 +243,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         vertex_force_last[:] = 0.0
         if nv:
             sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
-            rows.add_into(vertex_force_sum, vertex_force_last)
+            integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, body_rot[step])
         wall_force_last[:] = 0.0
         for c in range(wcand_wall.shape[0]):
             for k in range(3):

@@ -10,8 +10,9 @@ from cosim_common.scene import FemSpec
 
 from . import mesh as meshing
 from .assembly import ElasticityAssembler
+from .frame import MovingFrame
 from .solve import ElasticSystem
-from .stress import StressRecovery, principal, von_mises
+from .stress import StressRecovery, principal, turned, von_mises
 
 PEAK_STRESS_NOTE = ("max_von_mises is the largest nodal value; under a concentrated load it grows without bound "
                     "as the mesh is refined (singular elastic solution): use probes or the footprint mapping")
@@ -49,6 +50,7 @@ class ElasticBody:
         self.system = ElasticSystem(K, held, values, spec.solver, coords=self.node_coords, M=M, dt=window,
                                     damping=(dyn.damping_alpha, dyn.damping_beta))
         self.stress = StressRecovery(self.assembler, material.E, material.nu)
+        self.frame = MovingFrame(spec.motion, self.node_coords)
         self.setup_time = time.perf_counter() - started
         self.solve_times: list[float] = []
         self.f = np.zeros(self.n_dofs)
@@ -72,10 +74,13 @@ class ElasticBody:
         return held, values
 
     # ---------------------------------------------------------------- loads
-    def solve_nodal(self, f: np.ndarray) -> np.ndarray:
-        """Solves under nodal forces f (n_dofs,) and returns the full displacement (n_dofs,)."""
+    def solve_nodal(self, f: np.ndarray, time: float = 0.0) -> np.ndarray:
+        """Solves under nodal forces f (n_dofs,), in the body's axes, at `time` (the end of the step: where
+        the moving frame's loads are taken) and returns the full displacement (n_dofs,)."""
         self.f = np.asarray(f, dtype=float).copy()
-        u = self.system.solve(self.f)
+        frame_load, depends = (self.frame.inertial_load(self.system.M, time) if self.system.dynamic
+                               else (None, False))
+        u = self.system.solve(self.f, frame_load, depends)
         bad = np.flatnonzero(~np.all(np.isfinite(u.reshape(-1, 3)), axis=1))
         if len(bad):
             x = self.node_coords[bad[0]]
@@ -86,8 +91,9 @@ class ElasticBody:
         self._nodal_stress = None
         return self.u
 
-    def solve_interface_load(self, interface_force: np.ndarray) -> np.ndarray:
-        """Solves under nodal forces on the interface nodes; returns their displacements."""
+    def solve_interface_load(self, interface_force: np.ndarray, time: float = 0.0) -> np.ndarray:
+        """Solves under nodal forces on the interface nodes (the body's axes) at `time`; returns their
+        displacements."""
         interface_force = np.asarray(interface_force, dtype=float)
         if interface_force.shape != (len(self.interface.nodes), 3):
             raise ValueError(f"interface force of shape {interface_force.shape}, expected "
@@ -95,7 +101,7 @@ class ElasticBody:
         f = np.zeros(self.n_dofs)
         dofs = 3 * self.interface.nodes[:, None] + np.arange(3)
         f[dofs.ravel()] = np.asarray(interface_force, dtype=float).ravel()
-        self.solve_nodal(f)
+        self.solve_nodal(f, time)
         return self.u.reshape(-1, 3)[self.interface.nodes]
 
     def interface_response(self, interface_forces: np.ndarray) -> np.ndarray:
@@ -180,17 +186,23 @@ class ElasticBody:
             out["probes"] = probes
         return out
 
-    def write_vtu(self, path, offset=(0.0, 0.0, 0.0), extra=None) -> None:
-        """The body's fields at its nodes, the mesh translated by `offset` (a moving body's rigid displacement);
-        `extra`: more point fields by name (the coupling's, e.g. the wear depth)."""
+    def write_vtu(self, path, time: float = 0.0, extra=None) -> None:
+        """The body's fields at its nodes, drawn where its motion has taken it at `time` (the mesh as the scene
+        draws it, turned and carried), vectors and the stress in the world's axes; `extra`: more point fields by
+        name (the coupling's, e.g. the wear depth)."""
         import meshio
-        u = self.u.reshape(-1, 3)
+        R = self.frame.rotation(time)
         s = self.nodal_stress()
         fixed = np.zeros(self.n_nodes)
         fixed[self.fixed_nodes] = 1.0
         cell_type = "tetra10" if self.order == 2 else "tetra"
         cells = np.ascontiguousarray(self.assembler.enodes.T)
-        points = self.node_coords + np.asarray(offset, dtype=float)
+        points = self.frame.place(time, self.frame.local)
+
+        def world(vectors):
+            return vectors.reshape(-1, 3) @ R.T
         meshio.write(path, meshio.Mesh(points, [(cell_type, cells)], point_data={
-            "displacement": u, "von_mises": von_mises(s), "applied_force": self.f.reshape(-1, 3), "fixed": fixed,
-            "stress": s, "principal_stress": principal(s), "reaction_force": self.reactions(), **(extra or {})}))
+            "displacement": world(self.u), "von_mises": von_mises(s), "applied_force": world(self.f),
+            "fixed": fixed, "stress": turned(s, R), "principal_stress": principal(s),
+            "reaction_force": world(self.reactions()), **(extra or {})}))
+

@@ -41,7 +41,8 @@ class FemServer:
                         "interface_triangles": s.triangles.astype(np.int64), "interface_normals": s.normals})
 
     def solve(self, msg: Message) -> Message:
-        """One load case (static) or one time step (dynamic): a solve for a later window than the last one
+        """One load case (static) or one time step (dynamic), the interface forces in the body's own axes,
+        `time` the step's end (a moving body's frame loads): a solve for a later window than the last one
         first commits the last one's state, so repeated solves of one window (coupling iterations) all start
         from the same state."""
         body = self._body()
@@ -57,7 +58,7 @@ class FemServer:
                                f"{body.interface.nodes[bad[0]] if bad[0] < len(body.interface.nodes) else '?'}; "
                                f"{len(bad)} nodes)")
         try:
-            u = body.solve_interface_load(force)
+            u = body.solve_interface_load(force, float(msg.fields.get("time", 0.0)))
         except ValueError as exc:
             raise CommandError(f"fem solve: {exc}") from None
         return Message("ok", {"reaction_total": body.reaction_total().tolist()}, {"interface_displacement": u})
@@ -88,7 +89,7 @@ class FemServer:
             depth = np.zeros(self._body().n_nodes)
             depth[np.asarray(msg.arrays["wear_depth_nodes"], dtype=np.int64)] = msg.arrays["wear_depth"]
             extra["wear_depth"] = depth
-        self._body().write_vtu(path, msg.fields.get("offset", (0.0, 0.0, 0.0)), extra)
+        self._body().write_vtu(path, float(msg.fields.get("time", 0.0)), extra)
         return Message("ok", {"files": [path.name]})
 
     def checkpoint(self, msg: Message) -> Message:

@@ -26,6 +26,14 @@ class SolverUnavailable(RuntimeError):
     """The scene asked for a back-end whose package is not installed."""
 
 
+FRAME_ITERATIONS = 50
+FRAME_TOLERANCE = 1e-12
+
+
+class FrameDivergence(ValueError):
+    """A turning body's frame loads did not reach a fixed point within the step."""
+
+
 class SingularStiffness(ValueError):
     """The back-end could not factorize the reduced stiffness (a material constant at the end of the float
     range, or a mesh the checks at load did not catch); one line for the user."""
@@ -262,7 +270,11 @@ class ElasticSystem:
         self.last_solve_time = time.perf_counter() - started
         return u
 
-    def solve(self, f: np.ndarray) -> np.ndarray:
+    def solve(self, f: np.ndarray, frame_load=None, frame_depends: bool = False) -> np.ndarray:
+        """`frame_load(u, v)`: a moving frame's load at the step's end (dynamic only, `frame.py`). Where it
+        depends on the displacement and velocity (a turning body), it is iterated to a fixed point with the
+        factorized matrix: against the step's inertia 4 M / dt^2 the Coriolis load 2 omega M v (v = 2 du / dt)
+        makes each iteration contract by about omega dt, the angle the body turns in a step."""
         if not self.dynamic:
             return self._solve_free(f)
         dt = self.dt
@@ -270,10 +282,21 @@ class ElasticSystem:
         rhs = f + inertia
         if self.C is not None:
             rhs = rhs + self.C @ ((2 / dt) * self.u + self.v)
-        u = self._solve_free(rhs)
-        a = (4 / dt ** 2) * (u - self.u) - (4 / dt) * self.v - self.a
-        v = self.v + 0.5 * dt * (self.a + a)
-        self.trial = (u, v, a)
+        extra = np.zeros_like(rhs) if frame_load is None else frame_load(self.u, self.v)
+        for _ in range(FRAME_ITERATIONS):
+            u = self._solve_free(rhs + extra)
+            a = (4 / dt ** 2) * (u - self.u) - (4 / dt) * self.v - self.a
+            v = self.v + 0.5 * dt * (self.a + a)
+            if not frame_depends:
+                break
+            previous, extra = extra, frame_load(u, v)
+            if np.linalg.norm(extra - previous) <= FRAME_TOLERANCE * np.linalg.norm(extra):
+                break
+        else:
+            raise FrameDivergence(f"the moving frame's loads did not settle in {FRAME_ITERATIONS} iterations of "
+                                  "the step: fem.motion turns the body through "
+                                  "too large an angle in one coupling window (keep it well below a radian)")
+        self.trial = (u, v, a, extra)
         return u
 
     def response(self, loads: np.ndarray) -> np.ndarray:
@@ -291,15 +314,17 @@ class ElasticSystem:
 
     def commit(self) -> None:
         if self.dynamic and self.trial is not None:
-            self.u, self.v, self.a = self.trial
+            self.u, self.v, self.a, _ = self.trial
             self.trial = None
 
     def reactions(self, u: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """Nodal forces the supports exert on the body (zero at free DOFs), inertia included when dynamic."""
+        """Nodal forces the supports exert on the body (zero at free DOFs), inertia and a moving frame's loads
+        included when dynamic."""
         r = np.zeros_like(f)
         internal = self.K[self.held] @ u
         if self.dynamic and self.trial is not None:
-            _, v, a = self.trial
-            internal = internal + self.M[self.held] @ a + (self.C[self.held] @ v if self.C is not None else 0)
+            _, v, a, frame = self.trial
+            internal = internal + self.M[self.held] @ a + (self.C[self.held] @ v if self.C is not None else 0) \
+                - frame[self.held]
         r[self.held] = internal - f[self.held]
         return r

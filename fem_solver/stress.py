@@ -64,6 +64,14 @@ def tensor(stress: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], -2)
 
 
+def turned(stress: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The six components of R sigma R^T: the stresses in axes turned by R."""
+    if np.array_equal(R, np.eye(3)):
+        return stress
+    t = R @ tensor(stress) @ R.T
+    return np.c_[t[:, 0, 0], t[:, 1, 1], t[:, 2, 2], t[:, 1, 2], t[:, 0, 2], t[:, 0, 1]]
+
+
 def von_mises(stress: np.ndarray) -> np.ndarray:
     xx, yy, zz, yz, xz, xy = stress.T
     return np.sqrt(0.5 * ((xx - yy) ** 2 + (yy - zz) ** 2 + (zz - xx) ** 2) + 3.0 * (yz ** 2 + xz ** 2 + xy ** 2))

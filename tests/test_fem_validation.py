@@ -180,7 +180,7 @@ def test_newmark_average_acceleration_conserves_energy_and_repeats_a_step():
     for _ in range(60):
         body.commit()
         body.solve_nodal(f_full)
-        u, v, _ = body.system.trial
+        u, v, _, _ = body.system.trial
         energies.append(0.5 * v @ (M @ v) + 0.5 * u @ (K @ u) - f_full @ u)
         tips.append(-u.reshape(-1, 3)[body.interface.nodes, 2].mean())
     energies = np.array(energies)

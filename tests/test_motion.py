@@ -141,8 +141,7 @@ def test_bad_motion_is_a_scene_error_naming_its_key(tmp_path, motion, message):
     (["dem.walls.0.velocity=[0.0, 0.0, 0.0]", "dem.walls.0.motion.angular_velocity=[0.0, 0.0, 1.0]"],
      "dem.walls[0].motion turns the wall"),
     (["dem.walls.0.motion.velocity=[0.0, 0.0, -0.1]"], "dem.walls[0].velocity and dem.walls[0].motion both"),
-    (["fem.motion.oscillation.amplitude=[0.0, 0.0, 0.001]", "fem.motion.oscillation.frequency=10.0"],
-     "fem.motion: the FE body moves at a constant velocity only so far"),
+    (["fem.motion.angular_velocity=[0.0, 0.0, 200.0]"], "fem.motion.angular_velocity turns the FE body 2 rad"),
 ])
 def test_motions_a_body_cannot_take_are_one_line_errors(sets, message):
     args = [a for s in sets for a in ("--set", s)]

@@ -18,6 +18,10 @@ from ..accelerators import ACCELERATORS
 from .coupling import CouplingSpec
 from .inputs import check_inputs
 
+# The FE body is solved once a window in its own frame; its frame loads (fem.dynamics) settle by a fixed point
+# that contracts by about the angle turned in a window (fem_solver/solve.py).
+MAX_TURN_PER_WINDOW = 0.5
+
 __all__ = ["CouplingSpec", "RunSpec", "OutputSpec", "Scene", "load_scene", "scene_from_dict", "dumps",
            "parse_override", "apply_override", "resolve_paths"]
 
@@ -64,6 +68,12 @@ class Scene:
         if self.coupling.adapt and self.fem is not None and self.fem.dynamics.enabled:
             raise SceneError("coupling.adapt = true needs a static FE body: fem.dynamics steps it with the coupling "
                              "window as its time step, which the halved windows would change")
+        if self.fem is not None:
+            turn = math.hypot(*self.fem.motion.angular_velocity) * self.coupling.window
+            if turn > MAX_TURN_PER_WINDOW:
+                raise SceneError(f"fem.motion.angular_velocity turns the FE body {turn:.3g} rad in one coupling "
+                                 f"window: the body is solved once a window in its own frame; keep it below "
+                                 f"{MAX_TURN_PER_WINDOW} rad (a shorter coupling.window)")
         accelerator = self.coupling.accelerator.type
         if self.fem is None and getattr(ACCELERATORS[accelerator], "USES_TANGENT", False):
             raise SceneError(f"coupling.accelerator.type = '{accelerator}' needs an FE body ([fem]): its Newton "
@@ -140,6 +150,7 @@ def resolve_paths(data: dict, base: Path) -> None:
     fem = data.get("fem")
     if isinstance(fem, dict):
         absolute(fem.get("mesh"), "path")
+        absolute(fem.get("motion"), "table")
     dem = data.get("dem")
     if isinstance(dem, dict):
         absolute(dem.get("facet_mesh"), "file")

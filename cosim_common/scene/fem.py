@@ -133,17 +133,14 @@ class FemSpec:
     solver: str = spec("auto", doc="linear solver, a back-end of the FE solver by name; auto picks the fastest "
                        "installed (see BENCHMARKS.md)")
     dynamics: DynamicsSpec = spec(doc="inertia of the body (off by default)", factory=DynamicsSpec)
-    motion: MotionSpec = spec(doc="prescribed rigid motion of the body (at rest by default): a constant velocity "
-                              "(a tool dragged through the bulk). The FE body is solved in its own frame, "
-                              "inertial at constant velocity: the mesh, supports and loads stay put there; the "
-                              "DEM facets follow the rigid motion plus the elastic displacement",
-                              factory=MotionSpec)
+    motion: MotionSpec = spec(doc="prescribed rigid motion of the body (at rest by default), the schema of "
+                              "dem.meshes' motion: the body is solved in its own frame, where the mesh, supports "
+                              "and loads stay put (the contact forces turned into it); the DEM facets follow the "
+                              "rigid motion plus the elastic displacement. With fem.dynamics the frame's inertial "
+                              "loads act (linear acceleration, centrifugal, Euler, Coriolis); a static body feels "
+                              "its contacts only", factory=MotionSpec)
 
     def check(self, path: str) -> None:
-        m = self.motion
-        if any(m.angular_velocity) or m.oscillation is not None or m.table is not None:
-            raise SceneError(f"{path}.motion: the FE body moves at a constant velocity only so far (turning or "
-                             "accelerating, its frame's loads would be needed); a rigid tool can: [[dem.meshes]]")
         if self.interface in self.fixed:
             raise SceneError(f"{path}.interface '{self.interface}' is also in {path}.fixed")
         if not self.fixed and not self.supports:

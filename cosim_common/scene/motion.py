@@ -77,6 +77,18 @@ class MotionSpec:
         return RigidMotion(self).at(np.array([time]))[1][0].tolist()
 
 
+def describe_motion(motion: MotionSpec) -> str:
+    """The motion in a few words (cosim check's plan)."""
+    if motion.table is not None:
+        return f"moving by the table {Path(motion.table).name}"
+    parts = [f"at {motion.velocity} m/s"] if any(motion.velocity) else []
+    if any(motion.angular_velocity):
+        parts.append(f"turning at {motion.angular_velocity} rad/s about {motion.center or [0.0, 0.0, 0.0]}")
+    if motion.oscillation is not None:
+        parts.append(f"oscillating {motion.oscillation.amplitude} m at {motion.oscillation.frequency:g} Hz")
+    return "moving " + ", ".join(parts)
+
+
 def read_table(path: str, key: str) -> dict[str, np.ndarray]:
     """The table's columns by name; a missing column, a non-number or a time that does not increase is a
     SceneError naming `key`."""
@@ -162,6 +174,30 @@ class RigidMotion:
             dv += np.outer(w * np.cos(w * times + o.phase), amplitude)
         omega = np.array(m.angular_velocity, dtype=float)
         return _rotations(np.outer(times, omega)), d, dv, np.tile(omega, (n, 1))
+
+    def frame_rates(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the body's own frame feels at `times`, in its axes: the centre's acceleration R^T d'', the angular
+        velocity R^T omega and the angular acceleration R^T omega' (n, 3) each (the FE body's inertial loads)."""
+        times = np.asarray(times, dtype=float)
+        n = len(times)
+        if self._table is not None:
+            time, position, rotation = self._table
+            t = np.clip(times, time[0], time[-1])
+            inside = ((times >= time[0]) & (times <= time[-1]))[:, None]
+            R = rotation(t).as_matrix().reshape(n, 3, 3)
+            # RotationSpline's rate and its derivative are the body frame's already
+            return (np.einsum("nji,nj->ni", R, position(t, 2).reshape(n, 3)) * inside,
+                    rotation(t, 1).reshape(n, 3) * inside, rotation(t, 2).reshape(n, 3) * inside)
+        m = self.spec
+        acceleration = np.zeros((n, 3))
+        if m.oscillation is not None:
+            o = m.oscillation
+            w = 2.0 * math.pi * o.frequency
+            acceleration -= np.outer(w * w * np.sin(w * times + o.phase), np.array(o.amplitude, dtype=float))
+        omega = np.array(m.angular_velocity, dtype=float)
+        R = _rotations(np.outer(times, omega))
+        # a turn about a fixed axis leaves that axis, the angular velocity, as it is in the body's axes
+        return np.einsum("nji,nj->ni", R, acceleration), np.tile(omega, (n, 1)), np.zeros((n, 3))
 
 
 def _rotations(rotation_vectors: np.ndarray) -> np.ndarray:
