@@ -81,12 +81,12 @@ def describe_motion(motion: MotionSpec) -> str:
     """The motion in a few words (cosim check's plan)."""
     if motion.table is not None:
         return f"moving by the table {Path(motion.table).name}"
-    parts = [f"at {motion.velocity} m/s"] if any(motion.velocity) else []
+    parts = [f"moving at {motion.velocity} m/s"] if any(motion.velocity) else []
     if any(motion.angular_velocity):
         parts.append(f"turning at {motion.angular_velocity} rad/s about {motion.center or [0.0, 0.0, 0.0]}")
     if motion.oscillation is not None:
         parts.append(f"oscillating {motion.oscillation.amplitude} m at {motion.oscillation.frequency:g} Hz")
-    return "moving " + ", ".join(parts)
+    return ", ".join(parts)
 
 
 def read_table(path: str, key: str) -> dict[str, np.ndarray]:
