@@ -71,6 +71,7 @@ class Coupling:
         self.events = {"peak_facet_force": 0.0}
         self.energy = None    # the DEM's energy balance (scenes of polyhedra), as of the last window
         self.wear = None      # the facets' wear so far ([dem.wear])
+        self.bonds = None     # the bonds' count and breaks so far ([[dem.bonds]])
         self.dem_info: dict = {}
         self.fem_info: dict = {}
         self.dem_time = 0.0
@@ -206,6 +207,8 @@ class Coupling:
             self.energy = reply.fields["energy"]
         if reply.fields.get("wear") is not None:
             self.wear = reply.fields["wear"]
+        if reply.fields.get("bonds") is not None:
+            self.bonds = reply.fields["bonds"]
         if reply.fields.get("stopped"):
             self.stopped = True
             self.events["stop_reason"] = reply.fields["stop_reason"]
@@ -353,6 +356,8 @@ class Coupling:
             summary["energy"] = dict(self.energy)
         if self.wear is not None:
             summary["wear"] = dict(self.wear)
+        if self.bonds is not None:
+            summary["bonds"] = dict(self.bonds)
         if self.has_fem and self.scene.fem.motion.moves:
             summary["events"]["tool_displacement"] = self.tool_displacement()
         return summary

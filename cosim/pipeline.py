@@ -12,7 +12,7 @@ LABELS = {"gravity": "gravity", "friction": "friction", "rolling_resistance": "r
           "damping": "damping (Cundall)", "rotation": "particle rotation",
           "deformable_tool": "deformable tool (FE body)",
           "tool_inertia": "tool inertia (FE dynamics)", "two_way_feedback": "two-way feedback",
-          "wear": "wear of the facets (Archard)"}
+          "wear": "wear of the facets (Archard)", "bonds": "bonded particles (parallel bonds)"}
 
 
 def resolved_effects(scene: Scene) -> dict[str, bool]:
@@ -25,7 +25,8 @@ def resolved_effects(scene: Scene) -> dict[str, bool]:
             "rolling_resistance": table.rolling_used(params), "damping": dem.cundall_damping > 0.0,
             "rotation": dem.rotation, "deformable_tool": fem is not None,
             "tool_inertia": fem is not None and fem.dynamics.enabled,
-            "two_way_feedback": fem is not None and scene.coupling.mode != "one-way", "wear": dem.wear is not None}
+            "two_way_feedback": fem is not None and scene.coupling.mode != "one-way", "wear": dem.wear is not None,
+            "bonds": bool(dem.bonds)}
 
 
 def describe(scene: Scene) -> list[str]:
@@ -51,6 +52,9 @@ def describe(scene: Scene) -> list[str]:
                        + (", Coulomb friction with tangential history" if table.friction_used(params)
                           else ", frictionless: no tangential history arrays")
                        + (", rolling resistance" if effects["rolling_resistance"] else "") + ")")
+        for b in dem.bonds:
+            kernels.append(f"parallel bonds {b.materials[0]}-{b.materials[1]} (gap {b.gap:g} m, radius "
+                           f"{b.radius_fraction:g} of the smaller sphere's; the pair's contact beside them)")
         if not dem.polyhedra:
             motion = ("translation" + (" and rotation" if effects["rotation"] else " only (no rotation)")
                       + ", symplectic Euler")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import meshio
 import numpy as np
 
-from . import wear
+from . import bonds, wear
 
 CSV_HEADER = "x,y,z,fx,fy,fz"
 
@@ -16,6 +16,24 @@ def write_particles(path, state) -> None:
     meshio.write(path, meshio.Mesh(state["pos"], cells, point_data={
         "velocity": state["vel"], "angular_velocity": state["omega"], "radius": state["radius"],
         "mass": state["mass"], "force": state["sphere_force_last"]}))
+
+
+def write_bonds(path, state) -> None:
+    """Each bond as a line between its spheres' centres; per line whether it holds (1) or broke (0), its normal
+    force (compression positive), shear force, twisting and bending moments (on the first sphere, world axes),
+    and its largest tensile and shear stresses against the strengths (zero once broken)."""
+    p, s = state["bond_param"], state["bond_state"]
+    shear = s[:, bonds.SHEAR_FORCE:bonds.SHEAR_FORCE + 3]
+    bending = s[:, bonds.BENDING:bonds.BENDING + 3]
+    tension = -s[:, bonds.NORMAL_FORCE] / p[:, bonds.AREA] \
+        + np.linalg.norm(bending, axis=1) * p[:, bonds.RADIUS] / p[:, bonds.INERTIA]
+    shear_stress = np.linalg.norm(shear, axis=1) / p[:, bonds.AREA] \
+        + np.abs(s[:, bonds.TWIST]) * p[:, bonds.RADIUS] / p[:, bonds.POLAR]
+    meshio.write(path, meshio.Mesh(state["pos"], [("line", state["bond_pair"])], cell_data={
+        "intact": [state["bond_intact"].astype(float)], "normal_force": [s[:, bonds.NORMAL_FORCE]],
+        "shear_force": [shear], "twisting_moment": [s[:, bonds.TWIST]], "bending_moment": [bending],
+        "tensile_stress": [np.where(state["bond_intact"] == 1, tension, 0.0)],
+        "shear_stress": [np.where(state["bond_intact"] == 1, shear_stress, 0.0)]}))
 
 
 def write_polyhedra(path, bodies, state) -> None:

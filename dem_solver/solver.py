@@ -18,7 +18,7 @@ from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 from cosim_common.scene.motion import MotionSpec, RigidMotion
 
-from . import energy, generate, poly_stepper, stepper, tangent, wear
+from . import bonds, energy, generate, poly_stepper, stepper, tangent, wear
 from .contacts import poly_facet
 from .laws import table
 from .laws.volumetric import HISTORY_COLUMNS
@@ -45,7 +45,9 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "pk_footprint",
          "pk_count", "wall_active", "energy", "wear",
          # polyhedron-sphere rows
-         "ps_body", "ps_sphere", "hist_ps")
+         "ps_body", "ps_sphere", "hist_ps",
+         # parallel bonds (bonds.py)
+         "bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log")
 FOOTPRINT_SLACK = 8
 # Below this many spheres a step is too short for threads to win back what starting them costs each step
 # (BENCHMARKS.md, "Serial or parallel kernels"): such scenes run, and compile, the serial kernels only.
@@ -168,6 +170,7 @@ class DemSolver:
             "wall_active": np.array([0.0 if w.start == "at_rest" else 1.0 for w in spec.walls]).reshape(-1),
         }
         self.state.update(self._polyhedra_state(nv, nw))
+        self.state.update(bonds.make(spec, s.pos, s.radius, s.material, names))
         self.memory_checkpoint: dict | None = None
         self.last_steps = self.steps_per_window
 
@@ -356,7 +359,8 @@ class DemSolver:
             self.wall_in_group, self.facet_in_group, self.force_limit, stop.kinetic_energy_below or 0.0,
             stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
             st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], st["wear"],
-            self.wear_coefficient, self.facet_hardness, self.parallel)
+            self.wear_coefficient, self.facet_hardness, st["bond_pair"], st["bond_param"], st["bond_state"],
+            st["bond_intact"], st["bond_log"], self.parallel)
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
          st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
          st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
@@ -532,6 +536,13 @@ class DemSolver:
         centre = self._poses(at)[1][body] if body >= 0 else np.zeros(3)
         force = self.vertex_force_last
         return np.cross(points - centre, force).sum(axis=0).tolist()
+
+    def bond_summary(self) -> dict | None:
+        """The bonds' count, how many broke and when the first did (bonds.py), None without dem.bonds."""
+        if not self.spec.bonds:
+            return None
+        st = self.state
+        return bonds.summary(st["bond_intact"], st["bond_log"], self.dt)
 
     def wear_summary(self) -> dict | None:
         """The facets' wear so far (wear.py), None without [dem.wear]."""
@@ -731,7 +742,7 @@ class DemSolver:
         return {"gravity": bool(np.any(self.gravity != 0.0)),
                 "friction": self.friction or bool(self.poly and self.p_friction),
                 "rolling_resistance": self.rolling, "damping": self.spec.cundall_damping > 0.0,
-                "rotation": self.rotation, "wear": self.spec.wear is not None}
+                "rotation": self.rotation, "wear": self.spec.wear is not None, "bonds": bool(self.spec.bonds)}
 
     def tangential_history_rows(self) -> int:
         st = self.state

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import bonds
 from .laws import LAWS, table
 
 
@@ -24,7 +25,7 @@ class Particle:
     contacts: float = 0.0  # shear springs of the simultaneous contacts of a polyhedron
 
 
-def _smallest_spheres(dem) -> dict[str, tuple[float, float]]:
+def smallest_spheres(dem) -> dict[str, tuple[float, float]]:
     """Per material: (smallest radius, density of that sphere) over the placed and generated spheres."""
     out: dict[str, tuple[float, float]] = {}
     items = [(s.material, s.radius, s.density or dem.material(s.material).density) for s in dem.spheres]
@@ -46,7 +47,7 @@ SIMULTANEOUS_CONTACTS = 3.0
 def _particles(dem) -> list[Particle]:
     several = len(dem.spheres) + sum(g.count for g in dem.generate) > 1
     out = []
-    for name, (radius, density) in _smallest_spheres(dem).items():
+    for name, (radius, density) in smallest_spheres(dem).items():
         mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
         out.append(Particle("sphere", dem.material(name), radius, density, mass, mass / (2.0 if several else 1.0)))
     if dem.polyhedra:
@@ -62,7 +63,7 @@ def _particles(dem) -> list[Particle]:
 
 def critical_dt(dem) -> float:
     """Stability limit of the step for the stiffest contact the scene can form: the smallest of every law's
-    own limit (its module's critical_dt) over the particles it holds. It does not depend on the facets: a
+    own limit (its module's critical_dt) over the particles it holds, and the bonds' (bonds.py). It does not depend on the facets: a
     polyhedron on a finely cut tool makes one contact with it.
 
     A sphere meets a law of polyhedra only on a polyhedron: those rows are its pairs with the polyhedra's
@@ -81,7 +82,7 @@ def critical_dt(dem) -> float:
             else:
                 mine = rows
             best = min(best, law.critical_dt(mine[mine[:, table.LAW] == law.ID], particle))
-    return best
+    return min(best, bonds.critical_dt(dem))
 
 
 @dataclass(frozen=True)

@@ -220,6 +220,21 @@ class WearSpec:
 
 
 @dataclass(kw_only=True)
+class BondSpec:
+    """Parallel bonds (Potyondy & Cundall 2004) made at the start between spheres of a material pair."""
+    materials: list[str] = spec(doc="the two materials bonded (the same one twice: a bonded body of one material)",
+                                length=2)
+    gap: float = spec(0.0, doc="spheres whose surfaces are at most this far apart at the start are bonded (those "
+                      "that overlap too)", unit="m", ge=0)
+    radius_fraction: float = spec(1.0, doc="the bond's radius as a fraction of the smaller sphere's radius",
+                                  gt=0, le=1)
+    normal_stiffness: float = spec(doc="normal stiffness per unit area of the bond", unit="Pa/m", gt=0)
+    shear_stiffness: float = spec(doc="shear stiffness per unit area of the bond", unit="Pa/m", gt=0)
+    tensile_strength: float = spec(doc="the bond breaks where -F_n/A + |M_b| R/I reaches it", unit="Pa", gt=0)
+    shear_strength: float = spec(doc="the bond breaks where |F_s|/A + |M_t| R/J reaches it", unit="Pa", gt=0)
+
+
+@dataclass(kw_only=True)
 class DemSpec:
     dt: Optional[float] = spec(None, doc="time step; left out: automatic from the critical step", unit="s", gt=0)
     dt_safety: float = spec(0.2, doc="automatic time step = dt_safety x critical step", gt=0, le=1)
@@ -253,6 +268,9 @@ class DemSpec:
     stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
     wear: Optional[WearSpec] = spec(None, doc="Archard's wear of the facets (the FE body's and the meshes'); "
                                     "left out: none, and no wear arrays")
+    bonds: list[BondSpec] = spec(doc="parallel bonds between spheres, made at the start; a broken bond leaves "
+                                 "the pair its ordinary contact and never forms again (left out: no bonds, and no "
+                                 "bond arrays)", factory=list)
 
     def wear_hardness_missing(self, materials: list[tuple[str, str]]) -> None:
         """With wear on, each (key, material) of a facet needs the material's hardness."""
@@ -294,6 +312,7 @@ class DemSpec:
         used += [(f"{path}.generate[{i}].material", g.material) for i, g in enumerate(self.generate)]
         used += [(f"{path}.contact_pairs[{i}].materials", m) for i, c in enumerate(self.contact_pairs)
                  for m in c.materials]
+        used += [(f"{path}.bonds[{i}].materials", m) for i, b in enumerate(self.bonds) for m in b.materials]
         used.append((f"{path}.facet_material", self.facet_material))
         for key, name in used:
             if name not in names:
@@ -311,6 +330,13 @@ class DemSpec:
                 raise SceneError(f"{path}.polyhedra[{i}]: material '{p.material}' needs a density")
             if not self.rotation and any(p.angular_velocity):
                 raise SceneError(f"{path}.polyhedra[{i}].angular_velocity must be zero with {path}.rotation = false")
+        if self.bonds and self.polyhedra:
+            raise SceneError(f"{path}.bonds join spheres only: a scene with {path}.polyhedra cannot have them (not "
+                             "supported)")
+        pairs = [sorted(b.materials) for b in self.bonds]
+        for i, pair in enumerate(pairs):
+            if pair in pairs[:i]:
+                raise SceneError(f"{path}.bonds[{i}].materials {pair} are bonded twice")
         stop = self.stop
         groups = ({s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
                   | {p.group for p in self.polyhedra})

@@ -1,0 +1,111 @@
+"""Parallel bonds between spheres (`dem.bonds`): the one owner of their layout, how they are made at the start,
+their critical step, their energy and their summary. The step's kernel is contacts/sphere_bond.py.
+
+Arrays the solver owns (zero rows without bonds, and no bond kernel runs):
+    bond_pair (nb, 2) the spheres i < j;  bond_param (nb, PARAM_COLUMNS) geometry, stiffness, strengths;
+    bond_state (nb, STATE_COLUMNS) forces, moments and the last normal;  bond_intact (nb,) 1 or 0;
+    bond_log (2,) the broken count and the step of the first break (-1: none yet).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# bond_param columns
+RADIUS, AREA, INERTIA, POLAR, KN, KS, TENSILE, SHEAR = range(8)
+PARAM_COLUMNS = 8
+# bond_state columns: F_n (compression positive), F_s on i (3), M_t on i about n, M_b on i (3), the last normal
+NORMAL_FORCE, SHEAR_FORCE, TWIST, BENDING, NORMAL = 0, 1, 4, 5, 8
+STATE_COLUMNS = 11
+# bond_log entries
+BROKEN, FIRST_BREAK = 0, 1
+
+# The bonds a sphere can hold at once in the critical step's estimate: the kissing number of equal spheres. A
+# packing of unequal ones gives a small sphere fewer (its bonds meet larger neighbours), a large one more, for
+# its larger mass.
+BONDS_PER_SPHERE = 12
+
+
+def empty() -> dict[str, np.ndarray]:
+    return {"bond_pair": np.zeros((0, 2), np.int64), "bond_param": np.zeros((0, PARAM_COLUMNS)),
+            "bond_state": np.zeros((0, STATE_COLUMNS)), "bond_intact": np.zeros(0, np.int64),
+            "bond_log": np.array([0, -1], np.int64)}
+
+
+def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+    """The bonds of the scene's spheres as they are placed: each pair of a bonded material pair whose surfaces
+    are at most its `gap` apart."""
+    out = empty()
+    if not dem.bonds or len(pos) < 2:
+        return out
+    from scipy.spatial import cKDTree
+    reach = 2.0 * float(radius.max()) + max(b.gap for b in dem.bonds)
+    pairs = cKDTree(pos).query_pairs(reach, output_type="ndarray")
+    if not len(pairs):
+        return out
+    pairs = np.sort(pairs, axis=1)
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+    i, j = pairs[:, 0], pairs[:, 1]
+    surface_gap = np.linalg.norm(pos[j] - pos[i], axis=1) - radius[i] - radius[j]
+    rows, params = [], []
+    for spec in dem.bonds:
+        a, b = (names.index(m) for m in spec.materials)
+        chosen = (((material[i] == a) & (material[j] == b)) | ((material[i] == b) & (material[j] == a))) \
+            & (surface_gap <= spec.gap)
+        r = spec.radius_fraction * np.minimum(radius[i[chosen]], radius[j[chosen]])
+        p = np.zeros((len(r), PARAM_COLUMNS))
+        p[:, RADIUS], p[:, AREA] = r, math.pi * r ** 2
+        p[:, INERTIA] = math.pi * r ** 4 / 4.0
+        p[:, POLAR] = 2.0 * p[:, INERTIA]
+        p[:, KN], p[:, KS] = spec.normal_stiffness, spec.shear_stiffness
+        p[:, TENSILE], p[:, SHEAR] = spec.tensile_strength, spec.shear_strength
+        rows.append(np.flatnonzero(chosen))
+        params.append(p)
+    order = np.concatenate(rows)
+    keep = np.argsort(order, kind="stable")
+    out["bond_pair"] = np.ascontiguousarray(pairs[order[keep]], dtype=np.int64)
+    out["bond_param"] = np.ascontiguousarray(np.concatenate(params)[keep])
+    state = np.zeros((len(order), STATE_COLUMNS))
+    d = pos[out["bond_pair"][:, 1]] - pos[out["bond_pair"][:, 0]]
+    state[:, NORMAL:NORMAL + 3] = d / np.linalg.norm(d, axis=1)[:, None]
+    out["bond_state"] = state
+    out["bond_intact"] = np.ones(len(order), np.int64)
+    return out
+
+
+def critical_dt(dem) -> float:
+    """The step a bonded sphere needs, per bonded material: its smallest sphere holding BONDS_PER_SPHERE bonds of
+    the largest radius its pair allows, in translation (k_n A or k_s A each) and in rotation (k_n I or k_s J, and
+    k_s A r^2, the shear force's arm); 2 / omega as for a contact spring. inf without bonds."""
+    from .timestep import smallest_spheres
+    smallest = smallest_spheres(dem)
+    best = math.inf
+    for spec in dem.bonds:
+        for name in set(spec.materials):
+            if name not in smallest:
+                continue
+            r, density = smallest[name]
+            mass = 4.0 / 3.0 * math.pi * r ** 3 * density
+            rb = spec.radius_fraction * r
+            area, inertia = math.pi * rb ** 2, math.pi * rb ** 4 / 4.0
+            k_move = BONDS_PER_SPHERE * max(spec.normal_stiffness, spec.shear_stiffness) * area
+            k_turn = BONDS_PER_SPHERE * (max(spec.normal_stiffness, 2.0 * spec.shear_stiffness) * inertia
+                                         + spec.shear_stiffness * area * r * r)
+            omega = max(math.sqrt(k_move / mass), math.sqrt(k_turn / (0.4 * mass * r * r)))
+            best = min(best, 2.0 / omega)
+    return best
+
+
+def elastic_energy(param: np.ndarray, state: np.ndarray, intact: np.ndarray) -> float:
+    """The energy the intact bonds' springs hold: F_n^2/2k_nA + |F_s|^2/2k_sA + M_t^2/2k_sJ + |M_b|^2/2k_nI."""
+    p, s = param[intact == 1], state[intact == 1]
+    return float(np.sum(s[:, NORMAL_FORCE] ** 2 / (2.0 * p[:, KN] * p[:, AREA])
+                        + np.sum(s[:, SHEAR_FORCE:SHEAR_FORCE + 3] ** 2, axis=1) / (2.0 * p[:, KS] * p[:, AREA])
+                        + s[:, TWIST] ** 2 / (2.0 * p[:, KS] * p[:, POLAR])
+                        + np.sum(s[:, BENDING:BENDING + 3] ** 2, axis=1) / (2.0 * p[:, KN] * p[:, INERTIA])))
+
+
+def summary(intact: np.ndarray, log: np.ndarray, dt: float) -> dict:
+    return {"count": int(len(intact)), "intact": int(intact.sum()), "broken": int(log[BROKEN]),
+            "first_break_time": None if log[FIRST_BREAK] < 0 else float((log[FIRST_BREAK] + 1) * dt)}

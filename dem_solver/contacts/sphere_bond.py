@@ -1,0 +1,135 @@
+"""Parallel bonds between spheres (Potyondy & Cundall 2004), a step at a time.
+
+A bond is a disc of radius R between two spheres' centres (area A = pi R^2, second moment I = pi R^4 / 4, polar
+J = 2 I). It carries, incrementally in the contact frame of the normal n (from i to j), a normal force F_n
+(positive: compression), a shear force F_s, a twisting moment M_t about n and a bending moment M_b:
+    dF_n = k_n A du_n,  dF_s = -k_s A du_s,  dM_t = -k_s J dtheta_t,  dM_b = -k_n I dtheta_b,
+du and dtheta this step's relative displacement of the bond's centre and relative rotation (i's against j's,
+from the half-step velocities, so the sums are exactly the motion since the bond was made). Before each step's
+increment the stored shear force and bending moment are turned with the bond: by the rotation that takes the
+last normal to the new one, then about the new normal by the pair's mean spin. The bond breaks where its
+largest tensile stress -F_n/A + |M_b| R/I reaches the tensile strength or its largest shear stress |F_s|/A +
+|M_t| R/J the shear strength; a broken bond carries nothing from then on (the pair's ordinary contact, which
+acts beside the bond all along, is what is left).
+
+Each bond's force on sphere i and torques on both are written to its own row; the spheres gather their rows in
+a fixed order (`gather`), so the sums do not depend on a thread count.
+"""
+import math
+
+from numba import njit
+
+from .. import bonds as layout
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _turn(vx, vy, vz, ax, ay, az, angle):
+    """v turned by `angle` about the unit axis a (Rodrigues)."""
+    c, s = math.cos(angle), math.sin(angle)
+    dot = ax * vx + ay * vy + az * vz
+    cx, cy, cz = ay * vz - az * vy, az * vx - ax * vz, ax * vy - ay * vx
+    return (vx * c + cx * s + ax * dot * (1.0 - c), vy * c + cy * s + ay * dot * (1.0 - c),
+            vz * c + cz * s + az * dot * (1.0 - c))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
+    """The vector state[b, col:col+3], perpendicular to the old normal o, turned onto the plane of the new
+    normal n (about o x n by the angle between them) and about n by `spin`."""
+    vx, vy, vz = state[b, col], state[b, col + 1], state[b, col + 2]
+    kx, ky, kz = oy * nz - oz * ny, oz * nx - ox * nz, ox * ny - oy * nx
+    sin_tilt = math.sqrt(kx * kx + ky * ky + kz * kz)
+    if sin_tilt > 0.0:
+        cos_tilt = ox * nx + oy * ny + oz * nz
+        vx, vy, vz = _turn(vx, vy, vz, kx / sin_tilt, ky / sin_tilt, kz / sin_tilt, math.atan2(sin_tilt, cos_tilt))
+    if spin != 0.0:
+        vx, vy, vz = _turn(vx, vy, vz, nx, ny, nz, spin)
+    # what round-off left along n is not the bond's
+    along = vx * nx + vy * ny + vz * nz
+    state[b, col], state[b, col + 1], state[b, col + 2] = vx - along * nx, vy - along * ny, vz - along * nz
+
+
+@njit(cache=True, nogil=True)
+def bond_forces(pos, vel, omega, radius, pair, param, state, intact, dt, step, log, force, torque_i, torque_j):
+    """Each intact bond's state advanced by this step's motion and its force on i and torques on i and j in its
+    row of force / torque_i / torque_j (zero for a broken bond); a bond that breaks is counted in `log`
+    (broken count, the step of the first break)."""
+    for b in range(pair.shape[0]):
+        for k in range(3):
+            force[b, k] = 0.0
+            torque_i[b, k] = 0.0
+            torque_j[b, k] = 0.0
+        if not intact[b]:
+            continue
+        i, j = pair[b, 0], pair[b, 1]
+        d0, d1, d2 = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        nx, ny, nz = d0 / dist, d1 / dist, d2 / dist
+        gap = dist - radius[i] - radius[j]
+        ai, aj = radius[i] + 0.5 * gap, radius[j] + 0.5 * gap
+        # the bond's centre on i against j's, and i's spin against j's
+        wx = ai * omega[i, 0] + aj * omega[j, 0]
+        wy = ai * omega[i, 1] + aj * omega[j, 1]
+        wz = ai * omega[i, 2] + aj * omega[j, 2]
+        vx = (vel[i, 0] - vel[j, 0]) + (wy * nz - wz * ny)
+        vy = (vel[i, 1] - vel[j, 1]) + (wz * nx - wx * nz)
+        vz = (vel[i, 2] - vel[j, 2]) + (wx * ny - wy * nx)
+        closing = vx * nx + vy * ny + vz * nz
+        rx, ry, rz = omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1], omega[i, 2] - omega[j, 2]
+        twist = rx * nx + ry * ny + rz * nz
+        spin = 0.5 * ((omega[i, 0] + omega[j, 0]) * nx + (omega[i, 1] + omega[j, 1]) * ny
+                      + (omega[i, 2] + omega[j, 2]) * nz) * dt
+        ox, oy, oz = state[b, layout.NORMAL], state[b, layout.NORMAL + 1], state[b, layout.NORMAL + 2]
+        _carry(state, b, layout.SHEAR_FORCE, nx, ny, nz, ox, oy, oz, spin)
+        _carry(state, b, layout.BENDING, nx, ny, nz, ox, oy, oz, spin)
+        state[b, layout.NORMAL], state[b, layout.NORMAL + 1], state[b, layout.NORMAL + 2] = nx, ny, nz
+        area, inertia, polar = param[b, layout.AREA], param[b, layout.INERTIA], param[b, layout.POLAR]
+        kn, ks = param[b, layout.KN], param[b, layout.KS]
+        state[b, layout.NORMAL_FORCE] += kn * area * closing * dt
+        state[b, layout.TWIST] -= ks * polar * twist * dt
+        state[b, layout.SHEAR_FORCE] -= ks * area * (vx - closing * nx) * dt
+        state[b, layout.SHEAR_FORCE + 1] -= ks * area * (vy - closing * ny) * dt
+        state[b, layout.SHEAR_FORCE + 2] -= ks * area * (vz - closing * nz) * dt
+        state[b, layout.BENDING] -= kn * inertia * (rx - twist * nx) * dt
+        state[b, layout.BENDING + 1] -= kn * inertia * (ry - twist * ny) * dt
+        state[b, layout.BENDING + 2] -= kn * inertia * (rz - twist * nz) * dt
+        fn = state[b, layout.NORMAL_FORCE]
+        sx, sy, sz = state[b, layout.SHEAR_FORCE], state[b, layout.SHEAR_FORCE + 1], state[b, layout.SHEAR_FORCE + 2]
+        mt = state[b, layout.TWIST]
+        mx, my, mz = state[b, layout.BENDING], state[b, layout.BENDING + 1], state[b, layout.BENDING + 2]
+        r_bond = param[b, layout.RADIUS]
+        tension = -fn / area + math.sqrt(mx * mx + my * my + mz * mz) * r_bond / inertia
+        shear = math.sqrt(sx * sx + sy * sy + sz * sz) / area + abs(mt) * r_bond / polar
+        if tension >= param[b, layout.TENSILE] or shear >= param[b, layout.SHEAR]:
+            intact[b] = 0
+            for c in range(layout.STATE_COLUMNS):
+                state[b, c] = 0.0
+            log[layout.BROKEN] += 1
+            if log[layout.FIRST_BREAK] < 0:
+                log[layout.FIRST_BREAK] = step
+            continue
+        force[b, 0], force[b, 1], force[b, 2] = -fn * nx + sx, -fn * ny + sy, -fn * nz + sz
+        # the shear force on i acts at +ai n, on j (-F_s) at -aj n
+        cx, cy, cz = ny * sz - nz * sy, nz * sx - nx * sz, nx * sy - ny * sx
+        torque_i[b, 0] = ai * cx + mt * nx + mx
+        torque_i[b, 1] = ai * cy + mt * ny + my
+        torque_i[b, 2] = ai * cz + mt * nz + mz
+        torque_j[b, 0] = aj * cx - mt * nx - mx
+        torque_j[b, 1] = aj * cy - mt * ny - my
+        torque_j[b, 2] = aj * cz - mt * nz - mz
+
+
+@njit(cache=True, nogil=True)
+def gather(pair, force, torque_i, torque_j, sphere_force, sphere_torque):
+    """The bonds' rows summed onto their spheres, in bond order."""
+    for i in range(sphere_force.shape[0]):
+        for k in range(3):
+            sphere_force[i, k] = 0.0
+            sphere_torque[i, k] = 0.0
+    for b in range(pair.shape[0]):
+        i, j = pair[b, 0], pair[b, 1]
+        for k in range(3):
+            sphere_force[i, k] += force[b, k]
+            sphere_force[j, k] -= force[b, k]
+            sphere_torque[i, k] += torque_i[b, k]
+            sphere_torque[j, k] += torque_j[b, k]
