@@ -11,7 +11,7 @@ import numpy as np
 from cosim_common import checkpoint
 from cosim_common.transport import MasterTransport, SolverFault
 
-from . import processes
+from . import processes, specimen
 from . import scene as scene_mod
 from .compliance import InterfaceCompliance
 from .mapping import MAPPINGS, Mapping, faces
@@ -219,6 +219,8 @@ class Coupling:
             row = {"time": self.time, "window": self.window, "kinetic_energy": reply.fields["kinetic_energy"],
                    "facet_force_x": facet_force[0], "facet_force_y": facet_force[1], "facet_force_z": facet_force[2],
                    "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]}
+            for k, force in enumerate(reply.fields.get("grip_forces") or []):
+                row.update(zip((f"grip{k}_force_x", f"grip{k}_force_y", f"grip{k}_force_z"), force))
             if reply.fields.get("tool_torque") is not None:
                 row.update(zip(("tool_torque_x", "tool_torque_y", "tool_torque_z"), reply.fields["tool_torque"]))
             if self.energy is not None:
@@ -376,6 +378,8 @@ def write_plots(c: Coupling) -> list[Path]:
     facet_files = c.results.series("facets")
     if c.scene.dem.wear is not None and facet_files:
         made.append(plots.wear_map(path, path / facet_files[-1], name))
+    if specimen.applies(c.scene):
+        made.append(plots.stress_strain(path, name))
     return [p for p in made if p is not None]
 
 
@@ -421,6 +425,8 @@ def run(scene: Scene, options: RunOptions) -> dict:
         coupling.fault_context = "while writing the results"
         coupling.write_outputs()
         summary = coupling.summary(time.perf_counter() - started)
+        if specimen.applies(scene):
+            summary["specimen"] = specimen.write(results.path, scene)
         results.write_json("summary.json", summary)
         if options.plots:
             coupling.fault_context = "while drawing the plots"

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from cosim_common.scene.motion import describe_motion
+from dem_solver import packing
 from dem_solver.laws import LAWS, own_parameters, table
 from dem_solver.timestep import plan
 
@@ -35,7 +36,7 @@ def describe(scene: Scene) -> list[str]:
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
     effects = resolved_effects(scene)
     contacts = [dem.contact] + dem.contact_pairs
-    spheres = bool(dem.spheres or dem.generate)
+    spheres = bool(dem.spheres or dem.generate or dem.pack)
     _, params = table.build(dem)
     kernels = []
     if dem.polyhedra:
@@ -87,6 +88,7 @@ def describe(scene: Scene) -> list[str]:
              + ("; facets rigid: no displacement messages" if not effects["two_way_feedback"]
                 else "; FE displacements move the facets every window"),
              f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated"
+             + (f" + {sum(len(packing.radii(g)) for g in dem.pack)} packed" if dem.pack else "")
              + (f" + {len(dem.polyhedra)} polyhedra" if dem.polyhedra else "") + ", "
              f"{len(dem.walls)} walls, contact {dem.contact.law} ("
              + LAWS[dem.contact.law].describe(dem.contact, own_parameters(dem.contact))

@@ -1,5 +1,6 @@
 """The plots `cosim run` leaves in the results directory (PNG): contact force history, coupling convergence
-per window (implicit runs), von Mises on the FE body's loaded surface, the facets' wear (dem.wear). Each one
+per window (implicit runs), von Mises on the FE body's loaded surface, the facets' wear (dem.wear), a
+specimen's stress-strain curve (dem.pack with two dem.grips). Each one
 only when there is something to plot; every one is drawn from files already in the results directory."""
 from __future__ import annotations
 
@@ -133,6 +134,29 @@ def wear_map(results: Path, facets_vtu: Path, title: str) -> Path | None:
     ax.set_title(f"{title}: Archard wear of the facets (seen along {'xyz'[view]}), deepest {depth.max():.3g} m",
                  fontsize=9)
     return _save(plt, fig, results / "wear.png")
+
+
+def stress_strain(results: Path, title: str) -> Path | None:
+    """The specimen's engineering stress against strain (stress_strain.csv), with its Young's modulus' line."""
+    import json
+    curve = _read(results / "stress_strain.csv")
+    if not curve:
+        return None
+    specimen = json.loads((results / "summary.json").read_text()).get("specimen") or {}
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ax.plot(curve["strain"] * 1e3, curve["stress"] / 1e6, color="tab:blue", label="specimen")
+    modulus = specimen.get("young_modulus")
+    if modulus:
+        top = specimen["tensile_strength"]
+        ax.plot([0.0, top / modulus * 1e3], [0.0, top / 1e6], "--", color="tab:gray",
+                label=f"E = {modulus / 1e9:.3g} GPa")
+        ax.axhline(top / 1e6, color="tab:red", lw=0.8, label=f"strength {top / 1e6:.3g} MPa")
+    ax.set_xlabel("strain [1e-3]")
+    ax.set_ylabel("engineering stress [MPa]")
+    ax.set_title(f"{title}: tension test", fontsize=9)
+    ax.legend(fontsize=8)
+    return _save(plt, fig, results / "stress_strain.png")
 
 
 def _save(plt, fig, path: Path) -> Path:

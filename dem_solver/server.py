@@ -81,7 +81,7 @@ class DemServer:
                               "particles": s.n_particles, "max_penetration": s.max_penetration,
                               "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
-                              "energy": s.energy_balance(), "wear": s.wear_summary(), "bonds": s.bond_summary(),
+                              "energy": s.energy_balance(), "wear": s.wear_summary(), "bonds": s.bond_summary(), "grip_forces": s.grip_forces(),
                               "tool_force": s.vertex_force_last.sum(axis=0).tolist() if s.n_fe_facets else None,
                               "tool_torque": s.tool_torque()}, arrays)
 

@@ -18,7 +18,7 @@ from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 from cosim_common.scene.motion import MotionSpec, RigidMotion
 
-from . import bonds, energy, generate, poly_stepper, stepper, tangent, wear
+from . import bonds, energy, generate, packing, poly_stepper, stepper, tangent, wear
 from .contacts import poly_facet
 from .laws import table
 from .laws.volumetric import HISTORY_COLUMNS
@@ -57,7 +57,8 @@ PARALLEL_FROM_SPHERES = 2000
 def kernel_choice(spec: DemSpec) -> tuple:
     """The steppers' compile-time choices for a scene: (stepper.SERIAL or PARALLEL, None when the scene never
     has spheres else True, None when it has fewer than two polyhedra else True)."""
-    n = len(spec.spheres) + sum(g.count for g in spec.generate)  # the most the scene will ever have
+    n = (len(spec.spheres) + sum(g.count for g in spec.generate)         # the most the scene will ever have
+         + sum(len(packing.radii(g)) for g in spec.pack))
     parallel = stepper.PARALLEL if n >= PARALLEL_FROM_SPHERES and numba.get_num_threads() > 1 else stepper.SERIAL
     return parallel, (None if n == 0 else True), (None if len(spec.polyhedra) < 2 else True)
 
@@ -171,6 +172,12 @@ class DemSolver:
         }
         self.state.update(self._polyhedra_state(nv, nw))
         self.state.update(bonds.make(spec, s.pos, s.radius, s.material, names))
+        # each grip's spheres: those it made kinematic at the start (inflows come later, outside every grip)
+        self.grip_members = [np.flatnonzero(s.kinematic & np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1))
+                             for g in spec.grips]
+        for k, members in enumerate(self.grip_members):
+            if not len(members):
+                raise ValueError(f"dem.grips[{k}] holds no sphere: no sphere's centre is in its box at the start")
         self.memory_checkpoint: dict | None = None
         self.last_steps = self.steps_per_window
 
@@ -257,6 +264,16 @@ class DemSolver:
                 rows.append((c, g.velocity, [0.0, 0.0, 0.0], r, density, self.material_index[g.material], False, ""))
                 pos.append(c)
                 rad.append(r)
+        for g in spec.pack:
+            centres, radii = packing.pack(g, f"dem.pack[{spec.pack.index(g)}]")
+            density = spec.material(g.material).density
+            rows += [(c, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], r, density, self.material_index[g.material], False, "")
+                     for c, r in zip(centres, radii)]
+        for grip in spec.grips:
+            lo, hi = np.array(grip.lo), np.array(grip.hi)
+            rows = [(c, grip.velocity, [0.0, 0.0, 0.0], r, d, m, True, grip.group)
+                    if np.all((np.asarray(c) >= lo) & (np.asarray(c) <= hi)) else (c, v, w, r, d, m, k, group)
+                    for c, v, w, r, d, m, k, group in rows]
         return Spheres.build(*[list(col) for col in zip(*rows)]) if rows else Spheres.build(
             np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), [], [], [], [], [])
 
@@ -536,6 +553,13 @@ class DemSolver:
         centre = self._poses(at)[1][body] if body >= 0 else np.zeros(3)
         force = self.vertex_force_last
         return np.cross(points - centre, force).sum(axis=0).tolist()
+
+    def grip_forces(self) -> list[list[float]] | None:
+        """The last step's force on each grip's spheres from the rest (None without dem.grips)."""
+        if not self.grip_members:
+            return None
+        force = self.state["sphere_force_last"]
+        return [force[members].sum(axis=0).tolist() for members in self.grip_members]
 
     def bond_summary(self) -> dict | None:
         """The bonds' count, how many broke and when the first did (bonds.py), None without dem.bonds."""

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import bonds
+from . import bonds, packing
 from .laws import LAWS, table
 
 
@@ -30,6 +30,7 @@ def smallest_spheres(dem) -> dict[str, tuple[float, float]]:
     out: dict[str, tuple[float, float]] = {}
     items = [(s.material, s.radius, s.density or dem.material(s.material).density) for s in dem.spheres]
     items += [(g.material, g.radius_min, dem.material(g.material).density) for g in dem.generate]
+    items += [(g.material, float(packing.radii(g).min()), dem.material(g.material).density) for g in dem.pack]
     for name, radius, density in items:
         if density is None:
             continue
@@ -45,7 +46,8 @@ SIMULTANEOUS_CONTACTS = 3.0
 
 
 def _particles(dem) -> list[Particle]:
-    several = len(dem.spheres) + sum(g.count for g in dem.generate) > 1
+    several = (len(dem.spheres) + sum(g.count for g in dem.generate)
+               + sum(len(packing.radii(g)) for g in dem.pack)) > 1
     out = []
     for name, (radius, density) in smallest_spheres(dem).items():
         mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
@@ -63,8 +65,8 @@ def _particles(dem) -> list[Particle]:
 
 def critical_dt(dem) -> float:
     """Stability limit of the step for the stiffest contact the scene can form: the smallest of every law's
-    own limit (its module's critical_dt) over the particles it holds, and the bonds' (bonds.py). It does not depend on the facets: a
-    polyhedron on a finely cut tool makes one contact with it.
+    own limit (its module's critical_dt) over the particles it holds, and the bonds' (bonds.py). It does not
+    depend on the facets: a polyhedron on a finely cut tool makes one contact with it.
 
     A sphere meets a law of polyhedra only on a polyhedron: those rows are its pairs with the polyhedra's
     materials; every other law acts on a particle through any row of its material.

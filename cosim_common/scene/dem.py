@@ -220,6 +220,52 @@ class WearSpec:
 
 
 @dataclass(kw_only=True)
+class PackSpec:
+    """A dense random packing of a region, made by growing the spheres' radii with relaxation (packing.py)."""
+    region: Literal["box", "cylinder"] = spec("box", doc="a box lo..hi, or the cylinder whose axis runs from lo to "
+                                              "hi")
+    lo: list[float] = spec(doc="the box's lower corner, or the centre of the cylinder's first end", unit="m",
+                           length=3)
+    hi: list[float] = spec(doc="the box's upper corner, or the centre of the cylinder's other end", unit="m",
+                           length=3)
+    cylinder_radius: Optional[float] = spec(None, doc="the cylinder's radius (region cylinder)", unit="m", gt=0)
+    solid_fraction: float = spec(0.6, doc="the spheres' volume over the region's", gt=0, le=0.64)
+    radius_min: float = spec(doc="smallest radius (uniform distribution)", unit="m", gt=0)
+    radius_max: float = spec(doc="largest radius", unit="m", gt=0)
+    material: str = spec(DEFAULT_MATERIAL, doc="material name")
+    seed: int = spec(0, doc="random seed", ge=0)
+
+    def check(self, path: str) -> None:
+        if self.radius_max < self.radius_min:
+            raise SceneError(f"{path}.radius_max must be >= radius_min")
+        if self.region == "cylinder" and self.cylinder_radius is None:
+            raise SceneError(f"{path}.cylinder_radius is needed for region = 'cylinder'")
+        if self.region == "box" and self.cylinder_radius is not None:
+            raise SceneError(f"{path}.cylinder_radius is for region = 'cylinder'")
+        size = [h - lo for lo, h in zip(self.lo, self.hi)]
+        if self.region == "box" and any(d < 4 * self.radius_max for d in size):
+            raise SceneError(f"{path}: the box lo..hi must be at least 4 largest radii wide along every axis")
+        if self.region == "cylinder" and (math.dist(self.lo, self.hi) < 4 * self.radius_max
+                                          or self.cylinder_radius < 2 * self.radius_max):
+            raise SceneError(f"{path}: the cylinder must be at least 4 largest radii long and wide")
+
+
+@dataclass(kw_only=True)
+class GripSpec:
+    """Spheres held and moved as one: a tension test's grips, a bonded body's clamp."""
+    lo: list[float] = spec(doc="lower corner of the box the grip's spheres have their centres in at the start",
+                           unit="m", length=3)
+    hi: list[float] = spec(doc="upper corner of that box", unit="m", length=3)
+    velocity: list[float] = spec(doc="the grip's constant velocity", unit="m/s", length=3,
+                                 factory=lambda: [0.0, 0.0, 0.0])
+    group: str = spec("", doc="body group of the grip's spheres (forces, stop conditions)")
+
+    def check(self, path: str) -> None:
+        if any(h <= lo for lo, h in zip(self.lo, self.hi)):
+            raise SceneError(f"{path}.hi must be above {path}.lo along every axis")
+
+
+@dataclass(kw_only=True)
 class BondSpec:
     """Parallel bonds (Potyondy & Cundall 2004) made at the start between spheres of a material pair."""
     materials: list[str] = spec(doc="the two materials bonded (the same one twice: a bonded body of one material)",
@@ -263,6 +309,9 @@ class DemSpec:
     polyhedra: list[PolyhedronSpec] = spec(doc="convex polyhedral particles (a law of polyhedra: volumetric)",
                                            factory=list)
     generate: list[GenerateSpec] = spec(doc="spheres generated in regions (fill or inflow)", factory=list)
+    pack: list[PackSpec] = spec(doc="dense random packings of regions (a bonded specimen's spheres)", factory=list)
+    grips: list[GripSpec] = spec(doc="boxes whose spheres are held and moved at a constant velocity whatever the "
+                                 "forces (kinematic)", factory=list)
     walls: list[WallSpec] = spec(doc="infinite rigid planes", factory=list)
     meshes: list[MeshSpec] = spec(doc="rigid facet surfaces from mesh files", factory=list)
     stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
@@ -301,7 +350,7 @@ class DemSpec:
         return names if DEFAULT_MATERIAL in names else [DEFAULT_MATERIAL] + names
 
     def check(self, path: str) -> None:
-        if not self.spheres and not self.generate and not self.polyhedra:
+        if not self.spheres and not self.generate and not self.polyhedra and not self.pack:
             raise SceneError(f"{path}.spheres must name at least one particle (or use {path}.generate or "
                              f"{path}.polyhedra)")
         names = self.material_names()
@@ -310,6 +359,7 @@ class DemSpec:
         used += [(f"{path}.walls[{i}].material", w.material) for i, w in enumerate(self.walls)]
         used += [(f"{path}.meshes[{i}].material", m.material) for i, m in enumerate(self.meshes)]
         used += [(f"{path}.generate[{i}].material", g.material) for i, g in enumerate(self.generate)]
+        used += [(f"{path}.pack[{i}].material", g.material) for i, g in enumerate(self.pack)]
         used += [(f"{path}.contact_pairs[{i}].materials", m) for i, c in enumerate(self.contact_pairs)
                  for m in c.materials]
         used += [(f"{path}.bonds[{i}].materials", m) for i, b in enumerate(self.bonds) for m in b.materials]
@@ -325,6 +375,9 @@ class DemSpec:
         for i, g in enumerate(self.generate):
             if self.material(g.material).density is None:
                 raise SceneError(f"{path}.generate[{i}]: material '{g.material}' needs a density")
+        for i, g in enumerate(self.pack):
+            if self.material(g.material).density is None:
+                raise SceneError(f"{path}.pack[{i}]: material '{g.material}' needs a density")
         for i, p in enumerate(self.polyhedra):
             if self.material(p.material).density is None:
                 raise SceneError(f"{path}.polyhedra[{i}]: material '{p.material}' needs a density")
@@ -339,7 +392,7 @@ class DemSpec:
                 raise SceneError(f"{path}.bonds[{i}].materials {pair} are bonded twice")
         stop = self.stop
         groups = ({s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
-                  | {p.group for p in self.polyhedra})
+                  | {p.group for p in self.polyhedra} | {g.group for g in self.grips})
         if stop.force_limit is not None and stop.force_group not in groups:
             raise SceneError(f"{path}.stop.force_group = '{stop.force_group}' is not a group of a body")
         if stop.penetration_peak and not self.polyhedra:
