@@ -23,28 +23,25 @@ from .. import bonds as layout
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _turn(vx, vy, vz, ax, ay, az, angle):
-    """v turned by `angle` about the unit axis a (Rodrigues)."""
-    c, s = math.cos(angle), math.sin(angle)
-    dot = ax * vx + ay * vy + az * vz
-    cx, cy, cz = ay * vz - az * vy, az * vx - ax * vz, ax * vy - ay * vx
-    return (vx * c + cx * s + ax * dot * (1.0 - c), vy * c + cy * s + ay * dot * (1.0 - c),
-            vz * c + cz * s + az * dot * (1.0 - c))
-
-
-@njit(cache=True, nogil=True, inline="always")
 def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
     """The vector state[b, col:col+3], perpendicular to the old normal o, turned onto the plane of the new
-    normal n (about o x n by the angle between them) and about n by `spin`."""
+    normal n by the rotation that takes o to n (v + k x v + k x (k x v) / (1 + o.n), k = o x n: exact, no
+    trigonometry) and about n by the angle `spin` (to second order: a step turns a bond by omega dt), then what
+    round-off left along n taken off."""
     vx, vy, vz = state[b, col], state[b, col + 1], state[b, col + 2]
+    if vx == 0.0 and vy == 0.0 and vz == 0.0:
+        return
     kx, ky, kz = oy * nz - oz * ny, oz * nx - ox * nz, ox * ny - oy * nx
-    sin_tilt = math.sqrt(kx * kx + ky * ky + kz * kz)
-    if sin_tilt > 0.0:
-        cos_tilt = ox * nx + oy * ny + oz * nz
-        vx, vy, vz = _turn(vx, vy, vz, kx / sin_tilt, ky / sin_tilt, kz / sin_tilt, math.atan2(sin_tilt, cos_tilt))
+    if kx != 0.0 or ky != 0.0 or kz != 0.0:
+        ax, ay, az = ky * vz - kz * vy, kz * vx - kx * vz, kx * vy - ky * vx
+        bx, by, bz = ky * az - kz * ay, kz * ax - kx * az, kx * ay - ky * ax
+        c = 1.0 / (1.0 + ox * nx + oy * ny + oz * nz)
+        vx, vy, vz = vx + ax + bx * c, vy + ay + by * c, vz + az + bz * c
     if spin != 0.0:
-        vx, vy, vz = _turn(vx, vy, vz, nx, ny, nz, spin)
-    # what round-off left along n is not the bond's
+        ax, ay, az = ny * vz - nz * vy, nz * vx - nx * vz, nx * vy - ny * vx
+        bx, by, bz = ny * az - nz * ay, nz * ax - nx * az, nx * ay - ny * ax
+        h = 0.5 * spin * spin
+        vx, vy, vz = vx + spin * ax + h * bx, vy + spin * ay + h * by, vz + spin * az + h * bz
     along = vx * nx + vy * ny + vz * nz
     state[b, col], state[b, col + 1], state[b, col + 2] = vx - along * nx, vy - along * ny, vz - along * nz
 
