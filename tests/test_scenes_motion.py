@@ -6,7 +6,6 @@ import math
 
 import meshio
 import numpy as np
-import pytest
 from scipy.spatial import cKDTree
 
 from conftest import CONFIGS, read_summary, run_cli
@@ -71,14 +70,16 @@ def test_paddle_mixer_smoke_one_way_and_two_way(tmp_path):
 
 
 def test_roller_smoke(tmp_path):
-    """configs/roller.toml over its first rock: the roller rolls (its facets at the end are the mesh turned by
+    """configs/roller.toml onto its first rock: the roller rolls (its facets at the end are the mesh turned by
     omega t about its axis and carried by v t), presses the rock into the plate (the plate's load many times the
     rocks' weight while it passes) and the run stays stable: no rock gains more energy than a slow roll gives it,
     none goes through the plate."""
     out = tmp_path / "roller"
-    end = 0.2
+    end, start = 0.06, 0.03               # from just behind the first rock, onto it; a P1 plate: fewer facets
     proc = run_cli("cosim", "run", str(CONFIGS / "roller.toml"), "--out", str(out), "--quiet",
-                   "--set", f"run.end_time={end}")
+                   "--set", f"run.end_time={end}", "--set", "fem.order=1",
+                   "--set", f"dem.meshes.0.offset=[{start}, 0.08, 0.082]",
+                   "--set", f"dem.meshes.0.motion.center=[{start}, 0.08, 0.082]")
     assert proc.returncode == 0, proc.stderr
     s = read_summary(out)
     rows = _history(out)
@@ -90,10 +91,10 @@ def test_roller_smoke(tmp_path):
     assert rocks.points[:, 2].min() > -0.002                            # none pushed through the plate
     facets = meshio.read(sorted(out.glob("dem_*_facets.vtu"))[-1])
     roller = meshio.read(CONFIGS / "meshes" / "roller.stl").points
-    # the last facets are the plate's 2 x 15 x 8 x 2 P2 sub-facets' vertices, then the roller's
+    # the last facets are the roller's, after the plate's
     placed = facets.points[-len(roller):]
     angle, travel = 5.0 * end, 0.3 * end
     c, si = math.cos(angle), math.sin(angle)
     turn = np.array([[c, 0.0, si], [0.0, 1.0, 0.0], [-si, 0.0, c]])           # about +y
-    np.testing.assert_allclose(placed, roller @ turn.T + [travel, 0.08, 0.082], atol=1e-12)
+    np.testing.assert_allclose(placed, roller @ turn.T + [start + travel, 0.08, 0.082], atol=1e-12)
     assert s["fem"]["max_von_mises"] > 0.0 and s["wear"]["volume"] > 0.0
