@@ -72,6 +72,7 @@ class Coupling:
         self.energy = None    # the DEM's energy balance (scenes of polyhedra), as of the last window
         self.wear = None      # the facets' wear so far ([dem.wear])
         self.bonds = None     # the bonds' count and breaks so far ([[dem.bonds]])
+        self.loads = None     # each load's force and its spheres' mean displacement ([[dem.loads]])
         self.dem_info: dict = {}
         self.fem_info: dict = {}
         self.dem_time = 0.0
@@ -209,6 +210,8 @@ class Coupling:
             self.wear = reply.fields["wear"]
         if reply.fields.get("bonds") is not None:
             self.bonds = reply.fields["bonds"]
+        if reply.fields.get("loads") is not None:
+            self.loads = reply.fields["loads"]
         if reply.fields.get("stopped"):
             self.stopped = True
             self.events["stop_reason"] = reply.fields["stop_reason"]
@@ -221,6 +224,10 @@ class Coupling:
                    "wall_force_x": wall[0], "wall_force_y": wall[1], "wall_force_z": wall[2]}
             for k, force in enumerate(reply.fields.get("grip_forces") or []):
                 row.update(zip((f"grip{k}_force_x", f"grip{k}_force_y", f"grip{k}_force_z"), force))
+            for k, load in enumerate(reply.fields.get("loads") or []):
+                row.update(zip((f"load{k}_force_x", f"load{k}_force_y", f"load{k}_force_z"), load["force"]))
+                row.update(zip((f"load{k}_displacement_x", f"load{k}_displacement_y", f"load{k}_displacement_z"),
+                               load["displacement"]))
             if reply.fields.get("tool_torque") is not None:
                 row.update(zip(("tool_torque_x", "tool_torque_y", "tool_torque_z"), reply.fields["tool_torque"]))
             if self.energy is not None:
@@ -360,6 +367,8 @@ class Coupling:
             summary["wear"] = dict(self.wear)
         if self.bonds is not None:
             summary["bonds"] = dict(self.bonds)
+        if self.loads is not None:
+            summary["loads"] = [dict(load) for load in self.loads]
         if self.has_fem and self.scene.fem.motion.moves:
             summary["events"]["tool_displacement"] = self.tool_displacement()
         return summary

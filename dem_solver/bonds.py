@@ -2,7 +2,7 @@
 their critical step, their energy and their summary. The step's kernel is contacts/sphere_bond.py.
 
 Arrays the solver owns (zero rows without bonds, and no bond kernel runs):
-    bond_pair (nb, 2) the spheres i < j;  bond_param (nb, PARAM_COLUMNS) geometry, stiffness, strengths;
+    bond_pair (nb, 2) the spheres i < j, or the sphere i and -1 - w for a bond to wall w (`to = "walls"`);  bond_param (nb, PARAM_COLUMNS) geometry, stiffness, strengths;
     bond_state (nb, STATE_COLUMNS) forces, moments and the last normal;  bond_intact (nb,) 1 or 0;
     bond_log (2,) the broken count and the step of the first break (-1: none yet).
 """
@@ -33,45 +33,107 @@ def empty() -> dict[str, np.ndarray]:
             "bond_log": np.array([0, -1], np.int64)}
 
 
-def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
-    """The bonds of the scene's spheres as they are placed: each pair of a bonded material pair whose surfaces
-    are at most its `gap` apart."""
-    out = empty()
-    if not dem.bonds or len(pos) < 2:
-        return out
+def _sphere_pairs(dem, pos, radius, material, names):
+    """Candidate sphere pairs (i < j, sorted), their surface gap, and per sphere-bond spec the pairs it bonds."""
+    specs = [b for b in dem.bonds if b.to == "spheres"]
+    if not specs or len(pos) < 2:
+        return np.zeros((0, 2), np.int64), []
     from scipy.spatial import cKDTree
-    reach = 2.0 * float(radius.max()) + max(b.gap for b in dem.bonds)
+    reach = 2.0 * float(radius.max()) + max(b.gap for b in specs)
     pairs = cKDTree(pos).query_pairs(reach, output_type="ndarray")
     if not len(pairs):
-        return out
+        return np.zeros((0, 2), np.int64), []
     pairs = np.sort(pairs, axis=1)
     pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
     i, j = pairs[:, 0], pairs[:, 1]
     surface_gap = np.linalg.norm(pos[j] - pos[i], axis=1) - radius[i] - radius[j]
-    rows, params = [], []
-    for spec in dem.bonds:
+    chosen = []
+    for spec in specs:
         a, b = (names.index(m) for m in spec.materials)
-        chosen = (((material[i] == a) & (material[j] == b)) | ((material[i] == b) & (material[j] == a))) \
-            & (surface_gap <= spec.gap)
-        r = spec.radius_fraction * np.minimum(radius[i[chosen]], radius[j[chosen]])
-        p = np.zeros((len(r), PARAM_COLUMNS))
-        p[:, RADIUS], p[:, AREA] = r, math.pi * r ** 2
-        p[:, INERTIA] = math.pi * r ** 4 / 4.0
-        p[:, POLAR] = 2.0 * p[:, INERTIA]
-        p[:, KN], p[:, KS] = spec.normal_stiffness, spec.shear_stiffness
-        p[:, TENSILE], p[:, SHEAR] = spec.tensile_strength, spec.shear_strength
-        rows.append(np.flatnonzero(chosen))
-        params.append(p)
-    order = np.concatenate(rows)
-    keep = np.argsort(order, kind="stable")
-    out["bond_pair"] = np.ascontiguousarray(pairs[order[keep]], dtype=np.int64)
-    out["bond_param"] = np.ascontiguousarray(np.concatenate(params)[keep])
-    state = np.zeros((len(order), STATE_COLUMNS))
-    d = pos[out["bond_pair"][:, 1]] - pos[out["bond_pair"][:, 0]]
-    state[:, NORMAL:NORMAL + 3] = d / np.linalg.norm(d, axis=1)[:, None]
-    out["bond_state"] = state
-    out["bond_intact"] = np.ones(len(order), np.int64)
+        chosen.append((spec, (((material[i] == a) & (material[j] == b)) | ((material[i] == b) & (material[j] == a)))
+                       & (surface_gap <= spec.gap)))
+    return pairs, chosen
+
+
+def _wall_pairs(dem, pos, radius, material, names):
+    """Per wall-bond spec the (sphere, -1 - wall) pairs it glues: spheres of its first material whose surface is
+    at most its gap from a wall of its second (in front of the wall, or overlapping it)."""
+    out = []
+    for spec in (b for b in dem.bonds if b.to == "walls"):
+        sphere_material = names.index(spec.materials[0])
+        pairs = []
+        for w, wall in enumerate(dem.walls):
+            if wall.material != spec.materials[1]:
+                continue
+            normal = np.asarray(wall.normal, float) / np.linalg.norm(wall.normal)
+            height = (pos - np.asarray(wall.point, float)) @ normal
+            near = np.flatnonzero((material == sphere_material) & (height > 0.0) & (height - radius <= spec.gap))
+            pairs.append(np.column_stack([near, np.full(len(near), -1 - w)]))
+        out.append((spec, np.concatenate(pairs).astype(np.int64) if pairs else np.zeros((0, 2), np.int64)))
     return out
+
+
+def _params(spec, r: np.ndarray) -> np.ndarray:
+    p = np.zeros((len(r), PARAM_COLUMNS))
+    p[:, RADIUS], p[:, AREA] = r, math.pi * r ** 2
+    p[:, INERTIA] = math.pi * r ** 4 / 4.0
+    p[:, POLAR] = 2.0 * p[:, INERTIA]
+    p[:, KN], p[:, KS] = spec.normal_stiffness, spec.shear_stiffness
+    p[:, TENSILE], p[:, SHEAR] = spec.tensile_strength, spec.shear_strength
+    return p
+
+
+def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+    """The bonds of the scene's spheres as they are placed: each pair of a bonded material pair whose surfaces
+    are at most its `gap` apart (the sphere pairs in pair order), then each sphere glued to a wall (`to =
+    "walls"`, in spec, wall and sphere order). A wall bond's radius is the fraction of the sphere's."""
+    out = empty()
+    if not dem.bonds:
+        return out
+    pairs, chosen = _sphere_pairs(dem, pos, radius, material, names)
+    rows, params = [], []
+    for spec, mask in chosen:
+        i, j = pairs[mask, 0], pairs[mask, 1]
+        rows.append(np.flatnonzero(mask))
+        params.append(_params(spec, spec.radius_fraction * np.minimum(radius[i], radius[j])))
+    bond_pair = np.zeros((0, 2), np.int64)
+    if rows:
+        order = np.concatenate(rows)
+        keep = np.argsort(order, kind="stable")
+        bond_pair, params = pairs[order[keep]], [np.concatenate(params)[keep]]
+    for spec, glued in _wall_pairs(dem, pos, radius, material, names):
+        bond_pair = np.concatenate([bond_pair, glued])
+        params.append(_params(spec, spec.radius_fraction * radius[glued[:, 0]]))
+    if not len(bond_pair):
+        return out
+    out["bond_pair"] = np.ascontiguousarray(bond_pair, dtype=np.int64)
+    out["bond_param"] = np.ascontiguousarray(np.concatenate(params))
+    state = np.zeros((len(bond_pair), STATE_COLUMNS))
+    state[:, NORMAL:NORMAL + 3] = normals(dem, pos, out["bond_pair"])
+    out["bond_state"] = state
+    out["bond_intact"] = np.ones(len(bond_pair), np.int64)
+    return out
+
+
+def normals(dem, pos: np.ndarray, pair: np.ndarray) -> np.ndarray:
+    """Each bond's unit normal from its sphere i towards its partner (for a wall: against the wall's normal)."""
+    n = np.zeros((len(pair), 3))
+    spheres = pair[:, 1] >= 0
+    d = pos[pair[spheres, 1]] - pos[pair[spheres, 0]]
+    n[spheres] = d / np.linalg.norm(d, axis=1)[:, None]
+    for b in np.flatnonzero(~spheres):
+        wall = np.asarray(dem.walls[-1 - pair[b, 1]].normal, float)
+        n[b] = -wall / np.linalg.norm(wall)
+    return n
+
+
+def wall_ends(pos: np.ndarray, pair: np.ndarray, wall_point: np.ndarray, wall_normal: np.ndarray) -> np.ndarray:
+    """The wall bonds' other ends, in bond order, for drawing: the foot of the sphere's centre on its wall as the
+    wall is now (unit normals)."""
+    glued = np.flatnonzero(pair[:, 1] < 0)
+    i, w = pair[glued, 0], -1 - pair[glued, 1]
+    height = np.einsum("ij,ij->i", pos[i] - wall_point[w], wall_normal[w])
+    return pos[i] - height[:, None] * wall_normal[w]
 
 
 def critical_dt(dem) -> float:

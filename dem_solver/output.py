@@ -18,18 +18,23 @@ def write_particles(path, state) -> None:
         "mass": state["mass"], "force": state["sphere_force_last"]}))
 
 
-def write_bonds(path, state) -> None:
-    """Each bond as a line between its spheres' centres; per line whether it holds (1) or broke (0), its normal
-    force (compression positive), shear force, twisting and bending moments (on the first sphere, world axes),
-    and its largest tensile and shear stresses against the strengths (zero once broken)."""
+def write_bonds(path, state, wall_ends) -> None:
+    """Each bond as a line between its spheres' centres (a bond to a wall: from the sphere's centre to its foot
+    on the wall, `wall_ends` in bond order); per line whether it holds (1) or broke (0), its normal force
+    (compression positive), shear force, twisting and bending moments (on the first sphere, world axes), and its
+    largest tensile and shear stresses against the strengths (zero once broken)."""
     p, s = state["bond_param"], state["bond_state"]
+    pair = state["bond_pair"].copy()
+    to_wall = pair[:, 1] < 0
+    points = np.concatenate([state["pos"], wall_ends])
+    pair[to_wall, 1] = len(state["pos"]) + np.arange(int(to_wall.sum()))
     shear = s[:, bonds.SHEAR_FORCE:bonds.SHEAR_FORCE + 3]
     bending = s[:, bonds.BENDING:bonds.BENDING + 3]
     tension = -s[:, bonds.NORMAL_FORCE] / p[:, bonds.AREA] \
         + np.linalg.norm(bending, axis=1) * p[:, bonds.RADIUS] / p[:, bonds.INERTIA]
     shear_stress = np.linalg.norm(shear, axis=1) / p[:, bonds.AREA] \
         + np.abs(s[:, bonds.TWIST]) * p[:, bonds.RADIUS] / p[:, bonds.POLAR]
-    meshio.write(path, meshio.Mesh(state["pos"], [("line", state["bond_pair"])], cell_data={
+    meshio.write(path, meshio.Mesh(points, [("line", pair)], cell_data={
         "intact": [state["bond_intact"].astype(float)], "normal_force": [s[:, bonds.NORMAL_FORCE]],
         "shear_force": [shear], "twisting_moment": [s[:, bonds.TWIST]], "bending_moment": [bending],
         "tensile_stress": [np.where(state["bond_intact"] == 1, tension, 0.0)],

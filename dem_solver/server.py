@@ -10,7 +10,7 @@ from cosim_common.scene import DemSpec, build
 from cosim_common.scene.motion import MotionSpec
 from cosim_common.transport import CommandError
 
-from . import output, warmup
+from . import bonds, output, warmup
 from .shapes import FacetMesh, read_surface
 from .solver import DemSolver
 
@@ -81,7 +81,8 @@ class DemServer:
                               "particles": s.n_particles, "max_penetration": s.max_penetration,
                               "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
-                              "energy": s.energy_balance(), "wear": s.wear_summary(), "bonds": s.bond_summary(), "grip_forces": s.grip_forces(),
+                              "energy": s.energy_balance(), "wear": s.wear_summary(), "bonds": s.bond_summary(),
+                              "grip_forces": s.grip_forces(), "loads": s.load_states(),
                               "tool_force": s.vertex_force_last.sum(axis=0).tolist() if s.n_fe_facets else None,
                               "tool_torque": s.tool_torque()}, arrays)
 
@@ -100,7 +101,8 @@ class DemServer:
             files.append(particles.name)
         if len(s.state["bond_pair"]):
             bonded = stem.with_name(stem.name + "_bonds.vtu")
-            output.write_bonds(bonded, s.state)
+            output.write_bonds(bonded, s.state, bonds.wall_ends(s.state["pos"], s.state["bond_pair"],
+                                                                s.state["wall_point"], s.walls.normal))
             files.append(bonded.name)
         csv_files = []
         if len(s.facets.triangles):

@@ -178,6 +178,14 @@ class DemSolver:
         for k, members in enumerate(self.grip_members):
             if not len(members):
                 raise ValueError(f"dem.grips[{k}] holds no sphere: no sphere's centre is in its box at the start")
+        # each load's spheres: the free ones in its box at the start, and their mean position then
+        self.load_members = [np.flatnonzero(~s.kinematic & np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1))
+                             for g in spec.loads]
+        for k, members in enumerate(self.load_members):
+            if not len(members):
+                raise ValueError(f"dem.loads[{k}] acts on no sphere: no free sphere's centre is in its box at the "
+                                 "start")
+        self.load_origin = [s.pos[members].mean(axis=0) for members in self.load_members]
         self.memory_checkpoint: dict | None = None
         self.last_steps = self.steps_per_window
 
@@ -377,7 +385,7 @@ class DemSolver:
             stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
             st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], st["wear"],
             self.wear_coefficient, self.facet_hardness, st["bond_pair"], st["bond_param"], st["bond_state"],
-            st["bond_intact"], st["bond_log"], self.parallel)
+            st["bond_intact"], st["bond_log"], *self._loads(steps), self.parallel)
         (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
          st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
          st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
@@ -553,6 +561,30 @@ class DemSolver:
         centre = self._poses(at)[1][body] if body >= 0 else np.zeros(3)
         force = self.vertex_force_last
         return np.cross(points - centre, force).sum(axis=0).tolist()
+
+    def _loads(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Each load's share per sphere at full strength (n_loads, n, 3) and its strength at each of the window's
+        steps, from its ramp (steps, n_loads); no rows without dem.loads."""
+        loads, n = self.spec.loads, len(self.state["radius"])
+        share = np.zeros((len(loads), n if loads else 0, 3))
+        for k, (load, members) in enumerate(zip(loads, self.load_members)):
+            share[k, members] = np.asarray(load.force) / len(members)
+        times = (int(self.state["counters"][0]) + np.arange(steps)) * self.dt
+        factor = np.array([np.minimum(1.0, times / load.ramp) if load.ramp > 0.0 else np.ones(steps)
+                           for load in loads]).T.reshape(steps, len(loads))
+        return share, np.ascontiguousarray(factor)
+
+    def load_states(self) -> list[dict] | None:
+        """Each load's force now and its spheres' mean displacement since the start (None without dem.loads)."""
+        if not self.spec.loads:
+            return None
+        t = (int(self.state["counters"][0]) - 1) * self.dt
+        out = []
+        for load, members, origin in zip(self.spec.loads, self.load_members, self.load_origin):
+            factor = min(1.0, max(t, 0.0) / load.ramp) if load.ramp > 0.0 else 1.0
+            out.append({"force": (factor * np.asarray(load.force)).tolist(),
+                        "displacement": (self.state["pos"][members].mean(axis=0) - origin).tolist()})
+        return out
 
     def grip_forces(self) -> list[list[float]] | None:
         """The last step's force on each grip's spheres from the rest (None without dem.grips)."""

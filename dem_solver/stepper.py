@@ -170,12 +170,14 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                    sphere_in_group, wall_in_group, facet_in_group, force_limit,
                    kinetic_limit, unbalanced_limit, check_from_step, first_step,
                    c_force, c_point, c_normal, c_weight, c_overlap, facet_wear, wear_coefficient, facet_hardness,
-                   bond_pair, bond_param, bond_state, bond_intact, bond_log, parallel):
+                   bond_pair, bond_param, bond_state, bond_intact, bond_log, sphere_load, load_factor, parallel):
     """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window, the
     moving bodies' (vert_body >= 0) by their rigid motion at each step (body_*: (n_steps, n_bodies, ...), rot
     and centre the pose, vel and omega the centre's velocity and the angular velocity), the walls by
     wall_step[step] at wall_vel[step] (n_steps, nw, 3). facet_wear (n_facets, wear.COLUMNS), or no rows
     without wear, gathers the facets' wear (wear.py). bond_*: the parallel bonds (bonds.py; no rows without them).
+    sphere_load (n_loads, n, 3), no rows without dem.loads: each sphere's share of each load at full strength,
+    scaled by load_factor[step, load].
 
     Returns (steps done, stop reason, the neighbour lists and histories as they are now, rebuild count).
     """
@@ -198,7 +200,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     no_ext = np.zeros((0, 3))
     nb = bond_pair.shape[0]
     bond_force, bond_torque_i, bond_torque_j = np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3))
-    bonded_force, bonded_torque = (np.zeros((n, 3)), np.zeros((n, 3))) if nb else (no_ext, no_ext)
+    loaded = sphere_load.shape[0] > 0
+    ext_force, ext_torque = (np.zeros((n, 3)), np.zeros((n, 3))) if nb or loaded else (no_ext, no_ext)
     rebuilds = 0
     done = 0
     reason = NO_STOP
@@ -231,16 +234,26 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
             rebuilds += 1
         sphere_sphere.pair_forces(parallel, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist_ss,
                                   dt, rolling, pair_force, torque_i, torque_j)
+        if nb or loaded:
+            ext_force[:] = 0.0
+            ext_torque[:] = 0.0
         if nb:
-            sphere_bond.bond_forces(pos, vel, omega, radius, bond_pair, bond_param, bond_state, bond_intact, dt,
-                                    first_step + step, bond_log, bond_force, bond_torque_i, bond_torque_j)
-            sphere_bond.gather(bond_pair, bond_force, bond_torque_i, bond_torque_j, bonded_force, bonded_torque)
+            sphere_bond.bond_forces(pos, vel, omega, radius, wall_point, wall_normal, wall_vel[step], bond_pair,
+                                    bond_param, bond_state, bond_intact, dt, first_step + step, bond_log, bond_force,
+                                    bond_torque_i, bond_torque_j)
+            sphere_bond.gather(bond_pair, bond_force, bond_torque_i, bond_torque_j, ext_force, ext_torque)
+        if loaded:
+            for load in range(sphere_load.shape[0]):
+                factor = load_factor[step, load]
+                for i in range(n):
+                    for k in range(3):
+                        ext_force[i, k] += factor * sphere_load[load, i, k]
         sphere_pass(parallel, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params,
                     gravity, cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
                     wall_point, wall_normal, wall_vel[step], wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                     verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                    cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, bonded_force,
-                    bonded_torque, force, torque)
+                    cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, ext_force,
+                    ext_torque, force, torque)
         if facet_wear.shape[0]:
             wear.sphere_rows(cand_start, cand_facet, pos, vel, omega, mat, facet_mat, params, tri, vert_vel, c_point,
                              c_force, c_normal, c_weight, c_overlap, wear_coefficient, facet_hardness, dt, facet_wear)
@@ -255,6 +268,8 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         for c in range(wcand_wall.shape[0]):
             for k in range(3):
                 wall_force_last[wcand_wall[c], k] += sw_force[c, k]
+        if nb and nw:
+            sphere_bond.gather_walls(bond_pair, bond_force, wall_force_last)
         done = step + 1
         if force_limit > 0.0:
             g = np.zeros(3)

@@ -1,7 +1,8 @@
 """Parallel bonds between spheres (dem_solver/bonds.py, contacts/sphere_bond.py) against closed forms: one bond's
 normal, shear, twisting and bending stiffness, its breaking at the tensile and the shear strength, an undamped
 bonded pair keeping its energy, a bonded chain bending as an Euler-Bernoulli cantilever; a broken bond never
-forms again, a checkpoint carries the bonds, and a scene without bonds has no bond arrays."""
+forms again, a checkpoint carries the bonds, and a scene without bonds has no bond arrays. A sphere glued to a
+wall (`to = "walls"`) and loads (`dem.loads`) against the bond's closed forms and the impulse."""
 import math
 import subprocess
 import sys
@@ -175,6 +176,78 @@ def test_a_bonded_chain_bends_as_an_euler_bernoulli_cantilever():
     assert s.kinetic_energy() < 1e-6 * weight * deflection
 
 
+def glued_scene(load, velocity=(0.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0), kinematic=False, wall_velocity=None):
+    """A sphere glued by a bond to the wall x = 0 (its surface GAP in front), under a load at its centre."""
+    wall = {"point": [0.0, 0.0, 0.0], "normal": [1.0, 0.0, 0.0], "material": "mount"}
+    if wall_velocity is not None:
+        wall["velocity"] = list(wall_velocity)
+    scene = {"gravity": [0.0, 0.0, 0.0], "dt": DT, "cundall_damping": 0.7,
+             "materials": [{"name": "bead", "density": 2600.0}, {"name": "mount"}],
+             "contact": {"law": "linear", "stiffness": 1e4, "restitution": 0.5, "friction": 0.3},
+             "spheres": [sphere(R, (R + GAP, 0.0, 0.0), velocity=velocity, angular_velocity=list(omega),
+                                kinematic=kinematic, material="bead")],
+             "walls": [wall], "bonds": [bond_spec(materials=["bead", "mount"], to="walls")]}
+    if load is not None:
+        scene["loads"] = [{"lo": [0.0, -R, -R], "hi": [2 * R, R, R], "force": list(load)}]
+    return scene
+
+
+def test_a_bond_to_a_wall_has_the_stiffness_of_its_area_and_inertia():
+    """A sphere moved away from the wall it is glued to, or turned against it, feels the bond of a pair with the
+    wall as its j: F_n = k_n A du, |M_b| = k_n I theta; the wall feels the opposite force. Moving the wall instead
+    of the sphere gives the same force."""
+    A, I = area_inertia()
+    steps = 200
+    move = 1e-3 * steps * DT
+    s = solver(glued_scene(None, velocity=(1e-3, 0.0, 0.0), kinematic=True), steps * DT)
+    s.advance(None)
+    assert s.state["bond_pair"].tolist() == [[0, -1]]
+    np.testing.assert_allclose(s.state["sphere_force_last"][0], [-KN * A * move, 0.0, 0.0], rtol=1e-12)
+    np.testing.assert_allclose(s.state["wall_force_last"][0], [KN * A * move, 0.0, 0.0], rtol=1e-12)
+    s = solver(glued_scene(None, kinematic=True, wall_velocity=(-1e-3, 0.0, 0.0)), steps * DT)
+    s.advance(None)
+    np.testing.assert_allclose(s.state["sphere_force_last"][0], [-KN * A * move, 0.0, 0.0], rtol=1e-9)
+    s = solver(glued_scene(None, omega=(0.0, 0.0, 0.05), kinematic=True), steps * DT)
+    s.advance(None)
+    bending = s.state["bond_state"][0, bonds.BENDING:bonds.BENDING + 3]
+    np.testing.assert_allclose(bending, [0.0, 0.0, -KN * I * 0.05 * steps * DT], rtol=1e-12)
+
+
+def test_a_sphere_glued_to_a_wall_under_a_load_comes_to_rest_where_the_bond_says():
+    """A free sphere glued to a wall, loaded at its centre: pulled off the wall it stops at F / k_n A; pushed
+    along the wall, at F / k_s A + F a^2 / k_n I, the shear spring's and the bending's share (a the bond centre's
+    arm from the sphere's centre), and the wall holds the load."""
+    A, I = area_inertia()
+    arm = R + GAP / 2
+    for load, expected in (((5.0, 0.0, 0.0), 5.0 / (KN * A)),
+                           ((0.0, 5.0, 0.0), 5.0 / (KS * A) + 5.0 * arm ** 2 / (KN * I))):
+        s = solver(glued_scene(load), 4000 * DT)
+        for _ in range(5):
+            s.advance(None)
+        axis = int(np.argmax(load))
+        assert s.state["pos"][0, axis] - [R + GAP, 0.0, 0.0][axis] == pytest.approx(expected, rel=1e-4)
+        np.testing.assert_allclose(s.state["wall_force_last"][0], load, rtol=1e-4, atol=1e-4)
+        assert s.bond_summary()["broken"] == 0
+
+
+def test_a_ramped_load_moves_a_free_sphere_as_its_impulse_says():
+    """A free sphere in empty space under a load ramped over T: x(t) = F t^3 / (6 m T) while it ramps."""
+    scene = glued_scene((2.0, 0.0, 0.0))
+    del scene["bonds"], scene["walls"]
+    scene["cundall_damping"] = 0.0
+    ramp = 2000 * DT
+    scene["loads"][0]["ramp"] = ramp
+    s = solver(scene, 1000 * DT)
+    s.advance(None)
+    s.advance(None)
+    mass = 4.0 / 3.0 * math.pi * R ** 3 * 2600.0
+    t = 2000 * DT
+    assert s.state["pos"][0, 0] - (R + GAP) == pytest.approx(2.0 * t ** 3 / (6 * mass * ramp), rel=2e-3)
+    state = s.load_states()[0]
+    assert state["force"][0] == pytest.approx(2.0 * (t - DT) / ramp)
+    assert state["displacement"][0] == pytest.approx(s.state["pos"][0, 0] - (R + GAP))
+
+
 def test_checkpoint_and_resume_carry_the_bonds_bit_for_bit():
     scene = pair_scene((0.02, 0.0, 0.0), (30.0, 0.0, 0.0), kinematic=False)
     scene["dt"] = 2e-6
@@ -228,6 +301,16 @@ shear_strength = 1.0e6
                           capture_output=True, text=True, timeout=120)
     lines = done.stderr.strip().splitlines()
     assert done.returncode != 0 and len(lines) == 1 and message in lines[0], done.stderr
+
+
+@pytest.mark.parametrize("extra, message", [
+    ('dem.bonds.0.to="walls"', "dem.bonds[0].materials[1] = 'default' is the material of no dem.walls entry"),
+    ('dem.bonds.0.to="glue"', "dem.bonds[0].to"),
+    ('dem.loads=[{lo = [0, 0, 0], hi = [1, 1, 0], force = [0, 0, 1]}]', "dem.loads[0].hi must be above"),
+    ('dem.loads=[{lo = [0, 0, 0], hi = [1, 1, 1], force = [0, 0, 1], ramp = -1.0}]', "dem.loads[0].ramp"),
+])
+def test_bad_wall_bonds_and_loads_are_one_line_errors(tmp_path, extra, message):
+    test_bad_bonds_are_one_line_errors(tmp_path, [extra], message)
 
 
 def test_bonds_with_polyhedra_are_refused():

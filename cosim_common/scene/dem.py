@@ -278,6 +278,24 @@ class BondSpec:
     shear_stiffness: float = spec(doc="shear stiffness per unit area of the bond", unit="Pa/m", gt=0)
     tensile_strength: float = spec(doc="the bond breaks where -F_n/A + |M_b| R/I reaches it", unit="Pa", gt=0)
     shear_strength: float = spec(doc="the bond breaks where |F_s|/A + |M_t| R/J reaches it", unit="Pa", gt=0)
+    to: Literal["spheres", "walls"] = spec("spheres", doc="what the bonds join: pairs of spheres, or spheres to "
+                                          "the walls (planes) of the other material, a bonded body glued to a mount "
+                                          "(the sphere's material first)")
+
+
+@dataclass(kw_only=True)
+class LoadSpec:
+    """A force spread in equal shares over the free spheres of a box: a tip load on a bonded body."""
+    lo: list[float] = spec(doc="lower corner of the box the loaded spheres have their centres in at the start",
+                           unit="m", length=3)
+    hi: list[float] = spec(doc="upper corner of that box", unit="m", length=3)
+    force: list[float] = spec(doc="the total force on them", unit="N", length=3)
+    ramp: float = spec(0.0, doc="the force grows linearly from zero over this time, then holds (0: at once; a "
+                       "quasi-static load is ramped over some periods of the body's slowest mode)", unit="s", ge=0)
+
+    def check(self, path: str) -> None:
+        if any(h <= lo for lo, h in zip(self.lo, self.hi)):
+            raise SceneError(f"{path}.hi must be above {path}.lo along every axis")
 
 
 @dataclass(kw_only=True)
@@ -320,6 +338,8 @@ class DemSpec:
     bonds: list[BondSpec] = spec(doc="parallel bonds between spheres, made at the start; a broken bond leaves "
                                  "the pair its ordinary contact and never forms again (left out: no bonds, and no "
                                  "bond arrays)", factory=list)
+    loads: list[LoadSpec] = spec(doc="forces on the spheres of boxes (history.csv: each load's force and its "
+                                 "spheres' mean displacement)", factory=list)
 
     def wear_hardness_missing(self, materials: list[tuple[str, str]]) -> None:
         """With wear on, each (key, material) of a facet needs the material's hardness."""
@@ -386,10 +406,19 @@ class DemSpec:
         if self.bonds and self.polyhedra:
             raise SceneError(f"{path}.bonds join spheres only: a scene with {path}.polyhedra cannot have them (not "
                              "supported)")
-        pairs = [sorted(b.materials) for b in self.bonds]
+        pairs = [(b.to, b.materials[0], b.materials[1]) if b.to == "walls" else (b.to, *sorted(b.materials))
+                 for b in self.bonds]
         for i, pair in enumerate(pairs):
             if pair in pairs[:i]:
-                raise SceneError(f"{path}.bonds[{i}].materials {pair} are bonded twice")
+                raise SceneError(f"{path}.bonds[{i}].materials {list(pair[1:])} are bonded twice")
+        wall_materials = {w.material for w in self.walls}
+        for i, b in enumerate(self.bonds):
+            if b.to == "walls" and b.materials[1] not in wall_materials:
+                raise SceneError(f"{path}.bonds[{i}].materials[1] = '{b.materials[1]}' is the material of no "
+                                 f"{path}.walls entry (to = 'walls' glues spheres to walls; to meshes: not supported)")
+        if self.loads and self.polyhedra:
+            raise SceneError(f"{path}.loads act on spheres: a scene with {path}.polyhedra cannot have them (not "
+                             "supported)")
         stop = self.stop
         groups = ({s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
                   | {p.group for p in self.polyhedra} | {g.group for g in self.grips})

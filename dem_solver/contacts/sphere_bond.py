@@ -47,10 +47,13 @@ def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
 
 
 @njit(cache=True, nogil=True)
-def bond_forces(pos, vel, omega, radius, pair, param, state, intact, dt, step, log, force, torque_i, torque_j):
+def bond_forces(pos, vel, omega, radius, wall_point, wall_normal, wall_vel, pair, param, state, intact, dt, step,
+                log, force, torque_i, torque_j):
     """Each intact bond's state advanced by this step's motion and its force on i and torques on i and j in its
     row of force / torque_i / torque_j (zero for a broken bond); a bond that breaks is counted in `log`
-    (broken count, the step of the first break)."""
+    (broken count, the step of the first break). A bond to wall w (pair[b, 1] = -1 - w) has the wall, which
+    neither turns nor spins, as its j: its normal is the wall's, reversed, and its centre half the glue's
+    thickness in front of the sphere."""
     for b in range(pair.shape[0]):
         for k in range(3):
             force[b, k] = 0.0
@@ -59,23 +62,33 @@ def bond_forces(pos, vel, omega, radius, pair, param, state, intact, dt, step, l
         if not intact[b]:
             continue
         i, j = pair[b, 0], pair[b, 1]
-        d0, d1, d2 = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
-        dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        nx, ny, nz = d0 / dist, d1 / dist, d2 / dist
-        gap = dist - radius[i] - radius[j]
-        ai, aj = radius[i] + 0.5 * gap, radius[j] + 0.5 * gap
+        if j >= 0:
+            d0, d1, d2 = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+            dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            nx, ny, nz = d0 / dist, d1 / dist, d2 / dist
+            gap = dist - radius[i] - radius[j]
+            ai, aj = radius[i] + 0.5 * gap, radius[j] + 0.5 * gap
+            vjx, vjy, vjz = vel[j, 0], vel[j, 1], vel[j, 2]
+            ojx, ojy, ojz = omega[j, 0], omega[j, 1], omega[j, 2]
+        else:
+            w = -1 - j
+            nx, ny, nz = -wall_normal[w, 0], -wall_normal[w, 1], -wall_normal[w, 2]
+            height = -((pos[i, 0] - wall_point[w, 0]) * nx + (pos[i, 1] - wall_point[w, 1]) * ny
+                       + (pos[i, 2] - wall_point[w, 2]) * nz)
+            ai, aj = 0.5 * (radius[i] + height), 0.0
+            vjx, vjy, vjz = wall_vel[w, 0], wall_vel[w, 1], wall_vel[w, 2]
+            ojx, ojy, ojz = 0.0, 0.0, 0.0
         # the bond's centre on i against j's, and i's spin against j's
-        wx = ai * omega[i, 0] + aj * omega[j, 0]
-        wy = ai * omega[i, 1] + aj * omega[j, 1]
-        wz = ai * omega[i, 2] + aj * omega[j, 2]
-        vx = (vel[i, 0] - vel[j, 0]) + (wy * nz - wz * ny)
-        vy = (vel[i, 1] - vel[j, 1]) + (wz * nx - wx * nz)
-        vz = (vel[i, 2] - vel[j, 2]) + (wx * ny - wy * nx)
+        wx = ai * omega[i, 0] + aj * ojx
+        wy = ai * omega[i, 1] + aj * ojy
+        wz = ai * omega[i, 2] + aj * ojz
+        vx = (vel[i, 0] - vjx) + (wy * nz - wz * ny)
+        vy = (vel[i, 1] - vjy) + (wz * nx - wx * nz)
+        vz = (vel[i, 2] - vjz) + (wx * ny - wy * nx)
         closing = vx * nx + vy * ny + vz * nz
-        rx, ry, rz = omega[i, 0] - omega[j, 0], omega[i, 1] - omega[j, 1], omega[i, 2] - omega[j, 2]
+        rx, ry, rz = omega[i, 0] - ojx, omega[i, 1] - ojy, omega[i, 2] - ojz
         twist = rx * nx + ry * ny + rz * nz
-        spin = 0.5 * ((omega[i, 0] + omega[j, 0]) * nx + (omega[i, 1] + omega[j, 1]) * ny
-                      + (omega[i, 2] + omega[j, 2]) * nz) * dt
+        spin = 0.5 * ((omega[i, 0] + ojx) * nx + (omega[i, 1] + ojy) * ny + (omega[i, 2] + ojz) * nz) * dt
         ox, oy, oz = state[b, layout.NORMAL], state[b, layout.NORMAL + 1], state[b, layout.NORMAL + 2]
         _carry(state, b, layout.SHEAR_FORCE, nx, ny, nz, ox, oy, oz, spin)
         _carry(state, b, layout.BENDING, nx, ny, nz, ox, oy, oz, spin)
@@ -118,15 +131,22 @@ def bond_forces(pos, vel, omega, radius, pair, param, state, intact, dt, step, l
 
 @njit(cache=True, nogil=True)
 def gather(pair, force, torque_i, torque_j, sphere_force, sphere_torque):
-    """The bonds' rows summed onto their spheres, in bond order."""
-    for i in range(sphere_force.shape[0]):
-        for k in range(3):
-            sphere_force[i, k] = 0.0
-            sphere_torque[i, k] = 0.0
+    """The bonds' rows added onto their spheres, in bond order."""
     for b in range(pair.shape[0]):
         i, j = pair[b, 0], pair[b, 1]
         for k in range(3):
             sphere_force[i, k] += force[b, k]
-            sphere_force[j, k] -= force[b, k]
             sphere_torque[i, k] += torque_i[b, k]
-            sphere_torque[j, k] += torque_j[b, k]
+        if j >= 0:
+            for k in range(3):
+                sphere_force[j, k] -= force[b, k]
+                sphere_torque[j, k] += torque_j[b, k]
+
+
+@njit(cache=True, nogil=True)
+def gather_walls(pair, force, wall_force):
+    """The wall bonds' reactions added onto their walls, in bond order."""
+    for b in range(pair.shape[0]):
+        if pair[b, 1] < 0:
+            for k in range(3):
+                wall_force[-1 - pair[b, 1], k] -= force[b, k]
