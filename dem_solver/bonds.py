@@ -136,6 +136,25 @@ def wall_ends(pos: np.ndarray, pair: np.ndarray, wall_point: np.ndarray, wall_no
     return pos[i] - height[:, None] * wall_normal[w]
 
 
+def loaded_spheres(in_box: np.ndarray, pair: np.ndarray) -> np.ndarray:
+    """The spheres a load in a bonded scene acts on: those in its box (`in_box`, free spheres) of the bonded body
+    with the most of them there, a body being the spheres joined to each other by bonds. A loose grain or a
+    cluster bonded to nothing else is no part of the body, and loaded it would fly off."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    n = len(in_box)
+    spheres = pair[pair[:, 1] >= 0]
+    graph = coo_matrix((np.ones(len(spheres)), (spheres[:, 0], spheres[:, 1])), shape=(n, n))
+    _, body = connected_components(graph, directed=False)
+    bonded = np.zeros(n, bool)
+    bonded[spheres.ravel()] = True
+    candidates = body[in_box & bonded]
+    if not len(candidates):
+        return np.zeros(0, np.int64)
+    chosen = np.bincount(candidates).argmax()
+    return np.flatnonzero(in_box & (body == chosen))
+
+
 def critical_dt(dem) -> float:
     """The step a bonded sphere needs, per bonded material: its smallest sphere holding BONDS_PER_SPHERE bonds of
     the largest radius its pair allows, in translation (k_n A or k_s A each) and in rotation (k_n I or k_s J, and

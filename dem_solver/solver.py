@@ -178,8 +178,10 @@ class DemSolver:
         for k, members in enumerate(self.grip_members):
             if not len(members):
                 raise ValueError(f"dem.grips[{k}] holds no sphere: no sphere's centre is in its box at the start")
-        # each load's spheres: the free ones in its box at the start, and their mean position then
-        self.load_members = [np.flatnonzero(~s.kinematic & np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1))
+        # each load's spheres, and their mean position then
+        self.load_members = [bonds.loaded_spheres(np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1) & ~s.kinematic,
+                                                  self.state["bond_pair"]) if spec.bonds
+                             else np.flatnonzero(np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1) & ~s.kinematic)
                              for g in spec.loads]
         for k, members in enumerate(self.load_members):
             if not len(members):

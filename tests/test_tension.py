@@ -51,7 +51,7 @@ def test_the_tension_test_rises_linearly_peaks_and_fails_in_a_band(base):
     assert len(z) == bonds["broken"]
     # the broken bonds in a band: half of them within a quarter of the length
     q1, q3 = np.percentile(z, [25, 75])
-    assert q3 - q1 < 0.25 * spec["length"]
+    assert q3 - q1 < 0.25 * spec["gauge_length"]
     assert (out / "stress_strain.png").is_file()
 
 

@@ -286,8 +286,9 @@ class BondSpec:
 @dataclass(kw_only=True)
 class LoadSpec:
     """A force spread in equal shares over the free spheres of a box: a tip load on a bonded body."""
-    lo: list[float] = spec(doc="lower corner of the box the loaded spheres have their centres in at the start",
-                           unit="m", length=3)
+    lo: list[float] = spec(doc="lower corner of the box the loaded spheres have their centres in at the start "
+                           "(free spheres; with dem.bonds, those of the bonded body with the most spheres there: a "
+                           "loose grain is no part of it)", unit="m", length=3)
     hi: list[float] = spec(doc="upper corner of that box", unit="m", length=3)
     force: list[float] = spec(doc="the total force on them", unit="N", length=3)
     ramp: float = spec(0.0, doc="the force grows linearly from zero over this time, then holds (0: at once; a "
