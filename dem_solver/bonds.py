@@ -138,8 +138,9 @@ def wall_ends(pos: np.ndarray, pair: np.ndarray, wall_point: np.ndarray, wall_no
 
 def loaded_spheres(in_box: np.ndarray, pair: np.ndarray) -> np.ndarray:
     """The spheres a load in a bonded scene acts on: those in its box (`in_box`, free spheres) of the bonded body
-    with the most of them there, a body being the spheres joined to each other by bonds. A loose grain or a
-    cluster bonded to nothing else is no part of the body, and loaded it would fly off."""
+    with the most of them there, a body being the spheres joined to each other by bonds (a sphere glued to a
+    wall alone is one). A loose grain or a cluster bonded to nothing else is no part of the body, and loaded it
+    would fly off."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     n = len(in_box)
@@ -148,6 +149,7 @@ def loaded_spheres(in_box: np.ndarray, pair: np.ndarray) -> np.ndarray:
     _, body = connected_components(graph, directed=False)
     bonded = np.zeros(n, bool)
     bonded[spheres.ravel()] = True
+    bonded[pair[:, 0]] = True
     candidates = body[in_box & bonded]
     if not len(candidates):
         return np.zeros(0, np.int64)

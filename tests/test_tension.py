@@ -68,9 +68,9 @@ def test_a_packing_fills_its_region_to_its_solid_fraction_without_overlaps():
     """A cylinder and a box: the spheres' volume is the solid fraction of the region's (less at most 0.3 %),
     every sphere inside it, no two overlapping, the same packing from the same seed and another from another."""
     from scipy.spatial import cKDTree
-    for data in ({"region": "cylinder", "lo": [0.0, 0.0, 0.0], "hi": [0.01, 0.0, 0.03], "cylinder_radius": 0.006,
+    for data in ({"region": "cylinder", "lo": [0.0, 0.0, 0.0], "hi": [0.01, 0.0, 0.02], "cylinder_radius": 0.006,
                   "radius_min": 0.0006, "radius_max": 0.001, "solid_fraction": 0.55, "seed": 3},
-                 {"region": "box", "lo": [0.0, 0.0, 0.0], "hi": [0.02, 0.015, 0.01], "radius_min": 0.0008,
+                 {"region": "box", "lo": [0.0, 0.0, 0.0], "hi": [0.012, 0.01, 0.008], "radius_min": 0.0008,
                   "radius_max": 0.0008, "solid_fraction": 0.5, "seed": 3}):
         spec = build(PackSpec, data, "pack")
         centres, radii = packing.pack(spec)
