@@ -5,8 +5,8 @@ The test's axis is the grips' relative velocity. Stress: the mean of the two gri
 pulling each back) over the specimen's section across the axis (a cylinder packed along the axis: pi R^2; a box:
 its volume over its length along the axis). Strain: the change of the grips' separation over their separation at
 the start, the gauge length: the specimen's free length between the grips' inner faces along the axis (the
-gripped ends move rigidly and do not strain). Young's modulus: the least-squares slope through the origin of the rising curve between 10 % and 50 % of
-the peak stress; strength: the peak.
+gripped ends move rigidly and do not strain). Young's modulus: the least-squares slope through the origin of the
+rising curve between 10 % and 50 % of the peak stress; strength: the peak.
 """
 from __future__ import annotations
 

@@ -2,7 +2,8 @@
 their critical step, their energy and their summary. The step's kernel is contacts/sphere_bond.py.
 
 Arrays the solver owns (zero rows without bonds, and no bond kernel runs):
-    bond_pair (nb, 2) the spheres i < j, or the sphere i and -1 - w for a bond to wall w (`to = "walls"`);  bond_param (nb, PARAM_COLUMNS) geometry, stiffness, strengths;
+    bond_pair (nb, 2) the spheres i < j, or the sphere i and -1 - w for a bond to wall w (`to = "walls"`);
+    bond_param (nb, PARAM_COLUMNS) geometry, stiffness, strengths;
     bond_state (nb, STATE_COLUMNS) forces, moments and the last normal;  bond_intact (nb,) 1 or 0;
     bond_log (2,) the broken count and the step of the first break (-1: none yet).
 """

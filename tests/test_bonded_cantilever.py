@@ -13,7 +13,8 @@ LENGTH, WIDTH, THICKNESS = 0.02, 0.01, 0.006
 FORCE = 0.5
 SMALL = ["--set", f"dem.pack.0.hi=[{LENGTH}, {WIDTH}, {THICKNESS}]", "--set", "dem.pack.0.radius_min=0.0004",
          "--set", "dem.pack.0.radius_max=0.0007",
-         "--set", f"dem.loads.0.lo=[{LENGTH - 0.003}, 0, 0]", "--set", f"dem.loads.0.hi=[{LENGTH}, {WIDTH}, {THICKNESS}]",
+         "--set", f"dem.loads.0.lo=[{LENGTH - 0.003}, 0, 0]",
+         "--set", f"dem.loads.0.hi=[{LENGTH}, {WIDTH}, {THICKNESS}]",
          "--set", f"dem.loads.0.force=[0, 0, {-FORCE}]", "--set", "dem.loads.0.ramp=0.001",
          "--set", "run.end_time=0.002", "--set", "coupling.window=5e-5", "--set", "output.every=40"]
 
