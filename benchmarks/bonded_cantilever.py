@@ -1,12 +1,14 @@
 """The bonded cantilever beside the FE cantilever (issue 18): the same plate, clamp and tip load as a bonded-DEM
 body and as an FE body, with the bonds' stiffness calibrated by the tension test, and the cost of each.
 
-    python benchmarks/bonded_cantilever.py [--radius-scale 1.0] [--out DIR]
+    python benchmarks/bonded_cantilever.py [--radius-scale 1.0] [--calibration-length 0.12] [--out DIR]
 
-1. Calibration: configs/tension_test.toml's test on a box of the plate's section (30 x 10 mm, 40 mm long), packed
-   and bonded as configs/bonded_cantilever.toml's plate (its radii times --radius-scale, its bonds), gives the
-   bonded material's Young's modulus E_b; the bonds' stiffness is then scaled by E / E_b (the modulus is linear
-   in the bonds' stiffness: tests/test_tension.py) to the FE plate's E.
+1. Calibration: configs/tension_test.toml's test on a box of the plate's section (30 x 10 mm), --calibration-length
+   long (default 120 mm, four widths: the grips hold the ends' lateral contraction, which stiffens a short
+   specimen, 5 % at 40 mm), packed and bonded as configs/bonded_cantilever.toml's plate (its radii times
+   --radius-scale, its bonds), pulled to a strain of 1.25e-4, gives the bonded material's Young's modulus E_b;
+   the bonds' stiffness is then scaled by E / E_b (the modulus is linear in the bonds' stiffness:
+   tests/test_tension.py) to the FE plate's E.
 2. The bonded cantilever, configs/bonded_cantilever.toml with the calibrated stiffness: its tip deflection (the
    loaded spheres' mean displacement at the end, summary.json `loads`) and its root stress, the Love-Weber mean
    stress sigma_xx = sum f_i (x_j - x_i)_x / V of the bonds whose midpoint lies in the root's top layer
@@ -69,11 +71,16 @@ def plate_scene(scale: float, stiffness: float | None) -> dict:
     return data
 
 
-def calibrate(work: Path, plate: dict) -> dict:
+GRIP = 0.004          # m: each grip holds this much of the specimen's ends
+GRIP_SPEED = 0.005    # m/s, each
+STRAIN = 1.25e-4      # at the end: elastic, the bonds far from their strength
+
+
+def calibrate(work: Path, plate: dict, length: float) -> dict:
     """The tension test of a box of the plate's section, packed and bonded as the plate."""
     data = tomllib.loads((CONFIGS / "tension_test.toml").read_text())
     b, h = plate["dem"]["pack"][0]["hi"][1], plate["dem"]["pack"][0]["hi"][2]
-    length = 0.04
+    data["run"]["end_time"] = STRAIN * (length - 2 * GRIP) / (2 * GRIP_SPEED)
     pack = {**plate["dem"]["pack"][0], "lo": [0.0, 0.0, 0.0], "hi": [b, h, length]}
     data["dem"]["materials"] = [m for m in plate["dem"]["materials"] if m["name"] == pack["material"]]
     data["dem"]["pack"] = [pack]
@@ -83,9 +90,9 @@ def calibrate(work: Path, plate: dict) -> dict:
     # grips of the end 4 mm, pulled apart slowly enough that the specimen stays elastic and quasi-static
     wide = max(b, h)
     data["dem"]["grips"] = [
-        {"lo": [-wide, -wide, -0.001], "hi": [2 * wide, 2 * wide, 0.004], "velocity": [0.0, 0.0, -0.005]},
-        {"lo": [-wide, -wide, length - 0.004], "hi": [2 * wide, 2 * wide, length + 0.001],
-         "velocity": [0.0, 0.0, 0.005]}]
+        {"lo": [-wide, -wide, -0.001], "hi": [2 * wide, 2 * wide, GRIP], "velocity": [0.0, 0.0, -GRIP_SPEED]},
+        {"lo": [-wide, -wide, length - GRIP], "hi": [2 * wide, 2 * wide, length + 0.001],
+         "velocity": [0.0, 0.0, GRIP_SPEED]}]
     scene = write_toml(work / "calibration.toml", data)
     out = work / "calibration"
     wall, cpu = timed(["cosim", "run", str(scene), "--out", str(out), "--quiet", "--overwrite", "--no-plots"])
@@ -164,6 +171,7 @@ def beam(plate: dict, modulus: float) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--radius-scale", type=float, default=1.0, help="the plate's sphere radii times this")
+    parser.add_argument("--calibration-length", type=float, default=0.12, help="the tension specimen's length, m")
     parser.add_argument("--out", type=Path, help="keep the runs here (default: a temporary folder)")
     args = parser.parse_args(argv)
     modulus = tomllib.loads((CONFIGS / "flexible_plate.toml").read_text())["fem"]["material"]["E"]
@@ -173,9 +181,10 @@ def main(argv=None) -> int:
         plate = plate_scene(args.radius_scale, None)
         given = plate["dem"]["bonds"][0]["normal_stiffness"]
         (work / "given").mkdir(exist_ok=True)
-        first = calibrate(work / "given", plate)
+        first = calibrate(work / "given", plate, args.calibration_length)
         stiffness = given * modulus / first["young_modulus"]
-        print(json.dumps({"calibration": "tension test of the plate's section", "normal_stiffness": given,
+        print(json.dumps({"calibration": "tension test of the plate's section", "length": args.calibration_length,
+                          "normal_stiffness": given,
                           **first, "calibrated_normal_stiffness": stiffness, "load": os.getloadavg()[0]}),
               flush=True)
         plate = plate_scene(args.radius_scale, stiffness)
