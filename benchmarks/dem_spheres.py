@@ -89,7 +89,7 @@ def profile(solver, repeats: int = 200) -> dict:
         solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
-        w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
+        w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
         f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, st["cand_start"], st["cand_facet"],
         st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
         no_ext, force, torque))
@@ -98,7 +98,7 @@ def profile(solver, repeats: int = 200) -> dict:
         solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
-        w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, f.velocity,
+        w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
         f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, no_cand, st["cand_facet"],
         st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
         no_ext, force, torque))
