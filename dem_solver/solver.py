@@ -179,10 +179,9 @@ class DemSolver:
             if not len(members):
                 raise ValueError(f"dem.grips[{k}] holds no sphere: no sphere's centre is in its box at the start")
         # each load's spheres, and their mean position then
-        self.load_members = [bonds.loaded_spheres(np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1) & ~s.kinematic,
-                                                  self.state["bond_pair"]) if spec.bonds
-                             else np.flatnonzero(np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1) & ~s.kinematic)
-                             for g in spec.loads]
+        in_boxes = [np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1) & ~s.kinematic for g in spec.loads]
+        self.load_members = [bonds.loaded_spheres(in_box, self.state["bond_pair"]) if spec.bonds
+                             else np.flatnonzero(in_box) for in_box in in_boxes]
         for k, members in enumerate(self.load_members):
             if not len(members):
                 raise ValueError(f"dem.loads[{k}] acts on no sphere: no free sphere's centre is in its box at the "
