@@ -55,12 +55,12 @@ def write(results: Path, scene) -> dict | None:
     rows = list(csv.DictReader(open(results / "history.csv", newline="")))
     if not rows:
         return None
-    axis, speed, section, length = geometry(scene)
+    axis, speed, section, gauge = geometry(scene)
     time = np.array([float(r["time"]) for r in rows])
     force = [np.array([[float(r[f"grip{k}_force_{c}"]) for c in "xyz"] for r in rows]) for k in (0, 1)]
     # the specimen pulls the grip moving along the axis back, and the other forward
     stress = 0.5 * (force[0] @ axis - force[1] @ axis) / section
-    strain = speed * time / length
+    strain = speed * time / gauge
     with open(results / "stress_strain.csv", "w", newline="") as f:
         out = csv.writer(f)
         out.writerow(["time", "strain", "stress"])
@@ -71,4 +71,4 @@ def write(results: Path, scene) -> dict | None:
     x, y = strain[rising][chosen], stress[rising][chosen]
     modulus = float(x @ y / (x @ x)) if len(x) >= 2 else None
     return {"young_modulus": modulus, "tensile_strength": float(stress[peak]), "strain_at_peak": float(strain[peak]),
-            "section": section, "gauge_length": length, "linear_points": int(len(x))}
+            "section": section, "gauge_length": gauge, "linear_points": int(len(x))}

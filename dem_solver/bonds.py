@@ -35,7 +35,7 @@ def empty() -> dict[str, np.ndarray]:
 
 
 def _sphere_pairs(dem, pos, radius, material, names):
-    """Candidate sphere pairs (i < j, sorted), their surface gap, and per sphere-bond spec the pairs it bonds."""
+    """Candidate sphere pairs (i < j, sorted), and per sphere-bond spec the mask of those it bonds."""
     specs = [b for b in dem.bonds if b.to == "spheres"]
     if not specs or len(pos) < 2:
         return np.zeros((0, 2), np.int64), []
@@ -56,7 +56,7 @@ def _sphere_pairs(dem, pos, radius, material, names):
     return pairs, chosen
 
 
-def _wall_pairs(dem, pos, radius, material, names):
+def _wall_pairs(dem, pos, radius, material, names, wall_point, wall_normal):
     """Per wall-bond spec the (sphere, -1 - wall) pairs it glues: spheres of its first material whose surface is
     at most its gap from a wall of its second (in front of the wall, or overlapping it)."""
     out = []
@@ -66,8 +66,7 @@ def _wall_pairs(dem, pos, radius, material, names):
         for w, wall in enumerate(dem.walls):
             if wall.material != spec.materials[1]:
                 continue
-            normal = np.asarray(wall.normal, float) / np.linalg.norm(wall.normal)
-            height = (pos - np.asarray(wall.point, float)) @ normal
+            height = (pos - wall_point[w]) @ wall_normal[w]
             near = np.flatnonzero((material == sphere_material) & (height > 0.0) & (height - radius <= spec.gap))
             pairs.append(np.column_stack([near, np.full(len(near), -1 - w)]))
         out.append((spec, np.concatenate(pairs).astype(np.int64) if pairs else np.zeros((0, 2), np.int64)))
@@ -84,10 +83,12 @@ def _params(spec, r: np.ndarray) -> np.ndarray:
     return p
 
 
-def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: list[str], wall_point: np.ndarray,
+         wall_normal: np.ndarray) -> dict[str, np.ndarray]:
     """The bonds of the scene's spheres as they are placed: each pair of a bonded material pair whose surfaces
     are at most its `gap` apart (the sphere pairs in pair order), then each sphere glued to a wall (`to =
-    "walls"`, in spec, wall and sphere order). A wall bond's radius is the fraction of the sphere's."""
+    "walls"`, in spec, wall and sphere order; the walls' unit normals). A wall bond's radius is the fraction of
+    the sphere's."""
     out = empty()
     if not dem.bonds:
         return out
@@ -102,7 +103,7 @@ def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: 
         order = np.concatenate(rows)
         keep = np.argsort(order, kind="stable")
         bond_pair, params = pairs[order[keep]], [np.concatenate(params)[keep]]
-    for spec, glued in _wall_pairs(dem, pos, radius, material, names):
+    for spec, glued in _wall_pairs(dem, pos, radius, material, names, wall_point, wall_normal):
         bond_pair = np.concatenate([bond_pair, glued])
         params.append(_params(spec, spec.radius_fraction * radius[glued[:, 0]]))
     if not len(bond_pair):
@@ -110,21 +111,19 @@ def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: 
     out["bond_pair"] = np.ascontiguousarray(bond_pair, dtype=np.int64)
     out["bond_param"] = np.ascontiguousarray(np.concatenate(params))
     state = np.zeros((len(bond_pair), STATE_COLUMNS))
-    state[:, NORMAL:NORMAL + 3] = normals(dem, pos, out["bond_pair"])
+    state[:, NORMAL:NORMAL + 3] = _normals(pos, out["bond_pair"], wall_normal)
     out["bond_state"] = state
     out["bond_intact"] = np.ones(len(bond_pair), np.int64)
     return out
 
 
-def normals(dem, pos: np.ndarray, pair: np.ndarray) -> np.ndarray:
+def _normals(pos: np.ndarray, pair: np.ndarray, wall_normal: np.ndarray) -> np.ndarray:
     """Each bond's unit normal from its sphere i towards its partner (for a wall: against the wall's normal)."""
     n = np.zeros((len(pair), 3))
     spheres = pair[:, 1] >= 0
     d = pos[pair[spheres, 1]] - pos[pair[spheres, 0]]
     n[spheres] = d / np.linalg.norm(d, axis=1)[:, None]
-    for b in np.flatnonzero(~spheres):
-        wall = np.asarray(dem.walls[-1 - pair[b, 1]].normal, float)
-        n[b] = -wall / np.linalg.norm(wall)
+    n[~spheres] = -wall_normal[-1 - pair[~spheres, 1]]
     return n
 
 

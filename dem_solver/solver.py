@@ -171,7 +171,7 @@ class DemSolver:
             "wall_active": np.array([0.0 if w.start == "at_rest" else 1.0 for w in spec.walls]).reshape(-1),
         }
         self.state.update(self._polyhedra_state(nv, nw))
-        self.state.update(bonds.make(spec, s.pos, s.radius, s.material, names))
+        self.state.update(bonds.make(spec, s.pos, s.radius, s.material, names, self.walls.point, self.walls.normal))
         # each grip's spheres: those it made kinematic at the start (inflows come later, outside every grip)
         self.grip_members = [np.flatnonzero(s.kinematic & np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1))
                              for g in spec.grips]

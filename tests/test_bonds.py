@@ -284,6 +284,10 @@ def test_bonds_are_only_where_the_scene_asks():
     (["dem.bonds.0.shear_stiffness=-1.0"], "dem.bonds[0].shear_stiffness"),
     (["dem.bonds.0.radius_fraction=1.5"], "dem.bonds[0].radius_fraction"),
     (["dem.bonds.0.materials=[\"default\", \"granite\"]"], "dem.bonds[0].materials = 'granite' is not a material"),
+    (['dem.bonds.0.to="walls"'], "dem.bonds[0].materials[1] = 'default' is the material of no dem.walls entry"),
+    (['dem.bonds.0.to="glue"'], "dem.bonds[0].to"),
+    (['dem.loads=[{lo = [0, 0, 0], hi = [1, 1, 0], force = [0, 0, 1]}]'], "dem.loads[0].hi must be above"),
+    (['dem.loads=[{lo = [0, 0, 0], hi = [1, 1, 1], force = [0, 0, 1], ramp = -1.0}]'], "dem.loads[0].ramp"),
 ])
 def test_bad_bonds_are_one_line_errors(tmp_path, sets, message):
     scene = tmp_path / "bonded.toml"
@@ -301,16 +305,6 @@ shear_strength = 1.0e6
                           capture_output=True, text=True, timeout=120)
     lines = done.stderr.strip().splitlines()
     assert done.returncode != 0 and len(lines) == 1 and message in lines[0], done.stderr
-
-
-@pytest.mark.parametrize("extra, message", [
-    ('dem.bonds.0.to="walls"', "dem.bonds[0].materials[1] = 'default' is the material of no dem.walls entry"),
-    ('dem.bonds.0.to="glue"', "dem.bonds[0].to"),
-    ('dem.loads=[{lo = [0, 0, 0], hi = [1, 1, 0], force = [0, 0, 1]}]', "dem.loads[0].hi must be above"),
-    ('dem.loads=[{lo = [0, 0, 0], hi = [1, 1, 1], force = [0, 0, 1], ramp = -1.0}]', "dem.loads[0].ramp"),
-])
-def test_bad_wall_bonds_and_loads_are_one_line_errors(tmp_path, extra, message):
-    test_bad_bonds_are_one_line_errors(tmp_path, [extra], message)
 
 
 def test_bonds_with_polyhedra_are_refused():
