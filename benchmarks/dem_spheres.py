@@ -76,17 +76,18 @@ def profile(solver, repeats: int = 200) -> dict:
 
     def timed(name, call):
         call()
-        t0 = time.process_time()
+        t0 = time.perf_counter()
         for _ in range(repeats):
             call()
-        timings[name] = 1e6 * (time.process_time() - t0) / repeats
+        timings[name] = 1e6 * (time.perf_counter() - t0) / repeats
 
     no_ext = np.zeros((0, 3))
     timed("pair_forces", lambda: sphere_sphere.pair_forces(
         solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], st["material"], solver.params, st["pair_i"],
         st["pair_j"], st["hist_ss"], solver.dt, solver.rolling, pair_force, ti, tj))
+    blocks = stepper.sphere_blocks(solver.parallel, p_start, st["wcand_start"], st["cand_start"])
     timed("sphere_pass (gather, walls, facets, integrate)", lambda: stepper.sphere_pass(
-        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
+        solver.parallel, blocks, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
         w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
@@ -94,8 +95,9 @@ def profile(solver, repeats: int = 200) -> dict:
         st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
         no_ext, force, torque))
     no_cand = np.zeros(n + 1, np.int64)
+    no_cand_blocks = stepper.sphere_blocks(solver.parallel, p_start, no_cand, no_cand)
     timed("  of which gather + integrate only", lambda: stepper.sphere_pass(
-        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
+        solver.parallel, no_cand_blocks, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
         st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
         solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
         w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
@@ -104,10 +106,10 @@ def profile(solver, repeats: int = 200) -> dict:
         no_ext, force, torque))
     timings["facet candidates"] = int(st["cand_start"][-1])
     timed("skin check", lambda: stepper._max_move2(solver.parallel, st["pos"], st["ref_pos"]))
-    timed("list rebuild (when due)", lambda: (collider.build_pairs(st["pos"], st["radius"], solver.skin),
-                                              collider.build_facet_candidates(st["pos"], st["radius"], verts,
-                                                                              f.triangles, solver.depth,
-                                                                              solver.skin)))
+    timed("list rebuild (when due)", lambda: (
+        collider.build_pairs(solver.parallel, st["pos"], st["radius"], solver.skin),
+        collider.build_facet_candidates(solver.parallel, st["pos"], st["radius"], verts, f.triangles, solver.depth,
+                                        solver.skin)))
     return timings
 
 

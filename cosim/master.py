@@ -74,6 +74,7 @@ class Coupling:
         self.bonds = None     # the bonds' count and breaks so far ([[dem.bonds]])
         self.loads = None     # each load's force and its spheres' mean displacement ([[dem.loads]])
         self.dem_info: dict = {}
+        self.dem_threads_chosen_by = ""
         self.fem_info: dict = {}
         self.dem_time = 0.0
         self.fem_time = 0.0
@@ -333,7 +334,8 @@ class Coupling:
                    "dem": {"steps": self.window * info["steps_per_window"], "dt": info["dt"],
                            "critical_dt": info["critical_dt"], "particles": info["particles"],
                            "facets": info["facets"], "total_mass": info["total_mass"],
-                           "effects": info["effects"], "threading": info["threading"],
+                           "effects": info["effects"],
+                           "threading": {**info["threading"], "chosen_by": self.dem_threads_chosen_by},
                            "compile_time_s": self.compile_time, "wall_time_s": self.dem_time},
                    "processes": ["dem-solver"] + (["fem-solver"] if self.has_fem else [])}
         if self.last_dem_reply is not None:
@@ -399,6 +401,9 @@ def run(scene: Scene, options: RunOptions) -> dict:
     if options.resume is None:
         results.write_scene(scene)
     roles = ["dem"] + (["fem"] if scene.fem is not None else [])
+    dem_threads, dem_threads_chosen_by = processes.dem_threads(scene, options.threads)
+    if options.wait_for_solvers:
+        dem_threads_chosen_by = "the DEM process's own command line"
     started_procs: dict = {}
     coupling = None
     faulted: tuple[str, ...] = ()
@@ -408,7 +413,7 @@ def run(scene: Scene, options: RunOptions) -> dict:
         else:
             for role in roles:
                 threads = processes.fem_threads(scene.fem.solver, options.threads) if role == "fem" \
-                    else options.threads
+                    else dem_threads
                 proc = processes.start_solver(role, transport.endpoint, options.out / "logs" / f"{role}.log",
                                               threads, options.curve_keys)
                 started_procs[role] = proc
@@ -419,6 +424,7 @@ def run(scene: Scene, options: RunOptions) -> dict:
             "resumed_from": None if options.resume is None else str(options.resume)},
             name="manifest.json" if options.resume is None else "manifest.resumed.json")
         coupling = Coupling(scene, transport, results, options.quiet)
+        coupling.dem_threads_chosen_by = dem_threads_chosen_by
         coupling.initialise()
         scheme = SCHEMES[scene.coupling.mode].Scheme(coupling)
         if options.resume is not None:

@@ -22,6 +22,17 @@ def fem_threads(solver: str, threads: int | None) -> int | None:
     return 1 if resolve(solver) == "superlu" else None
 
 
+def dem_threads(scene, threads: int | None) -> tuple[int, str]:
+    """The DEM's thread count and who chose it: the run's --threads, else the scene's dem.threads, else the
+    physical cores."""
+    from cosim_common.threads import default_threads
+    if threads:
+        return threads, "--threads"
+    if scene.dem.threads:
+        return scene.dem.threads, "dem.threads"
+    return default_threads(), "physical cores"
+
+
 def start_solver(role: str, endpoint: str, log_path: Path, threads: int | None,
                  curve_keys: Path | None = None) -> subprocess.Popen:
     cmd = [sys.executable, "-m", MODULES[role], "--connect", endpoint, "--die-with-parent"]

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim_common.scene import SceneError
+from cosim_common.threads import default_threads
 
 from .scene import load_scene, parse_override
 
@@ -111,10 +112,11 @@ def _validate(scene_path: str, base_sets: list[str], v: Variant) -> None:
         raise SceneError(f"variant {' '.join(v.overrides())}: {exc}") from None
 
 
-def _run_one(scene_path: str, base_sets: list[str], v: Variant, out: Path, threads: int | None) -> None:
+def _run_one(scene_path: str, base_sets: list[str], v: Variant, out: Path, threads: int | None,
+             shared_sets: list[str]) -> None:
     cmd = [sys.executable, "-m", "cosim.cli", "run", scene_path, "--out", str(out / v.name), "--quiet",
            "--overwrite", "--no-plots"]
-    for s in base_sets + v.overrides():
+    for s in shared_sets + base_sets + v.overrides():
         cmd += ["--set", s]
     if threads:
         cmd += ["--threads", str(threads)]
@@ -131,9 +133,15 @@ def _run_one(scene_path: str, base_sets: list[str], v: Variant, out: Path, threa
 
 def run_study(scene_path: str, base_sets: list[str], variants: list[Variant], out: Path, jobs: int,
               threads: int | None, quiet: bool) -> None:
+    # Runs that go at once share the cores: each DEM its share, unless the scene (or a variant, whose own
+    # setting comes later and wins) says how many
+    shared_sets = []
+    if jobs > 1 and not threads and load_scene(scene_path, base_sets).dem.threads is None:
+        shared_sets = [f"dem.threads={default_threads(jobs)}"]
+
     def one(v: Variant) -> None:
         started = time.perf_counter()
-        _run_one(scene_path, base_sets, v, out, threads)
+        _run_one(scene_path, base_sets, v, out, threads, shared_sets)
         if not quiet:
             what = f"failed ({v.failure})" if v.failure else f"{v.summary['wall_time_s']:.1f} s"
             print(f"  {v.name} [{v.label}]{' (reference)' if v.reference else ''}: {what} "

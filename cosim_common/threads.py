@@ -1,17 +1,41 @@
 """Thread settings of the solver processes: OpenMP spinning, numba's thread pool, the BLAS threads."""
 import os
 
-# libgomp's idle threads spin about 300k iterations before they sleep. On a machine with more runnable
-# threads than cores (a coupled run on a laptop, a shared node) the spinning steals the cores from the
+# libgomp's idle threads spin about 300k iterations (a few ms) before they sleep. On a machine with more
+# runnable threads than cores (a coupled run on a laptop, a shared node) the spinning steals the cores from the
 # threads doing the work: measured on 2 cores at load 11, the DEM's 2-thread step ran 0.11 M particle-steps/s
-# with the default, 5.3 M/s with 2000. On an idle machine the short spin costs nothing measurable.
-SPIN_COUNT = "2000"
+# with the default, 5.3 M/s with 2000. On a machine with idle cores the opposite holds: a DEM step opens a
+# parallel region every 0.1-1 ms, and a thread that went to sleep in between is woken through the hypervisor on
+# a virtual machine (8k bed, 2 threads on 2 idle cores: 1.2-1.5x one thread with 2000, 1.5-1.7x with the
+# default). So the short spin only where the machine is busy when the solver starts.
+SPIN_COUNT_BUSY = "2000"
 BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def limit_openmp_spinning() -> None:
     """Before the first parallel kernel runs (libgomp reads it once); a user's own setting wins."""
-    os.environ.setdefault("GOMP_SPINCOUNT", SPIN_COUNT)
+    if os.getloadavg()[0] > physical_cores() - 1:
+        os.environ.setdefault("GOMP_SPINCOUNT", SPIN_COUNT_BUSY)
+
+
+def physical_cores() -> int:
+    """Cores this process may run on, a core's hardware threads counted once (two threads of one core share
+    its floating-point units, which the DEM's kernels keep busy)."""
+    cores = set()
+    for cpu in os.sched_getaffinity(0):
+        try:
+            with open(f"/sys/devices/system/cpu/cpu{cpu}/topology/thread_siblings_list") as f:
+                cores.add(f.read().strip())
+        except OSError:
+            cores.add(str(cpu))
+    return max(1, len(cores))
+
+
+def default_threads(concurrent_runs: int = 1) -> int:
+    """The DEM's threads where neither --threads nor dem.threads says: the physical cores, shared among the
+    runs that go at once (a study's --jobs). The FE solve and the master do not count against them: the
+    coupling schemes are staggered, so the FE solves while the DEM waits, and the master waits on both."""
+    return max(1, physical_cores() // max(1, concurrent_runs))
 
 
 # numba's own order is tbb, omp, workqueue. Launching a parallel region costs ~4 us with omp, 30-260 us with

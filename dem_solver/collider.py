@@ -9,7 +9,7 @@ the list was built, and lets the tangential history of the old list be carried t
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .contacts.sphere_facet import closest_point
 
@@ -62,59 +62,101 @@ def build_cells(pos, min_cell_size):
     return cell_start, cell_particles, particle_cell, dims, lo, cell
 
 
-@njit(cache=True, nogil=True)
-def _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, out_i, out_j):
-    """Counts the pairs, and stores them where out_i/out_j have room (a counting pass gives empty ones: a flag
-    argument instead would compile this twice, once per literal value)."""
-    store = out_i.shape[0] > 0
-    n = pos.shape[0]
+@njit(cache=True, nogil=True, inline="always")
+def _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j):
+    """Counts sphere i's partners j > i within reach, and stores them sorted from out_j[start[i]] where out_j
+    has room (a counting pass gives empty ones: a flag argument instead would compile this twice, once per
+    literal value)."""
+    cell_start, cell_particles, particle_cell, dims = cells
+    store = out_j.shape[0] > 0
+    first = start[i]
+    count = first
     nx, ny, nz = dims[0], dims[1], dims[2]
-    count = 0
-    for i in range(n):
-        first = count
-        ci = particle_cell[i]
-        cx = ci % nx
-        cy = (ci // nx) % ny
-        cz = ci // (nx * ny)
-        for z in range(max(cz - 1, 0), min(cz + 2, nz)):
-            for y in range(max(cy - 1, 0), min(cy + 2, ny)):
-                for x in range(max(cx - 1, 0), min(cx + 2, nx)):
-                    cell = x + nx * (y + ny * z)
-                    for slot in range(cell_start[cell], cell_start[cell + 1]):
-                        j = cell_particles[slot]
-                        if j <= i:
-                            continue
-                        d0 = pos[j, 0] - pos[i, 0]
-                        d1 = pos[j, 1] - pos[i, 1]
-                        d2 = pos[j, 2] - pos[i, 2]
-                        reach = radius[i] + radius[j] + skin
-                        if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
-                            if store:
-                                out_i[count] = i
-                                out_j[count] = j
-                            count += 1
-        if store:
-            for a in range(first + 1, count):
-                v = out_j[a]
-                b = a - 1
-                while b >= first and out_j[b] > v:
-                    out_j[b + 1] = out_j[b]
-                    b -= 1
-                out_j[b + 1] = v
-    return count
+    ci = particle_cell[i]
+    cx = ci % nx
+    cy = (ci // nx) % ny
+    cz = ci // (nx * ny)
+    for z in range(max(cz - 1, 0), min(cz + 2, nz)):
+        for y in range(max(cy - 1, 0), min(cy + 2, ny)):
+            for x in range(max(cx - 1, 0), min(cx + 2, nx)):
+                cell = x + nx * (y + ny * z)
+                for slot in range(cell_start[cell], cell_start[cell + 1]):
+                    j = cell_particles[slot]
+                    if j <= i:
+                        continue
+                    d0 = pos[j, 0] - pos[i, 0]
+                    d1 = pos[j, 1] - pos[i, 1]
+                    d2 = pos[j, 2] - pos[i, 2]
+                    reach = radius[i] + radius[j] + skin
+                    if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
+                        if store:
+                            out_i[count] = i
+                            out_j[count] = j
+                        count += 1
+    if store:
+        _sort_range(out_j, first, count)
+    return count - first
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sort_range(values, first, stop):
+    """Insertion sort of values[first:stop] (a sphere's few neighbours)."""
+    for a in range(first + 1, stop):
+        v = values[a]
+        b = a - 1
+        while b >= first and values[b] > v:
+            values[b + 1] = values[b]
+            b -= 1
+        values[b + 1] = v
+
+
+# The parallel list builds deal the spheres out round-robin to this many lanes: the spheres near a tool are
+# usually a run of consecutive indices (a bed's bottom layer), which one thread would get whole in equal
+# blocks. A sphere's list is its own, so how they are dealt changes no number.
+LANES = 64
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _pairs_parallel(pos, radius, skin, cells, start, out_i, out_j, counts):
+    for lane in prange(LANES):
+        for i in range(lane, pos.shape[0], LANES):
+            counts[i] = _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
 
 
 @njit(cache=True, nogil=True)
-def build_pairs(pos, radius, skin):
-    """Sphere pairs (i < j) closer than r_i + r_j + skin, sorted by (i, j)."""
+def _pairs_pass(parallel, pos, radius, skin, cells, start, out_i, out_j, counts):
+    if parallel is None:
+        for i in range(pos.shape[0]):
+            counts[i] = _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
+    else:
+        _pairs_parallel(pos, radius, skin, cells, start, out_i, out_j, counts)
+
+
+@njit(cache=True, nogil=True)
+def csr_start(counts):
+    """Row starts of a list grouped by sphere from each sphere's count."""
+    start = np.zeros(counts.shape[0] + 1, np.int64)
+    for i in range(counts.shape[0]):
+        start[i + 1] = start[i] + counts[i]
+    return start
+
+
+@njit(cache=True, nogil=True)
+def build_pairs(parallel, pos, radius, skin):
+    """Sphere pairs (i < j) closer than r_i + r_j + skin, sorted by (i, j); each sphere's partners are found
+    by one task, in parallel unless `parallel` is None, and counted before they are stored."""
+    n = pos.shape[0]
     empty = np.empty(0, np.int64)
-    if pos.shape[0] < 2:
+    if n < 2:
         return empty, empty
     cell_start, cell_particles, particle_cell, dims, _, _ = build_cells(pos, 2.0 * radius.max() + skin)
-    count = _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, empty, empty)
-    pair_i = np.empty(count, np.int64)
-    pair_j = np.empty(count, np.int64)
-    _near_pairs(pos, radius, skin, cell_start, cell_particles, particle_cell, dims, pair_i, pair_j)
+    cells = (cell_start, cell_particles, particle_cell, dims)
+    counts = np.empty(n, np.int64)
+    _pairs_pass(parallel, pos, radius, skin, cells, np.zeros(n + 1, np.int64), empty, empty, counts)
+    start = csr_start(counts)
+    pair_i = np.empty(start[n], np.int64)
+    pair_j = np.empty(start[n], np.int64)
+    _pairs_pass(parallel, pos, radius, skin, cells, start, pair_i, pair_j, counts)
     return pair_i, pair_j
 
 
@@ -261,64 +303,85 @@ def _facet_grid(verts, tri, reach, cell):
 @njit(cache=True, nogil=True)
 def _height(pos, i, verts, a, b, c):
     """Signed distance of sphere i's centre from the plane of triangle abc (outward side positive)."""
-    e1 = verts[b] - verts[a]
-    e2 = verts[c] - verts[a]
-    nx = e1[1] * e2[2] - e1[2] * e2[1]
-    ny = e1[2] * e2[0] - e1[0] * e2[2]
-    nz = e1[0] * e2[1] - e1[1] * e2[0]
+    e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+    e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
+    nx = e1y * e2z - e1z * e2y
+    ny = e1z * e2x - e1x * e2z
+    nz = e1x * e2y - e1y * e2x
     return ((pos[i, 0] - verts[a, 0]) * nx + (pos[i, 1] - verts[a, 1]) * ny
             + (pos[i, 2] - verts[a, 2]) * nz) / math.sqrt(nx * nx + ny * ny + nz * nz)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
+    """Counts the facets sphere i may touch, and stores them (in increasing order: the grid's cells list
+    their facets so) from found[start[i]] where found has room."""
+    verts, tri = mesh
+    lo, cell, dims, cell_start, members = grid
+    store = found.shape[0] > 0
+    count = start[i]
+    inside = True
+    c = 0
+    stride = 1
+    for k in range(3):
+        ck = int(math.floor((pos[i, k] - lo[k]) / cell))
+        if ck < 0 or ck >= dims[k]:
+            inside = False
+        c += ck * stride
+        stride *= dims[k]
+    if not inside:
+        return 0
+    limit = depth + skin
+    for slot in range(cell_start[c], cell_start[c + 1]):
+        f = members[slot]
+        a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
+        wa, wb, wc, _ = closest_point(pos[i, 0], pos[i, 1], pos[i, 2], verts[a, 0], verts[a, 1], verts[a, 2],
+                                      verts[b, 0], verts[b, 1], verts[b, 2], verts[cc, 0], verts[cc, 1],
+                                      verts[cc, 2])
+        d2 = 0.0
+        for k in range(3):
+            d = pos[i, k] - (wa * verts[a, k] + wb * verts[b, k] + wc * verts[cc, k])
+            d2 += d * d
+        near = radius[i] + skin
+        if d2 >= near * near:
+            # only a centre at most skin in front of the plane can fall behind it in time
+            if d2 >= limit * limit or _height(pos, i, verts, a, b, cc) >= skin:
+                continue
+        if store:
+            found[count] = f
+        count += 1
+    return count - start[i]
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts):
+    for lane in prange(LANES):
+        for i in range(lane, pos.shape[0], LANES):
+            counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
+
+
 @njit(cache=True, nogil=True)
-def build_facet_candidates(pos, radius, verts, tri, depth, skin):
+def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin):
     """Facets each sphere may touch before the next rebuild (CSR by sphere, facets in increasing order):
     those within r + skin, and those whose plane the centre is (nearly) behind, within depth + skin."""
     n = pos.shape[0]
-    start = np.zeros(n + 1, np.int64)
     # no spheres yet: an inflow's first window of a very short one
     if tri.shape[0] == 0 or n == 0:
-        return start, np.empty(0, np.int64)
+        return np.zeros(n + 1, np.int64), np.empty(0, np.int64)
     reach = max(radius.max(), depth) + skin
-    lo, cell, dims, cell_start, members = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
-    found = np.empty(0, np.int64)
+    grid = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
+    mesh = (verts, tri)
+    counts = np.empty(n, np.int64)
+    start = np.zeros(n + 1, np.int64)
     for sweep in range(2):
-        count = 0
-        for i in range(n):
-            inside = True
-            c = 0
-            stride = 1
-            for k in range(3):
-                ck = int(math.floor((pos[i, k] - lo[k]) / cell))
-                if ck < 0 or ck >= dims[k]:
-                    inside = False
-                c += ck * stride
-                stride *= dims[k]
-            if inside:
-                limit = depth + skin
-                for slot in range(cell_start[c], cell_start[c + 1]):
-                    f = members[slot]
-                    a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
-                    wa, wb, wc, _ = closest_point(pos[i, 0], pos[i, 1], pos[i, 2],
-                                                  verts[a, 0], verts[a, 1], verts[a, 2],
-                                                  verts[b, 0], verts[b, 1], verts[b, 2],
-                                                  verts[cc, 0], verts[cc, 1], verts[cc, 2])
-                    d2 = 0.0
-                    for k in range(3):
-                        d = pos[i, k] - (wa * verts[a, k] + wb * verts[b, k] + wc * verts[cc, k])
-                        d2 += d * d
-                    near = radius[i] + skin
-                    if d2 >= near * near:
-                        # only a centre at most skin in front of the plane can fall behind it in time
-                        if d2 >= limit * limit or _height(pos, i, verts, a, b, cc) >= skin:
-                            continue
-                    if sweep == 1:
-                        found[count] = f
-                    count += 1
-            if sweep == 0:
-                start[i + 1] = count
+        found = np.empty(start[n], np.int64)
+        if parallel is None:
+            for i in range(n):
+                counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
+        else:
+            _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts)
         if sweep == 0:
-            found = np.empty(count, np.int64)
+            start = csr_start(counts)
     return start, found
 
 
@@ -349,3 +412,41 @@ def build_wall_candidates(pos, radius, wall_point, wall_normal, skin):
                 count += 1
         start[i + 1] = count
     return start, found[:count].copy()
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _carry_sphere(i, old_start, old_b, old_hist, new_start, new_b, hist):
+    o = old_start[i]
+    for p in range(new_start[i], new_start[i + 1]):
+        while o < old_start[i + 1] and old_b[o] < new_b[p]:
+            o += 1
+        if o < old_start[i + 1] and old_b[o] == new_b[p]:
+            for k in range(old_hist.shape[1]):
+                hist[p, k] = old_hist[o, k]
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _carry_parallel(old_start, old_b, old_hist, new_start, new_b, hist):
+    for i in prange(new_start.shape[0] - 1):
+        _carry_sphere(i, old_start, old_b, old_hist, new_start, new_b, hist)
+
+
+@njit(cache=True, nogil=True)
+def carry_rows(parallel, old_start, old_b, old_hist, new_start, new_b):
+    """History rows of a new list grouped by sphere (CSR starts, second members increasing in each sphere's
+    rows): the old row of the same contact, zero for a new one; a sphere a task unless `parallel` is None."""
+    hist = np.zeros((new_b.shape[0], old_hist.shape[1]))
+    if old_hist.shape[0] == 0:
+        return hist
+    if parallel is None:
+        for i in range(new_start.shape[0] - 1):
+            _carry_sphere(i, old_start, old_b, old_hist, new_start, new_b, hist)
+    else:
+        _carry_parallel(old_start, old_b, old_hist, new_start, new_b, hist)
+    return hist
+
+
+@njit(cache=True, nogil=True)
+def first_member_start(n, first):
+    """CSR starts of a list sorted by its first members (a pair list) over n spheres."""
+    return np.searchsorted(first, np.arange(n + 1))

@@ -211,6 +211,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     facet_unit_normal = np.empty((nf, 3))
     wall_vel_now = np.empty((nw, 3))
     s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
+    s_blocks = stepper.sphere_blocks(parallel, s_start, wcand_start, cand_start)
     (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
      c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
     ps_force = np.zeros((ps_body.shape[0], 3))
@@ -244,8 +245,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if spheres is not None and ns:
                 move += _max_move(s_pos, s_ref_pos) + _max_move(wall_point, ref_wall)
         if not built or move > 0.5 * skin:
-            new_i, new_j = collider.build_pairs(pos, radius, skin)
-            new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
+            new_i, new_j = collider.build_pairs(stepper.SERIAL, pos, radius, skin)
+            new_start, new_facet = collider.build_facet_candidates(stepper.SERIAL, pos, radius, verts, tri, depth,
+                                                                   skin)
             if friction:
                 hist_pp = collider.carry_history(pp_i, pp_j, hist_pp, new_i, new_j)
                 hist_pf = collider.carry_history(pf_owner, pf_facet, hist_pf,
@@ -267,10 +269,12 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             fp_count = np.zeros(nc, np.int64)
             if spheres is not None and ns:
                 (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-                 hist_sw) = stepper.rebuild_lists(s_pos, s_radius, verts, tri, s_depth, wall_point, wall_normal, skin,
-                                                  s_friction, pair_i, pair_j, hist_ss, cand_start, cand_facet,
-                                                  hist_sf, wcand_start, wcand_wall, hist_sw)
+                 hist_sw) = stepper.rebuild_lists(parallel, s_pos, s_radius, verts, tri, s_depth, wall_point,
+                                                  wall_normal, skin, s_friction, pair_i, pair_j, hist_ss,
+                                                  cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
+                                                  hist_sw)
                 s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
+                s_blocks = stepper.sphere_blocks(parallel, s_start, wcand_start, cand_start)
                 (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
                  c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
                 new_b, new_s = collider.build_cross_pairs(pos, radius, s_pos, s_radius, skin)
@@ -382,8 +386,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             for w in range(nw):
                 for k in range(3):
                     wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
-            stepper.sphere_pass(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat,
-                                s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
+            stepper.sphere_pass(parallel, s_blocks, s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass,
+                                s_inv_inertia, s_mat, s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
                                 s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
                                 wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
                                 vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,

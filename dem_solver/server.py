@@ -58,7 +58,9 @@ class DemServer:
                               "facets_total": int(len(s.facets.triangles)),
                               "total_mass": s.total_mass, "friction": s.friction, "effects": s.effects(),
                               "threading": {**self.threading,
-                                            "kernels": "serial" if s.parallel is None else "parallel"}},
+                                            "kernels": "serial" if s.parallel is None else "parallel",
+                                            # serial kernels run on the calling thread alone
+                                            "threads_in_use": 1 if s.parallel is None else self.threading["threads"]}},
                        {"facet_vertices": facets.vertices, "facet_triangles": facets.triangles})
 
     def advance(self, msg: Message) -> Message:

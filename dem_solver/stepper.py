@@ -22,7 +22,6 @@ EQUILIBRIUM_CHECK_EVERY = 10
 # passes a scene compiles. A call with more than 30 arguments is a star-argument call in Python's bytecode,
 # which numba can neither inline nor pass cheaply: called per sphere, such a call cost 7x the whole step (8k
 # settled spheres, 1.1 against 7.9 M particle-steps/s).
-CHUNK = 64
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -55,21 +54,66 @@ def _sphere_steps(first, stop, spheres, pairs, walls, facets, law, out):
                                gravity, cundall, dt)
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _sphere_pass_parallel(spheres, pairs, walls, facets, law, out):
-    n = spheres[0].shape[0]
-    for chunk in prange((n + CHUNK - 1) // CHUNK):
-        _sphere_steps(chunk * CHUNK, min(n, (chunk + 1) * CHUNK), spheres, pairs, walls, facets, law, out)
+# Relative cost of a sphere's parts in the sphere pass (1 = a pair row gathered), measured on the settled 8k
+# bed: integrating a sphere ~15 ns, gathering a pair row ~4 ns, a wall row ~30 ns, a facet row ~250 ns (its
+# closest point and the features shared with the neighbouring facets).
+COST_SPHERE, COST_PAIR_ROW, COST_WALL_ROW, COST_FACET_ROW = 4, 1, 8, 60
+# Blocks of the parallel sphere pass, whatever the thread count (numba's thread count read in a kernel would
+# keep it out of the cache): with omp's static schedule 2, 4, 8 or 16 threads take equal shares of them, 3
+# within 3 %, and under TBB or workqueue a thread slowed by another process hands blocks to the others.
+PARALLEL_BLOCKS = 64
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sphere_cost(i, p_start, wcand_start, cand_start):
+    return (COST_SPHERE + COST_PAIR_ROW * (p_start[i + 1] - p_start[i])
+            + COST_WALL_ROW * (wcand_start[i + 1] - wcand_start[i])
+            + COST_FACET_ROW * (cand_start[i + 1] - cand_start[i]))
 
 
 @njit(cache=True, nogil=True)
-def sphere_pass(parallel, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
+def balanced_blocks(n_blocks, p_start, wcand_start, cand_start):
+    """Boundaries of n_blocks runs of consecutive spheres of about equal work in the sphere pass.
+
+    The spheres touching a tool are usually a few consecutive runs of indices (the bottom layer of a bed), and
+    their facet rows cost 60 times a sphere's integration: cut into equal counts of spheres, one thread would
+    get all of them. Each sphere's result is its own, so where the cuts fall changes no number."""
+    n = p_start.shape[0] - 1
+    total = 0
+    for i in range(n):
+        total += _sphere_cost(i, p_start, wcand_start, cand_start)
+    bounds = np.full(n_blocks + 1, n, np.int64)
+    bounds[0] = 0
+    done = 0
+    b = 1
+    for i in range(n):
+        done += _sphere_cost(i, p_start, wcand_start, cand_start)
+        while b < n_blocks and done * n_blocks >= b * total:
+            bounds[b] = i + 1
+            b += 1
+    return bounds
+
+
+@njit(cache=True, nogil=True)
+def sphere_blocks(parallel, p_start, wcand_start, cand_start):
+    """The sphere pass's blocks for the current lists (one block for the serial kernels)."""
+    return balanced_blocks(1 if parallel is None else PARALLEL_BLOCKS, p_start, wcand_start, cand_start)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out):
+    for b in prange(blocks.shape[0] - 1):
+        _sphere_steps(blocks[b], blocks[b + 1], spheres, pairs, walls, facets, law, out)
+
+
+@njit(cache=True, nogil=True)
+def sphere_pass(parallel, blocks, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
                 cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j, wall_point, wall_normal,
                 wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_normal,
                 facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force, c_point, c_normal,
                 c_weight, c_overlap, ext_force, ext_torque, force, torque):
-    """Every sphere's contacts gathered and the sphere integrated; `parallel` None compiles the serial loop
-    only."""
+    """Every sphere's contacts gathered and the sphere integrated, a block of `blocks` (`sphere_blocks`) a
+    task; `parallel` None compiles the serial loop only."""
     spheres = (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic)
     pairs = (p_start, p_entries, pair_force, torque_i, torque_j)
     walls = (wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force)
@@ -80,7 +124,7 @@ def sphere_pass(parallel, pos, vel, omega, radius, mass, inv_mass, inv_inertia, 
     if parallel is None:
         _sphere_steps(0, pos.shape[0], spheres, pairs, walls, facets, law, out)
     else:
-        _sphere_pass_parallel(spheres, pairs, walls, facets, law, out)
+        _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out)
 
 
 @njit(cache=True, nogil=True)
@@ -134,18 +178,18 @@ def _unbalanced(force, mass, gravity, kinematic, n_contact_force):
 
 
 @njit(cache=True, nogil=True)
-def rebuild_lists(pos, radius, verts, tri, depth, wall_point, wall_normal, skin, friction, pair_i, pair_j, hist_ss,
-                  cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw):
+def rebuild_lists(parallel, pos, radius, verts, tri, depth, wall_point, wall_normal, skin, friction, pair_i, pair_j,
+                  hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw):
     """The spheres' neighbour lists built anew, with the tangential history of the contacts that stay."""
-    new_i, new_j = collider.build_pairs(pos, radius, skin)
-    new_start, new_facet = collider.build_facet_candidates(pos, radius, verts, tri, depth, skin)
+    n = pos.shape[0]
+    new_i, new_j = collider.build_pairs(parallel, pos, radius, skin)
+    new_start, new_facet = collider.build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin)
     new_wstart, new_wall = collider.build_wall_candidates(pos, radius, wall_point, wall_normal, skin)
     if friction:
-        hist_ss = collider.carry_history(pair_i, pair_j, hist_ss, new_i, new_j)
-        hist_sf = collider.carry_history(collider.candidate_owner(cand_start), cand_facet, hist_sf,
-                                         collider.candidate_owner(new_start), new_facet)
-        hist_sw = collider.carry_history(collider.candidate_owner(wcand_start), wcand_wall, hist_sw,
-                                         collider.candidate_owner(new_wstart), new_wall)
+        hist_ss = collider.carry_rows(parallel, collider.first_member_start(n, pair_i), pair_j, hist_ss,
+                                      collider.first_member_start(n, new_i), new_j)
+        hist_sf = collider.carry_rows(parallel, cand_start, cand_facet, hist_sf, new_start, new_facet)
+        hist_sw = collider.carry_rows(parallel, wcand_start, wcand_wall, hist_sw, new_wstart, new_wall)
     return new_i, new_j, hist_ss, new_start, new_facet, hist_sf, new_wstart, new_wall, hist_sw
 
 
@@ -194,6 +238,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     bodies = body_vel.shape[1]
     moving_facets = False
     p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
+    blocks = sphere_blocks(parallel, p_start, wcand_start, cand_start)
     pair_force = np.zeros((pair_i.shape[0], 3))
     torque_i = np.zeros((pair_i.shape[0], 3))
     torque_j = np.zeros((pair_i.shape[0], 3))
@@ -221,10 +266,11 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
             move += np.sqrt(_max_move2(parallel, wall_point, ref_wall))
         if move > 0.5 * skin:
             (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-             hist_sw) = rebuild_lists(pos, radius, verts, tri, depth, wall_point, wall_normal, skin, friction, pair_i,
-                                      pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-                                      hist_sw)
+             hist_sw) = rebuild_lists(parallel, pos, radius, verts, tri, depth, wall_point, wall_normal, skin,
+                                      friction, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
+                                      wcand_start, wcand_wall, hist_sw)
             p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
+            blocks = sphere_blocks(parallel, p_start, wcand_start, cand_start)
             (pair_force, torque_i, torque_j, sw_force, c_force, c_point, c_normal, c_weight,
              c_overlap) = contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
             rows.copy_into(ref_pos, pos)
@@ -248,7 +294,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                 for i in range(n):
                     for k in range(3):
                         ext_force[i, k] += factor * sphere_load[load, i, k]
-        sphere_pass(parallel, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params,
+        sphere_pass(parallel, blocks, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params,
                     gravity, cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
                     wall_point, wall_normal, wall_vel[step], wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                     verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,

@@ -75,25 +75,3 @@ def test_restore_rejects_a_foreign_file(tmp_path):
         s.restore(str(path))
     with pytest.raises(ValueError, match="no checkpoint"):
         s.restore()
-
-
-def test_results_do_not_depend_on_the_thread_count_nor_on_serial_kernels():
-    import numba
-    from dem_solver import stepper
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("one numba thread only")
-    before = numba.get_num_threads()
-    runs = []
-    try:
-        for threads, kernels in ((1, stepper.SERIAL), (1, stepper.PARALLEL), (2, stepper.PARALLEL)):
-            numba.set_num_threads(threads)
-            s = make()
-            # 120 spheres run the serial kernels by themselves: the parallel ones are forced here
-            s.parallel = kernels
-            for _ in range(30):
-                s.advance(None)
-            runs.append(state_of(s))
-    finally:
-        numba.set_num_threads(before)
-    assert_identical(runs[0], runs[1])
-    assert_identical(runs[0], runs[2])

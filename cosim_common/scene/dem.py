@@ -311,6 +311,9 @@ class DemSpec:
     rotation: bool = spec(True, doc="integrate the particles' rotation (false: they only translate; torques "
                           "from friction and rolling resistance are then without effect)")
     cundall_damping: float = spec(0.0, doc="Cundall non-viscous damping coefficient (0: off)", ge=0, lt=1)
+    threads: Optional[int] = spec(None, doc="threads of the DEM's parallel kernels (below 2000 spheres it runs "
+                                  "serial kernels on one); left out: the machine's physical cores, shared among "
+                                  "a study's --jobs; `--threads` overrides it", ge=1)
     skin: Optional[float] = spec(None, doc="Verlet skin of the neighbour lists; left out: 0.2 x smallest "
                                  "radius", unit="m", gt=0)
     facet_depth: Optional[float] = spec(None, doc="depth behind each facet in which a particle is still "

@@ -1,0 +1,194 @@
+"""Thread scaling of the DEM: settled beds of 8k and 250k spheres and the press, at 1, 2, 4, 8, 16 threads
+where the machine has them.
+
+    python benchmarks/dem_threads.py [--beds 8k 250k] [--threads 1 2 4 8 16] [--steps 1000] [--rounds 5]
+                                     [--bed8k FILE] [--press]
+
+The 8k bed is benchmarks/dem_spheres.py's (settled for 20000 steps, or read from --bed8k, which is written
+when absent); the 250k bed is 32 copies of it side by side (4 x 8 tiles, 1.2 x 2.4 m, one facet plate and
+four walls around all), a constructed packing at rest but for its seams. Every thread count runs the same
+window from the same state, in turn, --rounds times in one process (so a slow minute of a shared machine
+hits every count alike); the figures are the medians. One thread runs the serial kernels, as the solver
+does; more run the parallel ones. Per bed: the step's wall time, the neighbour-list rebuild (timed alone on
+the bed's state) and the force pass (a step without a rebuild), with the speed-up and parallel efficiency
+against one thread.
+
+--press runs `cosim run configs/press.toml --threads T` (one polyhedron, ~25 contacts) for each count, in
+turn, and reads the DEM's time from summary.json. Last line: one JSON object.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+
+def rect_plate(nx: int, ny: int, sx: float, sy: float):
+    xs, ys = np.linspace(0.0, sx, nx + 1), np.linspace(0.0, sy, ny + 1)
+    verts = np.array([[x, y, 0.0] for y in ys for x in xs])
+    tri = []
+    for j in range(ny):
+        for i in range(nx):
+            a = j * (nx + 1) + i
+            tri += [[a, a + 1, a + nx + 2], [a, a + nx + 2, a + nx + 1]]
+    return verts, np.array(tri, dtype=np.int64)
+
+
+def tiled_scene(pos: np.ndarray, radius: np.ndarray, box: float, tiles: tuple[int, int]) -> dict:
+    import dem_spheres
+    base = dem_spheres.scene(1, 0, box)
+    spheres = []
+    for a in range(tiles[0]):
+        for b in range(tiles[1]):
+            shift = np.array([a * box, b * box, 0.0])
+            spheres += [{"radius": float(r), "material": "glass", "position": (p + shift).tolist()}
+                        for p, r in zip(pos, radius)]
+    lx, ly = tiles[0] * box, tiles[1] * box
+    base["spheres"] = spheres
+    base["walls"] = [{"point": [0.0, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]},
+                     {"point": [lx, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0]},
+                     {"point": [0.0, 0.0, 0.0], "normal": [0.0, 1.0, 0.0]},
+                     {"point": [0.0, ly, 0.0], "normal": [0.0, -1.0, 0.0]}]
+    return base
+
+
+def settled_8k(path: str | None):
+    """The 8k bed's solver, settled (read from `path` when it exists, else settled and written there)."""
+    import dem_spheres
+    from cosim_common.scene import DemSpec, build
+    from dem_solver.shapes import FacetMesh
+    from dem_solver.solver import DemSolver
+    spec = build(DemSpec, dem_spheres.scene(8000, 0, 0.3), "dem")
+    solver = DemSolver(spec, FacetMesh.build(*dem_spheres.plate(20, 0.3)), 500 * dem_spheres.DT)
+    if path and os.path.exists(path):
+        solver.restore(path)
+    else:
+        for _ in range(40):
+            solver.advance(None)
+        if path:
+            solver.checkpoint(path)
+    return spec, solver
+
+
+def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rounds: int) -> dict:
+    import numba
+
+    import dem_spheres
+    from dem_solver import stepper
+    from dem_solver.solver import DemSolver
+    n = len(state["radius"])
+    solver = DemSolver(spec, facets, steps * dem_spheres.DT)
+    solver.state = state
+    solver.state["counters"][3] = 0  # the first step rebuilds the lists, as after a restart
+    solver.checkpoint()
+    short = DemSolver(spec, facets, 10 * dem_spheres.DT)
+    kernels = {t: stepper.SERIAL if t == 1 else stepper.PARALLEL for t in threads}
+    for t in threads:  # compiles (or loads) both kernel sets before any timing
+        numba.set_num_threads(t)
+        solver.restore()
+        short.state, short.parallel = solver.state, kernels[t]
+        short.advance(None)
+    walls = {t: [] for t in threads}
+    rebuild = {t: [] for t in threads}
+    rebuilds = {}
+    for _ in range(rounds):
+        for t in threads:
+            numba.set_num_threads(t)
+            solver.parallel = kernels[t]
+            solver.restore()
+            st = solver.state
+            verts = solver.facets.vertices + st["u_start"]
+            started = time.perf_counter()
+            stepper.rebuild_lists(solver.parallel, st["pos"], st["radius"], verts, solver.facets.triangles,
+                                  solver.depth, st["wall_point"], solver.walls.normal, solver.skin, solver.friction,
+                                  st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
+                                  st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"])
+            rebuild[t].append(time.perf_counter() - started)
+            before = int(st["counters"][1])
+            started = time.perf_counter()
+            solver.advance(None)
+            walls[t].append(time.perf_counter() - started)
+            rebuilds[t] = int(solver.state["counters"][1]) - before
+    base = float(np.median(walls[threads[0]]))
+    rows = []
+    for t in threads:
+        wall = float(np.median(walls[t]))
+        rb = float(np.median(rebuild[t]))
+        force_pass = (wall - rebuilds[t] * rb) / steps
+        rows.append({"threads": t, "kernels": "serial" if kernels[t] is None else "parallel",
+                     "wall_s": wall, "wall_s_all": walls[t], "M_particle_steps_per_s": n * steps / wall / 1e6,
+                     "speedup": base / wall, "efficiency": base / wall / (t / threads[0]),
+                     "rebuild_ms": 1e3 * rb, "rebuilds": rebuilds[t], "force_pass_us_per_step": 1e6 * force_pass})
+    st = solver.state
+    d = np.linalg.norm(st["pos"][st["pair_j"]] - st["pos"][st["pair_i"]], axis=1)
+    contacts = int(np.sum(d < st["radius"][st["pair_i"]] + st["radius"][st["pair_j"]]))
+    return {"bed": name, "spheres": n, "steps": steps, "rounds": rounds, "sphere_contacts_per_sphere": contacts / n,
+            "rows": rows}
+
+
+def time_press(threads: list[int], rounds: int) -> dict:
+    times = {t: [] for t in threads}
+    for _ in range(rounds + 1):  # the first round compiles and is not counted
+        for t in threads:
+            with tempfile.TemporaryDirectory() as out:
+                subprocess.run([sys.executable, "-m", "cosim", "run", str(ROOT / "configs" / "press.toml"),
+                                "--threads", str(t), "--out", out, "--overwrite", "--no-plots", "--quiet"],
+                               check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+                summary = json.loads((Path(out) / "summary.json").read_text())
+                times[t].append(summary["timing"]["dem_s"])
+    base = float(np.median(times[threads[0]][1:]))
+    return {"bed": "press", "rows": [{"threads": t, "dem_s": float(np.median(times[t][1:])), "dem_s_all": times[t][1:],
+                                      "speedup": base / float(np.median(times[t][1:]))} for t in threads]}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--beds", nargs="*", default=["8k", "250k"], choices=["8k", "250k"])
+    parser.add_argument("--threads", nargs="+", type=int, default=[1, 2, 4, 8, 16])
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--bed8k", help="checkpoint of the settled 8k bed: reused if present, else written")
+    parser.add_argument("--press", action="store_true", help="also time the press (whole cosim runs)")
+    args = parser.parse_args(argv)
+    threads = sorted({t for t in args.threads if t <= (os.cpu_count() or 1)})
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(max(threads)))
+    import dem_solver  # noqa: F401  (its thread settings precede numba's thread start)
+    import dem_spheres
+    from cosim_common.scene import DemSpec, build
+    from dem_solver.shapes import FacetMesh
+    from dem_solver.solver import DemSolver
+    results = {"threads": threads, "cpus": os.cpu_count(), "load_before": os.getloadavg()[0], "beds": []}
+    spec8, bed = settled_8k(args.bed8k)
+    if "8k" in args.beds:
+        results["beds"].append(time_bed("8k settled", spec8, bed.facets, bed.state, threads, args.steps,
+                                        args.rounds))
+        print(json.dumps(results["beds"][-1]), file=sys.stderr)
+    if "250k" in args.beds:
+        tiles = (4, 8)
+        spec = build(DemSpec, tiled_scene(bed.state["pos"], bed.state["radius"], 0.3, tiles), "dem")
+        facets = FacetMesh.build(*rect_plate(20 * tiles[0], 20 * tiles[1], 0.3 * tiles[0], 0.3 * tiles[1]))
+        big = DemSolver(spec, facets, 500 * dem_spheres.DT)
+        big.advance(None)  # the tiles' seams and their lost tangential history settle for 500 steps
+        results["beds"].append(time_bed("250k settled (8k tiled 4 x 8)", spec, facets, big.state, threads,
+                                        args.steps, args.rounds))
+        print(json.dumps(results["beds"][-1]), file=sys.stderr)
+    if args.press:
+        results["beds"].append(time_press(threads, args.rounds))
+    results["load_after"] = os.getloadavg()[0]
+    print(json.dumps(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,94 @@
+"""The DEM's answer does not depend on its thread count: a bed of spheres with friction and rolling resistance
+on a facet plate, and spheres on polyhedra, 1000 steps on one thread (serial and parallel kernels), two and
+three, in a process of its own (numba's thread pool is sized once, at its start)."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+
+RUNS = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    import dem_solver
+    import numba
+    from dem_helpers import plate, solver
+    from dem_solver import stepper
+    from dem_solver.solver import STATE
+
+    scenes = json.loads(sys.argv[1])
+    out = sys.argv[2]
+    arrays = {}
+    for name, scene in scenes.items():
+        for threads, kernels in ((1, stepper.SERIAL), (1, stepper.PARALLEL), (2, stepper.PARALLEL),
+                                 (3, stepper.PARALLEL)):
+            numba.set_num_threads(threads)
+            s = solver(scene, 1e-3, facets=plate(8, 8, (-0.06, -0.06), (0.06, 0.06)))
+            s.parallel = kernels   # small beds run the serial kernels by themselves
+            for _ in range(10):
+                s.advance(None)
+            tag = f"{name}-{threads}-{'serial' if kernels is None else 'parallel'}"
+            for key in STATE:
+                if key in s.state:
+                    arrays[f"{tag}:{key}"] = s.state[key]
+    np.savez(out, **arrays)
+""")
+
+FRICTION = {"friction": 0.5, "rolling_friction": 0.05}
+WALLS = [{"point": [-0.05, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]},
+         {"point": [0.05, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0]},
+         {"point": [0.0, -0.05, 0.0], "normal": [0.0, 1.0, 0.0]},
+         {"point": [0.0, 0.05, 0.0], "normal": [0.0, -1.0, 0.0]}]
+BED = {
+    "dt": 1e-5, "gravity": [0.0, 0.0, -9.81], "cundall_damping": 0.1,
+    "contact": {"law": "linear", "stiffness": 2e4, "tangential_stiffness": 5e3, "restitution": 0.5, **FRICTION},
+    "generate": [{"lo": [-0.05, -0.05, 0.0], "hi": [0.05, 0.05, 0.06], "count": 400, "radius_min": 0.003,
+                  "radius_max": 0.0045, "seed": 5, "velocity": [0.2, -0.1, -0.8]}],
+    "materials": [{"name": "default", "density": 2600.0}], "walls": WALLS,
+}
+HALF = 0.02
+CUBE = [[x, y, z] for x in (-HALF, HALF) for y in (-HALF, HALF) for z in (-HALF, HALF)]
+SAND = {"law": "linear", "stiffness": 2e4, "tangential_stiffness": 5e3, "restitution": 0.5, **FRICTION}
+ON_ROCKS = {
+    "dt": 1e-5, "gravity": [0.0, 0.0, -9.81], "cundall_damping": 0.1,
+    "contact": {"law": "volumetric", "volumetric_stiffness": 1e9, "tangential_stiffness": 1e5, "friction_angle": 0.5},
+    "contact_pairs": [{"materials": ["sand", "sand"], **SAND}, {"materials": ["sand", "steel"], **SAND}],
+    "materials": [{"name": "rock", "density": 2700.0}, {"name": "sand", "density": 2600.0}, {"name": "steel"}],
+    "facet_material": "steel",
+    "polyhedra": [{"vertices": CUBE, "position": [-0.025, 0.0, HALF + 1e-4], "material": "rock"},
+                  {"vertices": CUBE, "position": [0.025, 0.0, HALF + 2e-3], "material": "rock"}],
+    "generate": [{"lo": [-0.05, -0.05, 0.0425], "hi": [0.05, 0.05, 0.075], "count": 250, "radius_min": 0.003,
+                  "radius_max": 0.0045, "seed": 7, "material": "sand", "velocity": [0.0, 0.1, -1.5]}],
+    "walls": WALLS,
+}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("threads") / "runs.npz"
+    env = {**os.environ, "NUMBA_NUM_THREADS": "3", "PYTHONPATH": os.pathsep.join([str(HERE), str(HERE.parent)])}
+    subprocess.run([sys.executable, "-c", RUNS, json.dumps({"bed": BED, "on_rocks": ON_ROCKS}), str(out)],
+                   check=True, env=env, timeout=900)
+    with np.load(out) as data:
+        return {key: data[key] for key in data.files}
+
+
+@pytest.mark.parametrize("scene", ["bed", "on_rocks"])
+def test_forces_torques_and_positions_are_the_same_on_1_2_and_3_threads(runs, scene):
+    reference = f"{scene}-1-serial"
+    keys = [k.split(":", 1)[1] for k in runs if k.startswith(reference + ":")]
+    assert {"pos", "vel", "omega", "sphere_force_last", "hist_ss", "vertex_force_last"} <= set(keys)
+    # a bed that does something: spheres pressed together with their tangential springs stretched
+    assert np.abs(runs[f"{reference}:hist_ss"]).max() > 0.0
+    assert np.abs(runs[f"{reference}:vertex_force_last"]).sum() > 0.0
+    for other in (f"{scene}-1-parallel", f"{scene}-2-parallel", f"{scene}-3-parallel"):
+        for key in keys:
+            a, b = runs[f"{reference}:{key}"], runs[f"{other}:{key}"]
+            assert a.shape == b.shape and np.array_equal(a, b), f"{other}: {key}"
+
