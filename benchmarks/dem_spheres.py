@@ -93,7 +93,7 @@ def profile(solver, repeats: int = 200) -> dict:
         w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
         f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, st["cand_start"], st["cand_facet"],
         st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
-        no_ext, force, torque))
+        no_ext, force, torque, st["ref_pos"], np.zeros(len(blocks) - 1)))
     no_cand = np.zeros(n + 1, np.int64)
     no_cand_blocks = stepper.sphere_blocks(solver.parallel, p_start, no_cand, no_cand)
     timed("  of which gather + integrate only", lambda: stepper.sphere_pass(
@@ -103,9 +103,8 @@ def profile(solver, repeats: int = 200) -> dict:
         w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
         f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, no_cand, st["cand_facet"],
         st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
-        no_ext, force, torque))
+        no_ext, force, torque, st["ref_pos"], np.zeros(len(no_cand_blocks) - 1)))
     timings["facet candidates"] = int(st["cand_start"][-1])
-    timed("skin check", lambda: stepper._max_move2(solver.parallel, st["pos"], st["ref_pos"]))
     timed("list rebuild (when due)", lambda: (
         collider.build_pairs(solver.parallel, st["pos"], st["radius"], solver.skin),
         collider.build_facet_candidates(solver.parallel, st["pos"], st["radius"], verts, f.triangles, solver.depth,

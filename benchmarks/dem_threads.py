@@ -13,8 +13,9 @@ does; more run the parallel ones. Per bed: the step's wall time, the neighbour-l
 the bed's state) and the force pass (a step without a rebuild), with the speed-up and parallel efficiency
 against one thread.
 
---press runs `cosim run configs/press.toml --threads T` (one polyhedron, ~25 contacts) for each count, in
-turn, and reads the DEM's time from summary.json. Last line: one JSON object.
+The ceiling: a loop of sines with no memory traffic and no serial part, at each count (what the cores give
+at best at that time). --press runs `cosim run configs/press.toml --threads T` (one polyhedron, ~25
+contacts) for each count, in turn, and reads the DEM's time from summary.json. Last line: one JSON object.
 """
 from __future__ import annotations
 
@@ -137,6 +138,31 @@ def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rou
             "rows": rows}
 
 
+def machine_ceiling(threads: list[int], rounds: int) -> dict:
+    """The speed-up of a loop with no memory traffic and no serial part (sines summed), timed in turn with
+    the beds: what the machine's cores give at best at that time (a virtual machine's cores are shared)."""
+    import numba
+
+    @numba.njit(parallel=True)
+    def sines(out):
+        for b in numba.prange(out.shape[0]):
+            x = 0.0
+            for r in range(20000):
+                x += np.sin(b * 1e-3 + r * 1e-4)
+            out[b] = x
+    out = np.zeros(256)
+    sines(out)
+    times = {t: [] for t in threads}
+    for _ in range(rounds):
+        for t in threads:
+            numba.set_num_threads(t)
+            started = time.perf_counter()
+            sines(out)
+            times[t].append(time.perf_counter() - started)
+    base = float(np.median(times[threads[0]]))
+    return {t: base / float(np.median(times[t])) for t in threads}
+
+
 def time_press(threads: list[int], rounds: int) -> dict:
     times = {t: [] for t in threads}
     for _ in range(rounds + 1):  # the first round compiles and is not counted
@@ -183,6 +209,7 @@ def main(argv=None) -> int:
         results["beds"].append(time_bed("250k settled (8k tiled 4 x 8)", spec, facets, big.state, threads,
                                         args.steps, args.rounds))
         print(json.dumps(results["beds"][-1]), file=sys.stderr)
+    results["ceiling_speedup"] = machine_ceiling(threads, 3 * args.rounds)
     if args.press:
         results["beds"].append(time_press(threads, args.rounds))
     results["load_after"] = os.getloadavg()[0]

@@ -212,6 +212,7 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     wall_vel_now = np.empty((nw, 3))
     s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
     s_blocks = stepper.sphere_blocks(parallel, s_start, wcand_start, cand_start)
+    s_block_move2 = np.zeros(s_blocks.shape[0] - 1)  # written by the sphere pass, not read: checked below
     (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
      c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
     ps_force = np.zeros((ps_body.shape[0], 3))
@@ -391,7 +392,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                                 s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
                                 wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
                                 vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,
-                                c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque)
+                                c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque,
+                                s_ref_pos, s_block_move2)
             if facet_wear.shape[0]:
                 wear.sphere_rows(cand_start, cand_facet, s_pos, s_vel, s_omega, s_mat, facet_mat, params, tri,
                                  vert_vel, c_point, c_force, c_normal, c_weight, c_overlap, wear_coefficient,

@@ -25,16 +25,20 @@ EQUILIBRIUM_CHECK_EVERY = 10
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _sphere_steps(first, stop, spheres, pairs, walls, facets, law, out):
+def _sphere_steps(block, first, stop, spheres, pairs, walls, facets, law, out):
     """Gathers the contacts of spheres first..stop-1 (ext_force/ext_torque: forces from outside the sphere
-    kernels, e.g. of polyhedra; 0 rows for none) and integrates them."""
+    kernels, e.g. of polyhedra; 0 rows for none), integrates them and keeps the largest squared move since
+    the lists were built in block_move2[block] (the next step's skin check, without a pass of its own)."""
     (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic) = spheres
     (p_start, p_entries, pair_force, torque_i, torque_j) = pairs
     (wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force) = walls
     (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force,
      c_point, c_normal, c_weight, c_overlap) = facets
     (params, gravity, cundall, dt, rolling) = law
-    (ext_force, ext_torque, force, torque) = out
+    (ext_force, ext_torque, force, torque, ref_pos, block_move2) = out
+    # kept in the array as it goes: a local maximum, stored once after the loop, came out 0 in the parallel
+    # pass (numba 0.68 took it for a reduction of the prange this body is inlined into)
+    block_move2[block] = 0.0
     for i in range(first, stop):
         sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
         if wcand_start[i + 1] > wcand_start[i]:
@@ -52,6 +56,8 @@ def _sphere_steps(first, stop, spheres, pairs, walls, facets, law, out):
                 torque[i, k] += ext_torque[i, k]
         integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
                                gravity, cundall, dt)
+        d0, d1, d2 = pos[i, 0] - ref_pos[i, 0], pos[i, 1] - ref_pos[i, 1], pos[i, 2] - ref_pos[i, 2]
+        block_move2[block] = max(block_move2[block], d0 * d0 + d1 * d1 + d2 * d2)
 
 
 # Relative cost of a sphere's parts in the sphere pass (1 = a pair row gathered), measured on the settled 8k
@@ -103,7 +109,7 @@ def sphere_blocks(parallel, p_start, wcand_start, cand_start):
 @njit(cache=True, nogil=True, parallel=True)
 def _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out):
     for b in prange(blocks.shape[0] - 1):
-        _sphere_steps(blocks[b], blocks[b + 1], spheres, pairs, walls, facets, law, out)
+        _sphere_steps(b, blocks[b], blocks[b + 1], spheres, pairs, walls, facets, law, out)
 
 
 @njit(cache=True, nogil=True)
@@ -111,44 +117,31 @@ def sphere_pass(parallel, blocks, pos, vel, omega, radius, mass, inv_mass, inv_i
                 cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j, wall_point, wall_normal,
                 wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_normal,
                 facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force, c_point, c_normal,
-                c_weight, c_overlap, ext_force, ext_torque, force, torque):
+                c_weight, c_overlap, ext_force, ext_torque, force, torque, ref_pos, block_move2):
     """Every sphere's contacts gathered and the sphere integrated, a block of `blocks` (`sphere_blocks`) a
-    task; `parallel` None compiles the serial loop only."""
+    task; `parallel` None compiles the serial loop only. block_move2 (one per block): each block's largest
+    squared move from ref_pos after the step."""
     spheres = (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic)
     pairs = (p_start, p_entries, pair_force, torque_i, torque_j)
     walls = (wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force)
     facets = (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
               c_force, c_point, c_normal, c_weight, c_overlap)
     law = (params, gravity, cundall, dt, rolling)
-    out = (ext_force, ext_torque, force, torque)
+    out = (ext_force, ext_torque, force, torque, ref_pos, block_move2)
     if parallel is None:
-        _sphere_steps(0, pos.shape[0], spheres, pairs, walls, facets, law, out)
+        _sphere_steps(0, 0, pos.shape[0], spheres, pairs, walls, facets, law, out)
     else:
         _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out)
 
 
 @njit(cache=True, nogil=True)
-def _move2(i, pos, ref, d2):
-    d0, d1, d2_ = pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2]
-    d2[i] = d0 * d0 + d1 * d1 + d2_ * d2_
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _max_move2_parallel(pos, ref, d2):
-    for i in prange(pos.shape[0]):
-        _move2(i, pos, ref, d2)
-
-
-@njit(cache=True, nogil=True)
-def _max_move2(parallel, pos, ref):
-    n = pos.shape[0]
-    d2 = np.zeros(n)
-    if parallel is None:
-        for i in range(n):
-            _move2(i, pos, ref, d2)
-    else:
-        _max_move2_parallel(pos, ref, d2)
-    return d2.max() if n else 0.0
+def max_move2(pos, ref):
+    """The largest squared distance of a row of pos from the same row of ref."""
+    m = 0.0
+    for i in range(pos.shape[0]):
+        d0, d1, d2 = pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2]
+        m = max(m, d0 * d0 + d1 * d1 + d2 * d2)
+    return m
 
 
 @njit(cache=True, nogil=True)
@@ -239,6 +232,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
     moving_facets = False
     p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
     blocks = sphere_blocks(parallel, p_start, wcand_start, cand_start)
+    block_move2 = np.zeros(blocks.shape[0] - 1)
     pair_force = np.zeros((pair_i.shape[0], 3))
     torque_i = np.zeros((pair_i.shape[0], 3))
     torque_j = np.zeros((pair_i.shape[0], 3))
@@ -259,11 +253,14 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                                                         vert_vel)
         if step == 0 or moving_facets:
             sphere_facet.unit_normals(verts, tri, facet_normal)
-        move = np.sqrt(_max_move2(parallel, pos, ref_pos)) if built else np.inf
+        # the spheres' move as the last sphere pass left it, but at the window's start
+        move = np.inf
+        if built:
+            move = np.sqrt(max_move2(pos, ref_pos) if step == 0 else block_move2.max())
         if nv and built:
-            move += np.sqrt(_max_move2(parallel, verts, ref_vert))
+            move += np.sqrt(max_move2(verts, ref_vert))
         if nw and built:
-            move += np.sqrt(_max_move2(parallel, wall_point, ref_wall))
+            move += np.sqrt(max_move2(wall_point, ref_wall))
         if move > 0.5 * skin:
             (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
              hist_sw) = rebuild_lists(parallel, pos, radius, verts, tri, depth, wall_point, wall_normal, skin,
@@ -299,7 +296,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                     wall_point, wall_normal, wall_vel[step], wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
                     verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
                     cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, ext_force,
-                    ext_torque, force, torque)
+                    ext_torque, force, torque, ref_pos, block_move2)
         if facet_wear.shape[0]:
             wear.sphere_rows(cand_start, cand_facet, pos, vel, omega, mat, facet_mat, params, tri, vert_vel, c_point,
                              c_force, c_normal, c_weight, c_overlap, wear_coefficient, facet_hardness, dt, facet_wear)
