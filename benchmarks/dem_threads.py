@@ -2,7 +2,7 @@
 where the machine has them.
 
     python benchmarks/dem_threads.py [--beds 8k 250k] [--threads 1 2 4 8 16] [--steps 1000] [--rounds 5]
-                                     [--bed8k FILE] [--press]
+                                     [--bed8k FILE] [--bed250k FILE] [--press]
 
 The 8k bed is benchmarks/dem_spheres.py's (settled for 20000 steps, or read from --bed8k, which is written
 when absent); the 250k bed is 32 copies of it side by side (4 x 8 tiles, 1.2 x 2.4 m, one facet plate and
@@ -185,6 +185,8 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--bed8k", help="checkpoint of the settled 8k bed: reused if present, else written")
+    parser.add_argument("--bed250k", help="checkpoint of the 250k bed after its 500 steps: reused if present, "
+                        "else written")
     parser.add_argument("--press", action="store_true", help="also time the press (whole cosim runs)")
     args = parser.parse_args(argv)
     threads = sorted({t for t in args.threads if t <= (os.cpu_count() or 1)})
@@ -205,7 +207,12 @@ def main(argv=None) -> int:
         spec = build(DemSpec, tiled_scene(bed.state["pos"], bed.state["radius"], 0.3, tiles), "dem")
         facets = FacetMesh.build(*rect_plate(20 * tiles[0], 20 * tiles[1], 0.3 * tiles[0], 0.3 * tiles[1]))
         big = DemSolver(spec, facets, 500 * dem_spheres.DT)
-        big.advance(None)  # the tiles' seams and their lost tangential history settle for 500 steps
+        if args.bed250k and os.path.exists(args.bed250k):
+            big.restore(args.bed250k)
+        else:
+            big.advance(None)  # the tiles' seams and their lost tangential history settle for 500 steps
+            if args.bed250k:
+                big.checkpoint(args.bed250k)
         results["beds"].append(time_bed("250k settled (8k tiled 4 x 8)", spec, facets, big.state, threads,
                                         args.steps, args.rounds))
         print(json.dumps(results["beds"][-1]), file=sys.stderr)

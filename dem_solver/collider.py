@@ -110,17 +110,30 @@ def _sort_range(values, first, stop):
         values[b + 1] = v
 
 
-# The parallel list builds deal the spheres out round-robin to this many lanes: the spheres near a tool are
-# usually a run of consecutive indices (a bed's bottom layer), which one thread would get whole in equal
-# blocks. A sphere's list is its own, so how they are dealt changes no number.
+# The parallel list builds deal runs of consecutive spheres out round-robin to this many lanes, eight runs
+# or more a lane: the spheres near a tool are usually a run of consecutive indices (a bed's bottom layer),
+# which one thread would get whole in equal blocks, and consecutive spheres share cells, which one sphere a
+# lane would spread over every thread's cache (the 250k bed's pair search ran 1.4x longer so on one thread).
+# A sphere's list is its own, so how they are dealt changes no number.
 LANES = 64
+RUNS_PER_LANE = 8
+
+
+@njit(cache=True, nogil=True, inline="always")
+def lane_runs(n):
+    """Spheres per run, and runs, of n spheres dealt out to LANES lanes."""
+    run = max(16, n // (LANES * RUNS_PER_LANE))
+    return run, (n + run - 1) // run
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _pairs_parallel(pos, radius, skin, cells, start, out_i, out_j, counts):
+    n = pos.shape[0]
+    run, runs = lane_runs(n)
     for lane in prange(LANES):
-        for i in range(lane, pos.shape[0], LANES):
-            counts[i] = _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
+        for r in range(lane, runs, LANES):
+            for i in range(r * run, min(n, (r + 1) * run)):
+                counts[i] = _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
 
 
 @njit(cache=True, nogil=True)
@@ -355,9 +368,12 @@ def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
 
 @njit(cache=True, nogil=True, parallel=True)
 def _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts):
+    n = pos.shape[0]
+    run, runs = lane_runs(n)
     for lane in prange(LANES):
-        for i in range(lane, pos.shape[0], LANES):
-            counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
+        for r in range(lane, runs, LANES):
+            for i in range(r * run, min(n, (r + 1) * run)):
+                counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
 
 
 @njit(cache=True, nogil=True)
@@ -449,4 +465,9 @@ def carry_rows(parallel, old_start, old_b, old_hist, new_start, new_b):
 @njit(cache=True, nogil=True)
 def first_member_start(n, first):
     """CSR starts of a list sorted by its first members (a pair list) over n spheres."""
-    return np.searchsorted(first, np.arange(n + 1))
+    start = np.zeros(n + 1, np.int64)
+    for p in range(first.shape[0]):
+        start[first[p] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    return start
