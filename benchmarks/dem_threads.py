@@ -168,7 +168,7 @@ def time_press(threads: list[int], rounds: int) -> dict:
     for _ in range(rounds + 1):  # the first round compiles and is not counted
         for t in threads:
             with tempfile.TemporaryDirectory() as out:
-                subprocess.run([sys.executable, "-m", "cosim", "run", str(ROOT / "configs" / "press.toml"),
+                subprocess.run([sys.executable, "-m", "cosim.cli", "run", str(ROOT / "configs" / "press.toml"),
                                 "--threads", str(t), "--out", out, "--overwrite", "--no-plots", "--quiet"],
                                check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
                 summary = json.loads((Path(out) / "summary.json").read_text())

@@ -8,7 +8,7 @@ fixed order, so a run continued from a checkpoint repeats the original bit for b
 import numpy as np
 from numba import njit, prange
 
-from . import collider, integrator, rows, wear
+from . import collider, integrator, rows, wear, worksharing
 from .contacts import sphere_bond, sphere_facet, sphere_sphere, sphere_wall
 
 NO_STOP, STOP_FORCE, STOP_KINETIC, STOP_UNBALANCED = 0, 1, 2, 3
@@ -65,8 +65,8 @@ def _sphere_steps(block, first, stop, spheres, pairs, walls, facets, law, out):
 # closest point and the features shared with the neighbouring facets).
 COST_SPHERE, COST_PAIR_ROW, COST_WALL_ROW, COST_FACET_ROW = 4, 1, 8, 60
 # Blocks of the parallel sphere pass, whatever the thread count (numba's thread count read in a kernel would
-# keep it out of the cache): with omp's static schedule 2, 4, 8 or 16 threads take equal shares of them, 3
-# within 3 %, and under TBB or workqueue a thread slowed by another process hands blocks to the others.
+# keep it out of the cache), taken by the threads as they come (worksharing.py): enough for 16 threads to
+# share evenly, few enough that taking them (an atomic add each) stays a few microseconds a step.
 PARALLEL_BLOCKS = 64
 
 
@@ -108,8 +108,12 @@ def sphere_blocks(parallel, p_start, wcand_start, cand_start):
 
 @njit(cache=True, nogil=True, parallel=True)
 def _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out):
-    for b in prange(blocks.shape[0] - 1):
-        _sphere_steps(b, blocks[b], blocks[b + 1], spheres, pairs, walls, facets, law, out)
+    taken = worksharing.counter()
+    for _ in prange(worksharing.LANES):
+        b = worksharing.next_block(taken)
+        while b < blocks.shape[0] - 1:
+            _sphere_steps(b, blocks[b], blocks[b + 1], spheres, pairs, walls, facets, law, out)
+            b = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True)

@@ -7,13 +7,16 @@ import math
 
 from numba import njit, prange
 
+from .. import worksharing
 from ..laws import coulomb
 from ..laws.pair import contact_force
 from ..laws.table import MU_ROLL
 
-
 # Pairs are called a chunk at a time: a call per pair passing 15 arrays costs more than the pair (stepper.py).
+# The threads take chunks as they come (worksharing.py); at most MAX_CHUNKS of them, so that taking one (an
+# atomic add) stays a small part of the pass.
 CHUNK = 256
+MAX_CHUNKS = 128
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -74,9 +77,15 @@ def _pair_forces(first, stop, pos, vel, omega, radius, mass, mat, params, pair_i
 def _pair_forces_parallel(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
                           torque_i, torque_j):
     n = pair_i.shape[0]
-    for chunk in prange((n + CHUNK - 1) // CHUNK):
-        _pair_forces(chunk * CHUNK, min(n, (chunk + 1) * CHUNK), pos, vel, omega, radius, mass, mat, params, pair_i,
-                     pair_j, hist, dt, rolling, pair_force, torque_i, torque_j)
+    chunk = max(CHUNK, n // MAX_CHUNKS + 1)
+    chunks = (n + chunk - 1) // chunk
+    taken = worksharing.counter()
+    for _ in prange(worksharing.LANES):
+        c = worksharing.next_block(taken)
+        while c < chunks:
+            _pair_forces(c * chunk, min(n, (c + 1) * chunk), pos, vel, omega, radius, mass, mat, params, pair_i,
+                         pair_j, hist, dt, rolling, pair_force, torque_i, torque_j)
+            c = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True)
