@@ -172,7 +172,7 @@ def time_press(threads: list[int], rounds: int) -> dict:
                                 "--threads", str(t), "--out", out, "--overwrite", "--no-plots", "--quiet"],
                                check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
                 summary = json.loads((Path(out) / "summary.json").read_text())
-                times[t].append(summary["timing"]["dem_s"])
+                times[t].append(summary["dem"]["wall_time_s"])
     base = float(np.median(times[threads[0]][1:]))
     return {"bed": "press", "rows": [{"threads": t, "dem_s": float(np.median(times[t][1:])), "dem_s_all": times[t][1:],
                                       "speedup": base / float(np.median(times[t][1:]))} for t in threads]}
