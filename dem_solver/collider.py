@@ -4,6 +4,8 @@ The lists hold every pair closer than contact plus `skin`, so they stay valid un
 more than skin/2; only then are they rebuilt (cost O(N) by counting sort into cells). Lists are sorted by
 (first index, second index), which makes the force accumulation order, and so the results, independent of how
 the list was built, and lets the tangential history of the old list be carried to the new one by a merge.
+A sphere's part of each list is one task (in parallel unless `parallel` is None), counted in a first sweep
+and stored in a second, so the lists are the same whatever the thread count.
 """
 
 import math
@@ -314,6 +316,22 @@ def _facet_grid(verts, tri, reach, cell):
 
 
 @njit(cache=True, nogil=True)
+def _planes(verts, tri):
+    """Each facet's normal, not normalised (edge cross product), and its length."""
+    normal = np.empty((tri.shape[0], 3))
+    norm = np.empty(tri.shape[0])
+    for f in range(tri.shape[0]):
+        a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
+        e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
+        e2x, e2y, e2z = verts[c, 0] - verts[a, 0], verts[c, 1] - verts[a, 1], verts[c, 2] - verts[a, 2]
+        normal[f, 0] = e1y * e2z - e1z * e2y
+        normal[f, 1] = e1z * e2x - e1x * e2z
+        normal[f, 2] = e1x * e2y - e1y * e2x
+        norm[f] = math.sqrt(normal[f, 0] ** 2 + normal[f, 1] ** 2 + normal[f, 2] ** 2)
+    return normal, norm
+
+
+@njit(cache=True, nogil=True)
 def _height(pos, i, verts, a, b, c):
     """Signed distance of sphere i's centre from the plane of triangle abc (outward side positive)."""
     e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
@@ -329,7 +347,7 @@ def _height(pos, i, verts, a, b, c):
 def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
     """Counts the facets sphere i may touch, and stores them (in increasing order: the grid's cells list
     their facets so) from found[start[i]] where found has room."""
-    verts, tri = mesh
+    verts, tri, plane_normal, plane_norm = mesh
     lo, cell, dims, cell_start, members = grid
     store = found.shape[0] > 0
     count = start[i]
@@ -345,9 +363,21 @@ def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
     if not inside:
         return 0
     limit = depth + skin
+    near = radius[i] + skin
+    # A facet is no candidate where the centre is farther from its plane than the tests below accept: in front,
+    # beyond both r + skin and skin; behind, beyond both r + skin and depth + skin. The plane's distance is a
+    # lower bound of the facet's, so this only skips closest points the tests would reject, with a margin
+    # against rounding (the lists are the same as without it; the grid's cells hold the 3 layers of a bed
+    # nearest the plate, 2 of which are above r + skin).
+    reach_front = max(near, skin) * (1.0 + 1e-9)
+    reach_behind = max(near, limit) * (1.0 + 1e-9)
     for slot in range(cell_start[c], cell_start[c + 1]):
         f = members[slot]
         a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
+        height = ((pos[i, 0] - verts[a, 0]) * plane_normal[f, 0] + (pos[i, 1] - verts[a, 1]) * plane_normal[f, 1]
+                  + (pos[i, 2] - verts[a, 2]) * plane_normal[f, 2])
+        if height > reach_front * plane_norm[f] or -height > reach_behind * plane_norm[f]:
+            continue
         wa, wb, wc, _ = closest_point(pos[i, 0], pos[i, 1], pos[i, 2], verts[a, 0], verts[a, 1], verts[a, 2],
                                       verts[b, 0], verts[b, 1], verts[b, 2], verts[cc, 0], verts[cc, 1],
                                       verts[cc, 2])
@@ -355,7 +385,6 @@ def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
         for k in range(3):
             d = pos[i, k] - (wa * verts[a, k] + wb * verts[b, k] + wc * verts[cc, k])
             d2 += d * d
-        near = radius[i] + skin
         if d2 >= near * near:
             # only a centre at most skin in front of the plane can fall behind it in time
             if d2 >= limit * limit or _height(pos, i, verts, a, b, cc) >= skin:
@@ -386,7 +415,7 @@ def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin):
         return np.zeros(n + 1, np.int64), np.empty(0, np.int64)
     reach = max(radius.max(), depth) + skin
     grid = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
-    mesh = (verts, tri)
+    mesh = (verts, tri) + _planes(verts, tri)
     counts = np.empty(n, np.int64)
     start = np.zeros(n + 1, np.int64)
     for sweep in range(2):

@@ -1,9 +1,11 @@
 """One coupling window of DEM steps, entirely in compiled code.
 
-A step: rebuild the neighbour lists if something moved more than skin/2 since the last build; pair forces
-(parallel over pairs, one row each); then per sphere (parallel over spheres): gather its pairs, add walls and
+A step: rebuild the neighbour lists if something moved more than skin/2 since the last build (the spheres'
+move as the last sphere pass measured it); pair forces (parallel over chunks of pairs, one row each); then per
+block of spheres (parallel, blocks of equal work taken as the threads come): gather its pairs, add walls and
 facets, integrate. Facet and wall reactions are reduced serially in contact order. Every sum is taken in a
-fixed order, so a run continued from a checkpoint repeats the original bit for bit.
+fixed order, so a run continued from a checkpoint, or on another thread count, repeats the original bit for
+bit (docs/threads.md).
 """
 import numpy as np
 from numba import njit, prange
@@ -22,8 +24,6 @@ EQUILIBRIUM_CHECK_EVERY = 10
 # passes a scene compiles. A call with more than 30 arguments is a star-argument call in Python's bytecode,
 # which numba can neither inline nor pass cheaply: called per sphere, such a call cost 7x the whole step (8k
 # settled spheres, 1.1 against 7.9 M particle-steps/s).
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _sphere_steps(block, first, stop, spheres, pairs, walls, facets, law, out):
     """Gathers the contacts of spheres first..stop-1 (ext_force/ext_torque: forces from outside the sphere
