@@ -24,11 +24,13 @@ R = 0.005
 DT = 7.27e-6
 
 
-def plate(n: int, size: float):
-    xs = np.linspace(0.0, size, n + 1)
-    verts = np.array([[x, y, 0.0] for y in xs for x in xs])
+def plate(n: int, size: float, ny: int | None = None, size_y: float | None = None):
+    """A flat plate at z = 0 of n x ny squares over size x size_y (square by default), two triangles each."""
+    ny, size_y = ny or n, size_y or size
+    xs, ys = np.linspace(0.0, size, n + 1), np.linspace(0.0, size_y, ny + 1)
+    verts = np.array([[x, y, 0.0] for y in ys for x in xs])
     tri = []
-    for j in range(n):
+    for j in range(ny):
         for i in range(n):
             a = j * (n + 1) + i
             tri += [[a, a + 1, a + n + 2], [a, a + n + 2, a + n + 1]]

@@ -35,17 +35,6 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
-def rect_plate(nx: int, ny: int, sx: float, sy: float):
-    xs, ys = np.linspace(0.0, sx, nx + 1), np.linspace(0.0, sy, ny + 1)
-    verts = np.array([[x, y, 0.0] for y in ys for x in xs])
-    tri = []
-    for j in range(ny):
-        for i in range(nx):
-            a = j * (nx + 1) + i
-            tri += [[a, a + 1, a + nx + 2], [a, a + nx + 2, a + nx + 1]]
-    return verts, np.array(tri, dtype=np.int64)
-
-
 def tiled_scene(pos: np.ndarray, radius: np.ndarray, box: float, tiles: tuple[int, int]) -> dict:
     import dem_spheres
     base = dem_spheres.scene(1, 0, box)
@@ -205,7 +194,7 @@ def main(argv=None) -> int:
     if "250k" in args.beds:
         tiles = (4, 8)
         spec = build(DemSpec, tiled_scene(bed.state["pos"], bed.state["radius"], 0.3, tiles), "dem")
-        facets = FacetMesh.build(*rect_plate(20 * tiles[0], 20 * tiles[1], 0.3 * tiles[0], 0.3 * tiles[1]))
+        facets = FacetMesh.build(*dem_spheres.plate(20 * tiles[0], 0.3 * tiles[0], 20 * tiles[1], 0.3 * tiles[1]))
         big = DemSolver(spec, facets, 500 * dem_spheres.DT)
         if args.bed250k and os.path.exists(args.bed250k):
             big.restore(args.bed250k)

@@ -3,7 +3,8 @@
 The lists hold every pair closer than contact plus `skin`, so they stay valid until something has moved
 more than skin/2; only then are they rebuilt (cost O(N) by counting sort into cells). Lists are sorted by
 (first index, second index), which makes the force accumulation order, and so the results, independent of how
-the list was built, and lets the tangential history of the old list be carried to the new one by a merge.
+the list was built, and lets the tangential history of the old list be carried to the new one by a merge
+(`carry_rows`).
 A sphere's part of each list is one task (in parallel unless `parallel` is None), counted in a first sweep
 and stored in a second, so the lists are the same whatever the thread count.
 """
@@ -13,6 +14,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import worksharing
 from .contacts.sphere_facet import closest_point
 
 
@@ -112,30 +114,32 @@ def _sort_range(values, first, stop):
         values[b + 1] = v
 
 
-# The parallel list builds deal runs of consecutive spheres out round-robin to this many lanes, eight runs
-# or more a lane: the spheres near a tool are usually a run of consecutive indices (a bed's bottom layer),
-# which one thread would get whole in equal blocks, and consecutive spheres share cells, which one sphere a
-# lane would spread over every thread's cache (the 250k bed's pair search ran 1.4x longer so on one thread).
-# A sphere's list is its own, so how they are dealt changes no number.
-LANES = 64
+# The parallel list builds hand out runs of consecutive spheres as the threads ask (worksharing.py): the
+# spheres near a tool are usually a run of consecutive indices (a bed's bottom layer), which one thread would
+# get whole in equal shares, and consecutive spheres share cells, which one sphere a task would spread over
+# every thread's cache (the 250k bed's pair search ran 1.4x longer so on one thread). A sphere's list is its
+# own, so who builds it changes no number.
 RUNS_PER_LANE = 8
 
 
 @njit(cache=True, nogil=True, inline="always")
-def lane_runs(n):
-    """Spheres per run, and runs, of n spheres dealt out to LANES lanes."""
-    run = max(16, n // (LANES * RUNS_PER_LANE))
+def sphere_runs(n):
+    """Spheres per run, and runs, of n spheres: at least RUNS_PER_LANE runs for each of the work-sharing lanes."""
+    run = max(16, n // (worksharing.LANES * RUNS_PER_LANE))
     return run, (n + run - 1) // run
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _pairs_parallel(pos, radius, skin, cells, start, out_i, out_j, counts):
     n = pos.shape[0]
-    run, runs = lane_runs(n)
-    for lane in prange(LANES):
-        for r in range(lane, runs, LANES):
+    run, runs = sphere_runs(n)
+    taken = worksharing.counter()
+    for _ in prange(worksharing.LANES):
+        r = worksharing.next_block(taken)
+        while r < runs:
             for i in range(r * run, min(n, (r + 1) * run)):
                 counts[i] = _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
+            r = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True)
@@ -242,22 +246,6 @@ def pairs_by_particle(n, pair_i, pair_j):
         entries[fill[j]] = 2 * p + 1
         fill[j] += 1
     return start, entries
-
-
-@njit(cache=True, nogil=True)
-def carry_history(old_a, old_b, old_hist, new_a, new_b):
-    """History rows of the new sorted list: the old row of the same pair, zero for a new pair."""
-    hist = np.zeros((new_a.shape[0], old_hist.shape[1]))
-    if old_hist.shape[0] == 0:
-        return hist
-    o = 0
-    for p in range(new_a.shape[0]):
-        while o < old_a.shape[0] and (old_a[o] < new_a[p] or (old_a[o] == new_a[p] and old_b[o] < new_b[p])):
-            o += 1
-        if o < old_a.shape[0] and old_a[o] == new_a[p] and old_b[o] == new_b[p]:
-            for k in range(old_hist.shape[1]):
-                hist[p, k] = old_hist[o, k]
-    return hist
 
 
 @njit(cache=True, nogil=True)
@@ -398,11 +386,14 @@ def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
 @njit(cache=True, nogil=True, parallel=True)
 def _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts):
     n = pos.shape[0]
-    run, runs = lane_runs(n)
-    for lane in prange(LANES):
-        for r in range(lane, runs, LANES):
+    run, runs = sphere_runs(n)
+    taken = worksharing.counter()
+    for _ in prange(worksharing.LANES):
+        r = worksharing.next_block(taken)
+        while r < runs:
             for i in range(r * run, min(n, (r + 1) * run)):
                 counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
+            r = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True)

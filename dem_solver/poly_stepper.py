@@ -27,14 +27,6 @@ TOL_REL = 1e-12
 
 
 @njit(cache=True, nogil=True)
-def _max_move(pos, ref):
-    move2 = 0.0
-    for i in range(pos.shape[0]):
-        move2 = max(move2, (pos[i, 0] - ref[i, 0]) ** 2 + (pos[i, 1] - ref[i, 1]) ** 2 + (pos[i, 2] - ref[i, 2]) ** 2)
-    return np.sqrt(move2)
-
-
-@njit(cache=True, nogil=True)
 def _at_rest(vel, omega, radius, rest_speed):
     for b in range(vel.shape[0]):
         v = np.sqrt(vel[b, 0] ** 2 + vel[b, 1] ** 2 + vel[b, 2] ** 2)
@@ -242,17 +234,17 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
         world_omega(quat, ang_mom, inv_inertia, omega)
         move = 0.0
         if built:
-            move = _max_move(pos, ref_pos) + _max_move(verts, ref_vert)
+            move = np.sqrt(stepper.max_move2(pos, ref_pos)) + np.sqrt(stepper.max_move2(verts, ref_vert))
             if spheres is not None and ns:
-                move += _max_move(s_pos, s_ref_pos) + _max_move(wall_point, ref_wall)
+                move += np.sqrt(stepper.max_move2(s_pos, s_ref_pos)) + np.sqrt(stepper.max_move2(wall_point, ref_wall))
         if not built or move > 0.5 * skin:
             new_i, new_j = collider.build_pairs(stepper.SERIAL, pos, radius, skin)
             new_start, new_facet = collider.build_facet_candidates(stepper.SERIAL, pos, radius, verts, tri, depth,
                                                                    skin)
             if friction:
-                hist_pp = collider.carry_history(pp_i, pp_j, hist_pp, new_i, new_j)
-                hist_pf = collider.carry_history(pf_owner, pf_facet, hist_pf,
-                                                 collider.candidate_owner(new_start), new_facet)
+                hist_pp = collider.carry_rows(stepper.SERIAL, collider.first_member_start(n, pp_i), pp_j, hist_pp,
+                                              collider.first_member_start(n, new_i), new_j)
+                hist_pf = collider.carry_rows(stepper.SERIAL, pf_start, pf_facet, hist_pf, new_start, new_facet)
             pp_i, pp_j, pf_start, pf_facet = new_i, new_j, new_start, new_facet
             pf_owner = collider.candidate_owner(pf_start)
             pp_cache = np.zeros(pp_i.shape[0], np.int64)
@@ -280,7 +272,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                  c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
                 new_b, new_s = collider.build_cross_pairs(pos, radius, s_pos, s_radius, skin)
                 if friction:
-                    hist_ps = collider.carry_history(ps_body, ps_sphere, hist_ps, new_b, new_s)
+                    hist_ps = collider.carry_rows(stepper.SERIAL, collider.first_member_start(n, ps_body), ps_sphere,
+                                                  hist_ps, collider.first_member_start(n, new_b), new_s)
                 ps_body, ps_sphere = new_b, new_s
                 ps_force = np.zeros((ps_body.shape[0], 3))
                 ps_torque_body = np.zeros((ps_body.shape[0], 3))

@@ -103,7 +103,7 @@ def pair_forces(pair_i, pair_j, world_vertices, world_normals, world_offsets, fa
     pair_force[p] is the force on i (-pair_force[p] on j), torque_i / torque_j the torques on each about its
     centroid; contact[p] = (volume, centroid xyz, normal xyz, area), all zero for a pair not touching.
     hist (m, 6) and cache (m,) are the pairs' history (laws.volumetric; separating plane), rows aligned with
-    the pairs: carry hist over a rebuild with the collider's carry_history; cache may be reset to 0.
+    the pairs: carry hist over a rebuild with the collider's carry_rows; cache may be reset to 0.
     ws: a clip workspace (clip.workspace_for the set and its largest face count).
     """
     for p in range(pair_i.shape[0]):

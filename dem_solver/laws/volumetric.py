@@ -9,7 +9,7 @@ linear spring k_n A) rebounds at the restitution asked; an edge or a corner firs
 rebounds somewhat higher. Left out, the law has no dashpot.
 
 The shear force is the contact's own history (an array owned by the solver, one row per contact, which the
-collider's `carry_history` keeps across pair-list rebuilds), carried from step to step by rotating it with the
+collider's `carry_rows` keeps across pair-list rebuilds), carried from step to step by rotating it with the
 contact frame: first by the rotation taking the previous normal to the current one, then by the twist of the
 two bodies about the normal; it then grows by -k_s v_t dt and is capped by Coulomb, |F_s| <= F_n tan(phi).
 A contact that opens forgets its history (reset_history).
