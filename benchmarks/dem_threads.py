@@ -2,7 +2,7 @@
 where the machine has them.
 
     python benchmarks/dem_threads.py [--beds 8k 250k] [--threads 1 2 4 8 16] [--steps 1000] [--rounds 5]
-                                     [--bed8k FILE] [--bed250k FILE] [--press]
+                                     [--bed8k FILE] [--bed250k FILE] [--press] [--rocks N ...]
 
 The 8k bed is benchmarks/dem_spheres.py's (settled for 20000 steps, or read from --bed8k, which is written
 when absent); the 250k bed is 32 copies of it side by side (4 x 8 tiles, 1.2 x 2.4 m, one facet plate and
@@ -15,7 +15,9 @@ against one thread.
 
 The ceiling: a loop of sines with no memory traffic and no serial part, at each count (what the cores give
 at best at that time). --press runs `cosim run configs/press.toml --threads T` (one polyhedron, ~25
-contacts) for each count, in turn, and reads the DEM's time from summary.json. Last line: one JSON object.
+contacts) for each count, in turn, and reads the DEM's time from summary.json. --rocks N ... times piles of N
+polyhedra (benchmarks/poly_box.py's, one window of --rock-steps after one untimed), the polyhedron rows
+shared among the threads from poly_stepper.PARALLEL_FROM_BODIES bodies on. Last line: one JSON object.
 """
 from __future__ import annotations
 
@@ -127,6 +129,48 @@ def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rou
             "rows": rows}
 
 
+def time_rocks(count: int, threads: list[int], steps: int, rounds: int) -> dict:
+    """benchmarks/poly_box.py's rocks (Voronoi grains, 20 mm, nearly packed in a box of five walls): the
+    window from the same state at each thread count in turn, one thread on the serial kernels."""
+    import numba
+
+    import poly_box
+    from cosim_common.scene import DemSpec, build
+    from dem_solver import stepper
+    from dem_solver.shapes import FacetMesh
+    from dem_solver.solver import DemSolver
+    spec = build(DemSpec, poly_box.scene(count, 0.0198), "dem")
+    dt = DemSolver(spec, FacetMesh.empty(), 1.0).critical_dt * spec.dt_safety
+    solver = DemSolver(spec, FacetMesh.empty(), steps * dt)
+    solver.advance(None)  # compiles the kernels the scene chooses; the pile finds its contacts
+    solver.checkpoint()
+    kernels = {t: stepper.SERIAL if t == 1 else stepper.PARALLEL for t in threads}
+    for t in threads:
+        numba.set_num_threads(t)
+        solver.restore()
+        solver.parallel = kernels[t]
+        solver.advance(None)
+    walls = {t: [] for t in threads}
+    for _ in range(rounds):
+        for t in threads:
+            numba.set_num_threads(t)
+            solver.parallel = kernels[t]
+            solver.restore()
+            started = time.perf_counter()
+            solver.advance(None)
+            walls[t].append(time.perf_counter() - started)
+    st = solver.state
+    base = float(np.median(walls[threads[0]]))
+    return {"bed": f"{count} rocks", "polyhedra": count, "steps": steps, "rounds": rounds,
+            "pair_candidates": int(len(st["pp_i"])),
+            "touching_pairs": int((np.abs(st["hist_pp"]).sum(axis=1) > 0).sum()),
+            "rows": [{"threads": t, "kernels": "serial" if kernels[t] is None else "parallel",
+                      "wall_s": float(np.median(walls[t])), "wall_s_all": walls[t],
+                      "us_per_body_step": 1e6 * float(np.median(walls[t])) / steps / count,
+                      "speedup": base / float(np.median(walls[t])),
+                      "efficiency": base / float(np.median(walls[t])) / (t / threads[0])} for t in threads]}
+
+
 def machine_ceiling(threads: list[int], rounds: int) -> dict:
     """The speed-up of a loop with no memory traffic and no serial part (sines summed), timed in turn with
     the beds: what the machine's cores give at best at that time (a virtual machine's cores are shared)."""
@@ -177,6 +221,9 @@ def main(argv=None) -> int:
     parser.add_argument("--bed250k", help="checkpoint of the 250k bed after its 500 steps: reused if present, "
                         "else written")
     parser.add_argument("--press", action="store_true", help="also time the press (whole cosim runs)")
+    parser.add_argument("--rocks", nargs="*", type=int, default=[], metavar="N",
+                        help="also time piles of N polyhedra (benchmarks/poly_box.py's rocks), --rock-steps steps")
+    parser.add_argument("--rock-steps", type=int, default=200)
     args = parser.parse_args(argv)
     threads = sorted({t for t in args.threads if t <= (os.cpu_count() or 1)})
     os.environ.setdefault("NUMBA_NUM_THREADS", str(max(threads)))
@@ -186,7 +233,8 @@ def main(argv=None) -> int:
     from dem_solver.shapes import FacetMesh
     from dem_solver.solver import DemSolver
     results = {"threads": threads, "cpus": os.cpu_count(), "load_before": os.getloadavg()[0], "beds": []}
-    spec8, bed = settled_8k(args.bed8k)
+    if "8k" in args.beds or "250k" in args.beds:
+        spec8, bed = settled_8k(args.bed8k)
     if "8k" in args.beds:
         results["beds"].append(time_bed("8k settled", spec8, bed.facets, bed.state, threads, args.steps,
                                         args.rounds))
@@ -204,6 +252,9 @@ def main(argv=None) -> int:
                 big.checkpoint(args.bed250k)
         results["beds"].append(time_bed("250k settled (8k tiled 4 x 8)", spec, facets, big.state, threads,
                                         args.steps, args.rounds))
+        print(json.dumps(results["beds"][-1]), file=sys.stderr)
+    for count in args.rocks:
+        results["beds"].append(time_rocks(count, threads, args.rock_steps, args.rounds))
         print(json.dumps(results["beds"][-1]), file=sys.stderr)
     results["ceiling_speedup"] = machine_ceiling(threads, 3 * args.rounds)
     if args.press:

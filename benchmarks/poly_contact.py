@@ -43,7 +43,7 @@ def rows_loop(repeats, by_plane, start, owner, cand, plane, count, wv, fs, fi, v
               offsets, verts, tri, hist, c_weight, footprints, fp_count, contact, ws, ws_plane, patch):
     """The rows' overlaps by facet or by shared plane, then their contact's forces (patch: patch_forces's
     arguments after the rows' own)."""
-    (neighbours, facet_row, pos, vel, omega, mat, facet_mat, params, vert_vel, dt, c_force, c_torque) = patch
+    (neighbours, pos, vel, omega, mat, facet_mat, params, vert_vel, dt, c_force, c_torque) = patch
     for _ in range(repeats):
         if by_plane:
             poly_facet.facet_rows(start, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals, offsets,
@@ -51,7 +51,7 @@ def rows_loop(repeats, by_plane, start, owner, cand, plane, count, wv, fs, fi, v
         else:
             poly_facet.facet_overlaps(owner, cand, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals, offsets, verts, tri,
                                       1e-12, hist, c_weight, footprints, fp_count, contact, ws)
-        poly_facet.patch_forces(start, cand, neighbours, facet_row, pos, vel, omega, np.ones(len(pos)), mat,
+        poly_facet.patch_forces(start, cand, neighbours, pos, vel, omega, np.ones(len(pos)), mat,
                                 facet_mat, params, vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque)
 
 
@@ -73,7 +73,7 @@ def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):
     def run(repeats, by_plane, cand):
         n = len(cand)
         contact = np.zeros((n, poly_facet.CONTACT_COLUMNS))
-        patch = (poly_facet.facet_neighbours(pverts, tri), np.full(m, -1, np.int64), pos, np.zeros((1, 3)),
+        patch = (poly_facet.facet_neighbours(pverts, tri), pos, np.zeros((1, 3)),
                  np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(m, np.int64), params, np.zeros_like(pverts),
                  1.875e-6, np.zeros((n, 3)), np.zeros((n, 3)))
         rows_loop(repeats, by_plane, np.array([0, n], np.int64), np.zeros(n, np.int64), cand, plane, count,

@@ -34,7 +34,6 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
     weight = np.zeros((n_facets, 3))
     contact = np.zeros((n_facets, poly_facet.CONTACT_COLUMNS))
     facet_torque = np.zeros((n_facets, 3))
-    facet_row = np.full(n_facets, -1, np.int64)
     rows = np.arange(n_facets)
     start = np.array([0, n_facets])
     materials = np.zeros(max(n_facets, 1), np.int64)
@@ -68,7 +67,7 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
                                                                  footprints[slot])
             poly_facet._row_overlap(slot, slot, volume, cx, cy, cz, area, count, facet_normals, facet_verts,
                                     facet_tri, hist_facets, weight, footprint_count, contact)
-        poly_facet.patch_forces(start, rows, facet_neighbours, facet_row, pos, vel, omega, body_mass, materials,
+        poly_facet.patch_forces(start, rows, facet_neighbours, pos, vel, omega, body_mass, materials,
                                 materials, params, still, facet_tri, dt, hist_facets, contact, weight,
                                 contact_force_out, facet_torque)
         any_contact = False

@@ -11,19 +11,23 @@ Facet reactions go to the facet vertices by the barycentric weights of each cont
 taken in a fixed order, so a run continued from a checkpoint repeats the original bit for bit.
 """
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from . import collider, energy, integrator, rows, stepper, wear
+from . import collider, energy, integrator, rows, stepper, wear, worksharing
 from .contacts import poly_facet, poly_poly, poly_sphere, poly_wall, sphere_facet, sphere_sphere
 from .laws import table
 from .laws.volumetric import contact_force, reset_history
 from .polyhedra.rotation import step_rotation, world_omega
-from .polyhedra.shape import update_world
+from .polyhedra import clip
+from .polyhedra.shape import update_body, update_world
 
 NO_STOP, STOP_FORCE, STOP_REST, STOP_PEAK = 0, 1, 4, 5
 # pen[]: deepest penetration so far, this step's, the step it happened at; steps every body has been at rest
 PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 TOL_REL = 1e-12
+# From this many polyhedra on, the parallel kernels share a step's polyhedron rows among the threads; below,
+# a region's start and join cost more than it saves (BENCHMARKS.md, "Threads (issue 19)").
+PARALLEL_FROM_BODIES = 8
 
 
 @njit(cache=True, nogil=True)
@@ -76,44 +80,167 @@ def _group_rows_sum(facet, in_group, force):
 
 
 @njit(cache=True, nogil=True)
-def _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, params,
-               wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, w_elastic,
-               ws):
-    """Row b * nw + w: body b against wall w; w_elastic[row] its elastic energy (energy.plane_contact)."""
+def _body_walls(b, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, params,
+                wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, w_elastic,
+                ws):
+    """Rows b * nw + w: body b against each wall w; w_elastic[row] its elastic energy (energy.plane_contact)."""
     nw = wall_point.shape[0]
-    for b in range(pos.shape[0]):
-        for w in range(nw):
-            row = b * nw + w
-            for k in range(3):
-                w_force[row, k] = 0.0
-                w_torque[row, k] = 0.0
-            w_elastic[row] = 0.0
-            nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
-            gap = ((pos[b, 0] - wall_point[w, 0]) * nx + (pos[b, 1] - wall_point[w, 1]) * ny
-                   + (pos[b, 2] - wall_point[w, 2]) * nz)
-            volume = 0.0
-            if gap < radius[b]:
-                volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts[vbeg[b]:vbeg[b + 1]],
-                                                          face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
-                                                          face_index[ibeg[b]:ibeg[b + 1]], wall_point[w],
-                                                          wall_normal[w], TOL_REL * radius[b])
-            if volume <= 0.0:
-                reset_history(hist_pw, row)
-                continue
-            p = params[mat[b], wall_mat[w]]
-            rx, ry, rz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
-            vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_active[w] * wall_vel[w, 0]
-            vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
-            vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
-            twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
-            fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
-                                       p[table.MU], p[table.DAMP], mass[b], dt, hist_pw, row)
-            depth = ((wall_point[w, 0] - cx) * nx + (wall_point[w, 1] - cy) * ny + (wall_point[w, 2] - cz) * nz)
-            w_elastic[row] = energy.plane_contact(volume, depth, p[table.KN], p[table.KS], hist_pw, row)
-            w_force[row, 0], w_force[row, 1], w_force[row, 2] = fx, fy, fz
-            w_torque[row, 0] = ry * fz - rz * fy
-            w_torque[row, 1] = rz * fx - rx * fz
-            w_torque[row, 2] = rx * fy - ry * fx
+    for w in range(nw):
+        row = b * nw + w
+        for k in range(3):
+            w_force[row, k] = 0.0
+            w_torque[row, k] = 0.0
+        w_elastic[row] = 0.0
+        nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
+        gap = ((pos[b, 0] - wall_point[w, 0]) * nx + (pos[b, 1] - wall_point[w, 1]) * ny
+               + (pos[b, 2] - wall_point[w, 2]) * nz)
+        volume = 0.0
+        if gap < radius[b]:
+            volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts[vbeg[b]:vbeg[b + 1]],
+                                                      face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
+                                                      face_index[ibeg[b]:ibeg[b + 1]], wall_point[w],
+                                                      wall_normal[w], TOL_REL * radius[b])
+        if volume <= 0.0:
+            reset_history(hist_pw, row)
+            continue
+        p = params[mat[b], wall_mat[w]]
+        rx, ry, rz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
+        vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_active[w] * wall_vel[w, 0]
+        vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
+        vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
+        twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
+        fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
+                                   p[table.MU], p[table.DAMP], mass[b], dt, hist_pw, row)
+        depth = ((wall_point[w, 0] - cx) * nx + (wall_point[w, 1] - cy) * ny + (wall_point[w, 2] - cz) * nz)
+        w_elastic[row] = energy.plane_contact(volume, depth, p[table.KN], p[table.KS], hist_pw, row)
+        w_force[row, 0], w_force[row, 1], w_force[row, 2] = fx, fy, fz
+        w_torque[row, 0] = ry * fz - rz * fy
+        w_torque[row, 1] = rz * fx - rx * fz
+        w_torque[row, 2] = rx * fy - ry * fx
+
+
+# Rows of one body (its world frame, facet rows and contacts, wall rows), of pairs and of polyhedron-sphere
+# contacts are each a task's own: taken as they come (worksharing.py) by POLY_LANES lanes, each with its own
+# clip workspaces, so no result depends on which thread did it. The arrays go in as tuples, as in stepper.py.
+@njit(cache=True, nogil=True, inline="always")
+def _body_rows(b, shapes, facets, walls, law, ws, ws_plane, rot):
+    """Body b's world vertices and planes, its facet rows and contacts, and its wall rows."""
+    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
+     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
+    (pf_start, pf_facet, facet_plane, plane_count, facet_normals, facet_offsets, verts, vert_vel, tri,
+     facet_neighbours, facet_mat, hist_pf, pf_weight, footprints, fp_count, pf_contact, pf_force, pf_torque,
+     members, in_patch) = facets
+    (wall_point, wall_normal, wall_vel, wall_active, wall_mat, hist_pw, w_force, w_torque, w_elastic) = walls
+    (params, dt) = law
+    update_body(b, rot, pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg, world_verts, world_normals,
+                world_offsets)
+    for c in range(pf_start[b], pf_start[b + 1]):
+        f = pf_facet[c]
+        if plane_count[facet_plane[f]] > 1:
+            continue  # by shared plane, below
+        if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
+            poly_facet.clear(c, hist_pf, pf_weight, fp_count, pf_contact)
+            continue
+        poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals,
+                        facet_offsets, verts, tri, TOL_REL, hist_pf, pf_weight, footprints, fp_count, pf_contact, ws)
+    poly_facet.body_plane_rows(b, pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start, face_index,
+                               vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL, hist_pf,
+                               pf_weight, footprints, fp_count, pf_contact, ws, ws_plane)
+    poly_facet.body_patches(b, pf_start, pf_facet, facet_neighbours, members, in_patch, pos, vel, omega, mass, mat,
+                            facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
+    _body_walls(b, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, params,
+                wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, w_elastic,
+                ws)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _pair_rows(first, stop, shapes, pairs, law, ws):
+    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
+     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
+    (pp_i, pp_j, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact) = pairs
+    (params, dt) = law
+    for p in range(first, stop):
+        a, b = pp_i[p], pp_j[p]
+        kernel = params[mat[a], mat[b]]
+        poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
+                        pos, vel, omega, radius, mass, kernel[table.KN], kernel[table.KS], kernel[table.MU],
+                        kernel[table.DAMP], dt, TOL_REL, hist_pp, pp_cache, pair_force, torque_i, torque_j,
+                        pp_contact, ws)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sphere_rows(first, stop, shapes, cross, law):
+    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
+     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
+    (ps_body, ps_sphere, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, hist_ps, ps_force, ps_torque_body,
+     ps_torque_sphere) = cross
+    (params, dt) = law
+    for c in range(first, stop):
+        poly_sphere.row(c, ps_body[c], ps_sphere[c], world_verts, world_normals, world_offsets, face_start,
+                        face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega,
+                        s_radius, s_mass, s_mat, params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
+
+
+# Lanes of the polyhedron regions: each lane owns a set of clip workspaces for the window (POLY_LANES of them
+# allocated, zeroed, at its start), so fewer than the sphere pass's; enough for 16 threads.
+POLY_LANES = 16
+# Tasks per region: enough for the threads to even out bodies of unequal cost, few enough that claiming them
+# (an atomic add each) stays small against a body's or a pair's microseconds.
+POLY_TASKS = 256
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _task_size(count):
+    return max(1, (count + POLY_TASKS - 1) // POLY_TASKS)
+
+
+@njit(cache=True, nogil=True)
+def _rows_serial(pairs_kernels, spheres, shapes, facets, walls, pairs, cross, law, ws_facet, ws_plane, ws_pair):
+    rot = np.empty((3, 3))
+    for b in range(shapes[0].shape[0]):
+        _body_rows(b, shapes, facets, walls, law, ws_facet, ws_plane, rot)
+    if pairs_kernels is not None:
+        _pair_rows(0, pairs[0].shape[0], shapes, pairs, law, ws_pair)
+    if spheres is not None:
+        _sphere_rows(0, cross[0].shape[0], shapes, cross, law)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_bank):
+    n = shapes[0].shape[0]
+    size = _task_size(n)
+    tasks = (n + size - 1) // size
+    taken = worksharing.counter()
+    for lane in prange(POLY_LANES):
+        ws = clip.lane_workspace(bank_facet, lane)
+        ws_plane = clip.lane_workspace(bank_plane, lane)
+        t = worksharing.next_block(taken)
+        while t < tasks:
+            for b in range(t * size, min(n, (t + 1) * size)):
+                _body_rows(b, shapes, facets, walls, law, ws, ws_plane, rot_bank[lane])
+            t = worksharing.next_block(taken)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _rows_parallel(pairs_kernels, spheres, shapes, pairs, cross, law, bank_pair):
+    """The pair rows' tasks, then the polyhedron-sphere rows', in one region."""
+    m = pairs[0].shape[0] if pairs_kernels is not None else 0
+    mc = cross[0].shape[0] if spheres is not None else 0
+    size, size_c = _task_size(m), _task_size(mc)
+    tasks = (m + size - 1) // size
+    tasks_c = (mc + size_c - 1) // size_c
+    taken = worksharing.counter()
+    for lane in prange(POLY_LANES):
+        ws = clip.lane_workspace(bank_pair, lane)
+        t = worksharing.next_block(taken)
+        while t < tasks + tasks_c:
+            if t < tasks:
+                if pairs_kernels is not None:
+                    _pair_rows(t * size, min(m, (t + 1) * size), shapes, pairs, law, ws)
+            elif spheres is not None:
+                c = t - tasks
+                _sphere_rows(c * size_c, min(mc, (c + 1) * size_c), shapes, cross, law)
+            t = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True)
@@ -175,8 +302,13 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     facet_offsets = np.empty((nf, poly_facet.PLANES_PER_FACET))
     facet_plane = np.empty(nf, np.int64)
     plane_count = np.empty(nf, np.int64)
-    facet_row = np.full(nf, -1, np.int64)
     ws_plane = poly_facet.plane_workspace(ws_facet)
+    if parallel is not None:
+        lanes = POLY_LANES if n >= PARALLEL_FROM_BODIES else 0
+        bank_facet = clip.workspace_bank(lanes, ws_facet)
+        bank_plane = clip.workspace_bank(lanes, ws_plane)
+        bank_pair = clip.workspace_bank(lanes, ws_pair)
+        rot_bank = np.empty((lanes, 3, 3))
     w_force = np.zeros((n * nw, 3))
     w_torque = np.zeros((n * nw, 3))
     w_elastic = np.zeros(n * nw)
@@ -195,6 +327,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
     torque_j = np.zeros((pp_i.shape[0], 3))
     pp_contact = np.zeros((pp_i.shape[0], 8))
     pf_torque = np.zeros((pf_facet.shape[0], 3))
+    pf_members = np.empty(pf_facet.shape[0], np.int64)
+    pf_in_patch = np.empty(pf_facet.shape[0], np.bool_)
     ns = s_pos.shape[0]
     s_force = np.zeros((ns, 3))
     s_torque = np.zeros((ns, 3))
@@ -229,8 +363,6 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if spheres is not None and ns:
                 # the sphere kernels' facet normals
                 rows.copy_into(facet_unit_normal, facet_normals[:, poly_facet.TOP])
-        update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
-                     world_verts, world_normals, world_offsets)
         world_omega(quat, ang_mom, inv_inertia, omega)
         move = 0.0
         if built:
@@ -257,6 +389,8 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             pf_force = np.zeros((nc, 3))
             pf_weight = np.zeros((nc, 3))
             pf_torque = np.zeros((nc, 3))
+            pf_members = np.empty(nc, np.int64)
+            pf_in_patch = np.empty(nc, np.bool_)
             pf_contact = np.zeros((nc, poly_facet.CONTACT_COLUMNS))
             footprints = np.zeros((nc, footprints.shape[1], 3))
             fp_count = np.zeros(nc, np.int64)
@@ -284,41 +418,28 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             rows.copy_into(ref_vert, verts)
             built = True
             rebuilds += 1
-        if pairs is not None:
-            for p in range(pp_i.shape[0]):
-                a, b = pp_i[p], pp_j[p]
-                law = params[mat[a], mat[b]]
-                poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg,
-                                fbeg, ibeg, pos, vel, omega, radius, mass, law[table.KN], law[table.KS], law[table.MU],
-                                law[table.DAMP], dt, TOL_REL, hist_pp, pp_cache, pair_force, torque_i, torque_j,
-                                pp_contact, ws_pair)
-        for c in range(pf_facet.shape[0]):
-            b, f = pf_owner[c], pf_facet[c]
-            if plane_count[facet_plane[f]] > 1:
-                continue  # by shared plane, below
-            if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
-                poly_facet.clear(c, hist_pf, pf_weight, fp_count, pf_contact)
-                continue
-            poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals,
-                            facet_offsets, verts, tri, TOL_REL, hist_pf, pf_weight, footprints, fp_count, pf_contact,
-                            ws_facet)
-        poly_facet.facet_rows(pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start, face_index, vbeg,
-                              fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL, hist_pf,
-                              pf_weight, footprints, fp_count, pf_contact, ws_facet, ws_plane)
-        poly_facet.patch_forces(pf_start, pf_facet, facet_neighbours, facet_row, pos, vel, omega, mass, mat,
-                                facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force,
-                                pf_torque)
+        shapes = (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start,
+                  face_index, vbeg, fbeg, ibeg, world_verts, world_normals, world_offsets)
+        facets = (pf_start, pf_facet, facet_plane, plane_count, facet_normals, facet_offsets, verts, vert_vel, tri,
+                  facet_neighbours, facet_mat, hist_pf, pf_weight, footprints, fp_count, pf_contact, pf_force,
+                  pf_torque, pf_members, pf_in_patch)
+        walls = (wall_point, wall_normal, wall_vel[step], wall_active, wall_mat, hist_pw, w_force, w_torque,
+                 w_elastic)
+        pair_rows = (pp_i, pp_j, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact)
+        cross = (ps_body, ps_sphere, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, hist_ps, ps_force,
+                 ps_torque_body, ps_torque_sphere)
+        law = (params, dt)
+        if parallel is None:
+            _rows_serial(pairs, spheres, shapes, facets, walls, pair_rows, cross, law, ws_facet, ws_plane, ws_pair)
+        elif n >= PARALLEL_FROM_BODIES:
+            _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_bank)
+            _rows_parallel(pairs, spheres, shapes, pair_rows, cross, law, bank_pair)
+        else:
+            _rows_serial(pairs, spheres, shapes, facets, walls, pair_rows, cross, law, ws_facet, ws_plane, ws_pair)
         if facet_wear.shape[0]:
             wear.polyhedron_rows(pf_facet, pf_force, pf_contact, hist_pf, wear_coefficient, facet_hardness,
                                  facet_wear)
-        if nw:
-            _wall_rows(world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
-                       params, wall_point, wall_normal, wall_vel[step], wall_active, wall_mat, dt, hist_pw, w_force,
-                       w_torque, w_elastic, ws_facet)
         if spheres is not None and ns:
-            poly_sphere.rows(ps_body, ps_sphere, world_verts, world_normals, world_offsets, face_start, face_index,
-                             vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius,
-                             s_mass, s_mat, params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
             sphere_sphere.pair_forces(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, pair_i,
                                       pair_j, hist_ss, dt, rolling, s_pair_force, s_torque_i, s_torque_j)
         # gather in a fixed order: pairs, facets, walls, spheres

@@ -50,7 +50,8 @@ STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphe
          "bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log")
 FOOTPRINT_SLACK = 8
 # Below this many spheres a step is too short for threads to win back what starting them costs each step
-# (BENCHMARKS.md, "Serial or parallel kernels"): such scenes run, and compile, the serial kernels only.
+# (BENCHMARKS.md, "Serial or parallel kernels"): such scenes run, and compile, the serial kernels only, unless
+# they have poly_stepper.PARALLEL_FROM_BODIES polyhedra.
 PARALLEL_FROM_SPHERES = 2000
 
 
@@ -59,7 +60,8 @@ def kernel_choice(spec: DemSpec) -> tuple:
     has spheres else True, None when it has fewer than two polyhedra else True)."""
     n = (len(spec.spheres) + sum(g.count for g in spec.generate)         # the most the scene will ever have
          + sum(len(packing.radii(g)) for g in spec.pack))
-    parallel = stepper.PARALLEL if n >= PARALLEL_FROM_SPHERES and numba.get_num_threads() > 1 else stepper.SERIAL
+    many = n >= PARALLEL_FROM_SPHERES or len(spec.polyhedra) >= poly_stepper.PARALLEL_FROM_BODIES
+    parallel = stepper.PARALLEL if many and numba.get_num_threads() > 1 else stepper.SERIAL
     return parallel, (None if n == 0 else True), (None if len(spec.polyhedra) < 2 else True)
 
 

@@ -1,6 +1,6 @@
 """The DEM's answer does not depend on its thread count: a bed of spheres with friction and rolling resistance
-on a facet plate, and spheres on polyhedra, 1000 steps on one thread (serial and parallel kernels), two and
-three, in a process of its own (numba's thread pool is sized once, at its start)."""
+on a facet plate, spheres on two polyhedra and on twelve, 1000 steps on one thread (serial and parallel
+kernels), two and three, in a process of its own (numba's thread pool is sized once, at its start)."""
 import json
 import os
 import subprocess
@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from dem_solver.poly_stepper import PARALLEL_FROM_BODIES
 
 HERE = Path(__file__).resolve().parent
 
@@ -68,18 +70,30 @@ ON_ROCKS = {
     "walls": WALLS,
 }
 
+# Enough polyhedra for the parallel kernels to share their rows among the threads (poly_stepper.
+# PARALLEL_FROM_BODIES): twelve cubes pressed into the plate and into each other, spheres falling onto them.
+SIDE = 0.008
+SMALL = [[x, y, z] for x in (-SIDE, SIDE) for y in (-SIDE, SIDE) for z in (-SIDE, SIDE)]
+ROCKS = {**ON_ROCKS,
+         "polyhedra": [{"vertices": SMALL, "material": "rock",
+                        "position": [-0.024 + (2 * SIDE - 2e-5) * (k % 4), -0.016 + (2 * SIDE - 2e-5) * (k // 4),
+                                     SIDE - 1e-4],
+                        "velocity": [0.02 if k % 4 < 2 else -0.02, 0.0, 0.0]} for k in range(12)],
+         "generate": [{**ON_ROCKS["generate"][0], "lo": [-0.04, -0.04, 0.02], "hi": [0.04, 0.04, 0.045],
+                       "count": 120}]}
+
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     out = tmp_path_factory.mktemp("threads") / "runs.npz"
     env = {**os.environ, "NUMBA_NUM_THREADS": "3", "PYTHONPATH": os.pathsep.join([str(HERE), str(HERE.parent)])}
-    subprocess.run([sys.executable, "-c", RUNS, json.dumps({"bed": BED, "on_rocks": ON_ROCKS}), str(out)],
+    subprocess.run([sys.executable, "-c", RUNS, json.dumps({"bed": BED, "on_rocks": ON_ROCKS, "rocks": ROCKS}), str(out)],
                    check=True, env=env, timeout=900)
     with np.load(out) as data:
         return {key: data[key] for key in data.files}
 
 
-@pytest.mark.parametrize("scene", ["bed", "on_rocks"])
+@pytest.mark.parametrize("scene", ["bed", "on_rocks", "rocks"])
 def test_forces_torques_and_positions_are_the_same_on_1_2_and_3_threads(runs, scene):
     reference = f"{scene}-1-serial"
     keys = [k.split(":", 1)[1] for k in runs if k.startswith(reference + ":")]
@@ -87,6 +101,10 @@ def test_forces_torques_and_positions_are_the_same_on_1_2_and_3_threads(runs, sc
     # a bed that does something: spheres pressed together with their tangential springs stretched
     assert np.abs(runs[f"{reference}:hist_ss"]).max() > 0.0
     assert np.abs(runs[f"{reference}:vertex_force_last"]).sum() > 0.0
+    if scene == "rocks":
+        assert len(ROCKS["polyhedra"]) >= PARALLEL_FROM_BODIES
+        for rows in ("hist_pp", "hist_pf", "hist_ps"):  # every kind of polyhedron row, in contact
+            assert np.abs(runs[f"{reference}:{rows}"]).max() > 0.0, rows
     for other in (f"{scene}-1-parallel", f"{scene}-2-parallel", f"{scene}-3-parallel"):
         for key in keys:
             a, b = runs[f"{reference}:{key}"], runs[f"{other}:{key}"]

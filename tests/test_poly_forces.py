@@ -88,7 +88,7 @@ def test_facet_forces_and_their_vertex_reactions():
                               hist, c_weight, footprints, counts, contact,
                               workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET))
     start = np.array([0, m], dtype=np.int64)
-    poly_facet.patch_forces(start, cand, poly_facet.facet_neighbours(verts, tri), np.full(m, -1, np.int64), pos,
+    poly_facet.patch_forces(start, cand, poly_facet.facet_neighbours(verts, tri), pos,
                             np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1, np.int64),
                             np.zeros(m, np.int64),
                             law_table(), np.zeros_like(verts), tri, DT, hist, contact, c_weight, c_force, c_torque)

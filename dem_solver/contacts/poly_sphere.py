@@ -102,45 +102,54 @@ def rows(body, sphere, world_vertices, world_normals, world_offsets, face_start,
     (-row_force[c] on the sphere), and the torques about each one's centre. hist (m, 6): the rows' shear
     history (0 rows: no friction)."""
     for c in range(body.shape[0]):
-        b, s = body[c], sphere[c]
-        for k in range(3):
-            row_force[c, k] = 0.0
-            row_torque_body[c, k] = 0.0
-            row_torque_sphere[c, k] = 0.0
-        dx, dy, dz = s_pos[s, 0] - pos[b, 0], s_pos[s, 1] - pos[b, 1], s_pos[s, 2] - pos[b, 2]
-        reach = radius[b] + s_radius[s]
-        volume = 0.0
-        if dx * dx + dy * dy + dz * dz < reach * reach:
-            volume, cx, cy, cz, nx, ny, nz = overlap(
-                world_vertices[vbeg[b]:vbeg[b + 1]], face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
-                face_index[ibeg[b]:ibeg[b + 1]], world_normals[fbeg[b]:fbeg[b + 1]],
-                world_offsets[fbeg[b]:fbeg[b + 1]], s_pos[s], s_radius[s])
-        if volume <= 0.0:
-            reset_history(hist, c)
-            continue
-        p = params[mat[b], s_mat[s]]
-        rbx, rby, rbz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
-        rsx, rsy, rsz = cx - s_pos[s, 0], cy - s_pos[s, 1], cz - s_pos[s, 2]
-        vx = (vel[b, 0] + omega[b, 1] * rbz - omega[b, 2] * rby
-              - (s_vel[s, 0] + s_omega[s, 1] * rsz - s_omega[s, 2] * rsy))
-        vy = (vel[b, 1] + omega[b, 2] * rbx - omega[b, 0] * rbz
-              - (s_vel[s, 1] + s_omega[s, 2] * rsx - s_omega[s, 0] * rsz))
-        vz = (vel[b, 2] + omega[b, 0] * rby - omega[b, 1] * rbx
-              - (s_vel[s, 2] + s_omega[s, 0] * rsy - s_omega[s, 1] * rsx))
-        twist = 0.5 * ((omega[b, 0] + s_omega[s, 0]) * nx + (omega[b, 1] + s_omega[s, 1]) * ny
-                       + (omega[b, 2] + s_omega[s, 2]) * nz)
-        # the cap's cross-section at a small overlap: V = pi r h^2, A = 2 pi r h
-        area = math.sqrt(4.0 * math.pi * s_radius[s] * volume)
-        fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
-                                   p[table.MU], p[table.DAMP], mass[b] * s_mass[s] / (mass[b] + s_mass[s]), dt,
-                                   hist, c)
-        row_force[c, 0], row_force[c, 1], row_force[c, 2] = fx, fy, fz
-        row_torque_body[c, 0] = rby * fz - rbz * fy
-        row_torque_body[c, 1] = rbz * fx - rbx * fz
-        row_torque_body[c, 2] = rbx * fy - rby * fx
-        row_torque_sphere[c, 0] = -(rsy * fz - rsz * fy)
-        row_torque_sphere[c, 1] = -(rsz * fx - rsx * fz)
-        row_torque_sphere[c, 2] = -(rsx * fy - rsy * fx)
+        row(c, body[c], sphere[c], world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg,
+            ibeg, pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, dt,
+            hist, row_force, row_torque_body, row_torque_sphere)
+
+
+@njit(cache=True, nogil=True)
+def row(c, b, s, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg, pos, vel,
+        omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, dt, hist, row_force,
+        row_torque_body, row_torque_sphere):
+    """Row c of `rows`: polyhedron b against sphere s."""
+    for k in range(3):
+        row_force[c, k] = 0.0
+        row_torque_body[c, k] = 0.0
+        row_torque_sphere[c, k] = 0.0
+    dx, dy, dz = s_pos[s, 0] - pos[b, 0], s_pos[s, 1] - pos[b, 1], s_pos[s, 2] - pos[b, 2]
+    reach = radius[b] + s_radius[s]
+    volume = 0.0
+    if dx * dx + dy * dy + dz * dz < reach * reach:
+        volume, cx, cy, cz, nx, ny, nz = overlap(
+            world_vertices[vbeg[b]:vbeg[b + 1]], face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
+            face_index[ibeg[b]:ibeg[b + 1]], world_normals[fbeg[b]:fbeg[b + 1]],
+            world_offsets[fbeg[b]:fbeg[b + 1]], s_pos[s], s_radius[s])
+    if volume <= 0.0:
+        reset_history(hist, c)
+        return
+    p = params[mat[b], s_mat[s]]
+    rbx, rby, rbz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
+    rsx, rsy, rsz = cx - s_pos[s, 0], cy - s_pos[s, 1], cz - s_pos[s, 2]
+    vx = (vel[b, 0] + omega[b, 1] * rbz - omega[b, 2] * rby
+          - (s_vel[s, 0] + s_omega[s, 1] * rsz - s_omega[s, 2] * rsy))
+    vy = (vel[b, 1] + omega[b, 2] * rbx - omega[b, 0] * rbz
+          - (s_vel[s, 1] + s_omega[s, 2] * rsx - s_omega[s, 0] * rsz))
+    vz = (vel[b, 2] + omega[b, 0] * rby - omega[b, 1] * rbx
+          - (s_vel[s, 2] + s_omega[s, 0] * rsy - s_omega[s, 1] * rsx))
+    twist = 0.5 * ((omega[b, 0] + s_omega[s, 0]) * nx + (omega[b, 1] + s_omega[s, 1]) * ny
+                   + (omega[b, 2] + s_omega[s, 2]) * nz)
+    # the cap's cross-section at a small overlap: V = pi r h^2, A = 2 pi r h
+    area = math.sqrt(4.0 * math.pi * s_radius[s] * volume)
+    fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
+                               p[table.MU], p[table.DAMP], mass[b] * s_mass[s] / (mass[b] + s_mass[s]), dt,
+                               hist, c)
+    row_force[c, 0], row_force[c, 1], row_force[c, 2] = fx, fy, fz
+    row_torque_body[c, 0] = rby * fz - rbz * fy
+    row_torque_body[c, 1] = rbz * fx - rbx * fz
+    row_torque_body[c, 2] = rbx * fy - rby * fx
+    row_torque_sphere[c, 0] = -(rsy * fz - rsz * fy)
+    row_torque_sphere[c, 1] = -(rsz * fx - rsx * fz)
+    row_torque_sphere[c, 2] = -(rsx * fy - rsy * fx)
 
 
 @njit(cache=True, nogil=True)

@@ -47,6 +47,29 @@ def make_workspace(max_vertices=512, max_faces=256):
 
 
 @njit(cache=True, nogil=True)
+def workspace_bank(lanes, ws):
+    """`lanes` workspaces of ws's size in one allocation, for a parallel region's lanes (lane_workspace)."""
+    return Workspace(np.zeros((lanes,) + ws.vx.shape), np.zeros((lanes,) + ws.fstart.shape, dtype=np.int64),
+                     np.zeros((lanes,) + ws.fidx.shape, dtype=np.int64),
+                     np.zeros((lanes,) + ws.ftag.shape, dtype=np.int64), np.zeros((lanes,) + ws.dist.shape),
+                     np.zeros((lanes,) + ws.cls.shape, dtype=np.int64),
+                     np.zeros((lanes,) + ws.vmap.shape, dtype=np.int64),
+                     np.zeros((lanes,) + ws.cut_a.shape, dtype=np.int64),
+                     np.zeros((lanes,) + ws.cut_b.shape, dtype=np.int64),
+                     np.zeros((lanes,) + ws.cut_new.shape, dtype=np.int64),
+                     np.zeros((lanes,) + ws.cap.shape, dtype=np.int64), np.zeros((lanes,) + ws.key.shape),
+                     np.zeros((lanes,) + ws.order.shape, dtype=np.int64), np.zeros((lanes,) + ws.rank.shape))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def lane_workspace(bank, lane):
+    """Lane `lane`'s workspace of a workspace_bank: views, of the same types as a workspace's own arrays."""
+    return Workspace(bank.vx[lane], bank.fstart[lane], bank.fidx[lane], bank.ftag[lane], bank.dist[lane],
+                     bank.cls[lane], bank.vmap[lane], bank.cut_a[lane], bank.cut_b[lane], bank.cut_new[lane],
+                     bank.cap[lane], bank.key[lane], bank.order[lane], bank.rank[lane])
+
+
+@njit(cache=True, nogil=True)
 def workspace_for(vbeg, fbeg, other_faces):
     """A workspace for clipping any body of a set (vertex and face offsets) by up to `other_faces` planes."""
     most_v = 0
