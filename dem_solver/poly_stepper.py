@@ -19,7 +19,7 @@ from .laws import table
 from .laws.volumetric import contact_force, reset_history
 from .polyhedra.rotation import step_rotation, world_omega
 from .polyhedra import clip
-from .polyhedra.shape import update_body, update_world
+from .polyhedra.shape import update_bodies, update_world
 
 NO_STOP, STOP_FORCE, STOP_REST, STOP_PEAK = 0, 1, 4, 5
 # pen[]: deepest penetration so far, this step's, the step it happened at; steps every body has been at rest
@@ -27,7 +27,7 @@ PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 TOL_REL = 1e-12
 # From this many polyhedra on, the parallel kernels share a step's polyhedron rows among the threads; below,
 # a region's start and join cost more than it saves (BENCHMARKS.md, "Threads (issue 19)").
-PARALLEL_FROM_BODIES = 8
+PARALLEL_FROM_BODIES = 32
 
 
 @njit(cache=True, nogil=True)
@@ -80,51 +80,55 @@ def _group_rows_sum(facet, in_group, force):
 
 
 @njit(cache=True, nogil=True)
-def _body_walls(b, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, params,
-                wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, w_elastic,
-                ws):
-    """Rows b * nw + w: body b against each wall w; w_elastic[row] its elastic energy (energy.plane_contact)."""
+def _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
+               params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
+               w_elastic, ws):
+    """Rows b * nw + w of bodies b = first..stop-1 against each wall w; w_elastic[row] its elastic energy
+    (energy.plane_contact)."""
     nw = wall_point.shape[0]
-    for w in range(nw):
-        row = b * nw + w
-        for k in range(3):
-            w_force[row, k] = 0.0
-            w_torque[row, k] = 0.0
-        w_elastic[row] = 0.0
-        nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
-        gap = ((pos[b, 0] - wall_point[w, 0]) * nx + (pos[b, 1] - wall_point[w, 1]) * ny
-               + (pos[b, 2] - wall_point[w, 2]) * nz)
-        volume = 0.0
-        if gap < radius[b]:
-            volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts[vbeg[b]:vbeg[b + 1]],
-                                                      face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
-                                                      face_index[ibeg[b]:ibeg[b + 1]], wall_point[w],
-                                                      wall_normal[w], TOL_REL * radius[b])
-        if volume <= 0.0:
-            reset_history(hist_pw, row)
-            continue
-        p = params[mat[b], wall_mat[w]]
-        rx, ry, rz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
-        vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_active[w] * wall_vel[w, 0]
-        vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
-        vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
-        twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
-        fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
-                                   p[table.MU], p[table.DAMP], mass[b], dt, hist_pw, row)
-        depth = ((wall_point[w, 0] - cx) * nx + (wall_point[w, 1] - cy) * ny + (wall_point[w, 2] - cz) * nz)
-        w_elastic[row] = energy.plane_contact(volume, depth, p[table.KN], p[table.KS], hist_pw, row)
-        w_force[row, 0], w_force[row, 1], w_force[row, 2] = fx, fy, fz
-        w_torque[row, 0] = ry * fz - rz * fy
-        w_torque[row, 1] = rz * fx - rx * fz
-        w_torque[row, 2] = rx * fy - ry * fx
+    for b in range(first, stop):
+        for w in range(nw):
+            row = b * nw + w
+            for k in range(3):
+                w_force[row, k] = 0.0
+                w_torque[row, k] = 0.0
+            w_elastic[row] = 0.0
+            nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
+            gap = ((pos[b, 0] - wall_point[w, 0]) * nx + (pos[b, 1] - wall_point[w, 1]) * ny
+                   + (pos[b, 2] - wall_point[w, 2]) * nz)
+            volume = 0.0
+            if gap < radius[b]:
+                volume, cx, cy, cz, area = poly_wall.overlap(ws, world_verts[vbeg[b]:vbeg[b + 1]],
+                                                          face_start[fbeg[b] + b:fbeg[b + 1] + b + 1],
+                                                          face_index[ibeg[b]:ibeg[b + 1]], wall_point[w],
+                                                          wall_normal[w], TOL_REL * radius[b])
+            if volume <= 0.0:
+                reset_history(hist_pw, row)
+                continue
+            p = params[mat[b], wall_mat[w]]
+            rx, ry, rz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
+            vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_active[w] * wall_vel[w, 0]
+            vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
+            vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
+            twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
+            fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
+                                       p[table.MU], p[table.DAMP], mass[b], dt, hist_pw, row)
+            depth = ((wall_point[w, 0] - cx) * nx + (wall_point[w, 1] - cy) * ny + (wall_point[w, 2] - cz) * nz)
+            w_elastic[row] = energy.plane_contact(volume, depth, p[table.KN], p[table.KS], hist_pw, row)
+            w_force[row, 0], w_force[row, 1], w_force[row, 2] = fx, fy, fz
+            w_torque[row, 0] = ry * fz - rz * fy
+            w_torque[row, 1] = rz * fx - rx * fz
+            w_torque[row, 2] = rx * fy - ry * fx
 
 
-# Rows of one body (its world frame, facet rows and contacts, wall rows), of pairs and of polyhedron-sphere
-# contacts are each a task's own: taken as they come (worksharing.py) by POLY_LANES lanes, each with its own
-# clip workspaces, so no result depends on which thread did it. The arrays go in as tuples, as in stepper.py.
+# Rows of a run of bodies (their world frames, facet rows and contacts, wall rows), of pairs and of
+# polyhedron-sphere contacts are each a task's own: taken as they come (worksharing.py) by POLY_LANES lanes,
+# each with its own clip workspaces, so no result depends on which thread did it. The arrays go in as tuples,
+# as in stepper.py.
 @njit(cache=True, nogil=True, inline="always")
-def _body_rows(b, shapes, facets, walls, law, ws, ws_plane, rot):
-    """Body b's world vertices and planes, its facet rows and contacts, and its wall rows."""
+def _body_rows(first, stop, shapes, facets, walls, law, ws, ws_plane, rot):
+    """Bodies first..stop-1: world vertices and planes, facet rows and contacts, wall rows (a call a run of
+    bodies, not a body: each call passes some twenty arrays)."""
     (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
      fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
     (pf_start, pf_facet, facet_plane, plane_count, facet_normals, facet_offsets, verts, vert_vel, tri,
@@ -132,25 +136,27 @@ def _body_rows(b, shapes, facets, walls, law, ws, ws_plane, rot):
      members, in_patch) = facets
     (wall_point, wall_normal, wall_vel, wall_active, wall_mat, hist_pw, w_force, w_torque, w_elastic) = walls
     (params, dt) = law
-    update_body(b, rot, pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg, world_verts, world_normals,
-                world_offsets)
-    for c in range(pf_start[b], pf_start[b + 1]):
-        f = pf_facet[c]
-        if plane_count[facet_plane[f]] > 1:
-            continue  # by shared plane, below
-        if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
-            poly_facet.clear(c, hist_pf, pf_weight, fp_count, pf_contact)
-            continue
-        poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals,
-                        facet_offsets, verts, tri, TOL_REL, hist_pf, pf_weight, footprints, fp_count, pf_contact, ws)
-    poly_facet.body_plane_rows(b, pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start, face_index,
-                               vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL, hist_pf,
-                               pf_weight, footprints, fp_count, pf_contact, ws, ws_plane)
-    poly_facet.body_patches(b, pf_start, pf_facet, facet_neighbours, members, in_patch, pos, vel, omega, mass, mat,
-                            facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
-    _body_walls(b, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, params,
-                wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque, w_elastic,
-                ws)
+    update_bodies(first, stop, rot, pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg, world_verts,
+                  world_normals, world_offsets)
+    for b in range(first, stop):
+        for c in range(pf_start[b], pf_start[b + 1]):
+            f = pf_facet[c]
+            if plane_count[facet_plane[f]] > 1:
+                continue  # by shared plane, below
+            if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
+                poly_facet.clear(c, hist_pf, pf_weight, fp_count, pf_contact)
+                continue
+            poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals,
+                            facet_offsets, verts, tri, TOL_REL, hist_pf, pf_weight, footprints, fp_count, pf_contact,
+                            ws)
+    poly_facet.plane_rows(first, stop, pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start,
+                          face_index, vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL,
+                          hist_pf, pf_weight, footprints, fp_count, pf_contact, ws, ws_plane)
+    poly_facet.patches(first, stop, pf_start, pf_facet, facet_neighbours, members, in_patch, pos, vel, omega, mass,
+                       mat, facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
+    _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
+               params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
+               w_elastic, ws)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -196,9 +202,7 @@ def _task_size(count):
 
 @njit(cache=True, nogil=True)
 def _rows_serial(pairs_kernels, spheres, shapes, facets, walls, pairs, cross, law, ws_facet, ws_plane, ws_pair):
-    rot = np.empty((3, 3))
-    for b in range(shapes[0].shape[0]):
-        _body_rows(b, shapes, facets, walls, law, ws_facet, ws_plane, rot)
+    _body_rows(0, shapes[0].shape[0], shapes, facets, walls, law, ws_facet, ws_plane, np.empty((3, 3)))
     if pairs_kernels is not None:
         _pair_rows(0, pairs[0].shape[0], shapes, pairs, law, ws_pair)
     if spheres is not None:
@@ -216,8 +220,7 @@ def _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_ban
         ws_plane = clip.lane_workspace(bank_plane, lane)
         t = worksharing.next_block(taken)
         while t < tasks:
-            for b in range(t * size, min(n, (t + 1) * size)):
-                _body_rows(b, shapes, facets, walls, law, ws, ws_plane, rot_bank[lane])
+            _body_rows(t * size, min(n, (t + 1) * size), shapes, facets, walls, law, ws, ws_plane, rot_bank[lane])
             t = worksharing.next_block(taken)
 
 

@@ -363,51 +363,52 @@ def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start
     three side planes. The intersection of the same five half-spaces as overlap's, taken in another order, so
     the same region up to rounding, at a fraction of the cost when many facets touch (a flat plate: one cut of
     the whole body instead of one per facet). Rows are independent, as in facet_overlaps."""
-    for body in range(start.shape[0] - 1):
-        body_plane_rows(body, start, cand_facet, plane, plane_count, world_vertices, face_start, face_index, vbeg,
-                        fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight,
-                        footprints, footprint_count, contact, ws, ws_plane)
+    plane_rows(0, start.shape[0] - 1, start, cand_facet, plane, plane_count, world_vertices, face_start, face_index,
+               vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints,
+               footprint_count, contact, ws, ws_plane)
 
 
 @njit(cache=True, nogil=True)
-def body_plane_rows(body, start, cand_facet, plane, plane_count, world_vertices, face_start, face_index, vbeg, fbeg,
-                    ibeg, radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints,
-                    footprint_count, contact, ws, ws_plane):
-    """facet_rows of one body: writes its rows only, so bodies can go side by side (each with its workspaces)."""
-    verts_b = world_vertices[vbeg[body]:vbeg[body + 1]]
-    faces_b = face_start[fbeg[body] + body:fbeg[body + 1] + body + 1]
-    index_b = face_index[ibeg[body]:ibeg[body + 1]]
-    tol = tol_rel * radius[body]
-    for c in range(start[body], start[body + 1]):
-        g = plane[cand_facet[c]]
-        if plane_count[g] <= 1 or _seen(plane, cand_facet, start[body], c, g):
-            continue
-        nv, nf = load(ws_plane, FIRST, verts_b, faces_b, index_b)
-        status, buf = EMPTY, 0
-        if nv >= 0:
-            status, buf, nv, nf = clip_by_plane_range(ws_plane, nv, nf, facet_normals[g], facet_offsets[g], 0, 2,
-                                                      tol)
-        for r in range(c, start[body + 1]):
-            f = cand_facet[r]
-            if plane[f] != g:
+def plane_rows(first, stop, start, cand_facet, plane, plane_count, world_vertices, face_start, face_index, vbeg, fbeg,
+               ibeg, radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints,
+               footprint_count, contact, ws, ws_plane):
+    """facet_rows of bodies first..stop-1: writes their rows only, so runs of bodies can go side by side (each
+    run with its workspaces)."""
+    for body in range(first, stop):
+        verts_b = world_vertices[vbeg[body]:vbeg[body + 1]]
+        faces_b = face_start[fbeg[body] + body:fbeg[body + 1] + body + 1]
+        index_b = face_index[ibeg[body]:ibeg[body + 1]]
+        tol = tol_rel * radius[body]
+        for c in range(start[body], start[body + 1]):
+            g = plane[cand_facet[c]]
+            if plane_count[g] <= 1 or _seen(plane, cand_facet, start[body], c, g):
                 continue
-            # a typed zero count: a literal 0 would compile _row_overlap a second time
-            volume, cx, cy, cz, area, count = 0.0, 0.0, 0.0, 0.0, 0.0, np.int64(0)
-            if status == CLIPPED and not _outside_a_side(ws_plane, buf, nv, facet_normals[f],
-                                                         facet_offsets[f], tol):
-                nv2, nf2 = copy_polytope(ws_plane, buf, nv, nf, ws)
-                if nv2 >= 0:
-                    status2, buf2, nv2, nf2 = clip_by_plane_range(ws, nv2, nf2, facet_normals[f],
-                                                                  facet_offsets[f], 2, PLANES_PER_FACET, tol)
-                    if status2 == CLIPPED:
-                        volume, cx, cy, cz, area, count = _measure(ws, buf2, nv2, nf2, facet_normals[f],
-                                                                   footprints[r])
-            if volume <= 0.0:
-                # most rows, and a call with this many arrays costs more than clearing them
-                clear(r, hist, c_weight, footprint_count, contact)
-                continue
-            _row_overlap(r, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight,
-                         footprint_count, contact)
+            nv, nf = load(ws_plane, FIRST, verts_b, faces_b, index_b)
+            status, buf = EMPTY, 0
+            if nv >= 0:
+                status, buf, nv, nf = clip_by_plane_range(ws_plane, nv, nf, facet_normals[g], facet_offsets[g], 0, 2,
+                                                          tol)
+            for r in range(c, start[body + 1]):
+                f = cand_facet[r]
+                if plane[f] != g:
+                    continue
+                # a typed zero count: a literal 0 would compile _row_overlap a second time
+                volume, cx, cy, cz, area, count = 0.0, 0.0, 0.0, 0.0, 0.0, np.int64(0)
+                if status == CLIPPED and not _outside_a_side(ws_plane, buf, nv, facet_normals[f],
+                                                             facet_offsets[f], tol):
+                    nv2, nf2 = copy_polytope(ws_plane, buf, nv, nf, ws)
+                    if nv2 >= 0:
+                        status2, buf2, nv2, nf2 = clip_by_plane_range(ws, nv2, nf2, facet_normals[f],
+                                                                      facet_offsets[f], 2, PLANES_PER_FACET, tol)
+                        if status2 == CLIPPED:
+                            volume, cx, cy, cz, area, count = _measure(ws, buf2, nv2, nf2, facet_normals[f],
+                                                                       footprints[r])
+                if volume <= 0.0:
+                    # most rows, and a call with this many arrays costs more than clearing them
+                    clear(r, hist, c_weight, footprint_count, contact)
+                    continue
+                _row_overlap(r, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight,
+                             footprint_count, contact)
 
 
 @njit(cache=True, nogil=True)
@@ -427,44 +428,43 @@ def patch_forces(start, cand_facet, neighbours, pos, vel, omega, mass, mat, face
     lever, so that the rows add up to the contact's torque. contact[c]'s normal becomes the contact's, its last
     columns the contact's volume and first row.
     """
-    members = np.empty(cand_facet.shape[0], np.int64)
-    in_patch = np.empty(cand_facet.shape[0], np.bool_)
-    for body in range(start.shape[0] - 1):
-        body_patches(body, start, cand_facet, neighbours, members, in_patch, pos, vel, omega, mass, mat, facet_mat,
-                     params, vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque)
+    patches(0, start.shape[0] - 1, start, cand_facet, neighbours, np.empty(cand_facet.shape[0], np.int64),
+            np.empty(cand_facet.shape[0], np.bool_), pos, vel, omega, mass, mat, facet_mat, params, vert_vel, tri, dt,
+            hist, contact, c_weight, c_force, c_torque)
 
 
 @njit(cache=True, nogil=True)
-def body_patches(body, start, cand_facet, neighbours, members, in_patch, pos, vel, omega, mass, mat, facet_mat,
-                 params, vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque):
-    """patch_forces of one body. members, in_patch: scratch of a row each, of which the body's rows are used,
-    so bodies can go side by side."""
-    first, last = start[body], start[body + 1]
-    for r in range(first, last):
-        for k in range(3):
-            c_force[r, k] = 0.0
-            c_torque[r, k] = 0.0
-        in_patch[r] = False
-    for r in range(first, last):
-        if contact[r, VOLUME] <= 0.0 or in_patch[r]:
-            continue
-        # the patch of row r: breadth-first over the touching rows of facets joined by an edge
-        count = 1
-        members[first] = r
-        in_patch[r] = True
-        i = 0
-        while i < count:
-            f = cand_facet[members[first + i]]
-            for e in range(3):
-                g = neighbours[f, e]
-                q = _row_of_facet(cand_facet, first, last, g) if g >= 0 else -1
-                if q >= 0 and contact[q, VOLUME] > 0.0 and not in_patch[q]:
-                    members[first + count] = q
-                    in_patch[q] = True
-                    count += 1
-            i += 1
-        _patch_force(members[first:first + count], body, pos, vel, omega, mass, mat, facet_mat, params, vert_vel,
-                     tri, cand_facet, dt, hist, contact, c_weight, c_force, c_torque)
+def patches(first_body, stop_body, start, cand_facet, neighbours, members, in_patch, pos, vel, omega, mass, mat,
+            facet_mat, params, vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque):
+    """patch_forces of bodies first_body..stop_body-1. members, in_patch: scratch of a row each, of which each
+    body uses its own rows, so runs of bodies can go side by side."""
+    for body in range(first_body, stop_body):
+        first, last = start[body], start[body + 1]
+        for r in range(first, last):
+            for k in range(3):
+                c_force[r, k] = 0.0
+                c_torque[r, k] = 0.0
+            in_patch[r] = False
+        for r in range(first, last):
+            if contact[r, VOLUME] <= 0.0 or in_patch[r]:
+                continue
+            # the patch of row r: breadth-first over the touching rows of facets joined by an edge
+            count = 1
+            members[first] = r
+            in_patch[r] = True
+            i = 0
+            while i < count:
+                f = cand_facet[members[first + i]]
+                for e in range(3):
+                    g = neighbours[f, e]
+                    q = _row_of_facet(cand_facet, first, last, g) if g >= 0 else -1
+                    if q >= 0 and contact[q, VOLUME] > 0.0 and not in_patch[q]:
+                        members[first + count] = q
+                        in_patch[q] = True
+                        count += 1
+                i += 1
+            _patch_force(members[first:first + count], body, pos, vel, omega, mass, mat, facet_mat, params, vert_vel,
+                         tri, cand_facet, dt, hist, contact, c_weight, c_force, c_torque)
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -182,25 +182,24 @@ class PolyhedronSet:
 def update_world(pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbeg,
                  world_vertices, world_normals, world_offsets):
     """World-frame vertices and face planes of every body from its centroid position and orientation."""
-    rot = np.empty((3, 3))
-    for b in range(pos.shape[0]):
-        update_body(b, rot, pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbeg, world_vertices,
-                    world_normals, world_offsets)
+    update_bodies(0, pos.shape[0], np.empty((3, 3)), pos, quat, body_vertices, body_normals, body_offsets, vbeg,
+                  fbeg, world_vertices, world_normals, world_offsets)
 
 
 @njit(cache=True, nogil=True)
-def update_body(b, rot, pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbeg, world_vertices,
-                world_normals, world_offsets):
-    """update_world of body b alone (rot: (3, 3) scratch), so bodies can go side by side."""
-    rotation_matrix(quat[b], rot)
-    for i in range(vbeg[b], vbeg[b + 1]):
-        for k in range(3):
-            world_vertices[i, k] = (rot[k, 0] * body_vertices[i, 0] + rot[k, 1] * body_vertices[i, 1]
-                                    + rot[k, 2] * body_vertices[i, 2] + pos[b, k])
-    for f in range(fbeg[b], fbeg[b + 1]):
-        d = body_offsets[f]
-        for k in range(3):
-            world_normals[f, k] = (rot[k, 0] * body_normals[f, 0] + rot[k, 1] * body_normals[f, 1]
-                                   + rot[k, 2] * body_normals[f, 2])
-            d += world_normals[f, k] * pos[b, k]
-        world_offsets[f] = d
+def update_bodies(first, stop, rot, pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbeg,
+                  world_vertices, world_normals, world_offsets):
+    """update_world of bodies first..stop-1 (rot: (3, 3) scratch), so runs of bodies can go side by side."""
+    for b in range(first, stop):
+        rotation_matrix(quat[b], rot)
+        for i in range(vbeg[b], vbeg[b + 1]):
+            for k in range(3):
+                world_vertices[i, k] = (rot[k, 0] * body_vertices[i, 0] + rot[k, 1] * body_vertices[i, 1]
+                                        + rot[k, 2] * body_vertices[i, 2] + pos[b, k])
+        for f in range(fbeg[b], fbeg[b + 1]):
+            d = body_offsets[f]
+            for k in range(3):
+                world_normals[f, k] = (rot[k, 0] * body_normals[f, 0] + rot[k, 1] * body_normals[f, 1]
+                                       + rot[k, 2] * body_normals[f, 2])
+                d += world_normals[f, k] * pos[b, k]
+            world_offsets[f] = d
