@@ -27,7 +27,7 @@ PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 TOL_REL = 1e-12
 # From this many polyhedra on, the parallel kernels share a step's polyhedron rows among the threads; below,
 # a region's start and join cost more than it saves (BENCHMARKS.md, "Threads (issue 19)").
-PARALLEL_FROM_BODIES = 32
+PARALLEL_FROM_BODIES = 64
 
 
 @njit(cache=True, nogil=True)
@@ -191,13 +191,16 @@ def _sphere_rows(first, stop, shapes, cross, law):
 # allocated, zeroed, at its start), so fewer than the sphere pass's; enough for 16 threads.
 POLY_LANES = 16
 # Tasks per region: enough for the threads to even out bodies of unequal cost, few enough that claiming them
-# (an atomic add each) stays small against a body's or a pair's microseconds.
+# (an atomic add each) stays small against a body's or a pair's microseconds. A run of bodies takes at least
+# BODIES_PER_TASK: its calls pass some twenty arrays each, ~3 us a body when a task was one body (128 rocks: a
+# step of 0.41 ms serial took 0.8 ms so).
 POLY_TASKS = 256
+BODIES_PER_TASK = 8
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _task_size(count):
-    return max(1, (count + POLY_TASKS - 1) // POLY_TASKS)
+def _task_size(count, least):
+    return max(least, (count + POLY_TASKS - 1) // POLY_TASKS)
 
 
 @njit(cache=True, nogil=True)
@@ -212,7 +215,7 @@ def _rows_serial(pairs_kernels, spheres, shapes, facets, walls, pairs, cross, la
 @njit(cache=True, nogil=True, parallel=True)
 def _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_bank):
     n = shapes[0].shape[0]
-    size = _task_size(n)
+    size = _task_size(n, BODIES_PER_TASK)
     tasks = (n + size - 1) // size
     taken = worksharing.counter()
     for lane in prange(POLY_LANES):
@@ -229,7 +232,7 @@ def _rows_parallel(pairs_kernels, spheres, shapes, pairs, cross, law, bank_pair)
     """The pair rows' tasks, then the polyhedron-sphere rows', in one region."""
     m = pairs[0].shape[0] if pairs_kernels is not None else 0
     mc = cross[0].shape[0] if spheres is not None else 0
-    size, size_c = _task_size(m), _task_size(mc)
+    size, size_c = _task_size(m, 1), _task_size(mc, 1)
     tasks = (m + size - 1) // size
     tasks_c = (mc + size_c - 1) // size_c
     taken = worksharing.counter()

@@ -1,5 +1,5 @@
 """The DEM's answer does not depend on its thread count: a bed of spheres with friction and rolling resistance
-on a facet plate, spheres on two polyhedra and on 36, 1000 steps on one thread (serial and parallel
+on a facet plate, spheres on two polyhedra and on 64, 1000 steps on one thread (serial and parallel
 kernels), two and three, in a process of its own (numba's thread pool is sized once, at its start)."""
 import json
 import os
@@ -71,15 +71,15 @@ ON_ROCKS = {
 }
 
 # Enough polyhedra for the parallel kernels to share their rows among the threads (poly_stepper.
-# PARALLEL_FROM_BODIES): 36 cubes pressed into the plate and into each other, spheres falling onto them.
-SIDE = 0.005
+# PARALLEL_FROM_BODIES): 64 cubes pressed into the plate and into each other, spheres falling onto them.
+SIDE = 0.004
 SMALL = [[x, y, z] for x in (-SIDE, SIDE) for y in (-SIDE, SIDE) for z in (-SIDE, SIDE)]
 ROCKS = {**ON_ROCKS,
          "polyhedra": [{"vertices": SMALL, "material": "rock",
-                        "position": [-0.025 + (2 * SIDE - 2e-5) * (k % 6), -0.025 + (2 * SIDE - 2e-5) * (k // 6),
+                        "position": [-0.028 + (2 * SIDE - 2e-5) * (k % 8), -0.028 + (2 * SIDE - 2e-5) * (k // 8),
                                      SIDE - 1e-4],
-                        "velocity": [0.02 if k % 6 < 3 else -0.02, 0.0, 0.0]} for k in range(36)],
-         "generate": [{**ON_ROCKS["generate"][0], "lo": [-0.04, -0.04, 0.014], "hi": [0.04, 0.04, 0.04],
+                        "velocity": [0.02 if k % 8 < 4 else -0.02, 0.0, 0.0]} for k in range(64)],
+         "generate": [{**ON_ROCKS["generate"][0], "lo": [-0.04, -0.04, 0.012], "hi": [0.04, 0.04, 0.04],
                        "count": 120}]}
 
 
