@@ -30,6 +30,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     run.add_argument("--no-plots", action="store_true", help="no PNG plots in the results directory")
+    # a study's or comparison's run: ends with the worker that waits for it (cosim.executors)
+    run.add_argument("--die-with-parent", action="store_true", help=argparse.SUPPRESS)
     run.add_argument("--bind", default="tcp://127.0.0.1:0", help="endpoint the master binds (default: loopback, "
                      "a free port)")
     run.add_argument("--resume", type=Path, metavar="DIR", help="continue the interrupted run in DIR from its last "
@@ -60,23 +62,46 @@ def _parser() -> argparse.ArgumentParser:
     cmp.add_argument("--threads", type=int, help="numba threads per solver")
     cmp.add_argument("--quiet", action="store_true", help="no progress output")
     cmp.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
+    _where(cmp, "modes")
     study = sub.add_parser("study", help="accuracy against cost: run the variants, compare each with the finest")
     _common(study)
     study.add_argument("--vary", action="append", default=[], required=True, metavar="KEY=V1,V2,...",
                        help="a scene key and its values (repeatable: the study runs the product)")
     study.add_argument("--reference", metavar="KEY=V,...", help="the reference's settings (default: the finest: "
                        "smallest dem.dt, coupling.window and tolerance, highest fem.order and fem.refine)")
-    study.add_argument("--jobs", type=int, default=1, help="variants run at once (default 1: honest timings)")
     study.add_argument("--out", type=Path, help="results directory (default results/<scene stem>-study/)")
     study.add_argument("--threads", type=int, help="numba threads per solver")
     study.add_argument("--quiet", action="store_true", help="no progress output")
     study.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
+    _where(study, "variants")
     return parser
+
+
+def _where(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--jobs", type=int, help=f"{what} run at once on this machine (default 1: honest timings); "
+                   "through a local Dask cluster where dask.distributed is installed, else a local pool")
+    p.add_argument("--cluster", metavar="ADDRESS", help=f"run the {what} on the workers of the Dask scheduler at "
+                   "ADDRESS (tcp://host:port; needs the extra `cluster`); they decide how many run at once")
+    p.add_argument("--timeout", type=float, metavar="SECONDS", help="stop a run still going after SECONDS and "
+                   "report it failed (default: no limit)")
+
+
+def _backend(args):
+    """Before the results directory is touched: where the runs go, or a one-line error."""
+    from .executors import open_backend
+    if args.cluster is not None and args.jobs is not None:
+        raise SceneError("--jobs and --cluster: the cluster's workers decide how many run at once; give one")
+    if args.timeout is not None and args.timeout <= 0:
+        raise SceneError(f"--timeout must be > 0, got {args.timeout:g}")
+    return open_backend(1 if args.jobs is None else args.jobs, args.cluster)
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(argv)
+    if getattr(args, "die_with_parent", False):
+        from cosim_common.transport import die_with_parent
+        die_with_parent()
     try:
         if args.command == "keys":
             from cosim_common.transport import make_keys
@@ -95,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             print("\n".join(describe(scene)))
             return 0
         if args.command == "compare":
-            return _compare(scene, args, argv)
+            return _compare(scene, args)
         if args.command == "study":
             return _study(scene, args)
         return _run(scene, args, argv)
@@ -116,50 +141,67 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-def _results_dir(args, suffix: str = "") -> Path:
+def _results_dir(args, suffix: str = "", clear: bool = True) -> Path:
+    """The results directory, emptied under --overwrite (else one with files in it is an error); with
+    clear=False only checked, for the caller to empty once nothing else can fail first."""
     out = args.out if args.out else Path("results") / (Path(args.scene).stem + suffix)
     if out.exists() and any(out.iterdir()):
         if not args.overwrite:
             raise SceneError(f"results directory {str(out)!r} exists and is not empty (use --overwrite)")
-        shutil.rmtree(out)
+        if clear:
+            shutil.rmtree(out)
     return out
 
 
-def _compare(scene, args, argv) -> int:
-    from .compare import compare, format_table
-    from .master import RunOptions
+def _clear(out: Path) -> None:
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+
+
+def _compare(scene, args) -> int:
+    from . import compare, study
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     known = ("one-way", "two-way-explicit", "two-way-implicit")
     for mode in modes:
         if mode not in known:
             raise SceneError(f"--modes: unknown mode {mode!r} (known: {', '.join(known)})")
-    out = _results_dir(args, "-compare")
-    options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, argv=["cosim"] + argv)
-    rows = compare(scene, modes, out, options)
-    print(format_table(rows))
+    variants = compare.plan(args.scene, args.set, scene, modes)
+    out = _results_dir(args, "-compare", clear=False)
+    backend = _backend(args)
+    try:
+        _clear(out)
+        print(f"compare {scene.name}: {', '.join(modes)}, {backend.description}", file=sys.stderr, flush=True)
+        study.run_study(args.scene, args.set, variants, out, backend, args.threads, args.quiet, args.timeout)
+    finally:
+        backend.close()
+    rows = compare.finish(variants, out, scene.name)
+    print(compare.format_table(rows))
     print(f"table {out / 'compare.csv'}, plot {out / 'compare.png'}", file=sys.stderr)
-    return 0
+    return 0 if not any(v.failure for v in variants) else 5
 
 
 def _study(scene, args) -> int:
     from . import study
-    if args.jobs < 1:
-        raise SceneError(f"--jobs must be >= 1, got {args.jobs}")
     varied = study.parse_vary(args.vary)
     variants, ref, notes = study.plan(args.scene, args.set, varied, study.parse_reference(args.reference))
-    out = _results_dir(args, "-study")
-    out.mkdir(parents=True, exist_ok=True)
-    counts = " x ".join(str(len(v)) for v in varied.values())
-    extra = " + 1 reference" if ref.name == "ref" else ""
-    print(f"study of {scene.name}: {counts} = {len(variants) - (ref.name == 'ref')} variants{extra}, "
-          f"reference [{ref.label}]", file=sys.stderr)
-    for note in notes:
-        print(f"note: {note}", file=sys.stderr)
-    if args.jobs > 1:
-        print(f"note: {args.jobs} variants run at once: they share the cores, so the wall times are not honest "
-              "(use --jobs 1 for timings)", file=sys.stderr)
-    print("", file=sys.stderr, flush=True)
-    study.run_study(args.scene, args.set, variants, out, args.jobs, args.threads, args.quiet)
+    out = _results_dir(args, "-study", clear=False)
+    backend = _backend(args)
+    try:
+        _clear(out)
+        counts = " x ".join(str(len(v)) for v in varied.values())
+        extra = " + 1 reference" if ref.name == "ref" else ""
+        print(f"study of {scene.name}: {counts} = {len(variants) - (ref.name == 'ref')} variants{extra}, "
+              f"reference [{ref.label}]; the runs go {backend.description}", file=sys.stderr)
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
+        if backend.local and backend.jobs > 1:
+            print(f"note: {backend.jobs} variants run at once: they share the cores, so the wall times are not "
+                  "honest (use --jobs 1 for timings)", file=sys.stderr)
+        print("", file=sys.stderr, flush=True)
+        study.run_study(args.scene, args.set, variants, out, backend, args.threads, args.quiet, args.timeout)
+    finally:
+        backend.close()
     converging = study.evaluate(variants, ref, scene.coupling.mapping == "footprint")
     front = study.pareto(variants)
     table = study.rows(variants, list(varied), converging, front)

@@ -2,18 +2,19 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from .master import RunOptions, run
+from .scene import load_scene
+from .study import Variant, run_columns
 
 COLUMNS = [("mode", "mode", ""), ("max_displacement", "max displacement", "m"),
            ("max_von_mises", "max von Mises", "Pa"), ("contact_force", "total contact force", "N"),
            ("wall_time_s", "wall time", "s"), ("iterations_total", "coupling iterations", ""),
            ("interface_residual", "interface residual (end)", ""), ("converged", "converged", "")]
+# After the results: whether the run failed, and where it ran at what cost (study.run_columns).
+RUN_COLUMNS = ["failed", "process_wall_time_s", "cpu_time_s", "worker"]
 
 
 def row_of(summary: dict) -> dict:
@@ -28,30 +29,38 @@ def row_of(summary: dict) -> dict:
             "converged": coupling.get("converged") if summary["mode"] != "two-way-explicit" else None}
 
 
-def compare(scene, modes: list[str], out: Path, options: RunOptions) -> list[dict]:
-    rows = []
+def plan(scene_path: str, base_sets: list[str], scene, modes: list[str]) -> list[Variant]:
+    """Each mode as a variant of its own (a whole `cosim run`, like a study's); coupling.adapt halves implicit
+    windows only."""
+    variants = []
     for mode in modes:
-        # coupling.adapt halves implicit windows only
-        variant = dataclasses.replace(scene, coupling=dataclasses.replace(
-            scene.coupling, mode=mode, adapt=scene.coupling.adapt and mode == "two-way-implicit"))
-        print(f"{mode}:", file=sys.stderr, flush=True)
-        summary = run(variant, dataclasses.replace(options, out=out / mode))
-        rows.append(row_of(summary))
+        settings = {"coupling.mode": mode}
+        if scene.coupling.adapt and mode != "two-way-implicit":
+            settings["coupling.adapt"] = "false"
+        variants.append(Variant(mode, settings))
+        load_scene(scene_path, base_sets + variants[-1].overrides())
+    return variants
+
+
+def finish(variants: list[Variant], out: Path, title: str) -> list[dict]:
+    rows = [{**(row_of(v.summary) if v.summary else {"mode": v.name}), "failed": v.failure, **run_columns(v.run)}
+            for v in variants]
     write_table(rows, out / "compare.csv")
-    plot(rows, out / "compare.png", scene.name)
+    plot(rows, out / "compare.png", title)
     return rows
 
 
 def write_table(rows: list[dict], path: Path) -> None:
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=[c for c, _, _ in COLUMNS])
+        writer = csv.DictWriter(f, fieldnames=[c for c, _, _ in COLUMNS] + RUN_COLUMNS, restval="")
         writer.writeheader()
         writer.writerows(rows)
 
 
 def format_table(rows: list[dict]) -> str:
     heads = [f"{label} [{unit}]" if unit else label for _, label, unit in COLUMNS]
-    cells = [[_fmt(r[c]) for c, _, _ in COLUMNS] for r in rows]
+    cells = [[_fmt(r.get(c)) for c, _, _ in COLUMNS] if not r["failed"] else [r["mode"], f"failed: {r['failed']}"]
+             + [""] * (len(COLUMNS) - 2) for r in rows]
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(heads, widths))]
     lines += ["  ".join(c.ljust(w) for c, w in zip(cell, widths)) for cell in cells]
@@ -74,7 +83,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.4))
     modes = [r["mode"] for r in rows]
     for ax, (key, label, unit) in zip(axes, panels):
-        values = [r[key] if r[key] is not None else 0.0 for r in rows]
+        values = [r[key] if r.get(key) is not None else 0.0 for r in rows]
         ax.bar(range(len(modes)), values, color=["#4c72b0", "#dd8452", "#55a868", "#c44e52"][:len(modes)])
         ax.set_xticks(range(len(modes)), modes, rotation=30, ha="right", fontsize=8)
         ax.set_title(f"{label}" + (f" [{unit}]" if unit else ""), fontsize=9)

@@ -5,11 +5,7 @@ from __future__ import annotations
 
 import csv
 import itertools
-import json
-import subprocess
 import sys
-import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +14,7 @@ import numpy as np
 from cosim_common.scene import SceneError
 from cosim_common.threads import default_threads
 
+from .executors import Task
 from .scene import load_scene, parse_override
 
 # Settings with a direction of refinement: the reference takes the finest value of each.
@@ -34,6 +31,7 @@ class Variant:
     failure: str = ""
     quantities: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)
+    run: dict = field(default_factory=dict)  # where and how long: executors.run_task's result
 
     def overrides(self) -> list[str]:
         return [f"{k}={v}" for k, v in self.settings.items()]
@@ -112,46 +110,44 @@ def _validate(scene_path: str, base_sets: list[str], v: Variant) -> None:
         raise SceneError(f"variant {' '.join(v.overrides())}: {exc}") from None
 
 
-def _run_one(scene_path: str, base_sets: list[str], v: Variant, out: Path, threads: int | None,
-             shared_sets: list[str]) -> None:
-    cmd = [sys.executable, "-m", "cosim.cli", "run", scene_path, "--out", str(out / v.name), "--quiet",
-           "--overwrite", "--no-plots"]
-    for s in shared_sets + base_sets + v.overrides():
-        cmd += ["--set", s]
-    if threads:
-        cmd += ["--threads", str(threads)]
-    log = out / "logs" / f"{v.name}.log"
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with open(log, "w") as f:
-        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-    if proc.returncode != 0:
-        lines = log.read_text().strip().splitlines()
-        v.failure = f"exit {proc.returncode}: {lines[-1] if lines else ''}"
-        return
-    v.summary = json.loads((out / v.name / "summary.json").read_text())
+def tasks(scene_path: str, base_sets: list[str], variants: list[Variant], out: Path, threads: int | None,
+          shared_sets: list[str]) -> list[Task]:
+    """Each variant as a whole `cosim run` of its own; absolute paths, for workers that start elsewhere."""
+    scene, out = str(Path(scene_path).resolve()), out.resolve()
+    made = []
+    for v in variants:
+        argv = ["run", scene, "--out", str(out / v.name), "--quiet", "--overwrite", "--no-plots"]
+        for s in shared_sets + base_sets + v.overrides():
+            argv += ["--set", s]
+        if threads:
+            argv += ["--threads", str(threads)]
+        made.append(Task(v.name, argv, str(out / v.name), str(out / "logs" / f"{v.name}.log")))
+    return made
 
 
-def run_study(scene_path: str, base_sets: list[str], variants: list[Variant], out: Path, jobs: int,
-              threads: int | None, quiet: bool) -> None:
-    # Runs that go at once share the cores: each DEM its share, unless the scene (or a variant, whose own
-    # setting comes later and wins) says how many
-    shared_sets = []
-    if jobs > 1 and not threads and load_scene(scene_path, base_sets).dem.threads is None:
-        shared_sets = [f"dem.threads={default_threads(jobs)}"]
+def shared_threads(scene_path: str, base_sets: list[str], backend, threads: int | None) -> list[str]:
+    """Runs that go at once on this machine share its cores: each DEM its share, unless the scene (or a
+    variant, whose own setting comes later and wins) says how many. A cluster's hosts are not this machine:
+    there each run takes its host's cores (README: one single-threaded worker a host, or --threads)."""
+    if backend.local and backend.jobs > 1 and not threads and load_scene(scene_path, base_sets).dem.threads is None:
+        return [f"dem.threads={default_threads(backend.jobs)}"]
+    return []
 
-    def one(v: Variant) -> None:
-        started = time.perf_counter()
-        _run_one(scene_path, base_sets, v, out, threads, shared_sets)
+
+def run_study(scene_path: str, base_sets: list[str], variants: list[Variant], out: Path, backend,
+              threads: int | None, quiet: bool, timeout_s: float | None = None) -> None:
+    shared_sets = shared_threads(scene_path, base_sets, backend, threads)
+    by_name = {v.name: v for v in variants}
+
+    def report(task: Task, result: dict) -> None:
+        v = by_name[task.name]
+        v.summary, v.failure, v.run = result["summary"], result["failure"], result
         if not quiet:
             what = f"failed ({v.failure})" if v.failure else f"{v.summary['wall_time_s']:.1f} s"
-            print(f"  {v.name} [{v.label}]{' (reference)' if v.reference else ''}: {what} "
-                  f"(elapsed {time.perf_counter() - started:.1f} s)", file=sys.stderr, flush=True)
-    if jobs <= 1:
-        for v in variants:
-            one(v)
-    else:
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            list(pool.map(one, variants))
+            where = f" on {result['worker']}" if result["worker"] else ""
+            print(f"  {v.name} [{v.label}]{' (reference)' if v.reference else ''}: {what}{where}",
+                  file=sys.stderr, flush=True)
+    backend.run(tasks(scene_path, base_sets, variants, out, threads, shared_sets), timeout_s, report)
 
 
 def quantities(summary: dict, footprint: bool) -> dict[str, tuple[object, bool]]:
@@ -288,8 +284,16 @@ def rows(variants: list[Variant], varied: list[str], converging: list[str], fron
             row[f"err_{k}"] = v.errors.get(k)
         for k, (value, _) in v.quantities.items():
             row[k] = _scalar(value)
+        row.update(run_columns(v.run))
         out.append(row)
     return out
+
+
+def run_columns(run: dict) -> dict:
+    """Where each run went and what it cost there: the wall time of its `cosim run` process from start to
+    exit and the CPU time of its process tree (master and solvers) over it."""
+    return {"process_wall_time_s": run.get("wall_time_s"), "cpu_time_s": run.get("cpu_time_s"),
+            "worker": run.get("worker", "")}
 
 
 def write_csv(table: list[dict], path: Path) -> None:

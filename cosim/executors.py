@@ -1,0 +1,248 @@
+"""Where the whole `cosim run`s of a study or a comparison go: one after another here, a few at once on this
+machine, or to the workers of a Dask cluster (`dask.distributed`, the optional extra `cluster`).
+
+Every backend runs the same worker-side function, `run_task`: it starts `python -m cosim.cli run ...`, waits
+for it and returns plain data (exit status, the run's summary, its wall time, the CPU time of its process tree
+and the worker's name), so what reaches the CSV does not depend on where the run went."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Callable
+
+from cosim_common.scene import SceneError
+
+CLUSTER_EXTRA = "pip install 'dem-fem-cosim[cluster]'"
+CONNECT_TIMEOUT_S = 10.0
+# A variant whose worker dies is run once more; a second death is the variant's failure. Our LocalCluster's
+# scheduler is set so; another scheduler keeps its own `distributed.scheduler.allowed-failures` (reported).
+ALLOWED_WORKER_DEATHS = 1
+# How often the worker looks whether its run has ended: a blocking wait could not keep the run's time limit.
+POLL_S = 0.05
+
+
+@dataclass
+class Task:
+    name: str
+    argv: list[str]  # the arguments of `cosim` (absolute paths: a worker may start in another directory)
+    out: str  # the run's results directory, where its summary.json appears
+    log: str
+
+
+def run_task(argv: list[str], out: str, log: str, timeout_s: float | None, worker: str) -> dict:
+    """One whole run, on whichever worker: plain data in and out (a Dask worker imports this module by name)."""
+    os.makedirs(os.path.dirname(log), exist_ok=True)
+    started = time.perf_counter()
+    with open(log, "w") as f:
+        # --die-with-parent: a worker that dies takes its run (and the run its solvers) along, so that a
+        # retry elsewhere never shares the results directory with an orphan
+        proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", *argv, "--die-with-parent"], stdout=f,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    status, usage, timed_out = _wait(proc, timeout_s)
+    wall = time.perf_counter() - started
+    result = {"returncode": status, "wall_time_s": wall, "cpu_time_s": usage.ru_utime + usage.ru_stime,
+              "worker": worker, "summary": None, "failure": ""}
+    if timed_out:
+        result["failure"] = f"stopped after the time limit of {timeout_s:g} s"
+    elif status != 0:
+        result["failure"] = f"exit {status}: {_last_line(log)}"
+    else:
+        with open(os.path.join(out, "summary.json")) as f:
+            result["summary"] = json.load(f)
+    return result
+
+
+def run_task_on_dask_worker(argv: list[str], out: str, log: str, timeout_s: float | None) -> dict:
+    from distributed import get_worker
+    name = get_worker().name
+    # a LocalCluster numbers its workers; `dask worker` names them by address unless given --name
+    label = name if isinstance(name, str) else f"dask-{name}"
+    return run_task(argv, out, log, timeout_s, f"{socket.gethostname()}/{label}")
+
+
+def _wait(proc: subprocess.Popen, timeout_s: float | None):
+    """The exit code, the resource usage of the run's process tree (its solvers are its reaped children, so
+    wait4 counts them) and whether the time limit stopped it."""
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    timed_out = False
+    while True:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            break
+        if deadline is not None and time.monotonic() > deadline and not timed_out:
+            proc.send_signal(signal.SIGKILL)
+            timed_out = True
+        time.sleep(POLL_S)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, usage, timed_out
+
+
+def _last_line(log: str) -> str:
+    try:
+        with open(log, errors="replace") as f:
+            lines = f.read().strip().splitlines()
+    except OSError:
+        return ""
+    return lines[-1] if lines else ""
+
+
+Report = Callable[[Task, dict], None]
+
+
+class LocalPool:
+    """Runs on this machine, `jobs` at once (each run is a process tree of its own: threads suffice to wait)."""
+
+    local = True
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+        self.description = "one after another" if jobs == 1 else f"{jobs} at once in a local pool"
+
+    def run(self, tasks: list[Task], timeout_s: float | None, report: Report) -> dict[str, dict]:
+        host = socket.gethostname()
+        slots = threading.local()
+        counter = iter(range(1, self.jobs + 1))
+        lock = threading.Lock()
+
+        def one(task: Task) -> dict:
+            if not hasattr(slots, "name"):
+                with lock:
+                    slots.name = f"{host}/local-{next(counter)}"
+            return run_task(task.argv, task.out, task.log, timeout_s, slots.name)
+
+        results = {}
+        with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            futures = {pool.submit(one, task): task for task in tasks}
+            for future in as_completed(futures):
+                task = futures[future]
+                results[task.name] = future.result()
+                report(task, results[task.name])
+        return results
+
+    def close(self) -> None:
+        pass
+
+
+class DaskCluster:
+    """Runs on the workers of a Dask scheduler: ours (a LocalCluster) or the one at an address."""
+
+    def __init__(self, client, cluster=None):
+        self.client = client
+        self.cluster = cluster
+        self.address = client.scheduler.address
+        self.worker_deaths_allowed = client.run_on_scheduler(_allowed_failures)
+        self.local = cluster is not None
+        where = "a local Dask cluster" if self.local else "the Dask scheduler"
+        self.jobs = workers = len(client.scheduler_info(n_workers=-1)["workers"])
+        retries = {0: "not retried", 1: "retried once"}.get(self.worker_deaths_allowed,
+                                                            f"retried up to {self.worker_deaths_allowed} times")
+        self.description = (f"on {where} at {self.address} ({workers} workers; a run whose worker dies is "
+                            f"{retries})")
+
+    @classmethod
+    def connect(cls, address: str) -> DaskCluster:
+        distributed = _import_distributed("--cluster")
+        _check_scheduler(address)
+        return cls(distributed.Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False))
+
+    @classmethod
+    def local(cls, jobs: int) -> DaskCluster:
+        import dask
+        import distributed
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS}):
+            cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                               dashboard_address=None)
+        return cls(distributed.Client(cluster, set_as_default=False), cluster)
+
+    def run(self, tasks: list[Task], timeout_s: float | None, report: Report) -> dict[str, dict]:
+        from distributed import as_completed as completed
+        # pure=False: the same run twice is two runs (wall times differ), not one result looked up;
+        # retries=0: a failing run returns its failure, so only a worker's death makes the scheduler rerun it
+        futures = {self.client.submit(run_task_on_dask_worker, t.argv, t.out, t.log, timeout_s, pure=False,
+                                      key=f"cosim-run-{t.name}-{os.getpid()}-{time.time_ns()}", retries=0): t
+                   for t in tasks}
+        results = {}
+        for future in completed(futures, loop=self.client.loop):
+            task = futures[future]
+            try:
+                results[task.name] = future.result()
+            except Exception as exc:  # a worker that died too often, a lost scheduler: the variant's failure
+                results[task.name] = {"returncode": None, "wall_time_s": None, "cpu_time_s": None, "worker": "",
+                                      "summary": None, "failure": self._failure(exc)}
+            report(task, results[task.name])
+        return results
+
+    def _failure(self, exc: Exception) -> str:
+        from distributed import KilledWorker
+        if isinstance(exc, KilledWorker):
+            return f"the worker running it died {self.worker_deaths_allowed + 1} times (KilledWorker)"
+        return (f"{type(exc).__name__}: {exc}".strip().splitlines() or [""])[0]
+
+    def close(self) -> None:
+        self.client.close(timeout=CONNECT_TIMEOUT_S)
+        if self.cluster is not None:
+            self.cluster.close(timeout=CONNECT_TIMEOUT_S)
+
+
+def _check_scheduler(address: str) -> None:
+    """Asks the address who it is before a Client is made: a Client that fails to connect holds its caller up
+    another 20 s closing itself, and whatever else answers there (a proxy, a web server) is no scheduler."""
+    import asyncio
+
+    import distributed
+
+    async def identity() -> dict:
+        async with distributed.rpc(address, timeout=CONNECT_TIMEOUT_S) as scheduler:
+            return await scheduler.identity()
+    try:
+        reply = asyncio.run(asyncio.wait_for(identity(), CONNECT_TIMEOUT_S))
+    except ValueError as exc:  # no scheme, no port: the address itself
+        raise SceneError(f"--cluster {address}: {exc}") from None
+    except TimeoutError:  # refused connections too: Dask tries again until the timeout
+        raise SceneError(f"--cluster {address}: no Dask scheduler answered there within {CONNECT_TIMEOUT_S:g} s")\
+            from None
+    except Exception as exc:  # an answer in no protocol of Dask's (a proxy, a web server)
+        raise SceneError(f"--cluster {address}: what answers there is no Dask scheduler ({type(exc).__name__})")\
+            from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise SceneError(f"--cluster {address}: what answers there is no Dask scheduler")
+
+
+def _allowed_failures(dask_scheduler) -> int:
+    return dask_scheduler.allowed_failures
+
+
+def _import_distributed(option: str):
+    try:
+        import distributed
+    except ImportError:
+        raise SceneError(f"{option} needs dask.distributed, which is not installed: {CLUSTER_EXTRA}") from None
+    return distributed
+
+
+def dask_available() -> bool:
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def open_backend(jobs: int, cluster: str | None):
+    """Before anything is written: a scheduler that does not answer, or --cluster without the extra, is a
+    one-line error here."""
+    if jobs < 1:
+        raise SceneError(f"--jobs must be >= 1, got {jobs}")
+    if cluster is not None:
+        return DaskCluster.connect(cluster)
+    if jobs > 1 and dask_available():
+        return DaskCluster.local(jobs)
+    return LocalPool(jobs)
