@@ -30,8 +30,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
     run.add_argument("--no-plots", action="store_true", help="no PNG plots in the results directory")
-    # a study's or comparison's run: ends with the worker that waits for it (cosim.executors)
-    run.add_argument("--die-with-parent", action="store_true", help=argparse.SUPPRESS)
+    # a study's or comparison's run: ends with the worker (of this pid) that waits for it (cosim.executors)
+    run.add_argument("--die-with-parent", type=int, metavar="PID", help=argparse.SUPPRESS)
     run.add_argument("--bind", default="tcp://127.0.0.1:0", help="endpoint the master binds (default: loopback, "
                      "a free port)")
     run.add_argument("--resume", type=Path, metavar="DIR", help="continue the interrupted run in DIR from its last "
@@ -99,9 +99,10 @@ def _backend(args):
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = _parser().parse_args(argv)
-    if getattr(args, "die_with_parent", False):
+    if getattr(args, "die_with_parent", None):
         from cosim_common.transport import die_with_parent
-        die_with_parent()
+        if not die_with_parent(args.die_with_parent):
+            return 3
     try:
         if args.command == "keys":
             from cosim_common.transport import make_keys

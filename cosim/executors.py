@@ -24,7 +24,10 @@ CLUSTER_EXTRA = "pip install 'dem-fem-cosim[cluster]'"
 CONNECT_TIMEOUT_S = 10.0
 # A variant whose worker dies is run once more; a second death is the variant's failure. Our LocalCluster's
 # scheduler is set so; another scheduler keeps its own `distributed.scheduler.allowed-failures` (reported).
-ALLOWED_WORKER_DEATHS = 1
+# Worker saturation 1: a worker holds only the run it is running, so the others wait at the scheduler for
+# whichever worker is free first, and a worker's death counts against that run alone (Dask counts it against
+# every task the worker held).
+SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": 1, "distributed.scheduler.worker-saturation": 1.0}
 # How often the worker looks whether its run has ended: a blocking wait could not keep the run's time limit.
 POLL_S = 0.05
 
@@ -44,8 +47,8 @@ def run_task(argv: list[str], out: str, log: str, timeout_s: float | None, worke
     with open(log, "w") as f:
         # --die-with-parent: a worker that dies takes its run (and the run its solvers) along, so that a
         # retry elsewhere never shares the results directory with an orphan
-        proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", *argv, "--die-with-parent"], stdout=f,
-                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", *argv, "--die-with-parent", str(os.getpid())],
+                                stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     status, usage, timed_out = _wait(proc, timeout_s)
     wall = time.perf_counter() - started
     result = {"returncode": status, "wall_time_s": wall, "cpu_time_s": usage.ru_utime + usage.ru_stime,
@@ -157,7 +160,7 @@ class DaskCluster:
     def local(cls, jobs: int) -> DaskCluster:
         import dask
         import distributed
-        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_WORKER_DEATHS}):
+        with dask.config.set(SCHEDULER_CONFIG):
             cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                                dashboard_address=None)
         return cls(distributed.Client(cluster, set_as_default=False), cluster)
@@ -184,7 +187,7 @@ class DaskCluster:
         from distributed import KilledWorker
         if isinstance(exc, KilledWorker):
             return f"the worker running it died {self.worker_deaths_allowed + 1} times (KilledWorker)"
-        return (f"{type(exc).__name__}: {exc}".strip().splitlines() or [""])[0]
+        return _first_line(exc)
 
     def close(self) -> None:
         self.client.close(timeout=CONNECT_TIMEOUT_S)
@@ -206,14 +209,20 @@ def _check_scheduler(address: str) -> None:
         reply = asyncio.run(asyncio.wait_for(identity(), CONNECT_TIMEOUT_S))
     except ValueError as exc:  # no scheme, no port: the address itself
         raise SceneError(f"--cluster {address}: {exc}") from None
-    except TimeoutError:  # refused connections too: Dask tries again until the timeout
+    except TimeoutError:
         raise SceneError(f"--cluster {address}: no Dask scheduler answered there within {CONNECT_TIMEOUT_S:g} s")\
             from None
+    except OSError as exc:  # refused (Dask tries again until its timeout), no such host
+        raise SceneError(f"--cluster {address}: no Dask scheduler answered there ({_first_line(exc)})") from None
     except Exception as exc:  # an answer in no protocol of Dask's (a proxy, a web server)
-        raise SceneError(f"--cluster {address}: what answers there is no Dask scheduler ({type(exc).__name__})")\
+        raise SceneError(f"--cluster {address}: what answers there is no Dask scheduler ({_first_line(exc)})")\
             from None
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
         raise SceneError(f"--cluster {address}: what answers there is no Dask scheduler")
+
+
+def _first_line(exc: Exception) -> str:
+    return f"{type(exc).__name__}: {exc}".strip().splitlines()[0]
 
 
 def _allowed_failures(dask_scheduler) -> int:

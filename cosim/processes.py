@@ -35,7 +35,7 @@ def dem_threads(scene, threads: int | None) -> tuple[int, str]:
 
 def start_solver(role: str, endpoint: str, log_path: Path, threads: int | None,
                  curve_keys: Path | None = None) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", MODULES[role], "--connect", endpoint, "--die-with-parent"]
+    cmd = [sys.executable, "-m", MODULES[role], "--connect", endpoint, "--die-with-parent", str(os.getpid())]
     if threads:
         cmd += ["--threads", str(threads)]
     if curve_keys is not None:

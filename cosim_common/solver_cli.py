@@ -21,13 +21,13 @@ def serve(role: str, argv: list[str], description: str, threads_help: str,
     parser.add_argument("--timeout", type=float, default=30.0, help="exit when the master is silent this long, s")
     parser.add_argument("--curve-keys", metavar="DIR", help="CURVE keys (DIR/solver.key_secret and the master's "
                         "DIR/master.key, from `cosim keys DIR`) for a master started with --curve-keys")
-    parser.add_argument("--die-with-parent", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--die-with-parent", type=int, metavar="PID", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if limit_threads is not None:
         limit_threads(args.threads)
     from .transport import EndpointError, SolverEndpoint, die_with_parent
-    if args.die_with_parent:
-        die_with_parent()
+    if args.die_with_parent and not die_with_parent(args.die_with_parent):
+        return 3
     try:
         endpoint = SolverEndpoint(args.connect, role, args.timeout, args.curve_keys)
     except EndpointError as exc:

@@ -446,14 +446,15 @@ class SolverEndpoint:
         return 3
 
 
-def die_with_parent() -> None:
-    """Asks Linux to end this process when the master that started it dies (no orphans even on SIGKILL)."""
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-    import signal
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
+def die_with_parent(parent: int) -> bool:
+    """Asks Linux to end this process when the process `parent` that started it dies (no orphans even on
+    SIGKILL). False: the parent died already, before the request could be made (while this process imported)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+        try:
+            libc = ctypes.CDLL("libc.so.6", use_errno=True)
+            libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+    return os.getppid() == parent
