@@ -111,18 +111,12 @@ class LocalPool:
 
     def run(self, tasks: list[Task], timeout_s: float | None, report: Report) -> dict[str, dict]:
         host = socket.gethostname()
-        slots = threading.local()
-        counter = iter(range(1, self.jobs + 1))
-        lock = threading.Lock()
 
         def one(task: Task) -> dict:
-            if not hasattr(slots, "name"):
-                with lock:
-                    slots.name = f"{host}/local-{next(counter)}"
-            return run_task(task.argv, task.out, task.log, timeout_s, slots.name)
+            return run_task(task.argv, task.out, task.log, timeout_s, f"{host}/{threading.current_thread().name}")
 
         results = {}
-        with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+        with ThreadPoolExecutor(max_workers=self.jobs, thread_name_prefix="local") as pool:
             futures = {pool.submit(one, task): task for task in tasks}
             for future in as_completed(futures):
                 task = futures[future]
@@ -167,9 +161,9 @@ class DaskCluster:
 
     def run(self, tasks: list[Task], timeout_s: float | None, report: Report) -> dict[str, dict]:
         from distributed import as_completed as completed
-        # pure=False: the same run twice is two runs (wall times differ), not one result looked up;
+        # a key of its own each time: the same study twice is two studies, not results looked up;
         # retries=0: a failing run returns its failure, so only a worker's death makes the scheduler rerun it
-        futures = {self.client.submit(run_task_on_dask_worker, t.argv, t.out, t.log, timeout_s, pure=False,
+        futures = {self.client.submit(run_task_on_dask_worker, t.argv, t.out, t.log, timeout_s,
                                       key=f"cosim-run-{t.name}-{os.getpid()}-{time.time_ns()}", retries=0): t
                    for t in tasks}
         results = {}

@@ -55,7 +55,7 @@ def test_study_through_a_local_dask_cluster_gives_the_sequential_results(tmp_pat
     assert list(a[0])[-3:] == ["process_wall_time_s", "cpu_time_s", "worker"] and list(a[0]) == list(b[0])
     assert results(a) == results(b)  # the same digits: the runs do not depend on where they went
     assert {r["worker"] for r in b} == {f"{socket.gethostname()}/dask-0", f"{socket.gethostname()}/dask-1"}
-    assert {r["worker"] for r in a} == {f"{socket.gethostname()}/local-1"}
+    assert {r["worker"] for r in a} == {f"{socket.gethostname()}/local_0"}
     for r in a + b:
         # the process's wall time holds the run's own and its start; its tree's CPU time is at least the DEM's
         assert float(r["process_wall_time_s"]) > float(r["wall_time_s"]) > 0 and float(r["cpu_time_s"]) > 0.5
@@ -167,7 +167,7 @@ def test_without_the_extra_cluster_is_an_error_and_jobs_use_the_local_pool(tmp_p
     assert proc.returncode == 0, proc.stderr
     assert "2 at once in a local pool" in proc.stderr
     workers = {r["worker"] for r in read_rows(out / "study.csv")}
-    assert workers == {f"{socket.gethostname()}/local-1", f"{socket.gethostname()}/local-2"}
+    assert workers == {f"{socket.gethostname()}/local_0", f"{socket.gethostname()}/local_1"}
 
 
 def test_a_run_over_its_time_limit_is_stopped_and_reported(tmp_path):
