@@ -51,7 +51,7 @@ def run_task(argv: list[str], out: str, log: str, timeout_s: float | None, worke
                                 stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     status, usage, timed_out = _wait(proc, timeout_s)
     wall = time.perf_counter() - started
-    result = {"returncode": status, "wall_time_s": wall, "cpu_time_s": usage.ru_utime + usage.ru_stime,
+    result = {"wall_time_s": wall, "cpu_time_s": usage.ru_utime + usage.ru_stime,
               "worker": worker, "summary": None, "failure": ""}
     if timed_out:
         result["failure"] = f"stopped after the time limit of {timeout_s:g} s"
@@ -172,8 +172,8 @@ class DaskCluster:
             try:
                 results[task.name] = future.result()
             except Exception as exc:  # a worker that died too often, a lost scheduler: the variant's failure
-                results[task.name] = {"returncode": None, "wall_time_s": None, "cpu_time_s": None, "worker": "",
-                                      "summary": None, "failure": self._failure(exc)}
+                results[task.name] = {"wall_time_s": None, "cpu_time_s": None, "worker": "", "summary": None,
+                                      "failure": self._failure(exc)}
             report(task, results[task.name])
         return results
 
