@@ -151,7 +151,7 @@ class DaskCluster:
         return cls(distributed.Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False))
 
     @classmethod
-    def local(cls, jobs: int) -> DaskCluster:
+    def start_local(cls, jobs: int) -> DaskCluster:
         import dask
         import distributed
         with dask.config.set(SCHEDULER_CONFIG):
@@ -247,5 +247,5 @@ def open_backend(jobs: int, cluster: str | None):
     if cluster is not None:
         return DaskCluster.connect(cluster)
     if jobs > 1 and dask_available():
-        return DaskCluster.local(jobs)
+        return DaskCluster.start_local(jobs)
     return LocalPool(jobs)
