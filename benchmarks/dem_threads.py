@@ -1,12 +1,14 @@
-"""Thread scaling of the DEM: settled beds of 8k and 250k spheres and the press, at 1, 2, 4, 8, 16 threads
-where the machine has them.
+"""Thread scaling of the DEM: settled beds of 8k, 250k (and 1M) spheres and the press, at 1, 2, 4, 8, 16
+threads where the machine has them.
 
-    python benchmarks/dem_threads.py [--beds 8k 250k] [--threads 1 2 4 8 16] [--steps 1000] [--rounds 5]
-                                     [--bed8k FILE] [--bed250k FILE] [--press] [--rocks N ...]
+    python benchmarks/dem_threads.py [--beds 8k 250k 1m] [--threads 1 2 4 8 16] [--steps 1000] [--rounds 5]
+                                     [--bed8k FILE] [--bed250k FILE] [--bed1m FILE] [--press] [--rocks N ...]
 
 The 8k bed is benchmarks/dem_spheres.py's (settled for 20000 steps, or read from --bed8k, which is written
 when absent); the 250k bed is 32 copies of it side by side (4 x 8 tiles, 1.2 x 2.4 m, one facet plate and
-four walls around all), a constructed packing at rest but for its seams. Every thread count runs the same
+four walls around all), a constructed packing at rest but for its seams; the 1M bed is 128 copies (8 x 16
+tiles), and the large beds report their state's bytes per sphere and the process's peak memory per sphere
+(the scene's Python objects included). Every thread count runs the same
 window from the same state, in turn, --rounds times in one process (so a slow minute of a shared machine
 hits every count alike); the figures are the medians. One thread runs the serial kernels, as the solver
 does; more run the parallel ones. Per bed: the step's wall time, the neighbour-list rebuild (timed alone on
@@ -171,6 +173,12 @@ def time_rocks(count: int, threads: list[int], steps: int, rounds: int) -> dict:
                       "efficiency": base / float(np.median(walls[t])) / (t / threads[0])} for t in threads]}
 
 
+def peak_rss() -> int:
+    """The process's peak resident memory (bytes): the scene's Python objects included."""
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmHWM"))
+
+
 def machine_ceiling(threads: list[int], rounds: int) -> dict:
     """The speed-up of a loop with no memory traffic and no serial part (sines summed), timed in turn with
     the beds: what the machine's cores give at best at that time (a virtual machine's cores are shared)."""
@@ -213,13 +221,14 @@ def time_press(threads: list[int], rounds: int) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--beds", nargs="*", default=["8k", "250k"], choices=["8k", "250k"])
+    parser.add_argument("--beds", nargs="*", default=["8k", "250k"], choices=["8k", "250k", "1m"])
     parser.add_argument("--threads", nargs="+", type=int, default=[1, 2, 4, 8, 16])
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--bed8k", help="checkpoint of the settled 8k bed: reused if present, else written")
     parser.add_argument("--bed250k", help="checkpoint of the 250k bed after its 500 steps: reused if present, "
                         "else written")
+    parser.add_argument("--bed1m", help="the same for the 1M bed (8k tiled 8 x 16)")
     parser.add_argument("--press", action="store_true", help="also time the press (whole cosim runs)")
     parser.add_argument("--rocks", nargs="*", type=int, default=[], metavar="N",
                         help="also time piles of N polyhedra (benchmarks/poly_box.py's rocks), --rock-steps steps")
@@ -233,25 +242,31 @@ def main(argv=None) -> int:
     from dem_solver.shapes import FacetMesh
     from dem_solver.solver import DemSolver
     results = {"threads": threads, "cpus": os.cpu_count(), "load_before": os.getloadavg()[0], "beds": []}
-    if "8k" in args.beds or "250k" in args.beds:
+    if set(args.beds) & {"8k", "250k", "1m"}:
         spec8, bed = settled_8k(args.bed8k)
     if "8k" in args.beds:
         results["beds"].append(time_bed("8k settled", spec8, bed.facets, bed.state, threads, args.steps,
                                         args.rounds))
         print(json.dumps(results["beds"][-1]), file=sys.stderr)
-    if "250k" in args.beds:
-        tiles = (4, 8)
+    for name, tiles, path in (("250k", (4, 8), args.bed250k), ("1m", (8, 16), args.bed1m)):
+        if name not in args.beds:
+            continue
         spec = build(DemSpec, tiled_scene(bed.state["pos"], bed.state["radius"], 0.3, tiles), "dem")
         facets = FacetMesh.build(*dem_spheres.plate(20 * tiles[0], 0.3 * tiles[0], 20 * tiles[1], 0.3 * tiles[1]))
         big = DemSolver(spec, facets, 500 * dem_spheres.DT)
-        if args.bed250k and os.path.exists(args.bed250k):
-            big.restore(args.bed250k)
+        if path and os.path.exists(path):
+            big.restore(path)
         else:
             big.advance(None)  # the tiles' seams and their lost tangential history settle for 500 steps
-            if args.bed250k:
-                big.checkpoint(args.bed250k)
-        results["beds"].append(time_bed("250k settled (8k tiled 4 x 8)", spec, facets, big.state, threads,
-                                        args.steps, args.rounds))
+            if path:
+                big.checkpoint(path)
+        n = len(big.state["radius"])
+        results["beds"].append(time_bed(f"{n // 1000}k settled (8k tiled {tiles[0]} x {tiles[1]})", spec, facets,
+                                        big.state, threads, args.steps, args.rounds))
+        results["beds"][-1]["state_bytes_per_sphere"] = sum(
+            v.nbytes for v in big.state.values() if isinstance(v, np.ndarray)) / n
+        results["beds"][-1]["peak_rss_bytes_per_sphere"] = peak_rss() / n
+        del big
         print(json.dumps(results["beds"][-1]), file=sys.stderr)
     for count in args.rocks:
         results["beds"].append(time_rocks(count, threads, args.rock_steps, args.rounds))
