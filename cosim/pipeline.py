@@ -1,6 +1,7 @@
 """What a scene resolves to: processes, kernels and coupling, as `cosim check` prints it."""
 from __future__ import annotations
 
+from cosim_common import spherefiles
 from cosim_common.scene.motion import describe_motion
 from dem_solver import packing
 from dem_solver.laws import LAWS, own_parameters, table
@@ -36,7 +37,7 @@ def describe(scene: Scene) -> list[str]:
     processes = ["dem-solver"] + (["fem-solver"] if fem else [])
     effects = resolved_effects(scene)
     contacts = [dem.contact] + dem.contact_pairs
-    spheres = bool(dem.spheres or dem.generate or dem.pack)
+    spheres = dem.has_spheres
     _, params = table.build(dem)
     kernels = []
     if dem.polyhedra:
@@ -87,7 +88,10 @@ def describe(scene: Scene) -> list[str]:
                 else ", exchange at the end" if cpl.mode == "one-way" and fem else "")
              + ("; facets rigid: no displacement messages" if not effects["two_way_feedback"]
                 else "; FE displacements move the facets every window"),
-             f"dem: {len(dem.spheres)} spheres + {sum(g.count for g in dem.generate)} generated"
+             f"dem: {len(dem.spheres)} spheres"
+             + (f" + {sum(len(spherefiles.read(f.file)) for f in dem.sphere_files)} from files"
+                if dem.sphere_files else "")
+             + f" + {sum(g.count for g in dem.generate)} generated"
              + (f" + {sum(len(packing.radii(g)) for g in dem.pack)} packed" if dem.pack else "")
              + (f" + {len(dem.polyhedra)} polyhedra" if dem.polyhedra else "") + ", "
              f"{len(dem.walls)} walls, contact {dem.contact.law} ("

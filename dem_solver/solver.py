@@ -14,6 +14,7 @@ import numba
 import numpy as np
 import scipy.sparse as sparse
 
+from cosim_common import spherefiles
 from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 from cosim_common.scene.motion import MotionSpec, RigidMotion
@@ -28,7 +29,7 @@ from .polyhedra.clip import workspace_for
 from .polyhedra.rotation import rotation_matrix
 from .polyhedra.shape import PolyhedronSet
 from .shapes import FacetMesh, Spheres, Walls, read_surface
-from .timestep import plan
+from .timestep import plan, sphere_count
 
 STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kinetic_energy",
                 stepper.STOP_UNBALANCED: "unbalanced_force", poly_stepper.STOP_REST: "at_rest",
@@ -58,8 +59,7 @@ PARALLEL_FROM_SPHERES = 2000
 def kernel_choice(spec: DemSpec) -> tuple:
     """The steppers' compile-time choices for a scene: (stepper.SERIAL or PARALLEL, None when the scene never
     has spheres else True, None when it has fewer than two polyhedra else True)."""
-    n = (len(spec.spheres) + sum(g.count for g in spec.generate)         # the most the scene will ever have
-         + sum(len(packing.radii(g)) for g in spec.pack))
+    n = sphere_count(spec)
     many = n >= PARALLEL_FROM_SPHERES or len(spec.polyhedra) >= poly_stepper.PARALLEL_FROM_BODIES
     parallel = stepper.PARALLEL if many and numba.get_num_threads() > 1 else stepper.SERIAL
     return parallel, (None if n == 0 else True), (None if len(spec.polyhedra) < 2 else True)
@@ -260,33 +260,58 @@ class DemSolver:
         return st
 
     def _initial_spheres(self) -> Spheres:
+        """The spheres at the start, in this order: placed, read from files, generated, packed; then the grips
+        make those in their boxes kinematic. Built as arrays a source at a time: a bed read from a file makes no
+        Python object per sphere."""
         spec = self.spec
-        rows = [(s.position, s.velocity, s.angular_velocity, s.radius,
-                 s.density or spec.material(s.material).density, self.material_index[s.material], s.kinematic,
-                 s.group) for s in spec.spheres]
-        pos = [r[0] for r in rows]
-        rad = [r[3] for r in rows]
+        parts = []
+
+        def add(pos, vel, omega, radius, density, material, kinematic=False, group=""):
+            n = len(radius)
+            parts.append({"pos": np.asarray(pos, dtype=float).reshape(n, 3),
+                          "vel": np.broadcast_to(np.asarray(vel, dtype=float), (n, 3)),
+                          "omega": np.broadcast_to(np.asarray(omega, dtype=float), (n, 3)),
+                          "radius": np.asarray(radius, dtype=float),
+                          "density": np.broadcast_to(np.asarray(density, dtype=float), (n,)),
+                          "material": np.broadcast_to(np.asarray(material, dtype=np.int64), (n,)),
+                          "kinematic": np.broadcast_to(np.asarray(kinematic, dtype=bool), (n,)),
+                          "group": [group] * n if isinstance(group, str) else list(group)})
+
+        if spec.spheres:
+            add([s.position for s in spec.spheres], [s.velocity for s in spec.spheres],
+                [s.angular_velocity for s in spec.spheres], [s.radius for s in spec.spheres],
+                [s.density or spec.material(s.material).density for s in spec.spheres],
+                [self.material_index[s.material] for s in spec.spheres], [s.kinematic for s in spec.spheres],
+                [s.group for s in spec.spheres])
+        for f in spec.sphere_files:
+            table = spherefiles.read(f.file, f.offset)
+            add(table.position, table.velocity, table.angular_velocity, table.radius,
+                f.density or spec.material(f.material).density, self.material_index[f.material], group=f.group)
         for g in spec.generate:
             if g.rate > 0.0:
                 continue
-            centres, radii = self._generate(g, g.count, np.array(pos).reshape(-1, 3), np.array(rad), g.seed)
-            density = spec.material(g.material).density
-            for c, r in zip(centres, radii):
-                rows.append((c, g.velocity, [0.0, 0.0, 0.0], r, density, self.material_index[g.material], False, ""))
-                pos.append(c)
-                rad.append(r)
+            old_pos = np.concatenate([p["pos"] for p in parts]) if parts else np.zeros((0, 3))
+            old_radius = np.concatenate([p["radius"] for p in parts]) if parts else np.zeros(0)
+            centres, radii = self._generate(g, g.count, old_pos, old_radius, g.seed)
+            add(centres, g.velocity, [0.0, 0.0, 0.0], radii, spec.material(g.material).density,
+                self.material_index[g.material])
         for g in spec.pack:
             centres, radii = packing.pack(g, f"dem.pack[{spec.pack.index(g)}]")
-            density = spec.material(g.material).density
-            rows += [(c, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], r, density, self.material_index[g.material], False, "")
-                     for c, r in zip(centres, radii)]
+            add(centres, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], radii, spec.material(g.material).density,
+                self.material_index[g.material])
+        if not parts:
+            return Spheres.build(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), [], [], [], [], [])
+        columns = {key: np.concatenate([p[key] for p in parts]) for key in parts[0] if key != "group"}
+        group = [name for p in parts for name in p["group"]]
         for grip in spec.grips:
-            lo, hi = np.array(grip.lo), np.array(grip.hi)
-            rows = [(c, grip.velocity, [0.0, 0.0, 0.0], r, d, m, True, grip.group)
-                    if np.all((np.asarray(c) >= lo) & (np.asarray(c) <= hi)) else (c, v, w, r, d, m, k, group)
-                    for c, v, w, r, d, m, k, group in rows]
-        return Spheres.build(*[list(col) for col in zip(*rows)]) if rows else Spheres.build(
-            np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), [], [], [], [], [])
+            held = np.flatnonzero(np.all((columns["pos"] >= grip.lo) & (columns["pos"] <= grip.hi), axis=1))
+            columns["vel"][held] = grip.velocity
+            columns["omega"][held] = 0.0
+            columns["kinematic"][held] = True
+            for i in held:
+                group[i] = grip.group
+        return Spheres.build(columns["pos"], columns["vel"], columns["omega"], columns["radius"],
+                             columns["density"], columns["material"], columns["kinematic"], group)
 
     def _generate(self, g, count, old_pos, old_radius, seed):
         verts = tri = None

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim_common import spherefiles
+
 from . import bonds, packing
 from .laws import LAWS, table
 
@@ -29,6 +31,8 @@ def smallest_spheres(dem) -> dict[str, tuple[float, float]]:
     """Per material: (smallest radius, density of that sphere) over the placed and generated spheres."""
     out: dict[str, tuple[float, float]] = {}
     items = [(s.material, s.radius, s.density or dem.material(s.material).density) for s in dem.spheres]
+    items += [(f.material, float(spherefiles.read(f.file).radius.min()), f.density or dem.material(f.material).density)
+              for f in dem.sphere_files]
     items += [(g.material, g.radius_min, dem.material(g.material).density) for g in dem.generate]
     items += [(g.material, float(packing.radii(g).min()), dem.material(g.material).density) for g in dem.pack]
     for name, radius, density in items:
@@ -40,14 +44,19 @@ def smallest_spheres(dem) -> dict[str, tuple[float, float]]:
     return out
 
 
+def sphere_count(dem) -> int:
+    """The most spheres the scene will ever have (placed, read, generated, packed)."""
+    return (len(dem.spheres) + sum(len(spherefiles.read(f.file)) for f in dem.sphere_files)
+            + sum(g.count for g in dem.generate) + sum(len(packing.radii(g)) for g in dem.pack))
+
+
 # A polyhedron's simultaneous contacts: each wall, body or patch of facets it rests on is one contact with one
 # shear spring (poly_facet.patch_forces), however finely the facets are cut; three hold a body in place.
 SIMULTANEOUS_CONTACTS = 3.0
 
 
 def _particles(dem) -> list[Particle]:
-    several = (len(dem.spheres) + sum(g.count for g in dem.generate)
-               + sum(len(packing.radii(g)) for g in dem.pack)) > 1
+    several = sphere_count(dem) > 1
     out = []
     for name, (radius, density) in smallest_spheres(dem).items():
         mass = 4.0 / 3.0 * math.pi * radius ** 3 * density

@@ -56,6 +56,9 @@ def write_stl(path, flip_one=False, flat_one=False):
 DEM_MESH = "\n[[dem.meshes]]\nfile = '{}'\nflip_normals = true\n"
 
 
+SPHERE_FILE = "[[dem.sphere_files]]\nfile = '{}'\ndensity = 2600.0\n\n"
+
+
 def dem_mesh_scene(name):
     return edit("[fem]", DEM_MESH.format(name) + "\n[fem]")
 
@@ -180,6 +183,17 @@ def scene_cases():
                         ["dem.meshes[0].file", "gone.stl", "does not exist"]),
         "stl-not-a-mesh": (lambda d: (d / "junk.stl").write_bytes(b"\x00\x01junk") and dem_mesh_scene("junk.stl"),
                            ["dem.meshes[0].file", "cannot read surface mesh file", "junk.stl"]),
+        "sphere-file-missing": (lambda d: edit("[fem]", SPHERE_FILE.format("gone.csv") + "[fem]"),
+                                ["dem.sphere_files[0].file", "gone.csv", "does not exist"]),
+        "sphere-file-unknown-format": (lambda d: edit("[fem]", SPHERE_FILE.format("bed.xyz") + "[fem]"),
+                                       ["dem.sphere_files[0].file", "bed.xyz", "none of the formats read"]),
+        "sphere-file-zero-radius": (lambda d: (d / "bed.csv").write_text("x,y,z,radius\n0.1,0.1,0.1,0\n")
+                                    and edit("[fem]", SPHERE_FILE.format("bed.csv") + "[fem]"),
+                                    ["dem.sphere_files[0].file: sphere 0: radius must be > 0, got 0"]),
+        "sphere-file-overlaps-a-listed-sphere": (
+            lambda d: (d / "bed.csv").write_text("x,y,z,radius\n0.3,0.3,0.3,0.01\n0.055,0.05,0.03,0.01\n")
+            and edit("[fem]", SPHERE_FILE.format("bed.csv") + "[fem]"),
+            ["dem.spheres[0] and dem.sphere_files[0] sphere 1 overlap by 1.5 of the smaller radius"]),
         "scene-not-toml": (lambda d: "this is [not toml\n", ["scene.toml: not valid TOML"]),
         "scene-not-text": (lambda d: "\udcff", ["scene.toml: not a text file"]),
     }

@@ -154,7 +154,7 @@ def resolve_paths(data: dict, base: Path) -> None:
     dem = data.get("dem")
     if isinstance(dem, dict):
         absolute(dem.get("facet_mesh"), "file")
-        for key in ("meshes", "generate"):
+        for key in ("meshes", "generate", "sphere_files"):
             for table in dem.get(key, []) if isinstance(dem.get(key), list) else []:
                 absolute(table, "file")
         for key in ("meshes", "walls"):

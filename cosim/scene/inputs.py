@@ -76,10 +76,12 @@ def _check_laws(dem, path: str) -> None:
         if hasattr(law, "check"):
             law.check(dem, contact, own, where)
     poly = {p.material for p in dem.polyhedra}
-    spheres = {s.material for s in dem.spheres} | {g.material for g in dem.generate}
+    spheres = ({s.material for s in dem.spheres} | {f.material for f in dem.sphere_files}
+               | {g.material for g in dem.generate})
     both = sorted(poly & spheres)
     if both:
         where = [f"spheres[{i}]" for i, s in enumerate(dem.spheres) if s.material == both[0]] \
+            + [f"sphere_files[{i}]" for i, f in enumerate(dem.sphere_files) if f.material == both[0]] \
             + [f"generate[{i}]" for i, g in enumerate(dem.generate) if g.material == both[0]]
         raise SceneError(f"{path}.{where[0]}.material = '{both[0]}' is the material of polyhedra too; give the "
                          "spheres a material of their own (their pair with the polyhedra takes a law of polyhedra, "
@@ -100,12 +102,40 @@ def _check_laws(dem, path: str) -> None:
                                      f"'{b}': {need}")
 
 
+def _placed_spheres(dem, path: str):
+    """The centres and radii of the spheres there are at the start before any generation (placed, then read
+    from files, in the solver's order), and a function naming sphere k by its key."""
+    from cosim_common import spherefiles
+    pos = [np.array([s.position for s in dem.spheres], dtype=float).reshape(-1, 3)]
+    radius = [np.array([s.radius for s in dem.spheres], dtype=float)]
+    starts = [0, len(dem.spheres)]
+    for i, f in enumerate(dem.sphere_files):
+        try:
+            table = spherefiles.read(f.file, f.offset)
+        except spherefiles.SphereFileError as exc:
+            raise SceneError(f"{path}.sphere_files[{i}].file: {exc}") from None
+        if not dem.rotation and table.angular_velocity.any():
+            k = int(np.argmax(np.any(table.angular_velocity != 0.0, axis=1)))
+            raise SceneError(f"{path}.sphere_files[{i}].file: sphere {k} has an angular velocity, which must be "
+                             f"zero with {path}.rotation = false")
+        pos.append(table.position)
+        radius.append(table.radius)
+        starts.append(starts[-1] + len(table))
+
+    def name(k: int) -> str:
+        source = int(np.searchsorted(starts, k, side="right")) - 1
+        if source == 0:
+            return f"{path}.spheres[{k}]"
+        return f"{path}.sphere_files[{source - 1}] sphere {k - starts[source]}"
+
+    return np.concatenate(pos), np.concatenate(radius), name
+
+
 def _check_overlaps(dem, path: str) -> None:
     """Spheres placed into each other (or into a wall) start with a large elastic energy and fly apart."""
-    if not dem.spheres:
+    if not (dem.spheres or dem.sphere_files):
         return
-    pos = np.array([s.position for s in dem.spheres], dtype=float)
-    radius = np.array([s.radius for s in dem.spheres], dtype=float)
+    pos, radius, name = _placed_spheres(dem, path)
     limit = dem.max_initial_overlap
     if len(pos) <= BRUTE_FORCE_SPHERES:
         pairs = np.array(np.triu_indices(len(pos), 1)).T
@@ -119,7 +149,7 @@ def _check_overlaps(dem, path: str) -> None:
         worst = int(np.argmax(overlap))
         if overlap[worst] > limit:
             a, b = sorted((int(i[worst]), int(j[worst])))
-            raise SceneError(f"{path}.spheres[{a}] and {path}.spheres[{b}] overlap by {overlap[worst]:.3g} of the "
+            raise SceneError(f"{name(a)} and {name(b)} overlap by {overlap[worst]:.3g} of the "
                              f"smaller radius at the start (limit {path}.max_initial_overlap = {limit:g})")
     for w, wall in enumerate(dem.walls):
         n = np.asarray(wall.normal, dtype=float)
@@ -127,7 +157,7 @@ def _check_overlaps(dem, path: str) -> None:
         depth = (radius - (pos - np.asarray(wall.point, dtype=float)) @ n) / radius
         worst = int(np.argmax(depth))
         if depth[worst] > limit:
-            raise SceneError(f"{path}.spheres[{worst}] starts {depth[worst]:.3g} of its radius inside "
+            raise SceneError(f"{name(worst)} starts {depth[worst]:.3g} of its radius inside "
                              f"{path}.walls[{w}] (limit {path}.max_initial_overlap = {limit:g})")
 
 

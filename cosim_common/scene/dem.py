@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional
 
+from ..spherefiles import SUFFIXES
 from .core import SceneError, spec
 from .motion import MotionSpec
 
@@ -162,6 +163,27 @@ class FacetMeshSpec:
     def check(self, path: str) -> None:
         if not Path(self.file).is_file():
             raise SceneError(f"{path}.file: mesh file {self.file!r} does not exist")
+
+
+@dataclass(kw_only=True)
+class SphereFileSpec:
+    """Spheres read from a file, one material for all (cosim_common/spherefiles.py: .npz, .csv, or a point cloud
+    .vtu such as the DEM's own particles_*.vtu)."""
+    file: str = spec(doc="the table of spheres: .npz (position, radius; optionally velocity, angular_velocity, "
+                     "or a DEM checkpoint's pos, radius, vel, omega), .csv (header x,y,z,radius; optionally "
+                     "vx,vy,vz and wx,wy,wz) or .vtu/.vtk (points with point data radius; optionally velocity, "
+                     "angular_velocity) (relative paths: from the scene file's folder)")
+    offset: list[float] = spec(doc="translation of every centre", unit="m", length=3,
+                               factory=lambda: [0.0, 0.0, 0.0])
+    material: str = spec(DEFAULT_MATERIAL, doc="material name")
+    density: Optional[float] = spec(None, doc="the spheres' density; left out: the material's", unit="kg/m^3", gt=0)
+    group: str = spec("", doc="body group for forces and stop conditions")
+
+    def check(self, path: str) -> None:
+        if Path(self.file).suffix.lower() not in SUFFIXES:
+            raise SceneError(f"{path}.file: {self.file!r} is none of the formats read ({', '.join(SUFFIXES)})")
+        if not Path(self.file).is_file():
+            raise SceneError(f"{path}.file: sphere file {self.file!r} does not exist")
 
 
 @dataclass(kw_only=True)
@@ -328,6 +350,8 @@ class DemSpec:
     contact: ContactSpec = spec(doc="contact law of every material pair not listed in contact_pairs")
     contact_pairs: list[ContactSpec] = spec(doc="contact laws of particular material pairs", factory=list)
     spheres: list[SphereSpec] = spec(doc="explicitly placed spheres", factory=list)
+    sphere_files: list[SphereFileSpec] = spec(doc="spheres read from files (a large bed: a table, not a TOML "
+                                              "table a sphere)", factory=list)
     polyhedra: list[PolyhedronSpec] = spec(doc="convex polyhedral particles (a law of polyhedra: volumetric)",
                                            factory=list)
     generate: list[GenerateSpec] = spec(doc="spheres generated in regions (fill or inflow)", factory=list)
@@ -363,6 +387,11 @@ class DemSpec:
                 return pair
         return self.contact
 
+    @property
+    def has_spheres(self) -> bool:
+        """Whether the scene has spheres at any time (placed, read, generated, packed)."""
+        return bool(self.spheres or self.sphere_files or self.generate or self.pack)
+
     def material(self, name: str) -> MaterialSpec:
         for m in self.materials:
             if m.name == name:
@@ -374,11 +403,12 @@ class DemSpec:
         return names if DEFAULT_MATERIAL in names else [DEFAULT_MATERIAL] + names
 
     def check(self, path: str) -> None:
-        if not self.spheres and not self.generate and not self.polyhedra and not self.pack:
-            raise SceneError(f"{path}.spheres must name at least one particle (or use {path}.generate or "
-                             f"{path}.polyhedra)")
+        if not self.has_spheres and not self.polyhedra:
+            raise SceneError(f"{path}.spheres must name at least one particle (or use {path}.sphere_files, "
+                             f"{path}.generate or {path}.polyhedra)")
         names = self.material_names()
         used = [(f"{path}.spheres[{i}].material", s.material) for i, s in enumerate(self.spheres)]
+        used += [(f"{path}.sphere_files[{i}].material", f.material) for i, f in enumerate(self.sphere_files)]
         used += [(f"{path}.polyhedra[{i}].material", p.material) for i, p in enumerate(self.polyhedra)]
         used += [(f"{path}.walls[{i}].material", w.material) for i, w in enumerate(self.walls)]
         used += [(f"{path}.meshes[{i}].material", m.material) for i, m in enumerate(self.meshes)]
@@ -396,6 +426,9 @@ class DemSpec:
                 raise SceneError(f"{path}.spheres[{i}].angular_velocity must be zero with {path}.rotation = false")
             if s.density is None and self.material(s.material).density is None:
                 raise SceneError(f"{path}.spheres[{i}].density is needed (material '{s.material}' has none)")
+        for i, f in enumerate(self.sphere_files):
+            if f.density is None and self.material(f.material).density is None:
+                raise SceneError(f"{path}.sphere_files[{i}].density is needed (material '{f.material}' has none)")
         for i, g in enumerate(self.generate):
             if self.material(g.material).density is None:
                 raise SceneError(f"{path}.generate[{i}]: material '{g.material}' needs a density")
@@ -424,13 +457,13 @@ class DemSpec:
             raise SceneError(f"{path}.loads act on spheres: a scene with {path}.polyhedra cannot have them (not "
                              "supported)")
         stop = self.stop
-        groups = ({s.group for s in self.spheres} | {w.group for w in self.walls} | {m.group for m in self.meshes}
+        groups = ({s.group for s in self.spheres} | {f.group for f in self.sphere_files} | {w.group for w in self.walls} | {m.group for m in self.meshes}
                   | {p.group for p in self.polyhedra} | {g.group for g in self.grips})
         if stop.force_limit is not None and stop.force_group not in groups:
             raise SceneError(f"{path}.stop.force_group = '{stop.force_group}' is not a group of a body")
         if stop.penetration_peak and not self.polyhedra:
             raise SceneError(f"{path}.stop.penetration_peak needs polyhedra")
-        if stop.penetration_peak and (self.spheres or self.generate):
+        if stop.penetration_peak and self.has_spheres:
             raise SceneError(f"{path}.stop.penetration_peak is for polyhedra alone (the deepest step's contacts "
                              "of spheres are not kept)")
         if stop.at_rest and not self.polyhedra:
