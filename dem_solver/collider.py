@@ -152,6 +152,38 @@ def _pairs_pass(parallel, pos, radius, skin, cells, start, out_i, out_j, counts)
 
 
 @njit(cache=True, nogil=True)
+def _room(values, used, needed):
+    """values, or a copy twice as long holding its first `used` entries, until `needed` entries fit."""
+    if needed <= values.shape[0]:
+        return values
+    size = max(needed, 2 * values.shape[0])
+    grown = np.empty(size, values.dtype)
+    grown[:used] = values[:used]
+    return grown
+
+
+# On one thread a list is built in one sweep, into arrays that grow as it goes, each sphere's rows stored as
+# they are found: counting first, as the threads must to know where each sphere's rows go, sweeps the cells
+# twice (the rebuild of the falling 8k bed cost 5.2 ms so, against 3.2 ms).
+@njit(cache=True, nogil=True)
+def _pairs_one_sweep(pos, radius, skin, cells):
+    n = pos.shape[0]
+    cell_start = cells[0]
+    most = 0
+    for c in range(cell_start.shape[0] - 1):
+        most = max(most, cell_start[c + 1] - cell_start[c])
+    most_partners = 27 * most  # the spheres in a sphere's 27 cells
+    out_i = np.empty(2 * n + most_partners, np.int64)
+    out_j = np.empty(2 * n + most_partners, np.int64)
+    start = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        out_i = _room(out_i, start[i], start[i] + most_partners)
+        out_j = _room(out_j, start[i], start[i] + most_partners)
+        start[i + 1] = start[i] + _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
+    return out_i[:start[n]].copy(), out_j[:start[n]].copy()
+
+
+@njit(cache=True, nogil=True)
 def csr_start(counts):
     """Row starts of a list grouped by sphere from each sphere's count."""
     start = np.zeros(counts.shape[0] + 1, np.int64)
@@ -170,6 +202,8 @@ def build_pairs(parallel, pos, radius, skin):
         return empty, empty
     cell_start, cell_particles, particle_cell, dims, _, _ = build_cells(pos, 2.0 * radius.max() + skin)
     cells = (cell_start, cell_particles, particle_cell, dims)
+    if parallel is None:
+        return _pairs_one_sweep(pos, radius, skin, cells)
     counts = np.empty(n, np.int64)
     _pairs_pass(parallel, pos, radius, skin, cells, np.zeros(n + 1, np.int64), empty, empty, counts)
     start = csr_start(counts)
@@ -407,15 +441,21 @@ def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin):
     reach = max(radius.max(), depth) + skin
     grid = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
     mesh = (verts, tri) + _planes(verts, tri)
-    counts = np.empty(n, np.int64)
     start = np.zeros(n + 1, np.int64)
+    if parallel is None:
+        cell_start = grid[3]
+        most = 0
+        for c in range(cell_start.shape[0] - 1):
+            most = max(most, cell_start[c + 1] - cell_start[c])
+        found = np.empty(n + most, np.int64)
+        for i in range(n):
+            found = _room(found, start[i], start[i] + most)
+            start[i + 1] = start[i] + _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
+        return start, found[:start[n]].copy()
+    counts = np.empty(n, np.int64)
     for sweep in range(2):
         found = np.empty(start[n], np.int64)
-        if parallel is None:
-            for i in range(n):
-                counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
-        else:
-            _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts)
+        _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts)
         if sweep == 0:
             start = csr_start(counts)
     return start, found
