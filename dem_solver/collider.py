@@ -164,7 +164,7 @@ def _room(values, used, needed):
 
 # On one thread a list is built in one sweep, into arrays that grow as it goes, each sphere's rows stored as
 # they are found: counting first, as the threads must to know where each sphere's rows go, sweeps the cells
-# twice (the rebuild of the falling 8k bed cost 5.2 ms so, against 3.2 ms).
+# twice (the settled 8k bed's rebuild: 5.2 ms so, 3.0 ms in one sweep).
 @njit(cache=True, nogil=True)
 def _pairs_one_sweep(pos, radius, skin, cells):
     n = pos.shape[0]
