@@ -339,7 +339,11 @@ class Coupling:
                            "compile_time_s": self.compile_time, "wall_time_s": self.dem_time},
                    "processes": ["dem-solver"] + (["fem-solver"] if self.has_fem else [])}
         if self.last_dem_reply is not None:
-            summary["dem"]["tangential_history_rows"] = self.last_dem_reply.fields["tangential_history_rows"]
+            reply = self.last_dem_reply.fields
+            summary["dem"]["tangential_history_rows"] = reply["tangential_history_rows"]
+            # what a large bed costs: the state's arrays, and the DEM process's peak (code and set-up included)
+            summary["dem"]["state_mb"] = reply["state_mb"]
+            summary["dem"]["memory_peak_mb"] = reply["memory_peak_mb"]
         coupling = {"windows": self.window, "window": self.scene.coupling.window, "exchanges": self.exchanges,
                     "displacement_messages": self.displacement_messages,
                     "iterations_total": self.iterations_total,

@@ -1,6 +1,7 @@
 """The DEM solver process: answers the master's commands (init, advance, output, checkpoint, restore)."""
 from __future__ import annotations
 
+import resource
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,8 @@ class DemServer:
                               "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
                               "particles": s.n_particles, "max_penetration": s.max_penetration,
                               "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
+                              "state_mb": s.state_bytes() / 2 ** 20,
+                              "memory_peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
                               "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
                               "energy": s.energy_balance(), "wear": s.wear_summary(), "bonds": s.bond_summary(),
                               "grip_forces": s.grip_forces(), "loads": s.load_states(),

@@ -828,6 +828,10 @@ class DemSolver:
                 "rolling_resistance": self.rolling, "damping": self.spec.cundall_damping > 0.0,
                 "rotation": self.rotation, "wear": self.spec.wear is not None, "bonds": bool(self.spec.bonds)}
 
+    def state_bytes(self) -> int:
+        """The bytes of the arrays that evolve (what a checkpoint holds)."""
+        return sum(self.state[key].nbytes for key in STATE)
+
     def tangential_history_rows(self) -> int:
         st = self.state
         return int(len(st["hist_ss"]) + len(st["hist_sf"]) + len(st["hist_sw"]) + len(st["hist_pp"])

@@ -8,7 +8,8 @@ from .dispatch import by_law
 force_and_tangent_stiffness = by_law("force_and_tangent_stiffness", "spheres")
 
 
-@njit(cache=True, nogil=True)
+# Inlined into its callers (a pair, a wall row, a facet row): called, it cost the 8k bed's pair pass 13 %.
+@njit(cache=True, nogil=True, inline="always")
 def contact_force(p, overlap, rate, nx, ny, nz, vtx, vty, vtz, hist, row, m_eff, r_eff, dt):
     """Normal force magnitude (>= 0) and tangential force vector on the first body.
 
