@@ -108,9 +108,9 @@ def profile(solver, repeats: int = 200) -> dict:
         no_ext, force, torque, st["ref_pos"], np.zeros(len(no_cand_blocks) - 1)))
     timings["facet candidates"] = int(st["cand_start"][-1])
     timed("list rebuild (when due)", lambda: (
-        collider.build_pairs(solver.parallel, st["pos"], st["radius"], solver.skin),
+        collider.build_pairs(solver.parallel, st["pos"], st["radius"], solver.skin, len(st["pair_i"])),
         collider.build_facet_candidates(solver.parallel, st["pos"], st["radius"], verts, f.triangles, solver.depth,
-                                        solver.skin)))
+                                        solver.skin, len(st["cand_facet"]))))
     return timings
 
 

@@ -162,25 +162,70 @@ def _room(values, used, needed):
     return grown
 
 
-# On one thread a list is built in one sweep, into arrays that grow as it goes, each sphere's rows stored as
-# they are found: counting first, as the threads must to know where each sphere's rows go, sweeps the cells
-# twice (the settled 8k bed's rebuild: 5.2 ms so, 3.0 ms in one sweep).
-@njit(cache=True, nogil=True)
-def _pairs_one_sweep(pos, radius, skin, cells):
-    n = pos.shape[0]
-    cell_start = cells[0]
+# A list is built in one sweep, each sphere's rows stored as they are found: counting them first, to know
+# where each sphere's rows go, sweeps the cells twice (the settled 8k bed's rebuild on one thread: 5.2 ms so,
+# 3.0 ms in one sweep). On one thread the rows go into arrays that grow as they go; on several, each run of
+# spheres (sphere_runs) has its share of one array, sized from the previous list (`expected` rows), and the
+# shares are closed up in run order after: the same list as one thread's. A run that outgrows its share sends
+# the whole list back to counting first.
+@njit(cache=True, nogil=True, inline="always")
+def _most_in_a_cell(cell_start):
     most = 0
     for c in range(cell_start.shape[0] - 1):
         most = max(most, cell_start[c + 1] - cell_start[c])
-    most_partners = 27 * most  # the spheres in a sphere's 27 cells
-    out_i = np.empty(2 * n + most_partners, np.int64)
-    out_j = np.empty(2 * n + most_partners, np.int64)
+    return most
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _room_a_run(n, expected, most):
+    """Rows of a run's share: twice the expected rows of its spheres, and one sphere's most."""
+    run, _ = sphere_runs(n)
+    return run * (2 + 2 * expected // max(n, 1)) + most
+
+
+@njit(cache=True, nogil=True)
+def _pairs_one_sweep(pos, radius, skin, cells, expected):
+    n = pos.shape[0]
+    most_partners = 27 * _most_in_a_cell(cells[0])  # the spheres in a sphere's 27 cells
+    out_i = np.empty(2 * expected + most_partners, np.int64)
+    out_j = np.empty(2 * expected + most_partners, np.int64)
     start = np.zeros(n + 1, np.int64)
     for i in range(n):
         out_i = _room(out_i, start[i], start[i] + most_partners)
         out_j = _room(out_j, start[i], start[i] + most_partners)
         start[i + 1] = start[i] + _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
     return out_i[:start[n]].copy(), out_j[:start[n]].copy()
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _pairs_into_shares(pos, radius, skin, cells, room, most, at, out_i, out_j, counts, overflow):
+    n = pos.shape[0]
+    run, runs = sphere_runs(n)
+    taken = worksharing.counter()
+    for _ in prange(worksharing.LANES):
+        r = worksharing.next_block(taken)
+        while r < runs:
+            share_end = (r + 1) * room
+            row = r * room
+            for i in range(r * run, min(n, (r + 1) * run)):
+                if row + most > share_end:
+                    overflow[r] = True
+                    break
+                at[i] = row
+                counts[i] = _sphere_pairs(i, pos, radius, skin, cells, at, out_i, out_j)
+                row += counts[i]
+            r = worksharing.next_block(taken)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _close_up(at, counts, start, shares, out):
+    """Each sphere's rows from shares[at[i]:] to out[start[i]:] (its place in the list)."""
+    n = counts.shape[0]
+    run, runs = sphere_runs(n)
+    for r in prange(runs):
+        for i in range(r * run, min(n, (r + 1) * run)):
+            for k in range(counts[i]):
+                out[start[i] + k] = shares[at[i] + k]
 
 
 @njit(cache=True, nogil=True)
@@ -193,9 +238,10 @@ def csr_start(counts):
 
 
 @njit(cache=True, nogil=True)
-def build_pairs(parallel, pos, radius, skin):
+def build_pairs(parallel, pos, radius, skin, expected):
     """Sphere pairs (i < j) closer than r_i + r_j + skin, sorted by (i, j); each sphere's partners are found
-    by one task, in parallel unless `parallel` is None, and counted before they are stored."""
+    by one task, in parallel unless `parallel` is None. expected: about how many there are (the previous
+    list's length; 0 for none), which sizes the arrays they are stored into."""
     n = pos.shape[0]
     empty = np.empty(0, np.int64)
     if n < 2:
@@ -203,8 +249,21 @@ def build_pairs(parallel, pos, radius, skin):
     cell_start, cell_particles, particle_cell, dims, _, _ = build_cells(pos, 2.0 * radius.max() + skin)
     cells = (cell_start, cell_particles, particle_cell, dims)
     if parallel is None:
-        return _pairs_one_sweep(pos, radius, skin, cells)
+        return _pairs_one_sweep(pos, radius, skin, cells, expected)
     counts = np.empty(n, np.int64)
+    most = 27 * _most_in_a_cell(cell_start)
+    room = _room_a_run(n, expected, most)
+    _, runs = sphere_runs(n)
+    at = np.zeros(n + 1, np.int64)
+    shares_i, shares_j = np.empty(runs * room, np.int64), np.empty(runs * room, np.int64)
+    overflow = np.zeros(runs, np.bool_)
+    _pairs_into_shares(pos, radius, skin, cells, room, most, at, shares_i, shares_j, counts, overflow)
+    if not overflow.any():
+        start = csr_start(counts)
+        pair_i, pair_j = np.empty(start[n], np.int64), np.empty(start[n], np.int64)
+        _close_up(at, counts, start, shares_i, pair_i)
+        _close_up(at, counts, start, shares_j, pair_j)
+        return pair_i, pair_j
     _pairs_pass(parallel, pos, radius, skin, cells, np.zeros(n + 1, np.int64), empty, empty, counts)
     start = csr_start(counts)
     pair_i = np.empty(start[n], np.int64)
@@ -430,10 +489,31 @@ def _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts)
             r = worksharing.next_block(taken)
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def _facets_into_shares(pos, radius, depth, skin, mesh, grid, room, most, at, found, counts, overflow):
+    n = pos.shape[0]
+    run, runs = sphere_runs(n)
+    taken = worksharing.counter()
+    for _ in prange(worksharing.LANES):
+        r = worksharing.next_block(taken)
+        while r < runs:
+            share_end = (r + 1) * room
+            row = r * room
+            for i in range(r * run, min(n, (r + 1) * run)):
+                if row + most > share_end:
+                    overflow[r] = True
+                    break
+                at[i] = row
+                counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, at, found)
+                row += counts[i]
+            r = worksharing.next_block(taken)
+
+
 @njit(cache=True, nogil=True)
-def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin):
+def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin, expected):
     """Facets each sphere may touch before the next rebuild (CSR by sphere, facets in increasing order):
-    those within r + skin, and those whose plane the centre is (nearly) behind, within depth + skin."""
+    those within r + skin, and those whose plane the centre is (nearly) behind, within depth + skin.
+    expected: about how many rows there are (the previous list's; 0 for none)."""
     n = pos.shape[0]
     # no spheres yet: an inflow's first window of a very short one
     if tri.shape[0] == 0 or n == 0:
@@ -442,17 +522,25 @@ def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin):
     grid = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
     mesh = (verts, tri) + _planes(verts, tri)
     start = np.zeros(n + 1, np.int64)
+    most = _most_in_a_cell(grid[3])  # a sphere's candidates are facets of its cell
     if parallel is None:
-        cell_start = grid[3]
-        most = 0
-        for c in range(cell_start.shape[0] - 1):
-            most = max(most, cell_start[c + 1] - cell_start[c])
-        found = np.empty(n + most, np.int64)
+        found = np.empty(2 * expected + most, np.int64)
         for i in range(n):
             found = _room(found, start[i], start[i] + most)
             start[i + 1] = start[i] + _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
         return start, found[:start[n]].copy()
     counts = np.empty(n, np.int64)
+    room = _room_a_run(n, expected, most)
+    _, runs = sphere_runs(n)
+    at = np.zeros(n + 1, np.int64)
+    shares = np.empty(runs * room, np.int64)
+    overflow = np.zeros(runs, np.bool_)
+    _facets_into_shares(pos, radius, depth, skin, mesh, grid, room, most, at, shares, counts, overflow)
+    if not overflow.any():
+        start = csr_start(counts)
+        found = np.empty(start[n], np.int64)
+        _close_up(at, counts, start, shares, found)
+        return start, found
     for sweep in range(2):
         found = np.empty(start[n], np.int64)
         _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts)

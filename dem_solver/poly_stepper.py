@@ -376,9 +376,9 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             if spheres is not None and ns:
                 move += np.sqrt(stepper.max_move2(s_pos, s_ref_pos)) + np.sqrt(stepper.max_move2(wall_point, ref_wall))
         if not built or move > 0.5 * skin:
-            new_i, new_j = collider.build_pairs(stepper.SERIAL, pos, radius, skin)
+            new_i, new_j = collider.build_pairs(stepper.SERIAL, pos, radius, skin, pp_i.shape[0])
             new_start, new_facet = collider.build_facet_candidates(stepper.SERIAL, pos, radius, verts, tri, depth,
-                                                                   skin)
+                                                                   skin, pf_facet.shape[0])
             if friction:
                 hist_pp = collider.carry_rows(stepper.SERIAL, collider.first_member_start(n, pp_i), pp_j, hist_pp,
                                               collider.first_member_start(n, new_i), new_j)

@@ -179,8 +179,9 @@ def rebuild_lists(parallel, pos, radius, verts, tri, depth, wall_point, wall_nor
                   hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw):
     """The spheres' neighbour lists built anew, with the tangential history of the contacts that stay."""
     n = pos.shape[0]
-    new_i, new_j = collider.build_pairs(parallel, pos, radius, skin)
-    new_start, new_facet = collider.build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin)
+    new_i, new_j = collider.build_pairs(parallel, pos, radius, skin, pair_i.shape[0])
+    new_start, new_facet = collider.build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin,
+                                                           cand_facet.shape[0])
     new_wstart, new_wall = collider.build_wall_candidates(pos, radius, wall_point, wall_normal, skin)
     if friction:
         hist_ss = collider.carry_rows(parallel, collider.first_member_start(n, pair_i), pair_j, hist_ss,

@@ -160,6 +160,6 @@ def test_facets_far_apart_do_not_overflow_the_facet_grid():
     far = np.array([[1e6, 1e6, 1e6], [3e6, 1e6, 1e6], [1e6, 3e6, 1e6]])
     verts, tri = np.r_[verts, far], np.r_[tri, [[len(verts), len(verts) + 1, len(verts) + 2]]]
     start, facets = collider.build_facet_candidates(None, np.array([[0.01, 0.02, 0.004]]), np.array([0.005]), verts,
-                                                    tri, 0.01, 0.001)
+                                                    tri, 0.01, 0.001, 0)
     near = facets[start[0]:start[1]]
     assert len(near) > 0 and np.all(near < len(tri) - 1)
