@@ -19,7 +19,8 @@ built), times a list rebuild alone on that state, then runs --steps steps timed.
   window by window.
 
 Per process: wall and CPU time, particle-steps a second in wall-clock and per thread, the rebuilds and their
-share of the wall time (rebuilds x a rebuild's time), the contacts per sphere, the state's bytes per sphere and
+share of the wall time (rebuilds x a rebuild's time), the sphere-sphere contacts per sphere and the coordination
+number (the contacts a sphere touches: pairs at both spheres, facets and walls), the state's bytes per sphere and
 the process's peak resident memory per sphere. Within a size the thread counts alternate with the cases. Last
 line: one JSON object.
 """
@@ -123,10 +124,19 @@ def rebuild_time(solver) -> float:
     return best
 
 
-def contacts_per_sphere(state) -> float:
-    d = np.linalg.norm(state["pos"][state["pair_j"]] - state["pos"][state["pair_i"]], axis=1)
-    touching = d < state["radius"][state["pair_i"]] + state["radius"][state["pair_j"]]
-    return float(np.sum(touching)) / len(state["radius"])
+def contacts_per_sphere(solver) -> tuple[float, float]:
+    """Sphere-sphere contacts a sphere (each pair once), and the coordination number: the contacts a sphere
+    touches, a pair's at both its spheres, with the facets' and the walls'."""
+    st = solver.state
+    n = len(st["radius"])
+    d = np.linalg.norm(st["pos"][st["pair_j"]] - st["pos"][st["pair_i"]], axis=1)
+    pairs = int(np.sum(d < st["radius"][st["pair_i"]] + st["radius"][st["pair_j"]]))
+    facets = int(np.sum(st["c_overlap"] > 0.0))
+    owner = np.repeat(np.arange(n), np.diff(st["wcand_start"]))
+    wall = st["wcand_wall"]
+    height = np.einsum("ij,ij->i", st["pos"][owner] - st["wall_point"][wall], solver.walls.normal[wall])
+    walls = int(np.sum(height < st["radius"][owner]))
+    return pairs / n, (2 * pairs + facets + walls) / n
 
 
 def worker(args) -> dict:
@@ -144,12 +154,13 @@ def worker(args) -> dict:
     wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     st = solver.state
     rebuilds = int(st["counters"][1]) - rebuilds_before
+    contacts = contacts_per_sphere(solver)
     return {"size": args.size, "case": args.worker, "spheres": n, "threads": args.threads,
             "kernels": "serial" if solver.parallel is None else "parallel", "steps": args.steps,
             "wall_s": wall, "cpu_s": cpu, "M_particle_steps_per_s": n * args.steps / wall / 1e6,
             "M_particle_steps_per_s_per_thread": n * args.steps / wall / 1e6 / args.threads,
             "rebuilds": rebuilds, "rebuild_ms": 1e3 * one_rebuild, "rebuild_share": rebuilds * one_rebuild / wall,
-            "contacts_per_sphere": contacts_per_sphere(st),
+            "contacts_per_sphere": contacts[0], "coordination_number": contacts[1],
             "lowest_sphere_gap_m": float(np.min(st["pos"][:, 2] - st["radius"])),
             "state_bytes_per_sphere": sum(v.nbytes for v in st.values() if isinstance(v, np.ndarray)) / n,
             "peak_rss_bytes": peak_rss(), "peak_rss_bytes_per_sphere": peak_rss() / n,
@@ -235,6 +246,7 @@ def main(argv=None) -> int:
                 print(f"{size:>5} {case:8} threads={t} wall M/s={run['M_particle_steps_per_s']:6.2f} "
                       f"rebuilds={run['rebuilds']:3d} ({run['rebuild_ms']:7.1f} ms, share "
                       f"{100 * run['rebuild_share']:4.1f} %) contacts/sphere={run['contacts_per_sphere']:.2f} "
+                      f"(coordination {run['coordination_number']:.2f}) "
                       f"state={run['state_bytes_per_sphere']:.0f} B peak={run['peak_rss_bytes_per_sphere']:.0f} B "
                       f"a sphere, load={run['load']:.2f}", file=sys.stderr, flush=True)
     if args.full_fall:
