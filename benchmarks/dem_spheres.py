@@ -85,27 +85,26 @@ def profile(solver, repeats: int = 200) -> dict:
 
     no_ext = np.zeros((0, 3))
     timed("pair_forces", lambda: sphere_sphere.pair_forces(
-        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], st["material"], solver.params, st["pair_i"],
-        st["pair_j"], st["hist_ss"], solver.dt, solver.rolling, pair_force, ti, tj))
-    blocks = stepper.sphere_blocks(solver.parallel, p_start, st["wcand_start"], st["cand_start"])
-    timed("sphere_pass (gather, walls, facets, integrate)", lambda: stepper.sphere_pass(
-        solver.parallel, blocks, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
-        st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
-        solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
-        w.material, st["wcand_start"], st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
-        f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, st["cand_start"], st["cand_facet"],
-        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
-        no_ext, force, torque, st["ref_pos"], np.zeros(len(blocks) - 1)))
+        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], st["material"], solver.params,
+        st["pair_i"], st["pair_j"], st["hist_ss"], solver.dt, solver.rolling, pair_force, ti, tj))
+    spheres = (st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
+               st["material"], st["kinematic"])
+    pairs = (p_start, p_entries, pair_force, ti, tj)
+    law = (solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt, solver.rolling)
+
+    def sphere_pass(wcand_start, cand_start):
+        blocks = stepper.sphere_blocks(solver.parallel, p_start, wcand_start, cand_start)
+        walls = (st["wall_point"], w.normal, w.velocity, w.material, wcand_start, st["wcand_wall"], st["hist_sw"],
+                 sw_force)
+        facets = (verts, np.zeros_like(verts), f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth,
+                  cand_start, st["cand_facet"], st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"],
+                  st["c_weight"], st["c_overlap"])
+        out = (no_ext, no_ext, force, torque, st["ref_pos"], np.zeros(len(blocks) - 1))
+        return lambda: stepper.sphere_pass(solver.parallel, blocks, spheres, pairs, walls, facets, law, out)
+
+    timed("sphere_pass (gather, walls, facets, integrate)", sphere_pass(st["wcand_start"], st["cand_start"]))
     no_cand = np.zeros(n + 1, np.int64)
-    no_cand_blocks = stepper.sphere_blocks(solver.parallel, p_start, no_cand, no_cand)
-    timed("  of which gather + integrate only", lambda: stepper.sphere_pass(
-        solver.parallel, no_cand_blocks, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
-        st["material"], st["kinematic"], solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt,
-        solver.rolling, p_start, p_entries, pair_force, ti, tj, st["wall_point"], w.normal, w.velocity,
-        w.material, no_cand, st["wcand_wall"], st["hist_sw"], sw_force, verts, np.zeros_like(verts),
-        f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth, no_cand, st["cand_facet"],
-        st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], no_ext,
-        no_ext, force, torque, st["ref_pos"], np.zeros(len(no_cand_blocks) - 1)))
+    timed("  of which gather + integrate only", sphere_pass(no_cand, no_cand))
     timings["facet candidates"] = int(st["cand_start"][-1])
     timed("list rebuild (when due)", lambda: (
         collider.build_pairs(solver.parallel, st["pos"], st["radius"], solver.skin, len(st["pair_i"])),
@@ -175,7 +174,8 @@ def main(argv=None) -> int:
     weight = float(st["mass"].sum() * 9.81)
     result = {"particle_steps_per_s": args.n * args.steps / elapsed, "n": args.n, "steps": args.steps,
               "threads": args.threads,
-              "kernels": "serial" if timed.parallel is None else "parallel", "contacts": contacts, "seconds": elapsed, "cpu_seconds": cpu,
+              "kernels": "serial" if timed.parallel is None else "parallel", "contacts": contacts, "seconds": elapsed,
+              "cpu_seconds": cpu,
               "cpu_particle_steps_per_s": args.n * args.steps * args.threads / cpu, "load": os.getloadavg()[0],
               "us_per_step": 1e6 * elapsed / args.steps, "settle_s": settle_s,
               "rebuilds_timed": int(st["counters"][1]) - rebuilds_before, "pairs_listed": int(len(pi)),

@@ -13,7 +13,7 @@ taken in a fixed order, so a run continued from a checkpoint repeats the origina
 import numpy as np
 from numba import njit, prange
 
-from . import collider, energy, integrator, rows, stepper, wear, worksharing
+from . import collider, energy, integrator, records, rows, stepper, wear, worksharing
 from .contacts import poly_facet, poly_poly, poly_sphere, poly_wall, sphere_facet, sphere_sphere
 from .laws import table
 from .laws.volumetric import contact_force, reset_history
@@ -266,36 +266,67 @@ def _penetration(owner, cand_facet, pf_contact, world_verts, vbeg, facet_normals
 
 
 @njit(cache=True, nogil=True)
-def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, params, gravity, cundall, dt, n_steps,
-                   skin, friction, body_verts, body_normals, body_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-                   radius, world_verts, world_normals, world_offsets,
-                   wall_point, wall_normal, wall_vel, wall_step, wall_mat, wall_active, wall_waits, wall_gap,
-                   vert_ref, u_start, u_end, vert_body, body_rot, body_centre, body_vel, body_omega, tri, facet_mat,
-                   edge_dir, vertex_partner, facet_neighbours, depth,
-                   pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ref_vert, built,
-                   vertex_force_sum, vertex_force_last, wall_force_last, body_force_last,
-                   body_in_group, wall_in_group, facet_in_group, force_limit, rest_speed, rest_steps, rest_stop,
-                   peak_stop,
-                   check_from_step, first_step, pf_force, pf_weight, pf_contact, footprints, fp_count,
-                   pen, balance, facet_wear, wear_coefficient, facet_hardness, vertex_force_peak, pk_facet,
-                   pk_contact, pk_force, pk_footprint, pk_count, ws_facet, ws_pair,
-                   s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass, s_inv_inertia, s_mat, s_kinematic, rolling,
-                   s_friction, vf_start, vf_list, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
-                   wcand_start, wcand_wall, hist_sw, s_ref_pos, ref_wall, sphere_force_last, sphere_in_group,
-                   c_force, c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps, s_depth, parallel,
-                   spheres, pairs):
-    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window, the
-    moving bodies' and the walls' as in stepper.advance_window (a wall that waits moves once it starts).
-    The s_* arrays and the lists after them are the spheres' (stepper.advance_window's), zero-sized without;
-    s_depth the facets' depth for spheres (the polyhedra's, `depth`, is that of much larger bodies).
-    `parallel` as in stepper; `spheres` None for a scene that never has spheres, `pairs` None for a scene of
-    one polyhedron (their kernels are then not compiled), else True. `balance` (energy.SIZE,) carries the
-    energy balance (energy.py) from step to step; facet_wear (n_facets, wear.COLUMNS), or no rows without
-    wear, the facets' wear (wear.py).
+def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, contacts, forces, stop, effects,
+                   parallel, spheres, pairs):
+    """Advances up to `run.n_steps` steps (the records: records.py); the facets move linearly from u_start to
+    u_end across the window, the moving bodies' and the walls' as in stepper.advance_window (a wall that waits
+    moves once it starts). sphere_record and the lists, contacts and forces are the spheres' (as
+    stepper.advance_window takes them), zero-sized without; facets.depth the facets' depth for spheres (the
+    polyhedra's, bodies.poly_depth, is that of much larger bodies). `parallel` as in stepper; `spheres` None for
+    a scene that never has spheres, `pairs` None for a scene of one polyhedron (their kernels are then not
+    compiled), else True. bodies.energy carries the energy balance (energy.py) from step to step; effects.wear
+    (n_facets, wear.COLUMNS), or no rows without wear, the facets' wear (wear.py).
 
-    Returns (steps done, stop reason, the contact lists and their histories and outputs as they are now,
-    rebuild count, whether a wall started, the peak copies, then the spheres' lists, histories and outputs).
+    Returns (steps done, stop reason, whether the lists are built, rebuild count, whether a wall started, the
+    window's sum of the vertex forces, then the bodies' rows, the spheres' lists and their facet rows' contacts
+    as they are now: records.BodyRows, records.Lists, records.Contacts).
     """
+    # read once, by name: below, the arrays as the kernels take them
+    pos, vel, quat, ang_mom, omega = bodies.p_pos, bodies.p_vel, bodies.p_quat, bodies.p_angmom, bodies.p_omega
+    mass, inv_inertia, mat, friction = bodies.p_mass, bodies.p_inv_inertia, bodies.p_material, bodies.p_friction
+    body_verts, body_normals, body_offsets = bodies.body_vertices, bodies.body_normals, bodies.body_offsets
+    face_start, face_index, vbeg, fbeg, ibeg = bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, \
+        bodies.ibeg
+    radius, world_verts, world_normals = bodies.bound_radius, bodies.world_vertices, bodies.world_normals
+    world_offsets, ws_facet, ws_pair, balance = bodies.world_offsets, bodies.ws_facet, bodies.ws_pair, bodies.energy
+    body_in_group, rest_speed, rest_steps = bodies.p_in_group, bodies.rest_speed, bodies.rest_steps
+    rest_stop, peak_stop = bodies.rest_stop, bodies.peak_stop
+    wall_active, wall_waits, wall_gap = bodies.wall_active, bodies.wall_waits, bodies.wall_gap
+    edge_dir, vertex_partner, facet_neighbours = bodies.edge_dir, bodies.vertex_partner, bodies.facet_neighbours
+    depth = bodies.poly_depth
+    pp_i, pp_j, hist_pp, pp_cache = body_rows.pp_i, body_rows.pp_j, body_rows.hist_pp, body_rows.pp_cache
+    pf_start, pf_facet, hist_pf, hist_pw = body_rows.pf_start, body_rows.pf_facet, body_rows.hist_pf, \
+        body_rows.hist_pw
+    ref_pos, ps_body, ps_sphere, hist_ps = body_rows.p_ref_pos, body_rows.ps_body, body_rows.ps_sphere, \
+        body_rows.hist_ps
+    pf_force, pf_weight, pf_contact = body_rows.pf_force, body_rows.pf_weight, body_rows.pf_contact
+    footprints, fp_count, body_force_last = body_rows.pf_footprint, body_rows.pf_count, body_rows.p_force_last
+    pen, vertex_force_peak, pk_facet = body_rows.pen, body_rows.vertex_force_peak, body_rows.pk_facet
+    pk_contact, pk_force, pk_footprint = body_rows.pk_contact, body_rows.pk_force, body_rows.pk_footprint
+    pk_count = body_rows.pk_count
+    s_pos, s_vel, s_omega = sphere_record.pos, sphere_record.vel, sphere_record.omega
+    s_radius, s_mass, s_inv_mass = sphere_record.radius, sphere_record.mass, sphere_record.inv_mass
+    s_inv_inertia, s_mat, s_kinematic = sphere_record.inv_inertia, sphere_record.material, sphere_record.kinematic
+    params, gravity, cundall, dt, n_steps = run.params, run.gravity, run.cundall, run.dt, run.n_steps
+    first_step, skin, rolling, s_friction, built = run.first_step, run.skin, run.rolling, run.friction, run.built
+    wall_point, wall_normal, wall_vel, wall_step = walls.wall_point, walls.wall_normal, walls.wall_vel, walls.wall_step
+    wall_mat = walls.wall_mat
+    vert_ref, u_start, u_end, vert_body = facets.vert_local, facets.u_start, facets.u_end, facets.vert_body
+    body_rot, body_centre, body_vel = facets.body_rot, facets.body_centre, facets.body_vel
+    body_omega, tri, facet_mat, s_depth = facets.body_omega, facets.tri, facets.facet_mat, facets.depth
+    vf_start, vf_list = facets.vf_start, facets.vf_list
+    pair_i, pair_j, hist_ss, cand_start, cand_facet = lists.pair_i, lists.pair_j, lists.hist_ss, lists.cand_start, \
+        lists.cand_facet
+    hist_sf, wcand_start, wcand_wall, hist_sw = lists.hist_sf, lists.wcand_start, lists.wcand_wall, lists.hist_sw
+    s_ref_pos, ref_vert, ref_wall = lists.ref_pos, lists.ref_vert, lists.ref_wall
+    c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
+        contacts.c_weight, contacts.c_overlap
+    vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
+    sphere_force_last = forces.sphere_force_last
+    sphere_in_group, wall_in_group, facet_in_group = stop.sphere_in_group, stop.wall_in_group, stop.facet_in_group
+    force_limit, check_from_step = stop.force_limit, stop.check_from_step
+    facet_wear, wear_coefficient, facet_hardness = effects.wear, effects.wear_coefficient, effects.facet_hardness
+    vertex_force_sum = np.zeros(vert_ref.shape)
     n = pos.shape[0]
     nv = vert_ref.shape[0]
     nw = wall_point.shape[0]
@@ -507,13 +538,15 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
             for w in range(nw):
                 for k in range(3):
                     wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
-            stepper.sphere_pass(parallel, s_blocks, s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass,
-                                s_inv_inertia, s_mat, s_kinematic, params, gravity, cundall, dt, rolling, s_start, s_entries, s_pair_force,
-                                s_torque_i, s_torque_j, wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start,
-                                wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_unit_normal, facet_mat,
-                                vf_start, vf_list, s_depth, cand_start, cand_facet, hist_sf, c_force, c_point,
-                                c_normal, c_weight, c_overlap, s_ext_force, s_ext_torque, s_force, s_torque,
-                                s_ref_pos, s_block_move2)
+            stepper.sphere_pass(parallel, s_blocks, (s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass,
+                                                     s_inv_inertia, s_mat, s_kinematic),
+                                (s_start, s_entries, s_pair_force, s_torque_i, s_torque_j),
+                                (wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start, wcand_wall, hist_sw,
+                                 sw_force),
+                                (verts, vert_vel, tri, facet_unit_normal, facet_mat, vf_start, vf_list, s_depth,
+                                 cand_start, cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap),
+                                (params, gravity, cundall, dt, rolling),
+                                (s_ext_force, s_ext_torque, s_force, s_torque, s_ref_pos, s_block_move2))
             if facet_wear.shape[0]:
                 wear.sphere_rows(cand_start, cand_facet, s_pos, s_vel, s_omega, s_mat, facet_mat, params, tri,
                                  vert_vel, c_point, c_force, c_normal, c_weight, c_overlap, wear_coefficient,
@@ -601,11 +634,14 @@ def advance_window(pos, vel, quat, ang_mom, omega, mass, inv_inertia, mat, param
                  world_verts, world_normals, world_offsets)
     world_omega(quat, ang_mom, inv_inertia, omega)
     rows.copy_into(sphere_force_last, s_force)
-    return (done, reason, pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, built, rebuilds,
-            pf_force, pf_weight, pf_contact, footprints, fp_count, started, pk_facet, pk_contact, pk_force,
-            pk_footprint, pk_count,
-            pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw, c_force,
-            c_point, c_normal, c_weight, c_overlap, ps_body, ps_sphere, hist_ps)
+    return (done, reason, built, rebuilds, started, vertex_force_sum,
+            records.BodyRows(pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ps_body,
+                             ps_sphere, hist_ps, pf_force, pf_weight, pf_contact, footprints, fp_count,
+                             body_force_last, pen, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint,
+                             pk_count),
+            records.Lists(pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
+                          s_ref_pos, ref_vert, ref_wall),
+            records.Contacts(c_force, c_point, c_normal, c_weight, c_overlap))
 
 
 @njit(cache=True, nogil=True)

@@ -19,7 +19,7 @@ from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 from cosim_common.scene.motion import MotionSpec, RigidMotion
 
-from . import bonds, energy, generate, packing, poly_stepper, stepper, tangent, wear
+from . import bonds, energy, generate, packing, poly_stepper, records, stepper, tangent, wear
 from .contacts import poly_facet
 from .laws import table
 from .laws.volumetric import HISTORY_COLUMNS
@@ -34,21 +34,9 @@ from .timestep import plan, sphere_count
 STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kinetic_energy",
                 stepper.STOP_UNBALANCED: "unbalanced_force", poly_stepper.STOP_REST: "at_rest",
                 poly_stepper.STOP_PEAK: "penetration_peak"}
-# arrays that change during a run; the rest follows from the scene
-STATE = ("pos", "vel", "omega", "radius", "mass", "material", "kinematic", "sphere_in_group", "wall_point",
-         "u_start", "pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
-         "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall", "vertex_force_last", "wall_force_last",
-         "sphere_force_last", "c_force", "c_point", "c_normal", "c_weight", "c_overlap", "inflow_done", "counters",
-         # polyhedra: centroid, velocity, orientation, angular momentum (world, half a step behind), contacts
-         "p_pos", "p_vel", "p_quat", "p_angmom", "p_omega", "p_ref_pos", "pp_i", "pp_j", "hist_pp", "pp_cache",
-         "pf_start",
-         "pf_facet", "hist_pf", "hist_pw", "p_force_last", "pf_force", "pf_weight", "pf_contact", "pf_footprint",
-         "pf_count", "pen", "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "pk_footprint",
-         "pk_count", "wall_active", "energy", "wear",
-         # polyhedron-sphere rows
-         "ps_body", "ps_sphere", "hist_ps",
-         # parallel bonds (bonds.py)
-         "bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log")
+# the arrays that change during a run (a checkpoint's): the steppers' records' (records.py), then the inflows'
+# count and the counters
+STATE = records.STATE_FIELDS + ("inflow_done", "counters")
 FOOTPRINT_SLACK = 8
 # Below this many spheres a step is too short for threads to win back what starting them costs each step
 # (BENCHMARKS.md, "Serial or parallel kernels"): such scenes run, and compile, the serial kernels only, unless
@@ -384,40 +372,45 @@ class DemSolver:
         self.last_steps = steps
         if self.inflows:
             self._insert_inflow(steps)
-        nv = len(self.facets.vertices)
         target = st["u_start"].copy()
         if u_end is not None:
             target[:self.n_fe_vertices] = np.ascontiguousarray(u_end, dtype=float).reshape(-1, 3)
-        force_sum = np.zeros((nv, 3))
         if st["counters"][2] != 0:
             return self.coupling_force_last
         if self.poly:
-            return self._advance_polyhedra(target, force_sum, steps)
-        sp, f, w, c = self.spec, self.facets, self.walls, st["counters"]
-        stop = sp.stop
-        check_from = math.ceil(stop.min_time / self.dt)
-        radius, mass = st["radius"], st["mass"]
-        inv_inertia = self._sphere_inv_inertia()
-        rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
-        out = stepper.advance_window(
-            st["pos"], st["vel"], st["omega"], radius, mass, 1.0 / mass, inv_inertia, st["material"],
-            st["kinematic"], self.params, self.gravity, sp.cundall_damping, self.dt, steps,
-            self.skin, self.rolling, self.friction, st["wall_point"], w.normal, wall_vel, wall_step, w.material,
-            self.vert_local, st["u_start"], target, f.body, rot, centre, velocity, omega, f.triangles, f.material,
-            f.vf_start,
-            f.vf_list, self.depth, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
-            st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_vert"],
-            st["ref_wall"], bool(c[3]), force_sum,
-            st["vertex_force_last"], st["wall_force_last"], st["sphere_force_last"], st["sphere_in_group"],
-            self.wall_in_group, self.facet_in_group, self.force_limit, stop.kinetic_energy_below or 0.0,
-            stop.unbalanced_force_below or 0.0, check_from, int(c[0]),
-            st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"], st["wear"],
-            self.wear_coefficient, self.facet_hardness, st["bond_pair"], st["bond_param"], st["bond_state"],
-            st["bond_intact"], st["bond_log"], *self._loads(steps), self.parallel)
-        (done, reason, st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
-         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], built, rebuilds, st["c_force"],
-         st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"]) = out
+            return self._advance_polyhedra(target, steps)
+        done, reason, built, rebuilds, force_sum, lists, contacts = stepper.advance_window(
+            *self._window_records(target, steps), self.parallel)
+        self.state.update(lists._asdict())
+        self.state.update(contacts._asdict())
         return self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
+
+    def _window_records(self, target: np.ndarray, steps: int) -> tuple:
+        """The sphere stepper's records for the coming window, built from the state by name (records.py): the
+        facets move to `target`."""
+        st, sp, f, w, c = self.state, self.spec, self.facets, self.walls, self.state["counters"]
+        stop = sp.stop
+        rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
+        sphere_load, load_factor = self._loads(steps)
+        return (
+            records.from_state(records.Spheres, st, inv_mass=1.0 / st["mass"], inv_inertia=self._sphere_inv_inertia()),
+            records.Run(params=self.params, gravity=self.gravity, cundall=sp.cundall_damping, dt=self.dt,
+                        n_steps=steps, first_step=int(c[0]), skin=self.skin, rolling=self.rolling,
+                        friction=self.friction, built=bool(c[3])),
+            records.from_state(records.Walls, st, wall_normal=w.normal, wall_vel=wall_vel, wall_step=wall_step,
+                               wall_mat=w.material),
+            records.from_state(records.Facets, st, vert_local=self.vert_local, u_end=target, vert_body=f.body,
+                               body_rot=rot, body_centre=centre, body_vel=velocity, body_omega=omega,
+                               tri=f.triangles, facet_mat=f.material, vf_start=f.vf_start, vf_list=f.vf_list,
+                               depth=self.depth),
+            records.from_state(records.Lists, st), records.from_state(records.Contacts, st),
+            records.from_state(records.Forces, st),
+            records.from_state(records.Stop, st, wall_in_group=self.wall_in_group, facet_in_group=self.facet_in_group,
+                               force_limit=self.force_limit, kinetic_limit=stop.kinetic_energy_below or 0.0,
+                               unbalanced_limit=stop.unbalanced_force_below or 0.0,
+                               check_from_step=math.ceil(stop.min_time / self.dt)),
+            records.from_state(records.Effects, st, wear_coefficient=self.wear_coefficient,
+                               facet_hardness=self.facet_hardness, sphere_load=sphere_load, load_factor=load_factor))
 
     def _end_window(self, target, force_sum, done, reason, built, rebuilds, steps) -> np.ndarray:
         """Counters and the facets' start for the next window (where a stop cut this one short, the facets got
@@ -437,41 +430,25 @@ class DemSolver:
         st = self.state
         return 1.0 / (0.4 * st["mass"] * st["radius"] ** 2) if self.rotation else np.zeros_like(st["mass"])
 
-    def _advance_polyhedra(self, target: np.ndarray, force_sum: np.ndarray, steps: int) -> np.ndarray:
-        st, sp, f, w, c, b = self.state, self.spec, self.facets, self.walls, self.state["counters"], self.poly
-        stop = sp.stop
-        rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
-        out = poly_stepper.advance_window(
-            st["p_pos"], st["p_vel"], st["p_quat"], st["p_angmom"], st["p_omega"], self.p_mass, self.p_inv_inertia,
-            self.p_material, self.params, self.gravity, sp.cundall_damping, self.dt, steps,
-            self.skin, self.p_friction, b.body_vertices, b.body_normals, b.body_offsets, b.face_start,
-            b.face_index, b.vbeg, b.fbeg, b.ibeg, b.radius, b.world_vertices, b.world_normals, b.world_offsets,
-            st["wall_point"], w.normal, wall_vel, wall_step, w.material, st["wall_active"], self.wall_waits,
-            self.wall_gap, self.vert_local, st["u_start"], target, f.body, rot, centre, velocity, omega,
-            f.triangles, f.material, self.edge_dir,
-            self.vertex_partner, self.facet_neighbours, self.poly_depth, st["pp_i"], st["pp_j"], st["hist_pp"],
-            st["pp_cache"], st["pf_start"], st["pf_facet"],
-            st["hist_pf"], st["hist_pw"], st["p_ref_pos"], st["ref_vert"], bool(c[3]), force_sum,
-            st["vertex_force_last"], st["wall_force_last"], st["p_force_last"], self.p_in_group, self.wall_in_group,
-            self.facet_in_group, self.force_limit, stop.rest_speed,
-            max(1, math.ceil(stop.rest_duration / self.dt)), stop.at_rest, stop.penetration_peak,
-            math.ceil(stop.min_time / self.dt), int(c[0]), st["pf_force"], st["pf_weight"], st["pf_contact"],
-            st["pf_footprint"], st["pf_count"], st["pen"], st["energy"], st["wear"], self.wear_coefficient,
-            self.facet_hardness, st["vertex_force_peak"], st["pk_facet"],
-            st["pk_contact"], st["pk_force"], st["pk_footprint"], st["pk_count"], self.ws_facet, self.ws_pair,
-            st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], self._sphere_inv_inertia(),
-            st["material"], st["kinematic"], self.rolling, self.friction, f.vf_start, f.vf_list, st["pair_i"],
-            st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"], st["hist_sf"], st["wcand_start"],
-            st["wcand_wall"], st["hist_sw"], st["ref_pos"], st["ref_wall"], st["sphere_force_last"],
-            st["sphere_in_group"], st["c_force"], st["c_point"], st["c_normal"], st["c_weight"], st["c_overlap"],
-            st["ps_body"], st["ps_sphere"], st["hist_ps"], self.depth, self.parallel, self.has_spheres,
-            self.has_pairs)
-        (done, reason, st["pp_i"], st["pp_j"], st["hist_pp"], st["pp_cache"], st["pf_start"], st["pf_facet"],
-         st["hist_pf"], built, rebuilds, st["pf_force"], st["pf_weight"], st["pf_contact"], st["pf_footprint"],
-         st["pf_count"], started, st["pk_facet"], st["pk_contact"], st["pk_force"], st["pk_footprint"],
-         st["pk_count"], st["pair_i"], st["pair_j"], st["hist_ss"], st["cand_start"], st["cand_facet"],
-         st["hist_sf"], st["wcand_start"], st["wcand_wall"], st["hist_sw"], st["c_force"], st["c_point"],
-         st["c_normal"], st["c_weight"], st["c_overlap"], st["ps_body"], st["ps_sphere"], st["hist_ps"]) = out
+    def _advance_polyhedra(self, target: np.ndarray, steps: int) -> np.ndarray:
+        st, c, b, stop = self.state, self.state["counters"], self.poly, self.spec.stop
+        done, reason, built, rebuilds, started, force_sum, body_rows, lists, contacts = poly_stepper.advance_window(
+            records.from_state(records.Bodies, st, p_mass=self.p_mass, p_inv_inertia=self.p_inv_inertia,
+                               p_material=self.p_material, p_friction=self.p_friction, body_vertices=b.body_vertices,
+                               body_normals=b.body_normals, body_offsets=b.body_offsets, face_start=b.face_start,
+                               face_index=b.face_index, vbeg=b.vbeg, fbeg=b.fbeg, ibeg=b.ibeg, bound_radius=b.radius,
+                               world_vertices=b.world_vertices, world_normals=b.world_normals,
+                               world_offsets=b.world_offsets, ws_facet=self.ws_facet, ws_pair=self.ws_pair,
+                               p_in_group=self.p_in_group, rest_speed=stop.rest_speed,
+                               rest_steps=max(1, math.ceil(stop.rest_duration / self.dt)), rest_stop=stop.at_rest,
+                               peak_stop=stop.penetration_peak, wall_waits=self.wall_waits, wall_gap=self.wall_gap,
+                               edge_dir=self.edge_dir, vertex_partner=self.vertex_partner,
+                               facet_neighbours=self.facet_neighbours, poly_depth=self.poly_depth),
+            records.from_state(records.BodyRows, st), *self._window_records(target, steps), self.parallel,
+            self.has_spheres, self.has_pairs)
+        st.update(body_rows._asdict())
+        st.update(lists._asdict())
+        st.update(contacts._asdict())
         if started:
             print(f"dem: particles at rest at t = {(c[0] + done) * self.dt:.6g} s; the waiting walls start",
                   file=sys.stderr, flush=True)

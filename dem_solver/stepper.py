@@ -10,7 +10,7 @@ bit (docs/threads.md).
 import numpy as np
 from numba import njit, prange
 
-from . import collider, integrator, rows, wear, worksharing
+from . import collider, integrator, records, rows, wear, worksharing
 from .contacts import sphere_bond, sphere_facet, sphere_sphere, sphere_wall
 
 NO_STOP, STOP_FORCE, STOP_KINETIC, STOP_UNBALANCED = 0, 1, 2, 3
@@ -117,23 +117,13 @@ def _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out):
 
 
 @njit(cache=True, nogil=True)
-def sphere_pass(parallel, blocks, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params, gravity,
-                cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j, wall_point, wall_normal,
-                wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force, verts, vert_vel, tri, facet_normal,
-                facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force, c_point, c_normal,
-                c_weight, c_overlap, ext_force, ext_torque, force, torque, ref_pos, block_move2):
+def sphere_pass(parallel, blocks, spheres, pairs, walls, facets, law, out):
     """Every sphere's contacts gathered and the sphere integrated, a block of `blocks` (`sphere_blocks`) a
-    task; `parallel` None compiles the serial loop only. block_move2 (one per block): each block's largest
-    squared move from ref_pos after the step."""
-    spheres = (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic)
-    pairs = (p_start, p_entries, pair_force, torque_i, torque_j)
-    walls = (wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force)
-    facets = (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf,
-              c_force, c_point, c_normal, c_weight, c_overlap)
-    law = (params, gravity, cundall, dt, rolling)
-    out = (ext_force, ext_torque, force, torque, ref_pos, block_move2)
+    task; `parallel` None compiles the serial loop only. The tuples as `_sphere_steps` reads them; out's
+    block_move2 (one per block): each block's largest squared move from ref_pos after the step. The sphere
+    stepper runs the same two branches in its own body (`advance_window`)."""
     if parallel is None:
-        _sphere_steps(0, 0, pos.shape[0], spheres, pairs, walls, facets, law, out)
+        _sphere_steps(0, 0, spheres[0].shape[0], spheres, pairs, walls, facets, law, out)
     else:
         _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out)
 
@@ -201,28 +191,44 @@ def contact_arrays(n_pairs, n_wall_rows, n_facet_rows):
 
 
 @njit(cache=True, nogil=True)
-def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic,
-                   params, gravity, cundall, dt, n_steps, skin, rolling, friction,
-                   wall_point, wall_normal, wall_vel, wall_step, wall_mat,
-                   vert_ref, u_start, u_end, vert_body, body_rot, body_centre, body_vel, body_omega, tri, facet_mat,
-                   vf_start, vf_list, depth,
-                   pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
-                   ref_pos, ref_vert, ref_wall, built,
-                   vertex_force_sum, vertex_force_last, wall_force_last, sphere_force_last,
-                   sphere_in_group, wall_in_group, facet_in_group, force_limit,
-                   kinetic_limit, unbalanced_limit, check_from_step, first_step,
-                   c_force, c_point, c_normal, c_weight, c_overlap, facet_wear, wear_coefficient, facet_hardness,
-                   bond_pair, bond_param, bond_state, bond_intact, bond_log, sphere_load, load_factor, parallel):
-    """Advances up to `n_steps` steps; the facets move linearly from u_start to u_end across the window, the
-    moving bodies' (vert_body >= 0) by their rigid motion at each step (body_*: (n_steps, n_bodies, ...), rot
-    and centre the pose, vel and omega the centre's velocity and the angular velocity), the walls by
-    wall_step[step] at wall_vel[step] (n_steps, nw, 3). facet_wear (n_facets, wear.COLUMNS), or no rows
-    without wear, gathers the facets' wear (wear.py). bond_*: the parallel bonds (bonds.py; no rows without them).
-    sphere_load (n_loads, n, 3), no rows without dem.loads: each sphere's share of each load at full strength,
-    scaled by load_factor[step, load].
+def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, effects, parallel):
+    """Advances up to `run.n_steps` steps (the records: records.py); the facets move linearly from u_start to
+    u_end across the window, the moving bodies' (vert_body >= 0) by their rigid motion at each step, the walls
+    by wall_step[step] at wall_vel[step]. wear (n_facets, wear.COLUMNS), or no rows without wear, gathers the
+    facets' wear (wear.py). bond_*: the parallel bonds (bonds.py; no rows without them). sphere_load
+    (n_loads, n, 3), no rows without dem.loads: each sphere's share of each load at full strength, scaled by
+    load_factor[step, load].
 
-    Returns (steps done, stop reason, the neighbour lists and histories as they are now, rebuild count).
+    Returns (steps done, stop reason, whether the lists are built, rebuild count, the window's sum of the
+    vertex forces, the lists and the facet rows' contacts as they are now: records.Lists, records.Contacts).
     """
+    # read once, by name: below, the arrays as the kernels take them
+    pos, vel, omega, radius, mass = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass
+    mat, kinematic, inv_mass, inv_inertia = spheres.material, spheres.kinematic, spheres.inv_mass, spheres.inv_inertia
+    params, gravity, cundall, dt, n_steps = run.params, run.gravity, run.cundall, run.dt, run.n_steps
+    first_step, skin, rolling, friction, built = run.first_step, run.skin, run.rolling, run.friction, run.built
+    wall_point, wall_normal, wall_vel, wall_step = walls.wall_point, walls.wall_normal, walls.wall_vel, walls.wall_step
+    wall_mat = walls.wall_mat
+    vert_ref, u_start, u_end, vert_body = facets.vert_local, facets.u_start, facets.u_end, facets.vert_body
+    body_rot, body_centre, body_vel = facets.body_rot, facets.body_centre, facets.body_vel
+    body_omega, tri, facet_mat, depth = facets.body_omega, facets.tri, facets.facet_mat, facets.depth
+    vf_start, vf_list = facets.vf_start, facets.vf_list
+    pair_i, pair_j, hist_ss, cand_start, cand_facet = lists.pair_i, lists.pair_j, lists.hist_ss, lists.cand_start, \
+        lists.cand_facet
+    hist_sf, wcand_start, wcand_wall, hist_sw = lists.hist_sf, lists.wcand_start, lists.wcand_wall, lists.hist_sw
+    ref_pos, ref_vert, ref_wall = lists.ref_pos, lists.ref_vert, lists.ref_wall
+    c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
+        contacts.c_weight, contacts.c_overlap
+    vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
+    sphere_force_last = forces.sphere_force_last
+    sphere_in_group, wall_in_group, facet_in_group = stop.sphere_in_group, stop.wall_in_group, stop.facet_in_group
+    force_limit, kinetic_limit, unbalanced_limit = stop.force_limit, stop.kinetic_limit, stop.unbalanced_limit
+    check_from_step = stop.check_from_step
+    facet_wear, wear_coefficient, facet_hardness = effects.wear, effects.wear_coefficient, effects.facet_hardness
+    bond_pair, bond_param, bond_state = effects.bond_pair, effects.bond_param, effects.bond_state
+    bond_intact, bond_log, sphere_load, load_factor = effects.bond_intact, effects.bond_log, effects.sphere_load, \
+        effects.load_factor
+    vertex_force_sum = np.zeros(vert_ref.shape)
     n = pos.shape[0]
     nv = vert_ref.shape[0]
     nw = wall_point.shape[0]
@@ -296,12 +302,19 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
                 for i in range(n):
                     for k in range(3):
                         ext_force[i, k] += factor * sphere_load[load, i, k]
-        sphere_pass(parallel, blocks, pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic, params,
-                    gravity, cundall, dt, rolling, p_start, p_entries, pair_force, torque_i, torque_j,
-                    wall_point, wall_normal, wall_vel[step], wall_mat, wcand_start, wcand_wall, hist_sw, sw_force,
-                    verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                    cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap, ext_force,
-                    ext_torque, force, torque, ref_pos, block_move2)
+        # the pass as sphere_pass runs it, its branches pruned here on `parallel`: the serial pass is inlined
+        # into this kernel rather than compiled as a function of its own (sphere_pass: the polyhedron stepper's)
+        sphere_arrays = (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic)
+        pair_arrays = (p_start, p_entries, pair_force, torque_i, torque_j)
+        wall_arrays = (wall_point, wall_normal, wall_vel[step], wall_mat, wcand_start, wcand_wall, hist_sw, sw_force)
+        facet_arrays = (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
+                        cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap)
+        law = (params, gravity, cundall, dt, rolling)
+        out = (ext_force, ext_torque, force, torque, ref_pos, block_move2)
+        if parallel is None:
+            _sphere_steps(0, 0, n, sphere_arrays, pair_arrays, wall_arrays, facet_arrays, law, out)
+        else:
+            _sphere_pass_parallel(blocks, sphere_arrays, pair_arrays, wall_arrays, facet_arrays, law, out)
         if facet_wear.shape[0]:
             wear.sphere_rows(cand_start, cand_facet, pos, vel, omega, mat, facet_mat, params, tri, vert_vel, c_point,
                              c_force, c_normal, c_weight, c_overlap, wear_coefficient, facet_hardness, dt, facet_wear)
@@ -345,6 +358,7 @@ def advance_window(pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, ki
         if reason != NO_STOP:
             break
     rows.copy_into(sphere_force_last, force)
-    return (done, reason, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-            hist_sw, built, rebuilds,
-            c_force, c_point, c_normal, c_weight, c_overlap)
+    return (done, reason, built, rebuilds, vertex_force_sum,
+            records.Lists(pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
+                          ref_pos, ref_vert, ref_wall),
+            records.Contacts(c_force, c_point, c_normal, c_weight, c_overlap))

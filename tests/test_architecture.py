@@ -117,3 +117,13 @@ def test_no_import_cycle_between_packages():
     for level in (tops, graph):
         cycle = _find_cycle(level)
         assert cycle is None, " -> ".join(cycle)
+
+
+def test_the_steppers_take_records_not_argument_lists():
+    """A window's arrays reach the steppers as records named by the state (dem_solver/records.py): two arrays of
+    one dtype and shape can no longer trade places in a call of a hundred positional arguments."""
+    for path, most in (("dem_solver/stepper.py", 10), ("dem_solver/poly_stepper.py", 14)):
+        tree = ast.parse((ROOT / path).read_text())
+        window = next(node for node in ast.walk(tree)
+                      if isinstance(node, ast.FunctionDef) and node.name == "advance_window")
+        assert len(window.args.args) <= most, path

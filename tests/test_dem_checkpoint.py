@@ -75,3 +75,9 @@ def test_restore_rejects_a_foreign_file(tmp_path):
         s.restore(str(path))
     with pytest.raises(ValueError, match="no checkpoint"):
         s.restore()
+
+
+def test_the_checkpoint_holds_every_array_of_the_state_and_no_other():
+    """STATE is read off the sphere stepper's records (records.py): an array added to the state but to no record,
+    or to a record's state but never set up, fails here rather than going missing from checkpoints."""
+    assert sorted(make().state) == sorted(STATE)

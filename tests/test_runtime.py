@@ -92,7 +92,7 @@ from dem_solver.contacts import sphere_sphere
 from dem_solver.warmup import _stand_in_section, compile_for
 spec = build(DemSpec, _stand_in_section(int(sys.argv[1] == "polyhedra"), int(sys.argv[2])), "dem")
 compile_for(spec, True)
-print(len(stepper.sphere_pass.signatures), len(stepper._sphere_pass_parallel.signatures),
+print(len(stepper.advance_window.signatures), len(stepper._sphere_pass_parallel.signatures),
       len(sphere_sphere.pair_forces.signatures), len(sphere_sphere._pair_forces_parallel.signatures))
 """
 

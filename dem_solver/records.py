@@ -1,0 +1,67 @@
+"""The steppers' arguments as records (named tuples), each field named as the solver's state calls it.
+
+The solver builds each record from its state by field name and the kernels read the fields by name, so two
+arrays of the same dtype and shape can no longer be swapped by position (a record passed in another's place
+fails to compile: its fields are not there), and the checkpoint's list of arrays is read off the records
+(`STATE_FIELDS`). Named tuples rather than structrefs: the kernels are called from Python, where a structref's
+fields are read through getters that numba compiles anew in every process.
+"""
+from collections import namedtuple
+
+_state: list[str] = []
+
+
+def _record(name: str, state: tuple, settings: tuple = ()):
+    """A record of the fields `state` (they evolve in a run: checkpointed) and `settings` (they follow from the
+    scene, or from the state, each window)."""
+    _state.extend(state)
+    return namedtuple(name, state + settings, module=__name__)
+
+
+Spheres = _record("Spheres", ("pos", "vel", "omega", "radius", "mass", "material", "kinematic"),
+                  ("inv_mass", "inv_inertia"))
+# the window's contact table, integration and list skin, and where the run is; friction the spheres'
+Run = _record("Run", (), ("params", "gravity", "cundall", "dt", "n_steps", "first_step", "skin", "rolling",
+                          "friction", "built"))
+# wall_vel and wall_step (n_steps, nw, 3): each step's velocity and displacement
+Walls = _record("Walls", ("wall_point",), ("wall_normal", "wall_vel", "wall_step", "wall_mat"))
+# the facets move from u_start to u_end across the window, a rigid body's (vert_body >= 0) by body_* (n_steps,
+# n_bodies, ...): rot and centre its pose, vel and omega its centre's and its angular velocity; depth the
+# spheres' depth behind a facet
+Facets = _record("Facets", ("u_start",), ("vert_local", "u_end", "vert_body", "body_rot", "body_centre", "body_vel",
+                                          "body_omega", "tri", "facet_mat", "vf_start", "vf_list", "depth"))
+# the spheres' neighbour lists with their tangential histories, and the positions they were built at
+Lists = _record("Lists", ("pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
+                          "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall"))
+# the spheres' facet rows' last force, contact point, normal, barycentric weights and overlap
+Contacts = _record("Contacts", ("c_force", "c_point", "c_normal", "c_weight", "c_overlap"))
+# the last step's forces, written in place
+Forces = _record("Forces", ("vertex_force_last", "wall_force_last", "sphere_force_last"))
+Stop = _record("Stop", ("sphere_in_group",), ("wall_in_group", "facet_in_group", "force_limit", "kinetic_limit",
+                                              "unbalanced_limit", "check_from_step"))
+# wear (wear.py; no rows without), the parallel bonds (bonds.py), the loads' share per sphere and strength
+Effects = _record("Effects", ("wear", "bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log"),
+                  ("wear_coefficient", "facet_hardness", "sphere_load", "load_factor"))
+# The polyhedra (poly_stepper.py): centroid, velocity, orientation, angular momentum (world, half a step
+# behind) and angular velocity, the energy balance (energy.py), the walls that wait for them to rest; their
+# shapes (polyhedra/shape.py), mass properties, stop rules, clipping workspaces and the facets' regions for them
+Bodies = _record("Bodies", ("p_pos", "p_vel", "p_quat", "p_angmom", "p_omega", "energy", "wall_active"),
+                 ("p_mass", "p_inv_inertia", "p_material", "p_friction", "body_vertices", "body_normals",
+                  "body_offsets", "face_start", "face_index", "vbeg", "fbeg", "ibeg", "bound_radius",
+                  "world_vertices", "world_normals", "world_offsets", "ws_facet", "ws_pair", "p_in_group",
+                  "rest_speed", "rest_steps", "rest_stop", "peak_stop", "wall_waits", "wall_gap", "edge_dir",
+                  "vertex_partner", "facet_neighbours", "poly_depth"))
+# the polyhedra's contact rows: pairs, facet rows, wall histories, polyhedron-sphere rows, the positions the
+# lists were built at, the facet rows' forces and footprints, the penetration record and the copies at its peak
+BodyRows = _record("BodyRows", ("pp_i", "pp_j", "hist_pp", "pp_cache", "pf_start", "pf_facet", "hist_pf", "hist_pw",
+                                "p_ref_pos", "ps_body", "ps_sphere", "hist_ps", "pf_force", "pf_weight",
+                                "pf_contact", "pf_footprint", "pf_count", "p_force_last", "pen",
+                                "vertex_force_peak", "pk_facet", "pk_contact", "pk_force", "pk_footprint",
+                                "pk_count"))
+
+STATE_FIELDS = tuple(_state)
+
+
+def from_state(record, state: dict, **rest):
+    """A record of the state's arrays of its field names, the others from `rest`."""
+    return record(**{name: rest[name] if name in rest else state[name] for name in record._fields})
