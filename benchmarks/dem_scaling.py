@@ -105,21 +105,23 @@ def rebuild_time(solver) -> float:
     """What a rebuild costs a step, timed alone on the solver's state (the better of two; the state is left
     as it was): the lists with their histories, the pairs by sphere, the sphere pass's blocks and the
     contact arrays, as stepper.advance_window does them."""
-    from dem_solver import collider, stepper
+    from dem_solver import records, stepper
     st = solver.state
+    spheres, run, walls, facets, lists = solver._window_records(st["u_start"], 1)[:5]
     verts = solver.facets.vertices + st["u_start"]
+    surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), tri=facets.tri,
+                              facet_normal=np.zeros((len(facets.tri), 3)), facet_mat=facets.facet_mat,
+                              vf_start=facets.vf_start, vf_list=facets.vf_list, depth=facets.depth)
+    planes = records.Planes(wall_point=walls.wall_point, wall_normal=walls.wall_normal, wall_vel=walls.wall_vel[0],
+                            wall_mat=walls.wall_mat)
     n = len(st["radius"])
     best = math.inf
     for _ in range(2):
         started = time.perf_counter()
-        (pair_i, pair_j, _, cand_start, cand_facet, _, wcand_start, wcand_wall, _) = stepper.rebuild_lists(
-            solver.parallel, st["pos"], st["radius"], verts, solver.facets.triangles, solver.depth,
-            st["wall_point"], solver.walls.normal, solver.skin, solver.friction, st["pair_i"], st["pair_j"],
-            st["hist_ss"], st["cand_start"], st["cand_facet"], st["hist_sf"], st["wcand_start"], st["wcand_wall"],
-            st["hist_sw"])
-        p_start, _ = collider.pairs_by_particle(n, pair_i, pair_j)
-        stepper.sphere_blocks(solver.parallel, p_start, wcand_start, cand_start)
-        stepper.contact_arrays(len(pair_i), len(wcand_wall), len(cand_facet))
+        rebuilt = stepper.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
+        rows = stepper.list_rows(n, rebuilt)
+        stepper.sphere_blocks(solver.parallel, rows.p_start, rebuilt.wcand_start, rebuilt.cand_start)
+        stepper.no_contacts(len(rebuilt.cand_facet))
         best = min(best, time.perf_counter() - started)
     return best
 

@@ -60,20 +60,20 @@ def scene(n: int, seed: int, box: float) -> dict:
 
 def profile(solver, repeats: int = 200) -> dict:
     """CPU time per step of each kernel of a step, called alone on the settled state (the state moves on)."""
-    from dem_solver import collider, stepper
-    from dem_solver.contacts import sphere_sphere
+    from dem_solver import collider, records, stepper
+    from dem_solver.contacts import sphere_facet, sphere_sphere
     st, f, w = solver.state, solver.facets, solver.walls
     n = len(st["radius"])
-    pair_force = np.zeros((len(st["pair_i"]), 3))
-    ti, tj = np.zeros_like(pair_force), np.zeros_like(pair_force)
-    p_start, p_entries = collider.pairs_by_particle(n, st["pair_i"], st["pair_j"])
-    force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-    inv_inertia = 1.0 / (0.4 * st["mass"] * st["radius"] ** 2)
+    # the records of a window in which nothing moves, as the stepper takes them
+    spheres, run, _, _, lists, contacts = solver._window_records(st["u_start"], 1)[:6]
+    rows = stepper.list_rows(n, lists)
     verts = f.vertices + st["u_start"]
-    from dem_solver.contacts import sphere_facet
     normals = np.empty((len(f.triangles), 3))
     sphere_facet.unit_normals(verts, f.triangles, normals)
-    sw_force = np.zeros((len(st["wcand_wall"]), 3))
+    surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), tri=f.triangles, facet_normal=normals,
+                              facet_mat=f.material, vf_start=f.vf_start, vf_list=f.vf_list, depth=solver.depth)
+    planes = records.Planes(wall_point=st["wall_point"], wall_normal=w.normal, wall_vel=w.velocity,
+                            wall_mat=w.material)
     timings = {}
 
     def timed(name, call):
@@ -84,27 +84,18 @@ def profile(solver, repeats: int = 200) -> dict:
         timings[name] = 1e6 * (time.perf_counter() - t0) / repeats
 
     no_ext = np.zeros((0, 3))
-    timed("pair_forces", lambda: sphere_sphere.pair_forces(
-        solver.parallel, st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], st["material"], solver.params,
-        st["pair_i"], st["pair_j"], st["hist_ss"], solver.dt, solver.rolling, pair_force, ti, tj))
-    spheres = (st["pos"], st["vel"], st["omega"], st["radius"], st["mass"], 1.0 / st["mass"], inv_inertia,
-               st["material"], st["kinematic"])
-    pairs = (p_start, p_entries, pair_force, ti, tj)
-    law = (solver.params, solver.gravity, solver.spec.cundall_damping, solver.dt, solver.rolling)
+    timed("pair_forces", lambda: sphere_sphere.pair_forces(solver.parallel, spheres, run, lists, rows))
 
-    def sphere_pass(wcand_start, cand_start):
-        blocks = stepper.sphere_blocks(solver.parallel, p_start, wcand_start, cand_start)
-        walls = (st["wall_point"], w.normal, w.velocity, w.material, wcand_start, st["wcand_wall"], st["hist_sw"],
-                 sw_force)
-        facets = (verts, np.zeros_like(verts), f.triangles, normals, f.material, f.vf_start, f.vf_list, solver.depth,
-                  cand_start, st["cand_facet"], st["hist_sf"], st["c_force"], st["c_point"], st["c_normal"],
-                  st["c_weight"], st["c_overlap"])
-        out = (no_ext, no_ext, force, torque, st["ref_pos"], np.zeros(len(blocks) - 1))
-        return lambda: stepper.sphere_pass(solver.parallel, blocks, spheres, pairs, walls, facets, law, out)
+    def sphere_pass(lists):
+        blocks = stepper.sphere_blocks(solver.parallel, rows.p_start, lists.wcand_start, lists.cand_start)
+        totals = records.Totals(force=np.zeros((n, 3)), torque=np.zeros((n, 3)), ext_force=no_ext, ext_torque=no_ext,
+                                block_move2=np.zeros(len(blocks) - 1))
+        return lambda: stepper.sphere_pass(solver.parallel, blocks, spheres, run, planes, surface, lists, rows,
+                                           contacts, totals)
 
-    timed("sphere_pass (gather, walls, facets, integrate)", sphere_pass(st["wcand_start"], st["cand_start"]))
+    timed("sphere_pass (gather, walls, facets, integrate)", sphere_pass(lists))
     no_cand = np.zeros(n + 1, np.int64)
-    timed("  of which gather + integrate only", sphere_pass(no_cand, no_cand))
+    timed("  of which gather + integrate only", sphere_pass(lists._replace(wcand_start=no_cand, cand_start=no_cand)))
     timings["facet candidates"] = int(st["cand_start"][-1])
     timed("list rebuild (when due)", lambda: (
         collider.build_pairs(solver.parallel, st["pos"], st["radius"], solver.skin, len(st["pair_i"])),

@@ -305,22 +305,16 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     pk_contact, pk_force, pk_footprint = body_rows.pk_contact, body_rows.pk_force, body_rows.pk_footprint
     pk_count = body_rows.pk_count
     s_pos, s_vel, s_omega = sphere_record.pos, sphere_record.vel, sphere_record.omega
-    s_radius, s_mass, s_inv_mass = sphere_record.radius, sphere_record.mass, sphere_record.inv_mass
-    s_inv_inertia, s_mat, s_kinematic = sphere_record.inv_inertia, sphere_record.material, sphere_record.kinematic
+    s_radius, s_mass, s_mat = sphere_record.radius, sphere_record.mass, sphere_record.material
     params, gravity, cundall, dt, n_steps = run.params, run.gravity, run.cundall, run.dt, run.n_steps
-    first_step, skin, rolling, s_friction, built = run.first_step, run.skin, run.rolling, run.friction, run.built
+    first_step, skin, built = run.first_step, run.skin, run.built
     wall_point, wall_normal, wall_vel, wall_step = walls.wall_point, walls.wall_normal, walls.wall_vel, walls.wall_step
     wall_mat = walls.wall_mat
     vert_ref, u_start, u_end, vert_body = facets.vert_local, facets.u_start, facets.u_end, facets.vert_body
     body_rot, body_centre, body_vel = facets.body_rot, facets.body_centre, facets.body_vel
     body_omega, tri, facet_mat, s_depth = facets.body_omega, facets.tri, facets.facet_mat, facets.depth
     vf_start, vf_list = facets.vf_start, facets.vf_list
-    pair_i, pair_j, hist_ss, cand_start, cand_facet = lists.pair_i, lists.pair_j, lists.hist_ss, lists.cand_start, \
-        lists.cand_facet
-    hist_sf, wcand_start, wcand_wall, hist_sw = lists.hist_sf, lists.wcand_start, lists.wcand_wall, lists.hist_sw
     s_ref_pos, ref_vert, ref_wall = lists.ref_pos, lists.ref_vert, lists.ref_wall
-    c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
-        contacts.c_weight, contacts.c_overlap
     vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
     sphere_force_last = forces.sphere_force_last
     sphere_in_group, wall_in_group, facet_in_group = stop.sphere_in_group, stop.wall_in_group, stop.facet_in_group
@@ -367,17 +361,19 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     pf_members = np.empty(pf_facet.shape[0], np.int64)
     pf_in_patch = np.empty(pf_facet.shape[0], np.bool_)
     ns = s_pos.shape[0]
-    s_force = np.zeros((ns, 3))
-    s_torque = np.zeros((ns, 3))
-    s_ext_force = np.zeros((ns, 3))
-    s_ext_torque = np.zeros((ns, 3))
-    facet_unit_normal = np.empty((nf, 3))
+    # the spheres' records (as stepper.advance_window builds them): the facets with their unit normals, the
+    # walls at the velocity they move at this step (wall_vel_now), the lists' rows and the spheres' totals
+    s_surface = records.Surface(verts=verts, vert_vel=vert_vel, tri=tri, facet_normal=np.empty((nf, 3)),
+                                facet_mat=facet_mat, vf_start=vf_start, vf_list=vf_list, depth=s_depth)
     wall_vel_now = np.empty((nw, 3))
-    s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
-    s_blocks = stepper.sphere_blocks(parallel, s_start, wcand_start, cand_start)
-    s_block_move2 = np.zeros(s_blocks.shape[0] - 1)  # written by the sphere pass, not read: checked below
-    (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
-     c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
+    s_planes = records.Planes(wall_point=wall_point, wall_normal=wall_normal, wall_vel=wall_vel_now,
+                              wall_mat=wall_mat)
+    s_rows = stepper.list_rows(ns, lists)
+    s_blocks = stepper.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start, lists.cand_start)
+    # block_move2 is written by the sphere pass, not read: the move is checked below
+    s_totals = records.Totals(force=np.zeros((ns, 3)), torque=np.zeros((ns, 3)), ext_force=np.zeros((ns, 3)),
+                              ext_torque=np.zeros((ns, 3)), block_move2=np.zeros(s_blocks.shape[0] - 1))
+    contacts = stepper.no_contacts(lists.cand_facet.shape[0])
     ps_force = np.zeros((ps_body.shape[0], 3))
     ps_torque_body = np.zeros((ps_body.shape[0], 3))
     ps_torque_sphere = np.zeros((ps_body.shape[0], 3))
@@ -399,7 +395,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
             if spheres is not None and ns:
                 # the sphere kernels' facet normals
-                rows.copy_into(facet_unit_normal, facet_normals[:, poly_facet.TOP])
+                rows.copy_into(s_surface.facet_normal, facet_normals[:, poly_facet.TOP])
         world_omega(quat, ang_mom, inv_inertia, omega)
         move = 0.0
         if built:
@@ -432,15 +428,10 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             footprints = np.zeros((nc, footprints.shape[1], 3))
             fp_count = np.zeros(nc, np.int64)
             if spheres is not None and ns:
-                (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-                 hist_sw) = stepper.rebuild_lists(parallel, s_pos, s_radius, verts, tri, s_depth, wall_point,
-                                                  wall_normal, skin, s_friction, pair_i, pair_j, hist_ss,
-                                                  cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-                                                  hist_sw)
-                s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
-                s_blocks = stepper.sphere_blocks(parallel, s_start, wcand_start, cand_start)
-                (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
-                 c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
+                lists = stepper.rebuild_lists(parallel, sphere_record, run, s_planes, s_surface, lists)
+                s_rows = stepper.list_rows(ns, lists)
+                s_blocks = stepper.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start, lists.cand_start)
+                contacts = stepper.no_contacts(lists.cand_facet.shape[0])
                 new_b, new_s = collider.build_cross_pairs(pos, radius, s_pos, s_radius, skin)
                 if friction:
                     hist_ps = collider.carry_rows(stepper.SERIAL, collider.first_member_start(n, ps_body), ps_sphere,
@@ -477,8 +468,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             wear.polyhedron_rows(pf_facet, pf_force, pf_contact, hist_pf, wear_coefficient, facet_hardness,
                                  facet_wear)
         if spheres is not None and ns:
-            sphere_sphere.pair_forces(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, pair_i,
-                                      pair_j, hist_ss, dt, rolling, s_pair_force, s_torque_i, s_torque_j)
+            sphere_sphere.pair_forces(parallel, sphere_record, run, lists, s_rows)
         # gather in a fixed order: pairs, facets, walls, spheres
         for b in range(n):
             for k in range(3):
@@ -499,7 +489,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
                     torque[b, k] += w_torque[b * nw + w, k]
         if spheres is not None and ns:
             poly_sphere.gather(ps_body, ps_sphere, ps_force, ps_torque_body, ps_torque_sphere, force, torque,
-                               s_ext_force, s_ext_torque)
+                               s_totals.ext_force, s_totals.ext_torque)
         elastic = energy.facet_contacts(pf_facet, pf_owner, pf_contact, facet_normals, facet_offsets, mat, facet_mat,
                                         params, hist_pf)
         for row in range(n * nw):
@@ -538,19 +528,10 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             for w in range(nw):
                 for k in range(3):
                     wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
-            stepper.sphere_pass(parallel, s_blocks, (s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass,
-                                                     s_inv_inertia, s_mat, s_kinematic),
-                                (s_start, s_entries, s_pair_force, s_torque_i, s_torque_j),
-                                (wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start, wcand_wall, hist_sw,
-                                 sw_force),
-                                (verts, vert_vel, tri, facet_unit_normal, facet_mat, vf_start, vf_list, s_depth,
-                                 cand_start, cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap),
-                                (params, gravity, cundall, dt, rolling),
-                                (s_ext_force, s_ext_torque, s_force, s_torque, s_ref_pos, s_block_move2))
+            stepper.sphere_pass(parallel, s_blocks, sphere_record, run, s_planes, s_surface, lists, s_rows, contacts,
+                                s_totals)
             if facet_wear.shape[0]:
-                wear.sphere_rows(cand_start, cand_facet, s_pos, s_vel, s_omega, s_mat, facet_mat, params, tri,
-                                 vert_vel, c_point, c_force, c_normal, c_weight, c_overlap, wear_coefficient,
-                                 facet_hardness, dt, facet_wear)
+                wear.sphere_rows(sphere_record, run, s_surface, lists, contacts, effects)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += wall_active[w] * wall_step[step, w, k]
@@ -558,16 +539,17 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
         if nv:
             sphere_facet.reduce_to_vertices(pf_facet, tri, pf_force, pf_weight, vertex_force_last)
             if spheres is not None and ns:
-                sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
+                sphere_facet.reduce_to_vertices(lists.cand_facet, tri, contacts.c_force, contacts.c_weight,
+                                                vertex_force_last)
             integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, body_rot[step])
         wall_force_last[:] = 0.0
         for b in range(n):
             for w in range(nw):
                 for k in range(3):
                     wall_force_last[w, k] -= w_force[b * nw + w, k]
-        for c in range(wcand_wall.shape[0]):
+        for c in range(lists.wcand_wall.shape[0]):
             for k in range(3):
-                wall_force_last[wcand_wall[c], k] += sw_force[c, k]
+                wall_force_last[lists.wcand_wall[c], k] += s_rows.wall_force[c, k]
         wall_power = 0.0
         for v in range(nv):
             for k in range(3):
@@ -600,9 +582,9 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             # in scalars: array temporaries here cost a microsecond a step
             wx, wy, wz = _group_sum(wall_in_group, wall_force_last)
             bx, by, bz = _group_sum(body_in_group, body_force_last)
-            sx, sy, sz = _group_sum(sphere_in_group, s_force)
+            sx, sy, sz = _group_sum(sphere_in_group, s_totals.force)
             px, py, pz = _group_rows_sum(pf_facet, facet_in_group, pf_force)
-            cx, cy, cz = _group_rows_sum(cand_facet, facet_in_group, c_force)
+            cx, cy, cz = _group_rows_sum(lists.cand_facet, facet_in_group, contacts.c_force)
             gx, gy, gz = wx + bx + sx - px - cx, wy + by + sy - py - cy, wz + bz + sz - pz - cz
             if np.sqrt(gx ** 2 + gy ** 2 + gz ** 2) >= force_limit:
                 reason = STOP_FORCE
@@ -633,15 +615,13 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                  world_verts, world_normals, world_offsets)
     world_omega(quat, ang_mom, inv_inertia, omega)
-    rows.copy_into(sphere_force_last, s_force)
+    rows.copy_into(sphere_force_last, s_totals.force)
     return (done, reason, built, rebuilds, started, vertex_force_sum,
             records.BodyRows(pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ps_body,
                              ps_sphere, hist_ps, pf_force, pf_weight, pf_contact, footprints, fp_count,
                              body_force_last, pen, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint,
                              pk_count),
-            records.Lists(pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
-                          s_ref_pos, ref_vert, ref_wall),
-            records.Contacts(c_force, c_point, c_normal, c_weight, c_overlap))
+            lists, contacts)
 
 
 @njit(cache=True, nogil=True)

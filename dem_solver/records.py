@@ -61,6 +61,22 @@ BodyRows = _record("BodyRows", ("pp_i", "pp_j", "hist_pp", "pp_cache", "pf_start
 
 STATE_FIELDS = tuple(_state)
 
+# The records the steppers build a step from, for the contact kernels: nothing in them is checkpointed.
+# The facets and the walls where they are at this step (verts, vert_vel and facet_normal written in place each
+# step, wall_vel the step's row of Walls.wall_vel); depth as in Facets
+Surface = namedtuple("Surface", ("verts", "vert_vel", "tri", "facet_normal", "facet_mat", "vf_start", "vf_list",
+                                 "depth"), module=__name__)
+Planes = namedtuple("Planes", ("wall_point", "wall_normal", "wall_vel", "wall_mat"), module=__name__)
+# made anew with each list (stepper.list_rows): the pairs by sphere (collider.pairs_by_particle) and a step's
+# force on the first sphere of each pair, the torques on both, and the force of each wall row on its sphere's wall
+ListRows = namedtuple("ListRows", ("p_start", "p_entries", "pair_force", "torque_i", "torque_j", "wall_force"),
+                      module=__name__)
+# a step's total force and torque on each sphere; ext_*: what comes from outside the sphere kernels (bonds,
+# loads, polyhedra; no rows for none); block_move2: each sphere block's largest squared move since the lists
+Totals = namedtuple("Totals", ("force", "torque", "ext_force", "ext_torque", "block_move2"), module=__name__)
+# each bond's force on its first sphere and torques on both, a step's (sphere_bond.py)
+BondForces = namedtuple("BondForces", ("force", "torque_i", "torque_j"), module=__name__)
+
 
 def from_state(record, state: dict, **rest):
     """A record of the state's arrays of its field names, the others from `rest`."""

@@ -20,42 +20,33 @@ SERIAL, PARALLEL = None, True
 EQUILIBRIUM_CHECK_EVERY = 10
 
 
-# The per-sphere loop takes its arrays as six tuples and is inlined into whichever of the serial and parallel
-# passes a scene compiles. A call with more than 30 arguments is a star-argument call in Python's bytecode,
-# which numba can neither inline nor pass cheaply: called per sphere, such a call cost 7x the whole step (8k
-# settled spheres, 1.1 against 7.9 M particle-steps/s).
+# The per-sphere loop is inlined into whichever of the serial and parallel passes a scene compiles. It takes
+# records, never long argument lists: a call with more than 30 arguments is a star-argument call in Python's
+# bytecode, which numba can neither inline nor pass cheaply: called per sphere, such a call cost 7x the whole
+# step (8k settled spheres, 1.1 against 7.9 M particle-steps/s).
 @njit(cache=True, nogil=True, inline="always")
-def _sphere_steps(block, first, stop, spheres, pairs, walls, facets, law, out):
-    """Gathers the contacts of spheres first..stop-1 (ext_force/ext_torque: forces from outside the sphere
-    kernels, e.g. of polyhedra; 0 rows for none), integrates them and keeps the largest squared move since
-    the lists were built in block_move2[block] (the next step's skin check, without a pass of its own)."""
-    (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic) = spheres
-    (p_start, p_entries, pair_force, torque_i, torque_j) = pairs
-    (wall_point, wall_normal, wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, sw_force) = walls
-    (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start, cand_facet, hist_sf, c_force,
-     c_point, c_normal, c_weight, c_overlap) = facets
-    (params, gravity, cundall, dt, rolling) = law
-    (ext_force, ext_torque, force, torque, ref_pos, block_move2) = out
+def _sphere_steps(block, blocks, spheres, run, planes, surface, lists, rows, contacts, totals):
+    """Gathers the contacts of the spheres of block `block` (blocks[block] to blocks[block + 1] - 1; totals'
+    ext_force/ext_torque: forces from outside the sphere kernels, e.g. of polyhedra, no rows for none),
+    integrates them and keeps the largest squared move since the lists were built in totals.block_move2[block]
+    (the next step's skin check, without a pass of its own)."""
+    pos, ref_pos = spheres.pos, lists.ref_pos
+    ext_force, ext_torque, force, torque = totals.ext_force, totals.ext_torque, totals.force, totals.torque
+    block_move2 = totals.block_move2
     # kept in the array as it goes: a local maximum, stored once after the loop, came out 0 in the parallel
     # pass (numba 0.68 took it for a reduction of the prange this body is inlined into)
     block_move2[block] = 0.0
-    for i in range(first, stop):
-        sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
-        if wcand_start[i + 1] > wcand_start[i]:
-            sphere_wall.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal,
-                                        wall_vel, wall_mat, wcand_start, wcand_wall, hist_sw, dt, rolling,
-                                        force, torque, sw_force)
-        if cand_start[i + 1] > cand_start[i]:
-            sphere_facet.sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri,
-                                         facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                                         cand_facet, hist_sf, dt, rolling, force, torque, c_force, c_point, c_normal,
-                                         c_weight, c_overlap)
+    for i in range(blocks[block], blocks[block + 1]):
+        sphere_sphere.gather(i, rows, force, torque)
+        if lists.wcand_start[i + 1] > lists.wcand_start[i]:
+            sphere_wall.sphere_contacts(i, spheres, run, planes, lists, rows, totals)
+        if lists.cand_start[i + 1] > lists.cand_start[i]:
+            sphere_facet.sphere_contacts(i, spheres, run, surface, lists, contacts, totals)
         if ext_force.shape[0]:
             for k in range(3):
                 force[i, k] += ext_force[i, k]
                 torque[i, k] += ext_torque[i, k]
-        integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic,
-                               gravity, cundall, dt)
+        integrator.step_sphere(i, spheres, run, totals)
         d0, d1, d2 = pos[i, 0] - ref_pos[i, 0], pos[i, 1] - ref_pos[i, 1], pos[i, 2] - ref_pos[i, 2]
         block_move2[block] = max(block_move2[block], d0 * d0 + d1 * d1 + d2 * d2)
 
@@ -107,25 +98,25 @@ def sphere_blocks(parallel, p_start, wcand_start, cand_start):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out):
+def _sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, rows, contacts, totals):
     taken = worksharing.counter()
     for _ in prange(worksharing.LANES):
         b = worksharing.next_block(taken)
         while b < blocks.shape[0] - 1:
-            _sphere_steps(b, blocks[b], blocks[b + 1], spheres, pairs, walls, facets, law, out)
+            _sphere_steps(b, blocks, spheres, run, planes, surface, lists, rows, contacts, totals)
             b = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True)
-def sphere_pass(parallel, blocks, spheres, pairs, walls, facets, law, out):
+def sphere_pass(parallel, blocks, spheres, run, planes, surface, lists, rows, contacts, totals):
     """Every sphere's contacts gathered and the sphere integrated, a block of `blocks` (`sphere_blocks`) a
-    task; `parallel` None compiles the serial loop only. The tuples as `_sphere_steps` reads them; out's
-    block_move2 (one per block): each block's largest squared move from ref_pos after the step. The sphere
-    stepper runs the same two branches in its own body (`advance_window`)."""
+    task; `parallel` None compiles the serial loop only (the records: records.py; totals.block_move2, one per
+    block: each block's largest squared move from lists.ref_pos after the step). The sphere stepper runs the
+    same two branches in its own body (`advance_window`)."""
     if parallel is None:
-        _sphere_steps(0, 0, spheres[0].shape[0], spheres, pairs, walls, facets, law, out)
+        _sphere_steps(0, blocks, spheres, run, planes, surface, lists, rows, contacts, totals)
     else:
-        _sphere_pass_parallel(blocks, spheres, pairs, walls, facets, law, out)
+        _sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, rows, contacts, totals)
 
 
 @njit(cache=True, nogil=True)
@@ -165,29 +156,43 @@ def _unbalanced(force, mass, gravity, kinematic, n_contact_force):
 
 
 @njit(cache=True, nogil=True)
-def rebuild_lists(parallel, pos, radius, verts, tri, depth, wall_point, wall_normal, skin, friction, pair_i, pair_j,
-                  hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw):
-    """The spheres' neighbour lists built anew, with the tangential history of the contacts that stay."""
+def rebuild_lists(parallel, spheres, run, planes, surface, lists):
+    """The spheres' neighbour lists built anew (records.Lists, the same ref_* arrays), with the tangential history
+    of the contacts that stay."""
+    pos, radius, skin = spheres.pos, spheres.radius, run.skin
+    pair_i, hist_ss, hist_sf, hist_sw = lists.pair_i, lists.hist_ss, lists.hist_sf, lists.hist_sw
     n = pos.shape[0]
     new_i, new_j = collider.build_pairs(parallel, pos, radius, skin, pair_i.shape[0])
-    new_start, new_facet = collider.build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin,
-                                                           cand_facet.shape[0])
-    new_wstart, new_wall = collider.build_wall_candidates(pos, radius, wall_point, wall_normal, skin)
-    if friction:
-        hist_ss = collider.carry_rows(parallel, collider.first_member_start(n, pair_i), pair_j, hist_ss,
+    new_start, new_facet = collider.build_facet_candidates(parallel, pos, radius, surface.verts, surface.tri,
+                                                           surface.depth, skin, lists.cand_facet.shape[0])
+    new_wstart, new_wall = collider.build_wall_candidates(pos, radius, planes.wall_point, planes.wall_normal, skin)
+    if run.friction:
+        hist_ss = collider.carry_rows(parallel, collider.first_member_start(n, pair_i), lists.pair_j, hist_ss,
                                       collider.first_member_start(n, new_i), new_j)
-        hist_sf = collider.carry_rows(parallel, cand_start, cand_facet, hist_sf, new_start, new_facet)
-        hist_sw = collider.carry_rows(parallel, wcand_start, wcand_wall, hist_sw, new_wstart, new_wall)
-    return new_i, new_j, hist_ss, new_start, new_facet, hist_sf, new_wstart, new_wall, hist_sw
+        hist_sf = collider.carry_rows(parallel, lists.cand_start, lists.cand_facet, hist_sf, new_start, new_facet)
+        hist_sw = collider.carry_rows(parallel, lists.wcand_start, lists.wcand_wall, hist_sw, new_wstart, new_wall)
+    return records.Lists(pair_i=new_i, pair_j=new_j, hist_ss=hist_ss, cand_start=new_start, cand_facet=new_facet,
+                         hist_sf=hist_sf, wcand_start=new_wstart, wcand_wall=new_wall, hist_sw=hist_sw,
+                         ref_pos=lists.ref_pos, ref_vert=lists.ref_vert, ref_wall=lists.ref_wall)
 
 
 @njit(cache=True, nogil=True)
-def contact_arrays(n_pairs, n_wall_rows, n_facet_rows):
-    """Per-step force arrays of the lists: pair force and torques, wall rows' force, facet rows' force, point,
-    normal, barycentric weights and overlap."""
-    return (np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)), np.zeros((n_pairs, 3)), np.zeros((n_wall_rows, 3)),
-            np.zeros((n_facet_rows, 3)), np.zeros((n_facet_rows, 3)), np.zeros((n_facet_rows, 3)),
-            np.zeros((n_facet_rows, 3)), np.zeros(n_facet_rows))
+def list_rows(n, lists):
+    """The per-step rows of the lists of n spheres (records.ListRows): their pairs by sphere, and force rows at
+    zero."""
+    p_start, p_entries = collider.pairs_by_particle(n, lists.pair_i, lists.pair_j)
+    m = lists.pair_i.shape[0]
+    return records.ListRows(p_start=p_start, p_entries=p_entries, pair_force=np.zeros((m, 3)),
+                            torque_i=np.zeros((m, 3)), torque_j=np.zeros((m, 3)),
+                            wall_force=np.zeros((lists.wcand_wall.shape[0], 3)))
+
+
+@njit(cache=True, nogil=True)
+def no_contacts(n_facet_rows):
+    """records.Contacts at zero for n_facet_rows facet rows: force, point, normal, barycentric weights, overlap."""
+    return records.Contacts(c_force=np.zeros((n_facet_rows, 3)), c_point=np.zeros((n_facet_rows, 3)),
+                            c_normal=np.zeros((n_facet_rows, 3)), c_weight=np.zeros((n_facet_rows, 3)),
+                            c_overlap=np.zeros(n_facet_rows))
 
 
 @njit(cache=True, nogil=True)
@@ -202,56 +207,42 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
     Returns (steps done, stop reason, whether the lists are built, rebuild count, the window's sum of the
     vertex forces, the lists and the facet rows' contacts as they are now: records.Lists, records.Contacts).
     """
-    # read once, by name: below, the arrays as the kernels take them
-    pos, vel, omega, radius, mass = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass
-    mat, kinematic, inv_mass, inv_inertia = spheres.material, spheres.kinematic, spheres.inv_mass, spheres.inv_inertia
-    params, gravity, cundall, dt, n_steps = run.params, run.gravity, run.cundall, run.dt, run.n_steps
-    first_step, skin, rolling, friction, built = run.first_step, run.skin, run.rolling, run.friction, run.built
-    wall_point, wall_normal, wall_vel, wall_step = walls.wall_point, walls.wall_normal, walls.wall_vel, walls.wall_step
-    wall_mat = walls.wall_mat
+    # read once, by name
+    pos, vel, omega, mass = spheres.pos, spheres.vel, spheres.omega, spheres.mass
+    kinematic, inv_inertia = spheres.kinematic, spheres.inv_inertia
+    gravity, dt, n_steps, first_step, skin, built = run.gravity, run.dt, run.n_steps, run.first_step, run.skin, \
+        run.built
+    wall_point, wall_vel, wall_step = walls.wall_point, walls.wall_vel, walls.wall_step
     vert_ref, u_start, u_end, vert_body = facets.vert_local, facets.u_start, facets.u_end, facets.vert_body
-    body_rot, body_centre, body_vel = facets.body_rot, facets.body_centre, facets.body_vel
-    body_omega, tri, facet_mat, depth = facets.body_omega, facets.tri, facets.facet_mat, facets.depth
-    vf_start, vf_list = facets.vf_start, facets.vf_list
-    pair_i, pair_j, hist_ss, cand_start, cand_facet = lists.pair_i, lists.pair_j, lists.hist_ss, lists.cand_start, \
-        lists.cand_facet
-    hist_sf, wcand_start, wcand_wall, hist_sw = lists.hist_sf, lists.wcand_start, lists.wcand_wall, lists.hist_sw
+    body_rot, body_centre, body_vel, body_omega = facets.body_rot, facets.body_centre, facets.body_vel, \
+        facets.body_omega
     ref_pos, ref_vert, ref_wall = lists.ref_pos, lists.ref_vert, lists.ref_wall
-    c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
-        contacts.c_weight, contacts.c_overlap
     vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
-    sphere_force_last = forces.sphere_force_last
     sphere_in_group, wall_in_group, facet_in_group = stop.sphere_in_group, stop.wall_in_group, stop.facet_in_group
     force_limit, kinetic_limit, unbalanced_limit = stop.force_limit, stop.kinetic_limit, stop.unbalanced_limit
-    check_from_step = stop.check_from_step
-    facet_wear, wear_coefficient, facet_hardness = effects.wear, effects.wear_coefficient, effects.facet_hardness
-    bond_pair, bond_param, bond_state = effects.bond_pair, effects.bond_param, effects.bond_state
-    bond_intact, bond_log, sphere_load, load_factor = effects.bond_intact, effects.bond_log, effects.sphere_load, \
-        effects.load_factor
+    bond_pair, sphere_load, load_factor = effects.bond_pair, effects.sphere_load, effects.load_factor
     vertex_force_sum = np.zeros(vert_ref.shape)
     n = pos.shape[0]
     nv = vert_ref.shape[0]
     nw = wall_point.shape[0]
-    force = np.empty((n, 3))
-    torque = np.empty((n, 3))
-    sw_force = np.zeros((wcand_wall.shape[0], 3))
-    verts = np.empty_like(vert_ref)
-    facet_normal = np.empty((tri.shape[0], 3))
-    vert_vel = np.empty_like(vert_ref)
+    # the facets where they are at each step: placed in place below
+    surface = records.Surface(verts=np.empty_like(vert_ref), vert_vel=np.empty_like(vert_ref), tri=facets.tri,
+                              facet_normal=np.empty((facets.tri.shape[0], 3)), facet_mat=facets.facet_mat,
+                              vf_start=facets.vf_start, vf_list=facets.vf_list, depth=facets.depth)
+    verts = surface.verts
     window = n_steps * dt
     bodies = body_vel.shape[1]
     moving_facets = False
-    p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
-    blocks = sphere_blocks(parallel, p_start, wcand_start, cand_start)
-    block_move2 = np.zeros(blocks.shape[0] - 1)
-    pair_force = np.zeros((pair_i.shape[0], 3))
-    torque_i = np.zeros((pair_i.shape[0], 3))
-    torque_j = np.zeros((pair_i.shape[0], 3))
-    no_ext = np.zeros((0, 3))
+    list_rows_now = list_rows(n, lists)
+    blocks = sphere_blocks(parallel, list_rows_now.p_start, lists.wcand_start, lists.cand_start)
     nb = bond_pair.shape[0]
-    bond_force, bond_torque_i, bond_torque_j = np.zeros((nb, 3)), np.zeros((nb, 3)), np.zeros((nb, 3))
+    bond_forces = records.BondForces(force=np.zeros((nb, 3)), torque_i=np.zeros((nb, 3)), torque_j=np.zeros((nb, 3)))
     loaded = sphere_load.shape[0] > 0
+    no_ext = np.zeros((0, 3))
     ext_force, ext_torque = (np.zeros((n, 3)), np.zeros((n, 3))) if nb or loaded else (no_ext, no_ext)
+    totals = records.Totals(force=np.empty((n, 3)), torque=np.empty((n, 3)), ext_force=ext_force,
+                            ext_torque=ext_torque, block_move2=np.zeros(blocks.shape[0] - 1))
+    force = totals.force
     rebuilds = 0
     done = 0
     reason = NO_STOP
@@ -261,41 +252,37 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
         if step == 0 or bodies:
             moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
                                                         body_centre[step], body_vel[step], body_omega[step], verts,
-                                                        vert_vel)
+                                                        surface.vert_vel)
         if step == 0 or moving_facets:
-            sphere_facet.unit_normals(verts, tri, facet_normal)
+            sphere_facet.unit_normals(verts, surface.tri, surface.facet_normal)
+        planes = records.Planes(wall_point=wall_point, wall_normal=walls.wall_normal, wall_vel=wall_vel[step],
+                                wall_mat=walls.wall_mat)
         # the spheres' move as the last sphere pass left it, but at the window's start
         move = np.inf
         if built:
-            move = np.sqrt(max_move2(pos, ref_pos) if step == 0 else block_move2.max())
+            move = np.sqrt(max_move2(pos, ref_pos) if step == 0 else totals.block_move2.max())
         if nv and built:
             move += np.sqrt(max_move2(verts, ref_vert))
         if nw and built:
             move += np.sqrt(max_move2(wall_point, ref_wall))
         if move > 0.5 * skin:
-            (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-             hist_sw) = rebuild_lists(parallel, pos, radius, verts, tri, depth, wall_point, wall_normal, skin,
-                                      friction, pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf,
-                                      wcand_start, wcand_wall, hist_sw)
-            p_start, p_entries = collider.pairs_by_particle(n, pair_i, pair_j)
-            blocks = sphere_blocks(parallel, p_start, wcand_start, cand_start)
-            (pair_force, torque_i, torque_j, sw_force, c_force, c_point, c_normal, c_weight,
-             c_overlap) = contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
+            lists = rebuild_lists(parallel, spheres, run, planes, surface, lists)
+            list_rows_now = list_rows(n, lists)
+            blocks = sphere_blocks(parallel, list_rows_now.p_start, lists.wcand_start, lists.cand_start)
+            contacts = no_contacts(lists.cand_facet.shape[0])
             rows.copy_into(ref_pos, pos)
             rows.copy_into(ref_vert, verts)
             rows.copy_into(ref_wall, wall_point)
             built = True
             rebuilds += 1
-        sphere_sphere.pair_forces(parallel, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist_ss,
-                                  dt, rolling, pair_force, torque_i, torque_j)
+        sphere_sphere.pair_forces(parallel, spheres, run, lists, list_rows_now)
         if nb or loaded:
             ext_force[:] = 0.0
             ext_torque[:] = 0.0
         if nb:
-            sphere_bond.bond_forces(pos, vel, omega, radius, wall_point, wall_normal, wall_vel[step], bond_pair,
-                                    bond_param, bond_state, bond_intact, dt, first_step + step, bond_log, bond_force,
-                                    bond_torque_i, bond_torque_j)
-            sphere_bond.gather(bond_pair, bond_force, bond_torque_i, bond_torque_j, ext_force, ext_torque)
+            sphere_bond.bond_forces(spheres, run, planes, effects, first_step + step, bond_forces)
+            sphere_bond.gather(bond_pair, bond_forces.force, bond_forces.torque_i, bond_forces.torque_j, ext_force,
+                               ext_torque)
         if loaded:
             for load in range(sphere_load.shape[0]):
                 factor = load_factor[step, load]
@@ -304,33 +291,26 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
                         ext_force[i, k] += factor * sphere_load[load, i, k]
         # the pass as sphere_pass runs it, its branches pruned here on `parallel`: the serial pass is inlined
         # into this kernel rather than compiled as a function of its own (sphere_pass: the polyhedron stepper's)
-        sphere_arrays = (pos, vel, omega, radius, mass, inv_mass, inv_inertia, mat, kinematic)
-        pair_arrays = (p_start, p_entries, pair_force, torque_i, torque_j)
-        wall_arrays = (wall_point, wall_normal, wall_vel[step], wall_mat, wcand_start, wcand_wall, hist_sw, sw_force)
-        facet_arrays = (verts, vert_vel, tri, facet_normal, facet_mat, vf_start, vf_list, depth, cand_start,
-                        cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap)
-        law = (params, gravity, cundall, dt, rolling)
-        out = (ext_force, ext_torque, force, torque, ref_pos, block_move2)
         if parallel is None:
-            _sphere_steps(0, 0, n, sphere_arrays, pair_arrays, wall_arrays, facet_arrays, law, out)
+            _sphere_steps(0, blocks, spheres, run, planes, surface, lists, list_rows_now, contacts, totals)
         else:
-            _sphere_pass_parallel(blocks, sphere_arrays, pair_arrays, wall_arrays, facet_arrays, law, out)
-        if facet_wear.shape[0]:
-            wear.sphere_rows(cand_start, cand_facet, pos, vel, omega, mat, facet_mat, params, tri, vert_vel, c_point,
-                             c_force, c_normal, c_weight, c_overlap, wear_coefficient, facet_hardness, dt, facet_wear)
+            _sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, list_rows_now, contacts, totals)
+        if effects.wear.shape[0]:
+            wear.sphere_rows(spheres, run, surface, lists, contacts, effects)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += wall_step[step, w, k]
         vertex_force_last[:] = 0.0
         if nv:
-            sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
+            sphere_facet.reduce_to_vertices(lists.cand_facet, surface.tri, contacts.c_force, contacts.c_weight,
+                                            vertex_force_last)
             integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, body_rot[step])
         wall_force_last[:] = 0.0
-        for c in range(wcand_wall.shape[0]):
+        for c in range(lists.wcand_wall.shape[0]):
             for k in range(3):
-                wall_force_last[wcand_wall[c], k] += sw_force[c, k]
+                wall_force_last[lists.wcand_wall[c], k] += list_rows_now.wall_force[c, k]
         if nb and nw:
-            sphere_bond.gather_walls(bond_pair, bond_force, wall_force_last)
+            sphere_bond.gather_walls(bond_pair, bond_forces.force, wall_force_last)
         done = step + 1
         if force_limit > 0.0:
             g = np.zeros(3)
@@ -338,10 +318,10 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
                 if wall_in_group[w]:
                     for k in range(3):
                         g[k] += wall_force_last[w, k]
-            for c in range(cand_facet.shape[0]):
-                if facet_in_group[cand_facet[c]]:
+            for c in range(lists.cand_facet.shape[0]):
+                if facet_in_group[lists.cand_facet[c]]:
                     for k in range(3):
-                        g[k] -= c_force[c, k]
+                        g[k] -= contacts.c_force[c, k]
             for i in range(n):
                 if sphere_in_group[i]:
                     for k in range(3):
@@ -349,7 +329,7 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
             if np.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2) >= force_limit:
                 reason = STOP_FORCE
         global_step = first_step + step + 1
-        if (kinetic_limit > 0.0 or unbalanced_limit > 0.0) and global_step >= check_from_step \
+        if (kinetic_limit > 0.0 or unbalanced_limit > 0.0) and global_step >= stop.check_from_step \
                 and global_step % EQUILIBRIUM_CHECK_EVERY == 0:
             if kinetic_limit > 0.0 and _kinetic(vel, omega, mass, inv_inertia) < kinetic_limit:
                 reason = STOP_KINETIC
@@ -357,8 +337,5 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
                 reason = STOP_UNBALANCED
         if reason != NO_STOP:
             break
-    rows.copy_into(sphere_force_last, force)
-    return (done, reason, built, rebuilds, vertex_force_sum,
-            records.Lists(pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
-                          ref_pos, ref_vert, ref_wall),
-            records.Contacts(c_force, c_point, c_normal, c_weight, c_overlap))
+    rows.copy_into(forces.sphere_force_last, force)
+    return done, reason, built, rebuilds, vertex_force_sum, lists, contacts

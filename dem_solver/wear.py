@@ -45,13 +45,19 @@ def polyhedron_rows(cand_facet, force, contact, hist, coefficient, hardness, wea
 
 
 @njit(cache=True, nogil=True)
-def sphere_rows(cand_start, cand_facet, pos, vel, omega, mat, facet_mat, params, tri, vert_vel, point, force, normal,
-                weight, overlap, coefficient, hardness, dt, wear):
+def sphere_rows(spheres, run, surface, lists, contacts, effects):
     """The spheres' facet rows (sphere_facet's per-row force, point, normal, weights and overlap). A sphere's
     contact slides when its tangential force is at the Coulomb cap, mu F_n; it then slips |v_t| dt, v_t the
     tangential velocity of the sphere's point against the facet's. Counted here rather than in the law, whose
     kernel every pair of spheres runs: any write there cost a settled bed of 8k spheres 10-30 % of its speed
-    with wear off."""
+    with wear off. Into effects.wear (the records: records.py)."""
+    pos, vel, omega, mat = spheres.pos, spheres.vel, spheres.omega, spheres.material
+    params, dt = run.params, run.dt
+    tri, vert_vel, facet_mat = surface.tri, surface.vert_vel, surface.facet_mat
+    cand_start, cand_facet = lists.cand_start, lists.cand_facet
+    point, force, normal, weight, overlap = contacts.c_point, contacts.c_force, contacts.c_normal, contacts.c_weight, \
+        contacts.c_overlap
+    wear, coefficient, hardness = effects.wear, effects.wear_coefficient, effects.facet_hardness
     for i in range(cand_start.shape[0] - 1):
         for r in range(cand_start[i], cand_start[i + 1]):
             if overlap[r] <= 0.0:

@@ -47,13 +47,17 @@ def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
 
 
 @njit(cache=True, nogil=True)
-def bond_forces(pos, vel, omega, radius, wall_point, wall_normal, wall_vel, pair, param, state, intact, dt, step,
-                log, force, torque_i, torque_j):
-    """Each intact bond's state advanced by this step's motion and its force on i and torques on i and j in its
-    row of force / torque_i / torque_j (zero for a broken bond); a bond that breaks is counted in `log`
-    (broken count, the step of the first break). A bond to wall w (pair[b, 1] = -1 - w) has the wall, which
-    neither turns nor spins, as its j: its normal is the wall's, reversed, and its centre half the glue's
-    thickness in front of the sphere."""
+def bond_forces(spheres, run, planes, effects, step, out):
+    """Each intact bond's state advanced by this step's motion (`step`: the run's) and its force on i and torques on
+    i and j in its row of out (records.BondForces; zero for a broken bond); a bond that breaks is counted in
+    effects.bond_log (broken count, the step of the first break). A bond to wall w (bond_pair[b, 1] = -1 - w) has
+    the wall, which neither turns nor spins, as its j: its normal is the wall's, reversed, and its centre half the
+    glue's thickness in front of the sphere."""
+    pos, vel, omega, radius = spheres.pos, spheres.vel, spheres.omega, spheres.radius
+    wall_point, wall_normal, wall_vel = planes.wall_point, planes.wall_normal, planes.wall_vel
+    pair, param, state, intact = effects.bond_pair, effects.bond_param, effects.bond_state, effects.bond_intact
+    log, dt = effects.bond_log, run.dt
+    force, torque_i, torque_j = out.force, out.torque_i, out.torque_j
     for b in range(pair.shape[0]):
         for k in range(3):
             force[b, k] = 0.0

@@ -98,10 +98,18 @@ def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
 
 
 @njit(cache=True, nogil=True)
-def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, verts, vert_vel, tri, facet_normal, facet_mat,
-                    vf_start, vf_list, depth, cand_start, cand_facet, hist, dt, rolling, force, torque,
-                    c_force, c_point, c_normal, c_weight, c_overlap):
-    """Adds sphere i's facet contacts to its force and torque and records each candidate's contact."""
+def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
+    """Adds sphere i's facet contacts (its candidates, lists.cand_*) to its force and torque (totals) and records
+    each candidate's contact (the records: records.py)."""
+    pos, vel, omega, radius, mass, mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass, \
+        spheres.material
+    params, dt, rolling = run.params, run.dt, run.rolling
+    verts, vert_vel, tri, facet_normal = surface.verts, surface.vert_vel, surface.tri, surface.facet_normal
+    facet_mat, vf_start, vf_list, depth = surface.facet_mat, surface.vf_start, surface.vf_list, surface.depth
+    cand_start, cand_facet, hist = lists.cand_start, lists.cand_facet, lists.hist_sf
+    c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
+        contacts.c_weight, contacts.c_overlap
+    force, torque = totals.force, totals.torque
     r = radius[i]
     p = pos[i]
     first, last = cand_start[i], cand_start[i + 1]

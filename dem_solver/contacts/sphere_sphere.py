@@ -20,9 +20,13 @@ MAX_CHUNKS = 128
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _pair_forces(first, stop, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
-                 torque_i, torque_j):
-    """Force on the first sphere of each pair first..stop-1, and the torques on both."""
+def _pair_forces(first, stop, spheres, run, lists, rows):
+    """Force on the first sphere of each pair first..stop-1, and the torques on both (the records: records.py)."""
+    pos, vel, omega, radius, mass, mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass, \
+        spheres.material
+    params, dt, rolling = run.params, run.dt, run.rolling
+    pair_i, pair_j, hist = lists.pair_i, lists.pair_j, lists.hist_ss
+    pair_force, torque_i, torque_j = rows.pair_force, rows.torque_i, rows.torque_j
     for p in range(first, stop):
         i, j = pair_i[p], pair_j[p]
         d0 = pos[j, 0] - pos[i, 0]
@@ -74,35 +78,32 @@ def _pair_forces(first, stop, pos, vel, omega, radius, mass, mat, params, pair_i
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _pair_forces_parallel(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
-                          torque_i, torque_j):
-    n = pair_i.shape[0]
+def _pair_forces_parallel(spheres, run, lists, rows):
+    n = lists.pair_i.shape[0]
     chunk = max(CHUNK, n // MAX_CHUNKS + 1)
     chunks = (n + chunk - 1) // chunk
     taken = worksharing.counter()
     for _ in prange(worksharing.LANES):
         c = worksharing.next_block(taken)
         while c < chunks:
-            _pair_forces(c * chunk, min(n, (c + 1) * chunk), pos, vel, omega, radius, mass, mat, params, pair_i,
-                         pair_j, hist, dt, rolling, pair_force, torque_i, torque_j)
+            _pair_forces(c * chunk, min(n, (c + 1) * chunk), spheres, run, lists, rows)
             c = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True)
-def pair_forces(parallel, pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
-                torque_i, torque_j):
+def pair_forces(parallel, spheres, run, lists, rows):
     """Every pair's row; `parallel` None compiles the serial loop only."""
     if parallel is None:
-        _pair_forces(0, pair_i.shape[0], pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling,
-                     pair_force, torque_i, torque_j)
+        _pair_forces(0, lists.pair_i.shape[0], spheres, run, lists, rows)
     else:
-        _pair_forces_parallel(pos, vel, omega, radius, mass, mat, params, pair_i, pair_j, hist, dt, rolling, pair_force,
-                              torque_i, torque_j)
+        _pair_forces_parallel(spheres, run, lists, rows)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def gather(i, start, entries, pair_force, torque_i, torque_j, force, torque):
-    """Sets sphere i's force and torque to the sum of its pairs' (in pair order)."""
+def gather(i, rows, force, torque):
+    """Sets sphere i's force and torque to the sum of its pairs' rows (in pair order)."""
+    start, entries, pair_force, torque_i, torque_j = rows.p_start, rows.p_entries, rows.pair_force, rows.torque_i, \
+        rows.torque_j
     fx = fy = fz = tx = ty = tz = 0.0
     for slot in range(start[i], start[i + 1]):
         e = entries[slot]

@@ -7,10 +7,16 @@ from ..laws.table import MU_ROLL
 
 
 @njit(cache=True, nogil=True)
-def sphere_contacts(i, pos, vel, omega, radius, mass, mat, params, wall_point, wall_normal, wall_vel, wall_mat,
-                    cand_start, cand_wall, hist, dt, rolling, force, torque, wall_force):
-    """Adds sphere i's wall contacts (over its candidate walls) to its force and torque; wall_force[c] gets
-    the force on the wall of candidate c."""
+def sphere_contacts(i, spheres, run, planes, lists, rows, totals):
+    """Adds sphere i's wall contacts (over its candidate walls, lists.wcand_*) to its force and torque (totals);
+    rows.wall_force[c] gets the force on the wall of candidate c (the records: records.py)."""
+    pos, vel, omega, radius, mass, mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass, \
+        spheres.material
+    params, dt, rolling = run.params, run.dt, run.rolling
+    wall_point, wall_normal, wall_vel, wall_mat = planes.wall_point, planes.wall_normal, planes.wall_vel, \
+        planes.wall_mat
+    cand_start, cand_wall, hist = lists.wcand_start, lists.wcand_wall, lists.hist_sw
+    force, torque, wall_force = totals.force, totals.torque, rows.wall_force
     for row in range(cand_start[i], cand_start[i + 1]):
         w = cand_wall[row]
         nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
