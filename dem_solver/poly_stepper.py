@@ -80,11 +80,17 @@ def _group_rows_sum(facet, in_group, force):
 
 
 @njit(cache=True, nogil=True)
-def _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
-               params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
-               w_elastic, ws):
-    """Rows b * nw + w of bodies b = first..stop-1 against each wall w; w_elastic[row] its elastic energy
-    (energy.plane_contact)."""
+def _wall_rows(first, stop, shapes, planes, wall_rows, run, ws):
+    """Rows b * nw + w of bodies b = first..stop-1 against each wall w (planes.wall_vel: the walls' velocity, zero
+    for one that waits); wall_rows.elastic[row] its elastic energy (energy.plane_contact)."""
+    world_verts, face_start, face_index = shapes.world_vertices, shapes.face_start, shapes.face_index
+    vbeg, fbeg, ibeg = shapes.vbeg, shapes.fbeg, shapes.ibeg
+    pos, vel, omega, radius, mass, mat = shapes.pos, shapes.vel, shapes.omega, shapes.radius, shapes.mass, \
+        shapes.material
+    params, dt = run.params, run.dt
+    wall_point, wall_normal, wall_vel, wall_mat = planes.wall_point, planes.wall_normal, planes.wall_vel, \
+        planes.wall_mat
+    hist_pw, w_force, w_torque, w_elastic = wall_rows.hist, wall_rows.force, wall_rows.torque, wall_rows.elastic
     nw = wall_point.shape[0]
     for b in range(first, stop):
         for w in range(nw):
@@ -107,9 +113,9 @@ def _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibe
                 continue
             p = params[mat[b], wall_mat[w]]
             rx, ry, rz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
-            vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_active[w] * wall_vel[w, 0]
-            vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
-            vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
+            vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_vel[w, 0]
+            vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_vel[w, 1]
+            vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_vel[w, 2]
             twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
             fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
                                        p[table.MU], p[table.DAMP], mass[b], dt, hist_pw, row)
@@ -123,19 +129,28 @@ def _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibe
 
 # Rows of a run of bodies (their world frames, facet rows and contacts, wall rows), of pairs and of
 # polyhedron-sphere contacts are each a task's own: taken as they come (worksharing.py) by POLY_LANES lanes,
-# each with its own clip workspaces, so no result depends on which thread did it. The arrays go in as tuples,
-# as in stepper.py.
+# each with its own clip workspaces, so no result depends on which thread did it. The arrays go in as records
+# (records.py), as in stepper.py.
 @njit(cache=True, nogil=True, inline="always")
-def _body_rows(first, stop, shapes, facets, walls, law, ws, ws_plane, rot):
+def _body_rows(first, stop, shapes, facet_rows, planes, wall_rows, run, ws, ws_plane, rot):
     """Bodies first..stop-1: world vertices and planes, facet rows and contacts, wall rows (a call a run of
     bodies, not a body: each call passes some twenty arrays)."""
-    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
-     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
-    (pf_start, pf_facet, facet_plane, plane_count, facet_normals, facet_offsets, verts, vert_vel, tri,
-     facet_neighbours, facet_mat, hist_pf, pf_weight, footprints, fp_count, pf_contact, pf_force, pf_torque,
-     members, in_patch) = facets
-    (wall_point, wall_normal, wall_vel, wall_active, wall_mat, hist_pw, w_force, w_torque, w_elastic) = walls
-    (params, dt) = law
+    pos, quat, vel, omega, radius, mass, mat = shapes.pos, shapes.quat, shapes.vel, shapes.omega, shapes.radius, \
+        shapes.mass, shapes.material
+    body_verts, body_normals, body_offsets = shapes.body_vertices, shapes.body_normals, shapes.body_offsets
+    face_start, face_index, vbeg, fbeg, ibeg = shapes.face_start, shapes.face_index, shapes.vbeg, shapes.fbeg, \
+        shapes.ibeg
+    world_verts, world_normals, world_offsets = shapes.world_vertices, shapes.world_normals, shapes.world_offsets
+    pf_start, pf_facet, facet_plane, plane_count = facet_rows.start, facet_rows.facet, facet_rows.plane, \
+        facet_rows.plane_count
+    facet_normals, facet_offsets, verts, vert_vel, tri = facet_rows.normals, facet_rows.offsets, facet_rows.verts, \
+        facet_rows.vert_vel, facet_rows.tri
+    facet_neighbours, facet_mat, hist_pf, pf_weight = facet_rows.neighbours, facet_rows.facet_mat, facet_rows.hist, \
+        facet_rows.weight
+    footprints, fp_count, pf_contact, pf_force = facet_rows.footprints, facet_rows.footprint_count, \
+        facet_rows.contact, facet_rows.force
+    pf_torque, members, in_patch = facet_rows.torque, facet_rows.members, facet_rows.in_patch
+    params, dt = run.params, run.dt
     update_bodies(first, stop, rot, pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg, world_verts,
                   world_normals, world_offsets)
     for b in range(first, stop):
@@ -154,37 +169,21 @@ def _body_rows(first, stop, shapes, facets, walls, law, ws, ws_plane, rot):
                           hist_pf, pf_weight, footprints, fp_count, pf_contact, ws, ws_plane)
     poly_facet.patches(first, stop, pf_start, pf_facet, facet_neighbours, members, in_patch, pos, vel, omega, mass,
                        mat, facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
-    _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
-               params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
-               w_elastic, ws)
+    _wall_rows(first, stop, shapes, planes, wall_rows, run, ws)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _pair_rows(first, stop, shapes, pairs, law, ws):
-    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
-     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
-    (pp_i, pp_j, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact) = pairs
-    (params, dt) = law
+def _pair_rows(first, stop, shapes, pair_rows, run, ws):
+    params, mat = run.params, shapes.material
     for p in range(first, stop):
-        a, b = pp_i[p], pp_j[p]
-        kernel = params[mat[a], mat[b]]
-        poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-                        pos, vel, omega, radius, mass, kernel[table.KN], kernel[table.KS], kernel[table.MU],
-                        kernel[table.DAMP], dt, TOL_REL, hist_pp, pp_cache, pair_force, torque_i, torque_j,
-                        pp_contact, ws)
+        a, b = pair_rows.pair_i[p], pair_rows.pair_j[p]
+        poly_poly._pair(p, a, b, shapes, params[mat[a], mat[b]], run.dt, TOL_REL, pair_rows, ws)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _sphere_rows(first, stop, shapes, cross, law):
-    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
-     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
-    (ps_body, ps_sphere, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, hist_ps, ps_force, ps_torque_body,
-     ps_torque_sphere) = cross
-    (params, dt) = law
+def _sphere_rows(first, stop, shapes, spheres, cross, run):
     for c in range(first, stop):
-        poly_sphere.row(c, ps_body[c], ps_sphere[c], world_verts, world_normals, world_offsets, face_start,
-                        face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega,
-                        s_radius, s_mass, s_mat, params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
+        poly_sphere.row(c, shapes, spheres, cross, run.params, run.dt)
 
 
 # Lanes of the polyhedron regions: each lane owns a set of clip workspaces for the window (POLY_LANES of them
@@ -204,17 +203,19 @@ def _task_size(count, least):
 
 
 @njit(cache=True, nogil=True)
-def _rows_serial(pairs_kernels, spheres, shapes, facets, walls, pairs, cross, law, ws_facet, ws_plane, ws_pair):
-    _body_rows(0, shapes[0].shape[0], shapes, facets, walls, law, ws_facet, ws_plane, np.empty((3, 3)))
+def _rows_serial(pairs_kernels, sphere_kernels, shapes, facet_rows, planes, wall_rows, pair_rows, spheres, cross, run,
+                 workspaces):
+    _body_rows(0, shapes.pos.shape[0], shapes, facet_rows, planes, wall_rows, run, workspaces.facet, workspaces.plane,
+               np.empty((3, 3)))
     if pairs_kernels is not None:
-        _pair_rows(0, pairs[0].shape[0], shapes, pairs, law, ws_pair)
-    if spheres is not None:
-        _sphere_rows(0, cross[0].shape[0], shapes, cross, law)
+        _pair_rows(0, pair_rows.pair_i.shape[0], shapes, pair_rows, run, workspaces.pair)
+    if sphere_kernels is not None:
+        _sphere_rows(0, cross.body.shape[0], shapes, spheres, cross, run)
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_bank):
-    n = shapes[0].shape[0]
+def _bodies_parallel(shapes, facet_rows, planes, wall_rows, run, bank_facet, bank_plane, rot_bank):
+    n = shapes.pos.shape[0]
     size = _task_size(n, BODIES_PER_TASK)
     tasks = (n + size - 1) // size
     taken = worksharing.counter()
@@ -223,15 +224,16 @@ def _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_ban
         ws_plane = clip.lane_workspace(bank_plane, lane)
         t = worksharing.next_block(taken)
         while t < tasks:
-            _body_rows(t * size, min(n, (t + 1) * size), shapes, facets, walls, law, ws, ws_plane, rot_bank[lane])
+            _body_rows(t * size, min(n, (t + 1) * size), shapes, facet_rows, planes, wall_rows, run, ws, ws_plane,
+                       rot_bank[lane])
             t = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _rows_parallel(pairs_kernels, spheres, shapes, pairs, cross, law, bank_pair):
+def _rows_parallel(pairs_kernels, sphere_kernels, shapes, pair_rows, spheres, cross, run, bank_pair):
     """The pair rows' tasks, then the polyhedron-sphere rows', in one region."""
-    m = pairs[0].shape[0] if pairs_kernels is not None else 0
-    mc = cross[0].shape[0] if spheres is not None else 0
+    m = pair_rows.pair_i.shape[0] if pairs_kernels is not None else 0
+    mc = cross.body.shape[0] if sphere_kernels is not None else 0
     size, size_c = _task_size(m, 1), _task_size(mc, 1)
     tasks = (m + size - 1) // size
     tasks_c = (mc + size_c - 1) // size_c
@@ -242,10 +244,10 @@ def _rows_parallel(pairs_kernels, spheres, shapes, pairs, cross, law, bank_pair)
         while t < tasks + tasks_c:
             if t < tasks:
                 if pairs_kernels is not None:
-                    _pair_rows(t * size, min(m, (t + 1) * size), shapes, pairs, law, ws)
-            elif spheres is not None:
+                    _pair_rows(t * size, min(m, (t + 1) * size), shapes, pair_rows, run, ws)
+            elif sphere_kernels is not None:
                 c = t - tasks
-                _sphere_rows(c * size_c, min(mc, (c + 1) * size_c), shapes, cross, law)
+                _sphere_rows(c * size_c, min(mc, (c + 1) * size_c), shapes, spheres, cross, run)
             t = worksharing.next_block(taken)
 
 
@@ -305,7 +307,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     pk_contact, pk_force, pk_footprint = body_rows.pk_contact, body_rows.pk_force, body_rows.pk_footprint
     pk_count = body_rows.pk_count
     s_pos, s_vel, s_omega = sphere_record.pos, sphere_record.vel, sphere_record.omega
-    s_radius, s_mass, s_mat = sphere_record.radius, sphere_record.mass, sphere_record.material
+    s_radius = sphere_record.radius
     params, gravity, cundall, dt, n_steps = run.params, run.gravity, run.cundall, run.dt, run.n_steps
     first_step, skin, built = run.first_step, run.skin, run.built
     wall_point, wall_normal, wall_vel, wall_step = walls.wall_point, walls.wall_normal, walls.wall_vel, walls.wall_step
@@ -334,6 +336,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     facet_plane = np.empty(nf, np.int64)
     plane_count = np.empty(nf, np.int64)
     ws_plane = poly_facet.plane_workspace(ws_facet)
+    workspaces = records.Workspaces(facet=ws_facet, plane=ws_plane, pair=ws_pair)
     if parallel is not None:
         lanes = POLY_LANES if n >= PARALLEL_FROM_BODIES else 0
         bank_facet = clip.workspace_bank(lanes, ws_facet)
@@ -361,13 +364,17 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     pf_members = np.empty(pf_facet.shape[0], np.int64)
     pf_in_patch = np.empty(pf_facet.shape[0], np.bool_)
     ns = s_pos.shape[0]
-    # the spheres' records (as stepper.advance_window builds them): the facets with their unit normals, the
-    # walls at the velocity they move at this step (wall_vel_now), the lists' rows and the spheres' totals
+    # a step's records (records.py): the walls at the velocity they move at this step (wall_vel_now, zero for a
+    # wall that waits) and the bodies, for every kernel; the spheres' as stepper.advance_window builds them: the
+    # facets with their unit normals, the lists' rows and the spheres' totals
     s_surface = records.Surface(verts=verts, vert_vel=vert_vel, tri=tri, facet_normal=np.empty((nf, 3)),
                                 facet_mat=facet_mat, vf_start=vf_start, vf_list=vf_list, depth=s_depth)
     wall_vel_now = np.empty((nw, 3))
-    s_planes = records.Planes(wall_point=wall_point, wall_normal=wall_normal, wall_vel=wall_vel_now,
-                              wall_mat=wall_mat)
+    planes = records.Planes(wall_point=wall_point, wall_normal=wall_normal, wall_vel=wall_vel_now, wall_mat=wall_mat)
+    shapes = records.Shapes(pos=pos, quat=quat, vel=vel, omega=omega, radius=radius, mass=mass, material=mat,
+                            body_vertices=body_verts, body_normals=body_normals, body_offsets=body_offsets,
+                            face_start=face_start, face_index=face_index, vbeg=vbeg, fbeg=fbeg, ibeg=ibeg,
+                            world_vertices=world_verts, world_normals=world_normals, world_offsets=world_offsets)
     s_rows = stepper.list_rows(ns, lists)
     s_blocks = stepper.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start, lists.cand_start)
     # block_move2 is written by the sphere pass, not read: the move is checked below
@@ -384,6 +391,9 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     for step in range(n_steps):
         frac = step / n_steps
         integrator.place_facets(vert_ref, u_start, u_end, frac, vert_body, body_rot[step], body_centre[step], verts)
+        for w in range(nw):
+            for k in range(3):
+                wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
         if step == 0 or bodies:
             moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
                                                         body_centre[step], body_vel[step], body_omega[step], verts,
@@ -428,7 +438,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             footprints = np.zeros((nc, footprints.shape[1], 3))
             fp_count = np.zeros(nc, np.int64)
             if spheres is not None and ns:
-                lists = stepper.rebuild_lists(parallel, sphere_record, run, s_planes, s_surface, lists)
+                lists = stepper.rebuild_lists(parallel, sphere_record, run, planes, s_surface, lists)
                 s_rows = stepper.list_rows(ns, lists)
                 s_blocks = stepper.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start, lists.cand_start)
                 contacts = stepper.no_contacts(lists.cand_facet.shape[0])
@@ -446,24 +456,26 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             rows.copy_into(ref_vert, verts)
             built = True
             rebuilds += 1
-        shapes = (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start,
-                  face_index, vbeg, fbeg, ibeg, world_verts, world_normals, world_offsets)
-        facets = (pf_start, pf_facet, facet_plane, plane_count, facet_normals, facet_offsets, verts, vert_vel, tri,
-                  facet_neighbours, facet_mat, hist_pf, pf_weight, footprints, fp_count, pf_contact, pf_force,
-                  pf_torque, pf_members, pf_in_patch)
-        walls = (wall_point, wall_normal, wall_vel[step], wall_active, wall_mat, hist_pw, w_force, w_torque,
-                 w_elastic)
-        pair_rows = (pp_i, pp_j, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact)
-        cross = (ps_body, ps_sphere, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, hist_ps, ps_force,
-                 ps_torque_body, ps_torque_sphere)
-        law = (params, dt)
+        facet_rows = records.FacetRows(start=pf_start, facet=pf_facet, plane=facet_plane, plane_count=plane_count,
+                                       normals=facet_normals, offsets=facet_offsets, verts=verts, vert_vel=vert_vel,
+                                       tri=tri, neighbours=facet_neighbours, facet_mat=facet_mat, hist=hist_pf,
+                                       weight=pf_weight, footprints=footprints, footprint_count=fp_count,
+                                       contact=pf_contact, force=pf_force, torque=pf_torque, members=pf_members,
+                                       in_patch=pf_in_patch)
+        wall_rows = records.WallRows(hist=hist_pw, force=w_force, torque=w_torque, elastic=w_elastic)
+        pair_rows = records.PolyPairs(pair_i=pp_i, pair_j=pp_j, hist=hist_pp, cache=pp_cache, force=pair_force,
+                                      torque_i=torque_i, torque_j=torque_j, contact=pp_contact)
+        cross = records.CrossRows(body=ps_body, sphere=ps_sphere, hist=hist_ps, force=ps_force,
+                                  torque_body=ps_torque_body, torque_sphere=ps_torque_sphere)
         if parallel is None:
-            _rows_serial(pairs, spheres, shapes, facets, walls, pair_rows, cross, law, ws_facet, ws_plane, ws_pair)
+            _rows_serial(pairs, spheres, shapes, facet_rows, planes, wall_rows, pair_rows, sphere_record, cross, run,
+                         workspaces)
         elif n >= PARALLEL_FROM_BODIES:
-            _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_bank)
-            _rows_parallel(pairs, spheres, shapes, pair_rows, cross, law, bank_pair)
+            _bodies_parallel(shapes, facet_rows, planes, wall_rows, run, bank_facet, bank_plane, rot_bank)
+            _rows_parallel(pairs, spheres, shapes, pair_rows, sphere_record, cross, run, bank_pair)
         else:
-            _rows_serial(pairs, spheres, shapes, facets, walls, pair_rows, cross, law, ws_facet, ws_plane, ws_pair)
+            _rows_serial(pairs, spheres, shapes, facet_rows, planes, wall_rows, pair_rows, sphere_record, cross, run,
+                         workspaces)
         if facet_wear.shape[0]:
             wear.polyhedron_rows(pf_facet, pf_force, pf_contact, hist_pf, wear_coefficient, facet_hardness,
                                  facet_wear)
@@ -525,10 +537,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
                 contact_power += contact_torque[b, k] * centred
                 damping_power += (contact_torque[b, k] - torque[b, k]) * centred
         if spheres is not None and ns:
-            for w in range(nw):
-                for k in range(3):
-                    wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
-            stepper.sphere_pass(parallel, s_blocks, sphere_record, run, s_planes, s_surface, lists, s_rows, contacts,
+            stepper.sphere_pass(parallel, s_blocks, sphere_record, run, planes, s_surface, lists, s_rows, contacts,
                                 s_totals)
             if facet_wear.shape[0]:
                 wear.sphere_rows(sphere_record, run, s_surface, lists, contacts, effects)

@@ -81,3 +81,22 @@ BondForces = namedtuple("BondForces", ("force", "torque_i", "torque_j"), module=
 def from_state(record, state: dict, **rest):
     """A record of the state's arrays of its field names, the others from `rest`."""
     return record(**{name: rest[name] if name in rest else state[name] for name in record._fields})
+# The polyhedra's step records (poly_stepper.py): the bodies as the contact kernels read them (Bodies' arrays, by
+# shorter names), and the rows of their contacts, made anew with each list: polyhedron pairs (force on the
+# first body, torques on both, the contact: volume, centroid, normal, area; cache: the separating planes), the
+# bodies' facet rows (poly_facet.py: the facets' plane groups, footprints, contacts and patches), the rows of
+# each body against each wall (b * n_walls + w, with each row's elastic energy) and polyhedron-sphere rows
+Shapes = namedtuple("Shapes", ("pos", "quat", "vel", "omega", "radius", "mass", "material", "body_vertices",
+                               "body_normals", "body_offsets", "face_start", "face_index", "vbeg", "fbeg", "ibeg",
+                               "world_vertices", "world_normals", "world_offsets"), module=__name__)
+PolyPairs = namedtuple("PolyPairs", ("pair_i", "pair_j", "hist", "cache", "force", "torque_i", "torque_j",
+                                     "contact"), module=__name__)
+FacetRows = namedtuple("FacetRows", ("start", "facet", "plane", "plane_count", "normals", "offsets", "verts",
+                                     "vert_vel", "tri", "neighbours", "facet_mat", "hist", "weight", "footprints",
+                                     "footprint_count", "contact", "force", "torque", "members", "in_patch"),
+                       module=__name__)
+WallRows = namedtuple("WallRows", ("hist", "force", "torque", "elastic"), module=__name__)
+CrossRows = namedtuple("CrossRows", ("body", "sphere", "hist", "force", "torque_body", "torque_sphere"),
+                       module=__name__)
+# the clip workspaces of one lane (polyhedra/clip.py): a facet row's, a shared plane's, a pair's
+Workspaces = namedtuple("Workspaces", ("facet", "plane", "pair"), module=__name__)

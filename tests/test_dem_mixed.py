@@ -10,7 +10,8 @@ import pytest
 from cosim.scene.inputs import check_dem
 from cosim_common.scene import DemSpec, SceneError, build
 from dem_helpers import plate
-from dem_solver import collider
+from poly_helpers import shapes_record
+from dem_solver import collider, records
 from dem_solver.contacts import poly_sphere
 from dem_solver.laws import table, volumetric
 from dem_solver.polyhedra.shape import Polyhedron, PolyhedronSet
@@ -67,10 +68,14 @@ def rows(bodies, pos, s_pos, s_vel, s_radius, hist, dt=1e-6):
     out = [np.zeros((1, 3)) for _ in range(3)]
     z3 = np.zeros((1, 3))
     one = np.zeros(1, np.int64)
-    poly_sphere.rows(one, one, bodies.world_vertices, bodies.world_normals, bodies.world_offsets,
-                     bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg, pos, z3, z3,
-                     bodies.radius, np.ones(1), one, s_pos, s_vel, z3, np.array([s_radius]), np.ones(1), one,
-                     law_params(), dt, hist, *out)
+    quat = np.zeros((1, 4))  # placed already: the kernels read the world vertices and planes
+    shapes = shapes_record(bodies, pos, quat, z3, z3, np.ones(1))
+    spheres = records.Spheres(pos=s_pos, vel=s_vel, omega=z3, radius=np.array([s_radius]), mass=np.ones(1),
+                              material=one, kinematic=np.zeros(1, np.bool_), inv_mass=np.ones(1),
+                              inv_inertia=np.ones(1))
+    cross = records.CrossRows(body=one, sphere=one, hist=hist, force=out[0], torque_body=out[1],
+                              torque_sphere=out[2])
+    poly_sphere.rows(shapes, spheres, cross, law_params(), dt)
     return out
 
 

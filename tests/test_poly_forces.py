@@ -2,10 +2,12 @@
 import numpy as np
 import pytest
 
+from dem_solver import records
 from dem_solver.contacts import poly_facet, poly_poly
 from dem_solver.laws import table
 from dem_solver.laws.volumetric import HISTORY_COLUMNS
 from dem_solver.polyhedra.clip import workspace_for
+from poly_helpers import shapes_record
 from dem_solver.poly_drop import square_plate
 from dem_solver.polyhedra.rotation import random_quaternion
 from dem_solver.polyhedra.shape import PolyhedronSet
@@ -41,11 +43,10 @@ def test_pair_forces_balance_and_keep_history_per_row(friction):
     cache = np.zeros(3, dtype=np.int64)
     pair_force, torque_i, torque_j = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3))
     contact = np.zeros((3, 8))
-    poly_poly.pair_forces(pi, pj, bodies.world_vertices, bodies.world_normals, bodies.world_offsets,
-                          bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
-                          pos, vel, omega, bodies.radius, np.ones(len(pos)), KN, KS, TAN_PHI, 0.0, DT, 1e-12, hist,
-                          cache,
-                          pair_force, torque_i, torque_j, contact,
+    shapes = shapes_record(bodies, pos, quat, vel, omega, np.ones(len(pos)))
+    pairs = records.PolyPairs(pair_i=pi, pair_j=pj, hist=hist, cache=cache, force=pair_force, torque_i=torque_i,
+                              torque_j=torque_j, contact=contact)
+    poly_poly.pair_forces(shapes, law_table()[0, 0], DT, 1e-12, pairs,
                           workspace_for(bodies.vbeg, bodies.fbeg, int(np.diff(bodies.fbeg).max())))
     assert np.count_nonzero(contact[:, 0]) == 1 and contact[0, 0] > 0
     force, torque = np.zeros((3, 3)), np.zeros((3, 3))

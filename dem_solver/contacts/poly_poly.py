@@ -8,6 +8,7 @@ shrinks the overlap fastest). A separating face plane found when the bodies are 
 """
 from numba import njit
 
+from ..laws.columns import DAMP, KN, KS, MU
 from ..laws.volumetric import contact_force, reset_history
 from ..polyhedra.clip import CLIPPED, FIRST, clip_by_planes, load, surface_normal, volume_centroid
 
@@ -95,27 +96,29 @@ def overlap(ws, verts_a, face_start_a, face_index_a, normals_a, offsets_a, verts
 
 
 @njit(cache=True, nogil=True)
-def pair_forces(pair_i, pair_j, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg,
-                fbeg, ibeg, pos, vel, omega, radius, mass, kn, ks, tan_phi, zeta, dt, tol_rel, hist, cache,
-                pair_force, torque_i, torque_j, contact, ws):
-    """Volumetric force of each candidate pair (i, j) of a PolyhedronSet's bodies, one output row per pair.
+def pair_forces(shapes, kernel, dt, tol_rel, pairs, ws):
+    """Volumetric force of each candidate pair (i, j) of the bodies (records.Shapes), one output row per pair
+    (records.PolyPairs); kernel: the law table's row of the pairs' materials.
 
-    pair_force[p] is the force on i (-pair_force[p] on j), torque_i / torque_j the torques on each about its
+    pairs.force[p] is the force on i (-force[p] on j), torque_i / torque_j the torques on each about its
     centroid; contact[p] = (volume, centroid xyz, normal xyz, area), all zero for a pair not touching.
     hist (m, 6) and cache (m,) are the pairs' history (laws.volumetric; separating plane), rows aligned with
     the pairs: carry hist over a rebuild with the collider's carry_rows; cache may be reset to 0.
     ws: a clip workspace (clip.workspace_for the set and its largest face count).
     """
-    for p in range(pair_i.shape[0]):
-        _pair(p, pair_i[p], pair_j[p], world_vertices, world_normals, world_offsets, face_start, face_index,
-              vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, kn, ks, tan_phi, zeta, dt, tol_rel, hist, cache,
-              pair_force, torque_i, torque_j, contact, ws)
+    for p in range(pairs.pair_i.shape[0]):
+        _pair(p, pairs.pair_i[p], pairs.pair_j[p], shapes, kernel, dt, tol_rel, pairs, ws)
 
 
 @njit(cache=True, nogil=True)
-def _pair(p, a, b, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-          pos, vel, omega, radius, mass, kn, ks, tan_phi, zeta, dt, tol_rel, hist, cache, pair_force, torque_i,
-          torque_j, contact, ws):
+def _pair(p, a, b, shapes, kernel, dt, tol_rel, pairs, ws):
+    world_vertices, world_normals, world_offsets = shapes.world_vertices, shapes.world_normals, shapes.world_offsets
+    face_start, face_index, vbeg, fbeg, ibeg = shapes.face_start, shapes.face_index, shapes.vbeg, shapes.fbeg, \
+        shapes.ibeg
+    pos, vel, omega, radius, mass = shapes.pos, shapes.vel, shapes.omega, shapes.radius, shapes.mass
+    kn, ks, tan_phi, zeta = kernel[KN], kernel[KS], kernel[MU], kernel[DAMP]
+    hist, cache, pair_force, torque_i, torque_j = pairs.hist, pairs.cache, pairs.force, pairs.torque_i, pairs.torque_j
+    contact = pairs.contact
     for k in range(3):
         pair_force[p, k] = 0.0
         torque_i[p, k] = 0.0

@@ -95,23 +95,27 @@ def overlap(verts, face_start, face_index, normals, offsets, centre, radius):
 
 
 @njit(cache=True, nogil=True)
-def rows(body, sphere, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-         pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, dt, hist,
-         row_force, row_torque_body, row_torque_sphere):
-    """Force of each candidate row (polyhedron body[c], sphere sphere[c]): row_force[c] on the polyhedron
-    (-row_force[c] on the sphere), and the torques about each one's centre. hist (m, 6): the rows' shear
-    history (0 rows: no friction)."""
-    for c in range(body.shape[0]):
-        row(c, body[c], sphere[c], world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg,
-            ibeg, pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, dt,
-            hist, row_force, row_torque_body, row_torque_sphere)
+def rows(shapes, spheres, cross, params, dt):
+    """Force of each candidate row (polyhedron cross.body[c] of records.Shapes, sphere cross.sphere[c] of
+    records.Spheres; records.CrossRows): cross.force[c] on the polyhedron (-force[c] on the sphere), and the
+    torques about each one's centre. cross.hist (m, 6): the rows' shear history (0 rows: no friction)."""
+    for c in range(cross.body.shape[0]):
+        row(c, shapes, spheres, cross, params, dt)
 
 
 @njit(cache=True, nogil=True)
-def row(c, b, s, world_vertices, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg, pos, vel,
-        omega, radius, mass, mat, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, dt, hist, row_force,
-        row_torque_body, row_torque_sphere):
-    """Row c of `rows`: polyhedron b against sphere s."""
+def row(c, shapes, spheres, cross, params, dt):
+    """Row c of `rows`."""
+    b, s = cross.body[c], cross.sphere[c]
+    world_vertices, world_normals, world_offsets = shapes.world_vertices, shapes.world_normals, shapes.world_offsets
+    face_start, face_index, vbeg, fbeg, ibeg = shapes.face_start, shapes.face_index, shapes.vbeg, shapes.fbeg, \
+        shapes.ibeg
+    pos, vel, omega, radius, mass, mat = shapes.pos, shapes.vel, shapes.omega, shapes.radius, shapes.mass, \
+        shapes.material
+    s_pos, s_vel, s_omega, s_radius, s_mass, s_mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, \
+        spheres.mass, spheres.material
+    hist, row_force, row_torque_body, row_torque_sphere = cross.hist, cross.force, cross.torque_body, \
+        cross.torque_sphere
     for k in range(3):
         row_force[c, k] = 0.0
         row_torque_body[c, k] = 0.0
