@@ -127,3 +127,44 @@ def test_the_steppers_take_records_not_argument_lists():
         window = next(node for node in ast.walk(tree)
                       if isinstance(node, ast.FunctionDef) and node.name == "advance_window")
         assert len(window.args.args) <= most, path
+
+
+# Functions of the DEM solver that still take more than MOST_ARGUMENTS arguments, with their counts: the
+# polyhedron facet rows (poly_facet.py), whose inlined calls set the press's compile time and move to records
+# with a compile-time measurement of their own, the laws' and geometry's scalar kernels, and the standalone
+# drop driver. The list only shrinks: a new kernel takes records (dem_solver/records.py).
+MOST_ARGUMENTS = 11
+LONG_ARGUMENT_LISTS = {
+    "dem_solver/poly_drop.py:advance": 34,
+    "dem_solver/contacts/poly_facet.py:plane_rows": 25,
+    "dem_solver/contacts/poly_facet.py:facet_rows": 23,
+    "dem_solver/contacts/poly_facet.py:patches": 22,
+    "dem_solver/contacts/poly_facet.py:_row": 21,
+    "dem_solver/contacts/poly_facet.py:facet_overlaps": 20,
+    "dem_solver/contacts/poly_facet.py:patch_forces": 18,
+    "dem_solver/contacts/poly_facet.py:_patch_force": 18,
+    "dem_solver/contacts/poly_facet.py:_row_overlap": 15,
+    "dem_solver/laws/volumetric.py:contact_force": 17,
+    "dem_solver/laws/pair.py:contact_force": 14,
+    "dem_solver/laws/coulomb.py:tangential_force": 12,
+    "dem_solver/poly_stepper.py:advance_window": 14,
+    "dem_solver/polyhedra/shape.py:update_bodies": 13,
+    "dem_solver/contacts/sphere_facet.py:closest_point": 12,
+    "dem_solver/contacts/sphere_facet.py:_overlap": 12,
+    "dem_solver/contacts/poly_poly.py:overlap": 12,
+    "dem_solver/collider.py:_facets_into_shares": 12,
+}
+
+
+def test_kernels_take_records_and_the_long_argument_lists_only_shrink():
+    """Every function of the DEM solver takes at most MOST_ARGUMENTS arguments but those listed, and those no
+    more than listed; a listed one that got shorter comes off the list."""
+    found = {}
+    for path in sorted((ROOT / "dem_solver").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef) and len(node.args.args) > MOST_ARGUMENTS:
+                found[f"{path.relative_to(ROOT).as_posix()}:{node.name}"] = len(node.args.args)
+    grown = {name: count for name, count in found.items() if count > LONG_ARGUMENT_LISTS.get(name, MOST_ARGUMENTS)}
+    assert not grown, f"take records (dem_solver/records.py): {grown}"
+    shortened = sorted(set(LONG_ARGUMENT_LISTS) - set(found))
+    assert not shortened, f"no longer long, take off LONG_ARGUMENT_LISTS: {shortened}"
