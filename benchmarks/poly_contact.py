@@ -18,6 +18,7 @@ import time
 import numpy as np
 from numba import njit
 
+from dem_solver import records
 from dem_solver.contacts import poly_facet, poly_poly
 from dem_solver.laws import table
 from dem_solver.laws.volumetric import HISTORY_COLUMNS
@@ -39,20 +40,14 @@ def facet_loop(repeats, ws, verts, face_start, face_index, normals, offsets, fac
 
 
 @njit(cache=True, nogil=True)
-def rows_loop(repeats, by_plane, start, owner, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals,
-              offsets, verts, tri, hist, c_weight, footprints, fp_count, contact, ws, ws_plane, patch):
-    """The rows' overlaps by facet or by shared plane, then their contact's forces (patch: patch_forces's
-    arguments after the rows' own)."""
-    (neighbours, pos, vel, omega, mat, facet_mat, params, vert_vel, dt, c_force, c_torque) = patch
+def rows_loop(repeats, by_plane, owner, shapes, rows, params, dt, ws, ws_plane):
+    """The rows' overlaps by facet or by shared plane, then their contact's forces."""
     for _ in range(repeats):
         if by_plane:
-            poly_facet.facet_rows(start, cand, plane, count, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals, offsets,
-                                  verts, tri, 1e-12, hist, c_weight, footprints, fp_count, contact, ws, ws_plane)
+            poly_facet.facet_rows(shapes, rows, 1e-12, ws, ws_plane)
         else:
-            poly_facet.facet_overlaps(owner, cand, wv, fs, fi, vbeg, fbeg, ibeg, radius, normals, offsets, verts, tri,
-                                      1e-12, hist, c_weight, footprints, fp_count, contact, ws)
-        poly_facet.patch_forces(start, cand, neighbours, pos, vel, omega, np.ones(len(pos)), mat,
-                                facet_mat, params, vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque)
+            poly_facet.facet_overlaps(owner, shapes, rows, 1e-12, ws)
+        poly_facet.patch_forces(shapes, rows, params, dt)
 
 
 def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):
@@ -70,17 +65,27 @@ def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):
     params = np.zeros((1, 1, table.N_COLUMNS))
     params[0, 0, table.KN], params[0, 0, table.KS], params[0, 0, table.MU] = 5e10, 1e10, np.tan(0.5)
 
+    shapes = records.Shapes(pos=pos, quat=quat[None], vel=np.zeros((1, 3)), omega=np.zeros((1, 3)),
+                            radius=bodies.radius, mass=np.ones(1), material=np.zeros(1, np.int64),
+                            body_vertices=bodies.body_vertices, body_normals=bodies.body_normals,
+                            body_offsets=bodies.body_offsets, face_start=bodies.face_start,
+                            face_index=bodies.face_index, vbeg=bodies.vbeg, fbeg=bodies.fbeg, ibeg=bodies.ibeg,
+                            world_vertices=bodies.world_vertices, world_normals=bodies.world_normals,
+                            world_offsets=bodies.world_offsets)
+
     def run(repeats, by_plane, cand):
         n = len(cand)
-        contact = np.zeros((n, poly_facet.CONTACT_COLUMNS))
-        patch = (poly_facet.facet_neighbours(pverts, tri), pos, np.zeros((1, 3)),
-                 np.zeros((1, 3)), np.zeros(1, np.int64), np.zeros(m, np.int64), params, np.zeros_like(pverts),
-                 1.875e-6, np.zeros((n, 3)), np.zeros((n, 3)))
-        rows_loop(repeats, by_plane, np.array([0, n], np.int64), np.zeros(n, np.int64), cand, plane, count,
-                  bodies.world_vertices, bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
-                  bodies.radius, normals, offsets, pverts, tri, np.zeros((n, HISTORY_COLUMNS)), np.zeros((n, 3)),
-                  np.zeros((n, 64, 3)), np.zeros(n, np.int64), contact, ws, poly_facet.plane_workspace(ws), patch)
-        return contact
+        rows = records.FacetRows(
+            start=np.array([0, n], np.int64), facet=cand, plane=plane, plane_count=count, normals=normals,
+            offsets=offsets, verts=pverts, vert_vel=np.zeros_like(pverts), tri=tri,
+            neighbours=poly_facet.facet_neighbours(pverts, tri), facet_mat=np.zeros(m, np.int64),
+            hist=np.zeros((n, HISTORY_COLUMNS)), weight=np.zeros((n, 3)), footprints=np.zeros((n, 64, 3)),
+            footprint_count=np.zeros(n, np.int64), contact=np.zeros((n, poly_facet.CONTACT_COLUMNS)),
+            force=np.zeros((n, 3)), torque=np.zeros((n, 3)), members=np.empty(n, np.int64),
+            in_patch=np.empty(n, np.bool_))
+        rows_loop(repeats, by_plane, np.zeros(n, np.int64), shapes, rows, params, 1.875e-6, ws,
+                  poly_facet.plane_workspace(ws))
+        return rows.contact
 
     contact = run(1, False, np.arange(m, dtype=np.int64))
     cand = np.flatnonzero(contact[:, 0] > 0).astype(np.int64)

@@ -5,11 +5,13 @@ times them; it is not the solver (dem_solver/stepper.py is).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
+from . import records
 from .contacts import poly_facet, poly_wall
 from .integrator import cundall_damping
 from .laws.columns import DAMP, KN, KS, MU, N_COLUMNS
@@ -19,35 +21,37 @@ from .polyhedra.rotation import step_rotation, world_omega
 from .polyhedra.shape import Polyhedron, update_world
 
 
+# The drop's records beside records.Shapes (its one body), records.FacetRows (a row per facet) and records.Planes
+# (its walls): the body's rotation (angular momentum, world inverse inertia) and the law and integration
+# (params: the (1, 1) law table of the body's material against the facets' and walls'; tol a length, as in
+# poly_facet.overlap)
+Spin = namedtuple("Spin", ("ang_mom", "inv_inertia"))
+DropRun = namedtuple("DropRun", ("params", "damping", "gravity", "dt", "tol"))
+
+
 @njit(cache=True, nogil=True)
-def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, body_normals, body_offsets,
-            face_start, face_index, vbeg, fbeg, world_verts, world_normals, world_offsets,
-            facet_verts, facet_tri, facet_neighbours, facet_normals, facet_offsets, facet_lo, facet_hi, wall_point,
-            wall_normal, params, damping, gravity, dt, ws, hist, contact_force_out, tol):
+def advance(n_steps, shapes, spin, facet_rows, facet_lo, facet_hi, planes, run, ws, hist, contact_force_out):
     """n_steps of one body; contact slots: facets first (their overlaps joined into contacts as the stepper
-    joins them, poly_facet.patch_forces), then walls. params: the (1, 1) law table of the body's material
-    against the facets' and walls'. contact_force_out gets each slot's force on the body at the last step.
-    Returns the number of steps that had a contact."""
+    joins them, poly_facet.patch_forces; facet_lo, facet_hi: each facet region's bounding box), then walls.
+    facet_rows' hist and force are the first rows of hist and contact_force_out, which get each slot's history
+    and force on the body at the last step. Returns the number of steps that had a contact."""
+    pos, vel, quat, omega = shapes.pos, shapes.vel, shapes.quat, shapes.omega
+    mass = shapes.mass[0]
+    world_verts, face_start, face_index = shapes.world_vertices, shapes.face_start, shapes.face_index
+    ang_mom, inv_inertia = spin.ang_mom, spin.inv_inertia
+    facet_normals, facet_offsets, footprints = facet_rows.normals, facet_rows.offsets, facet_rows.footprints
+    hist_facets, weight, footprint_count, contact = facet_rows.hist, facet_rows.weight, facet_rows.footprint_count, \
+        facet_rows.contact
+    wall_point, wall_normal = planes.wall_point, planes.wall_normal
+    params, damping, gravity, dt, tol = run.params, run.damping, run.gravity, run.dt, run.tol
     n_facets = facet_normals.shape[0]
-    footprints = np.empty((n_facets, 64, 3))
-    footprint_count = np.zeros(n_facets, np.int64)
-    weight = np.zeros((n_facets, 3))
-    contact = np.zeros((n_facets, poly_facet.CONTACT_COLUMNS))
-    facet_torque = np.zeros((n_facets, 3))
-    rows = np.arange(n_facets)
-    start = np.array([0, n_facets])
-    materials = np.zeros(max(n_facets, 1), np.int64)
-    still = np.zeros_like(facet_verts)
-    hist_facets = hist[:n_facets] if hist.shape[0] else hist
     p = params[0, 0]
-    body_mass = np.full(1, mass)
-    omega = np.empty((1, 3))
     force = np.empty(3)
     torque = np.empty((1, 3))
     touching = 0
     for _ in range(n_steps):
-        update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
-                     world_verts, world_normals, world_offsets)
+        update_world(pos, quat, shapes.body_vertices, shapes.body_normals, shapes.body_offsets, shapes.vbeg,
+                     shapes.fbeg, world_verts, shapes.world_normals, shapes.world_offsets)
         world_omega(quat, ang_mom, inv_inertia, omega)
         lo = np.empty(3)
         hi = np.empty(3)
@@ -65,18 +69,15 @@ def advance(n_steps, pos, vel, quat, ang_mom, mass, inv_inertia, body_verts, bod
             volume, cx, cy, cz, area, count = poly_facet.overlap(ws, world_verts, face_start, face_index,
                                                                  facet_normals[slot], facet_offsets[slot], tol,
                                                                  footprints[slot])
-            poly_facet._row_overlap(slot, slot, volume, cx, cy, cz, area, count, facet_normals, facet_verts,
-                                    facet_tri, hist_facets, weight, footprint_count, contact)
-        poly_facet.patch_forces(start, rows, facet_neighbours, pos, vel, omega, body_mass, materials,
-                                materials, params, still, facet_tri, dt, hist_facets, contact, weight,
-                                contact_force_out, facet_torque)
+            poly_facet._row_overlap(slot, slot, volume, cx, cy, cz, area, count, facet_rows)
+        poly_facet.patch_forces(shapes, facet_rows, params, dt)
         any_contact = False
         for slot in range(n_facets):
             if contact[slot, poly_facet.VOLUME] > 0.0:
                 any_contact = True
                 for k in range(3):
                     force[k] += contact_force_out[slot, k]
-                    torque[0, k] += facet_torque[slot, k]
+                    torque[0, k] += facet_rows.torque[slot, k]
         for w in range(wall_point.shape[0]):
             slot = n_facets + w
             for k in range(3):
@@ -195,11 +196,33 @@ class Drop:
         return float(self.shape.world_vertices(self.pos[0], self.quat[0])[:, 2].min())
 
     def run(self, n_steps: int) -> int:
-        g = np.asarray(self.gravity, dtype=float)
-        return advance(n_steps, self.pos, self.vel, self.quat, self.ang_mom, self.mass, self.inv_inertia,
-                       *self._arrays, *self.world, *self.facets, self.facet_normals, self.facet_offsets,
-                       self.facet_lo, self.facet_hi, self.wall_point, self.wall_normal, self.params, self.damping, g,
-                       self.dt, self.ws, self.hist, self.contact_forces, self.tol)
+        s = self.shape
+        body_vertices, face_normal, face_offset, face_start, face_index, vbeg, fbeg = self._arrays
+        world_vertices, world_normals, world_offsets = self.world
+        shapes = records.Shapes(pos=self.pos, quat=self.quat, vel=self.vel, omega=np.empty((1, 3)),
+                                radius=np.array([s.radius]), mass=np.array([self.mass]),
+                                material=np.zeros(1, np.int64), body_vertices=body_vertices,
+                                body_normals=face_normal, body_offsets=face_offset, face_start=face_start,
+                                face_index=face_index, vbeg=vbeg, fbeg=fbeg, ibeg=np.array([0, len(face_index)]),
+                                world_vertices=world_vertices, world_normals=world_normals,
+                                world_offsets=world_offsets)
+        verts, tri, neighbours = self.facets
+        nf = len(tri)
+        facet_rows = records.FacetRows(
+            start=np.array([0, nf]), facet=np.arange(nf), plane=np.arange(nf), plane_count=np.ones(nf, np.int64),
+            normals=self.facet_normals, offsets=self.facet_offsets, verts=verts, vert_vel=np.zeros_like(verts),
+            tri=tri, neighbours=neighbours, facet_mat=np.zeros(nf, np.int64),
+            hist=self.hist[:nf] if len(self.hist) else self.hist, weight=np.zeros((nf, 3)),
+            footprints=np.empty((nf, 64, 3)), footprint_count=np.zeros(nf, np.int64),
+            contact=np.zeros((nf, poly_facet.CONTACT_COLUMNS)), force=self.contact_forces[:nf],
+            torque=np.zeros((nf, 3)), members=np.empty(nf, np.int64), in_patch=np.empty(nf, np.bool_))
+        walls = len(self.wall_point)
+        planes = records.Planes(wall_point=self.wall_point, wall_normal=self.wall_normal,
+                                wall_vel=np.zeros_like(self.wall_point), wall_mat=np.zeros(walls, np.int64))
+        run = DropRun(params=self.params, damping=self.damping, gravity=np.asarray(self.gravity, dtype=float),
+                      dt=self.dt, tol=self.tol)
+        return advance(n_steps, shapes, Spin(ang_mom=self.ang_mom, inv_inertia=self.inv_inertia), facet_rows,
+                       self.facet_lo, self.facet_hi, planes, run, self.ws, self.hist, self.contact_forces)
 
     def omega(self) -> np.ndarray:
         out = np.empty((1, 3))

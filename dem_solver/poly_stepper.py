@@ -135,40 +135,24 @@ def _wall_rows(first, stop, shapes, planes, wall_rows, run, ws):
 def _body_rows(first, stop, shapes, facet_rows, planes, wall_rows, run, ws, ws_plane, rot):
     """Bodies first..stop-1: world vertices and planes, facet rows and contacts, wall rows (a call a run of
     bodies, not a body: each call passes some twenty arrays)."""
-    pos, quat, vel, omega, radius, mass, mat = shapes.pos, shapes.quat, shapes.vel, shapes.omega, shapes.radius, \
-        shapes.mass, shapes.material
-    body_verts, body_normals, body_offsets = shapes.body_vertices, shapes.body_normals, shapes.body_offsets
-    face_start, face_index, vbeg, fbeg, ibeg = shapes.face_start, shapes.face_index, shapes.vbeg, shapes.fbeg, \
-        shapes.ibeg
-    world_verts, world_normals, world_offsets = shapes.world_vertices, shapes.world_normals, shapes.world_offsets
+    world_verts, vbeg, radius = shapes.world_vertices, shapes.vbeg, shapes.radius
     pf_start, pf_facet, facet_plane, plane_count = facet_rows.start, facet_rows.facet, facet_rows.plane, \
         facet_rows.plane_count
-    facet_normals, facet_offsets, verts, vert_vel, tri = facet_rows.normals, facet_rows.offsets, facet_rows.verts, \
-        facet_rows.vert_vel, facet_rows.tri
-    facet_neighbours, facet_mat, hist_pf, pf_weight = facet_rows.neighbours, facet_rows.facet_mat, facet_rows.hist, \
-        facet_rows.weight
-    footprints, fp_count, pf_contact, pf_force = facet_rows.footprints, facet_rows.footprint_count, \
-        facet_rows.contact, facet_rows.force
-    pf_torque, members, in_patch = facet_rows.torque, facet_rows.members, facet_rows.in_patch
-    params, dt = run.params, run.dt
-    update_bodies(first, stop, rot, pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg, world_verts,
-                  world_normals, world_offsets)
+    facet_normals, facet_offsets = facet_rows.normals, facet_rows.offsets
+    update_bodies(first, stop, rot, shapes.pos, shapes.quat, shapes.body_vertices, shapes.body_normals,
+                  shapes.body_offsets, vbeg, shapes.fbeg, world_verts, shapes.world_normals, shapes.world_offsets)
     for b in range(first, stop):
         for c in range(pf_start[b], pf_start[b + 1]):
             f = pf_facet[c]
             if plane_count[facet_plane[f]] > 1:
                 continue  # by shared plane, below
             if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
-                poly_facet.clear(c, hist_pf, pf_weight, fp_count, pf_contact)
+                poly_facet.clear(c, facet_rows.hist, facet_rows.weight, facet_rows.footprint_count,
+                                 facet_rows.contact)
                 continue
-            poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals,
-                            facet_offsets, verts, tri, TOL_REL, hist_pf, pf_weight, footprints, fp_count, pf_contact,
-                            ws)
-    poly_facet.plane_rows(first, stop, pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start,
-                          face_index, vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL,
-                          hist_pf, pf_weight, footprints, fp_count, pf_contact, ws, ws_plane)
-    poly_facet.patches(first, stop, pf_start, pf_facet, facet_neighbours, members, in_patch, pos, vel, omega, mass,
-                       mat, facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
+            poly_facet._row(c, b, f, shapes, facet_rows, TOL_REL, ws)
+    poly_facet.plane_rows(first, stop, shapes, facet_rows, TOL_REL, ws, ws_plane)
+    poly_facet.patches(first, stop, shapes, facet_rows, run.params, run.dt)
     _wall_rows(first, stop, shapes, planes, wall_rows, run, ws)
 
 

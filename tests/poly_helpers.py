@@ -2,6 +2,7 @@
 import numpy as np
 
 from dem_solver import records
+from dem_solver.contacts import poly_facet
 from dem_solver.polyhedra.rotation import matrix_from_quaternion, quaternion_from_matrix
 from dem_solver.polyhedra.shape import Polyhedron, PolyhedronSet
 
@@ -27,12 +28,33 @@ def placed(shape: Polyhedron, rot=np.eye(3), position=None):
 
 
 
-def shapes_record(bodies: PolyhedronSet, pos, quat, vel, omega, mass, material=None) -> records.Shapes:
-    """The contact kernels' record of a set's bodies placed (bodies.update) at pos, quat."""
-    material = np.zeros(len(pos), np.int64) if material is None else material
-    return records.Shapes(pos=pos, quat=quat, vel=vel, omega=omega, radius=bodies.radius, mass=mass,
-                          material=material, body_vertices=bodies.body_vertices, body_normals=bodies.body_normals,
+def shapes_record(bodies: PolyhedronSet, pos=None, quat=None, vel=None, omega=None, mass=None,
+                  material=None) -> records.Shapes:
+    """The contact kernels' record of a set's bodies as placed (bodies.update); what is not given is zero (at
+    rest, unit masses, material 0): the overlap kernels read only the world frames."""
+    n = len(bodies.vbeg) - 1
+    zeros = np.zeros((n, 3))
+    return records.Shapes(pos=zeros if pos is None else pos, quat=np.zeros((n, 4)) if quat is None else quat,
+                          vel=zeros if vel is None else vel, omega=zeros if omega is None else omega,
+                          radius=bodies.radius, mass=np.ones(n) if mass is None else mass,
+                          material=np.zeros(n, np.int64) if material is None else material,
+                          body_vertices=bodies.body_vertices, body_normals=bodies.body_normals,
                           body_offsets=bodies.body_offsets, face_start=bodies.face_start,
                           face_index=bodies.face_index, vbeg=bodies.vbeg, fbeg=bodies.fbeg, ibeg=bodies.ibeg,
                           world_vertices=bodies.world_vertices, world_normals=bodies.world_normals,
                           world_offsets=bodies.world_offsets)
+
+
+def facet_rows_record(verts, tri, normals, offsets, start, cand, outputs, plane=None, plane_count=None):
+    """The polyhedron facet rows' record (start: rows by body; cand: each row's facet) over outputs = [hist,
+    weight, footprints, footprint counts, contact]; the facets at rest, of material 0, joined as
+    poly_facet.facet_neighbours joins them, each its own plane group unless plane and plane_count are given."""
+    m, nf = len(cand), len(tri)
+    hist, weight, footprints, counts, contact = outputs
+    return records.FacetRows(
+        start=start, facet=cand, plane=np.arange(nf) if plane is None else plane,
+        plane_count=np.ones(nf, np.int64) if plane_count is None else plane_count, normals=normals,
+        offsets=offsets, verts=verts, vert_vel=np.zeros_like(verts), tri=tri,
+        neighbours=poly_facet.facet_neighbours(verts, tri), facet_mat=np.zeros(nf, np.int64), hist=hist,
+        weight=weight, footprints=footprints, footprint_count=counts, contact=contact, force=np.zeros((m, 3)),
+        torque=np.zeros((m, 3)), members=np.empty(m, np.int64), in_patch=np.empty(m, np.bool_))

@@ -129,21 +129,12 @@ def test_the_steppers_take_records_not_argument_lists():
         assert len(window.args.args) <= most, path
 
 
-# Functions of the DEM solver that still take more than MOST_ARGUMENTS arguments, with their counts: the
-# polyhedron facet rows (poly_facet.py), whose inlined calls set the press's compile time and move to records
-# with a compile-time measurement of their own, the laws' and geometry's scalar kernels, and the standalone
-# drop driver. The list only shrinks: a new kernel takes records (dem_solver/records.py).
+# Functions of the DEM solver that still take more than MOST_ARGUMENTS arguments, with their counts: the laws'
+# and the geometry's kernels of scalars (a contact's overlap, rate and direction; a triangle's corners), called
+# per contact and inlined, and the polyhedron stepper's window (its records and the two kernel switches). The
+# list only shrinks: a new kernel takes records (dem_solver/records.py).
 MOST_ARGUMENTS = 11
 LONG_ARGUMENT_LISTS = {
-    "dem_solver/poly_drop.py:advance": 34,
-    "dem_solver/contacts/poly_facet.py:plane_rows": 25,
-    "dem_solver/contacts/poly_facet.py:facet_rows": 23,
-    "dem_solver/contacts/poly_facet.py:patches": 22,
-    "dem_solver/contacts/poly_facet.py:_row": 21,
-    "dem_solver/contacts/poly_facet.py:facet_overlaps": 20,
-    "dem_solver/contacts/poly_facet.py:patch_forces": 18,
-    "dem_solver/contacts/poly_facet.py:_patch_force": 18,
-    "dem_solver/contacts/poly_facet.py:_row_overlap": 15,
     "dem_solver/laws/volumetric.py:contact_force": 17,
     "dem_solver/laws/pair.py:contact_force": 14,
     "dem_solver/laws/coulomb.py:tangential_force": 12,

@@ -11,6 +11,7 @@ from dem_solver.poly_drop import square_plate
 from dem_solver.polyhedra.rotation import quaternion_from_matrix, random_quaternion
 from dem_solver.polyhedra.shape import PolyhedronSet
 from dem_solver.polyhedra.voronoi import voronoi_polyhedron
+from poly_helpers import facet_rows_record, shapes_record
 
 TOL_REL = 1e-12
 
@@ -60,18 +61,19 @@ def both_paths(verts, tri, bodies):
     m = len(tri)
     owner, cand = np.zeros(m, np.int64), np.arange(m, dtype=np.int64)
     ws = workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET)
-    common = (bodies.world_vertices, bodies.face_start, bodies.face_index, bodies.vbeg, bodies.fbeg, bodies.ibeg,
-              bodies.radius, normals, offsets, verts, tri, TOL_REL)
+    shapes = shapes_record(bodies)
+    start = np.array([0, m], np.int64)
     per_facet = outputs(m)
     per_facet[0][:] = 1e-9                                   # a shear history, carried where still touching
-    poly_facet.facet_overlaps(owner, cand, *common, *per_facet, ws)
+    poly_facet.facet_overlaps(owner, shapes, facet_rows_record(verts, tri, normals, offsets, start, cand, per_facet),
+                              TOL_REL, ws)
     grouped = [a.copy() for a in per_facet]
     shared = count[plane] > 1
     for a in grouped:                                        # every shared row must be written again
         a[shared] = -1 if a.dtype == np.int64 else np.nan
     grouped[0][shared] = 1e-9                                # the history they started from
-    poly_facet.facet_rows(np.array([0, m], np.int64), cand, plane, count, *common, *grouped, ws,
-                          poly_facet.plane_workspace(ws))
+    poly_facet.facet_rows(shapes, facet_rows_record(verts, tri, normals, offsets, start, cand, grouped, plane, count),
+                          TOL_REL, ws, poly_facet.plane_workspace(ws))
     return per_facet, grouped, shared
 
 

@@ -7,7 +7,7 @@ from dem_solver.contacts import poly_facet, poly_poly
 from dem_solver.laws import table
 from dem_solver.laws.volumetric import HISTORY_COLUMNS
 from dem_solver.polyhedra.clip import workspace_for
-from poly_helpers import shapes_record
+from poly_helpers import facet_rows_record, shapes_record
 from dem_solver.poly_drop import square_plate
 from dem_solver.polyhedra.rotation import random_quaternion
 from dem_solver.polyhedra.shape import PolyhedronSet
@@ -80,19 +80,16 @@ def test_facet_forces_and_their_vertex_reactions():
     normals, offsets = poly_facet.region_planes(verts, tri, 0.05)
     owner, cand = np.zeros(m, dtype=np.int64), np.arange(m, dtype=np.int64)
     hist = np.zeros((m, HISTORY_COLUMNS))
-    c_force, c_weight, c_torque = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3))
-    footprints = np.zeros((m, 32, 3))
+    c_weight, footprints = np.zeros((m, 3)), np.zeros((m, 32, 3))
     counts = np.zeros(m, dtype=np.int64)
     contact = np.zeros((m, poly_facet.CONTACT_COLUMNS))
-    poly_facet.facet_overlaps(owner, cand, bodies.world_vertices, bodies.face_start, bodies.face_index,
-                              bodies.vbeg, bodies.fbeg, bodies.ibeg, bodies.radius, normals, offsets, verts, tri, 1e-14,
-                              hist, c_weight, footprints, counts, contact,
-                              workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET))
     start = np.array([0, m], dtype=np.int64)
-    poly_facet.patch_forces(start, cand, poly_facet.facet_neighbours(verts, tri), pos,
-                            np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1, np.int64),
-                            np.zeros(m, np.int64),
-                            law_table(), np.zeros_like(verts), tri, DT, hist, contact, c_weight, c_force, c_torque)
+    rows = facet_rows_record(verts, tri, normals, offsets, start, cand, [hist, c_weight, footprints, counts, contact])
+    shapes = shapes_record(bodies, pos, quat)
+    poly_facet.facet_overlaps(owner, shapes, rows, 1e-14,
+                              workspace_for(bodies.vbeg, bodies.fbeg, poly_facet.PLANES_PER_FACET))
+    poly_facet.patch_forces(shapes, rows, law_table(), DT)
+    c_force, c_torque = rows.force, rows.torque
     touching = np.count_nonzero(contact[:, 0])
     assert touching >= 2 and np.count_nonzero(counts) == touching
     force, torque = np.zeros((1, 3)), np.zeros((1, 3))

@@ -235,40 +235,36 @@ def _measure(ws, buf, nv, nf, normals, footprint):
 
 
 @njit(cache=True, nogil=True)
-def facet_overlaps(owner, cand_facet, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, radius,
-                   facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints, footprint_count,
-                   contact, ws):
-    """The overlap of each candidate row (body owner[c], facet cand_facet[c]), e.g. from the collider's
-    build_facet_candidates with the bodies' bounding radii and candidate_owner; patch_forces then turns the
-    overlaps into forces.
+def facet_overlaps(owner, shapes, rows, tol_rel, ws):
+    """The overlap of each candidate row (body owner[c] of records.Shapes, facet rows.facet[c] of records.FacetRows),
+    e.g. from the collider's build_facet_candidates with the bodies' bounding radii and candidate_owner;
+    patch_forces then turns the overlaps into forces.
 
-    contact[c] = (volume, centroid xyz, the facet's normal xyz, footprint area, 0), c_weight[c] the barycentric
-    weights of the centroid on the facet, footprints[c, :footprint_count[c]] the footprint polygon; zeros and a
-    fresh history (hist (m, 6); 0 rows: no friction) for a row not touching. ws: a clip workspace
-    (clip.workspace_for the set and PLANES_PER_FACET). Rows are independent, so the result does not depend on
-    the order they are evaluated in.
+    rows.contact[c] = (volume, centroid xyz, the facet's normal xyz, footprint area, 0), rows.weight[c] the
+    barycentric weights of the centroid on the facet, rows.footprints[c, :footprint_count[c]] the footprint
+    polygon; zeros and a fresh history (rows.hist (m, 6); 0 rows: no friction) for a row not touching. ws: a clip
+    workspace (clip.workspace_for the set and PLANES_PER_FACET). Rows are independent, so the result does not
+    depend on the order they are evaluated in.
     """
     for c in range(owner.shape[0]):
-        _row(c, owner[c], cand_facet[c], world_vertices, face_start, face_index, vbeg, fbeg, ibeg, radius,
-             facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints, footprint_count,
-             contact, ws)
+        _row(c, owner[c], rows.facet[c], shapes, rows, tol_rel, ws)
 
 
 @njit(cache=True, nogil=True)
-def _row(c, body, f, world_vertices, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets,
-         verts, tri, tol_rel, hist, c_weight, footprints, footprint_count, contact, ws):
-    volume, cx, cy, cz, area, count = overlap(ws, world_vertices[vbeg[body]:vbeg[body + 1]],
-                                              face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
-                                              face_index[ibeg[body]:ibeg[body + 1]], facet_normals[f],
-                                              facet_offsets[f], tol_rel * radius[body], footprints[c])
-    _row_overlap(c, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight,
-                 footprint_count, contact)
+def _row(c, body, f, shapes, rows, tol_rel, ws):
+    vbeg, fbeg, ibeg = shapes.vbeg, shapes.fbeg, shapes.ibeg
+    volume, cx, cy, cz, area, count = overlap(ws, shapes.world_vertices[vbeg[body]:vbeg[body + 1]],
+                                              shapes.face_start[fbeg[body] + body:fbeg[body + 1] + body + 1],
+                                              shapes.face_index[ibeg[body]:ibeg[body + 1]], rows.normals[f],
+                                              rows.offsets[f], tol_rel * shapes.radius[body], rows.footprints[c])
+    _row_overlap(c, f, volume, cx, cy, cz, area, count, rows)
 
 
 @njit(cache=True, nogil=True)
-def _row_overlap(c, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight, footprint_count,
-                 contact):
+def _row_overlap(c, f, volume, cx, cy, cz, area, count, rows):
     """Row c's overlap outputs (zeros and a fresh history if there is none)."""
+    facet_normals, verts, tri, hist, c_weight = rows.normals, rows.verts, rows.tri, rows.hist, rows.weight
+    footprint_count, contact = rows.footprint_count, rows.contact
     for k in range(3):
         c_weight[c, k] = 0.0
     for k in range(CONTACT_COLUMNS):
@@ -355,25 +351,23 @@ def plane_workspace(ws):
 
 
 @njit(cache=True, nogil=True)
-def facet_rows(start, cand_facet, plane, plane_count, world_vertices, face_start, face_index, vbeg, fbeg, ibeg,
-               radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints,
-               footprint_count, contact, ws, ws_plane):
+def facet_rows(shapes, rows, tol_rel, ws, ws_plane):
     """facet_overlaps of the rows whose facet shares its top and bottom planes with others (plane_count > 1; the
     rest are left alone): each body is clipped once by a group's two planes, and that thin part by each facet's
     three side planes. The intersection of the same five half-spaces as overlap's, taken in another order, so
     the same region up to rounding, at a fraction of the cost when many facets touch (a flat plate: one cut of
     the whole body instead of one per facet). Rows are independent, as in facet_overlaps."""
-    plane_rows(0, start.shape[0] - 1, start, cand_facet, plane, plane_count, world_vertices, face_start, face_index,
-               vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints,
-               footprint_count, contact, ws, ws_plane)
+    plane_rows(0, rows.start.shape[0] - 1, shapes, rows, tol_rel, ws, ws_plane)
 
 
 @njit(cache=True, nogil=True)
-def plane_rows(first, stop, start, cand_facet, plane, plane_count, world_vertices, face_start, face_index, vbeg, fbeg,
-               ibeg, radius, facet_normals, facet_offsets, verts, tri, tol_rel, hist, c_weight, footprints,
-               footprint_count, contact, ws, ws_plane):
+def plane_rows(first, stop, shapes, rows, tol_rel, ws, ws_plane):
     """facet_rows of bodies first..stop-1: writes their rows only, so runs of bodies can go side by side (each
     run with its workspaces)."""
+    world_vertices, face_start, face_index = shapes.world_vertices, shapes.face_start, shapes.face_index
+    vbeg, fbeg, ibeg, radius = shapes.vbeg, shapes.fbeg, shapes.ibeg, shapes.radius
+    start, cand_facet, plane, plane_count = rows.start, rows.facet, rows.plane, rows.plane_count
+    facet_normals, facet_offsets, footprints = rows.normals, rows.offsets, rows.footprints
     for body in range(first, stop):
         verts_b = world_vertices[vbeg[body]:vbeg[body + 1]]
         faces_b = face_start[fbeg[body] + body:fbeg[body + 1] + body + 1]
@@ -405,15 +399,13 @@ def plane_rows(first, stop, start, cand_facet, plane, plane_count, world_vertice
                                                                        footprints[r])
                 if volume <= 0.0:
                     # most rows, and a call with this many arrays costs more than clearing them
-                    clear(r, hist, c_weight, footprint_count, contact)
+                    clear(r, rows.hist, rows.weight, rows.footprint_count, rows.contact)
                     continue
-                _row_overlap(r, f, volume, cx, cy, cz, area, count, facet_normals, verts, tri, hist, c_weight,
-                             footprint_count, contact)
+                _row_overlap(r, f, volume, cx, cy, cz, area, count, rows)
 
 
 @njit(cache=True, nogil=True)
-def patch_forces(start, cand_facet, neighbours, pos, vel, omega, mass, mat, facet_mat, params, vert_vel, tri, dt,
-                 hist, contact, c_weight, c_force, c_torque):
+def patch_forces(shapes, rows, params, dt):
     """The forces of every body's contacts from its rows' overlaps (facet_overlaps, facet_rows; rows by body,
     CSR `start`): the touching rows whose facets are joined by an edge (neighbours, from facet_neighbours) make
     one contact, each of its rows gets its share of the contact's force by its share of the overlap volume.
@@ -426,18 +418,19 @@ def patch_forces(start, cand_facet, neighbours, pos, vel, omega, mass, mat, face
     slides onto the next facet or the collider rebuilds its rows (the history of the contact's largest row
     that had one wins when two contacts join). A row's moment is about the body's centroid with the contact's
     lever, so that the rows add up to the contact's torque. contact[c]'s normal becomes the contact's, its last
-    columns the contact's volume and first row.
+    columns the contact's volume and first row (the records: records.Shapes and records.FacetRows; their force
+    and torque are written, members and in_patch are scratch of a row each).
     """
-    patches(0, start.shape[0] - 1, start, cand_facet, neighbours, np.empty(cand_facet.shape[0], np.int64),
-            np.empty(cand_facet.shape[0], np.bool_), pos, vel, omega, mass, mat, facet_mat, params, vert_vel, tri, dt,
-            hist, contact, c_weight, c_force, c_torque)
+    patches(0, rows.start.shape[0] - 1, shapes, rows, params, dt)
 
 
 @njit(cache=True, nogil=True)
-def patches(first_body, stop_body, start, cand_facet, neighbours, members, in_patch, pos, vel, omega, mass, mat,
-            facet_mat, params, vert_vel, tri, dt, hist, contact, c_weight, c_force, c_torque):
-    """patch_forces of bodies first_body..stop_body-1. members, in_patch: scratch of a row each, of which each
-    body uses its own rows, so runs of bodies can go side by side."""
+def patches(first_body, stop_body, shapes, rows, params, dt):
+    """patch_forces of bodies first_body..stop_body-1. rows.members, rows.in_patch: scratch of a row each, of which
+    each body uses its own rows, so runs of bodies can go side by side."""
+    start, cand_facet, neighbours, members, in_patch = rows.start, rows.facet, rows.neighbours, rows.members, \
+        rows.in_patch
+    contact, c_force, c_torque = rows.contact, rows.force, rows.torque
     for body in range(first_body, stop_body):
         first, last = start[body], start[body + 1]
         for r in range(first, last):
@@ -463,8 +456,7 @@ def patches(first_body, stop_body, start, cand_facet, neighbours, members, in_pa
                         in_patch[q] = True
                         count += 1
                 i += 1
-            _patch_force(members[first:first + count], body, pos, vel, omega, mass, mat, facet_mat, params, vert_vel,
-                         tri, cand_facet, dt, hist, contact, c_weight, c_force, c_torque)
+            _patch_force(members[first:first + count], body, shapes, rows, params, dt)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -481,9 +473,11 @@ def _row_of_facet(cand_facet, first, last, f):
 
 
 @njit(cache=True, nogil=True)
-def _patch_force(members, body, pos, vel, omega, mass, mat, facet_mat, params, vert_vel, tri, cand_facet, dt, hist,
-                 contact, c_weight, c_force, c_torque):
+def _patch_force(members, body, shapes, rows, params, dt):
     """The force of one contact, the union of rows `members`, shared among them (patch_forces)."""
+    pos, vel, omega, mass, mat = shapes.pos, shapes.vel, shapes.omega, shapes.mass, shapes.material
+    facet_mat, vert_vel, tri, cand_facet, hist = rows.facet_mat, rows.vert_vel, rows.tri, rows.facet, rows.hist
+    contact, c_weight, c_force, c_torque = rows.contact, rows.weight, rows.force, rows.torque
     volume, cx, cy, cz, ax, ay, az, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     fn, ks, tan_phi, zeta, ux, uy, uz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     lead, lead_volume = members[0], -1.0
