@@ -610,10 +610,13 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     world_omega(quat, ang_mom, inv_inertia, omega)
     rows.copy_into(sphere_force_last, s_totals.force)
     return (done, reason, built, rebuilds, started, vertex_force_sum,
-            records.BodyRows(pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ps_body,
-                             ps_sphere, hist_ps, pf_force, pf_weight, pf_contact, footprints, fp_count,
-                             body_force_last, pen, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint,
-                             pk_count),
+            records.BodyRows(pp_i=pp_i, pp_j=pp_j, hist_pp=hist_pp, pp_cache=pp_cache, pf_start=pf_start,
+                             pf_facet=pf_facet, hist_pf=hist_pf, hist_pw=hist_pw, p_ref_pos=ref_pos, ps_body=ps_body,
+                             ps_sphere=ps_sphere, hist_ps=hist_ps, pf_force=pf_force, pf_weight=pf_weight,
+                             pf_contact=pf_contact, pf_footprint=footprints, pf_count=fp_count,
+                             p_force_last=body_force_last, pen=pen, vertex_force_peak=vertex_force_peak,
+                             pk_facet=pk_facet, pk_contact=pk_contact, pk_force=pk_force, pk_footprint=pk_footprint,
+                             pk_count=pk_count),
             lists, contacts)
 
 
