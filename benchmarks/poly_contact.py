@@ -65,13 +65,7 @@ def time_rows(rock, quat, sink, pverts, tri, normals, offsets, repeats=5000):
     params = np.zeros((1, 1, table.N_COLUMNS))
     params[0, 0, table.KN], params[0, 0, table.KS], params[0, 0, table.MU] = 5e10, 1e10, np.tan(0.5)
 
-    shapes = records.Shapes(pos=pos, quat=quat[None], vel=np.zeros((1, 3)), omega=np.zeros((1, 3)),
-                            radius=bodies.radius, mass=np.ones(1), material=np.zeros(1, np.int64),
-                            body_vertices=bodies.body_vertices, body_normals=bodies.body_normals,
-                            body_offsets=bodies.body_offsets, face_start=bodies.face_start,
-                            face_index=bodies.face_index, vbeg=bodies.vbeg, fbeg=bodies.fbeg, ibeg=bodies.ibeg,
-                            world_vertices=bodies.world_vertices, world_normals=bodies.world_normals,
-                            world_offsets=bodies.world_offsets)
+    shapes = bodies.shapes(pos, quat[None], np.zeros((1, 3)), np.zeros((1, 3)), np.ones(1), np.zeros(1, np.int64))
 
     def run(repeats, by_plane, cand):
         n = len(cand)

@@ -30,19 +30,14 @@ def placed(shape: Polyhedron, rot=np.eye(3), position=None):
 
 def shapes_record(bodies: PolyhedronSet, pos=None, quat=None, vel=None, omega=None, mass=None,
                   material=None) -> records.Shapes:
-    """The contact kernels' record of a set's bodies as placed (bodies.update); what is not given is zero (at
-    rest, unit masses, material 0): the overlap kernels read only the world frames."""
+    """bodies.shapes, with what is not given zero (at rest, unit masses, material 0): the overlap kernels read
+    only the world frames."""
     n = len(bodies.vbeg) - 1
     zeros = np.zeros((n, 3))
-    return records.Shapes(pos=zeros if pos is None else pos, quat=np.zeros((n, 4)) if quat is None else quat,
-                          vel=zeros if vel is None else vel, omega=zeros if omega is None else omega,
-                          radius=bodies.radius, mass=np.ones(n) if mass is None else mass,
-                          material=np.zeros(n, np.int64) if material is None else material,
-                          body_vertices=bodies.body_vertices, body_normals=bodies.body_normals,
-                          body_offsets=bodies.body_offsets, face_start=bodies.face_start,
-                          face_index=bodies.face_index, vbeg=bodies.vbeg, fbeg=bodies.fbeg, ibeg=bodies.ibeg,
-                          world_vertices=bodies.world_vertices, world_normals=bodies.world_normals,
-                          world_offsets=bodies.world_offsets)
+    return bodies.shapes(zeros if pos is None else pos, np.zeros((n, 4)) if quat is None else quat,
+                         zeros if vel is None else vel, zeros if omega is None else omega,
+                         np.ones(n) if mass is None else mass,
+                         np.zeros(n, np.int64) if material is None else material)
 
 
 def facet_rows_record(verts, tri, normals, offsets, start, cand, outputs, plane=None, plane_count=None):

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .. import records
 from .rotation import quaternion_from_matrix, rotation_matrix
 
 
@@ -176,6 +177,16 @@ class PolyhedronSet:
     def update(self, pos, quat):
         update_world(pos, quat, self.body_vertices, self.body_normals, self.body_offsets, self.vbeg, self.fbeg,
                      self.world_vertices, self.world_normals, self.world_offsets)
+
+    def shapes(self, pos, quat, vel, omega, mass, material) -> records.Shapes:
+        """The contact kernels' record of the bodies at pos, quat, moving at vel, omega (their world frames as
+        `update` left them)."""
+        return records.Shapes(pos=pos, quat=quat, vel=vel, omega=omega, radius=self.radius, mass=mass,
+                              material=material, body_vertices=self.body_vertices, body_normals=self.body_normals,
+                              body_offsets=self.body_offsets, face_start=self.face_start,
+                              face_index=self.face_index, vbeg=self.vbeg, fbeg=self.fbeg, ibeg=self.ibeg,
+                              world_vertices=self.world_vertices, world_normals=self.world_normals,
+                              world_offsets=self.world_offsets)
 
 
 @njit(cache=True, nogil=True)
