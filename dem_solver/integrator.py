@@ -9,11 +9,7 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True, inline="always")
-def step_sphere(i, spheres, run, totals):
-    pos, vel, omega, mass = spheres.pos, spheres.vel, spheres.omega, spheres.mass
-    inv_mass, inv_inertia, kinematic = spheres.inv_mass, spheres.inv_inertia, spheres.kinematic
-    gravity, cundall, dt = run.gravity, run.cundall, run.dt
-    force, torque = totals.force, totals.torque
+def step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic, gravity, cundall, dt):
     free = 0.0 if kinematic[i] else 1.0
     scale_v = free * dt * inv_mass[i]
     scale_w = free * dt * inv_inertia[i]

@@ -23,30 +23,38 @@ EQUILIBRIUM_CHECK_EVERY = 10
 # The per-sphere loop is inlined into whichever of the serial and parallel passes a scene compiles. It takes
 # records, never long argument lists: a call with more than 30 arguments is a star-argument call in Python's
 # bytecode, which numba can neither inline nor pass cheaply: called per sphere, such a call cost 7x the whole
-# step (8k settled spheres, 1.1 against 7.9 M particle-steps/s).
+# step (8k settled spheres, 1.1 against 7.9 M particle-steps/s). The wall and facet contacts are inlined too: a
+# call that passes the records is some 300 machine words wide, and the 8k bed ran 10 % slower for it. The
+# arrays the loop itself reads come out of the records once, before it.
 @njit(cache=True, nogil=True, inline="always")
 def _sphere_steps(block, blocks, spheres, run, planes, surface, lists, rows, contacts, totals):
     """Gathers the contacts of the spheres of block `block` (blocks[block] to blocks[block + 1] - 1; totals'
     ext_force/ext_torque: forces from outside the sphere kernels, e.g. of polyhedra, no rows for none),
     integrates them and keeps the largest squared move since the lists were built in totals.block_move2[block]
     (the next step's skin check, without a pass of its own)."""
-    pos, ref_pos = spheres.pos, lists.ref_pos
+    pos, vel, omega, mass, inv_mass = spheres.pos, spheres.vel, spheres.omega, spheres.mass, spheres.inv_mass
+    inv_inertia, kinematic = spheres.inv_inertia, spheres.kinematic
+    gravity, cundall, dt = run.gravity, run.cundall, run.dt
+    ref_pos, wcand_start, cand_start = lists.ref_pos, lists.wcand_start, lists.cand_start
+    p_start, p_entries, pair_force, torque_i, torque_j = rows.p_start, rows.p_entries, rows.pair_force, \
+        rows.torque_i, rows.torque_j
     ext_force, ext_torque, force, torque = totals.ext_force, totals.ext_torque, totals.force, totals.torque
     block_move2 = totals.block_move2
     # kept in the array as it goes: a local maximum, stored once after the loop, came out 0 in the parallel
     # pass (numba 0.68 took it for a reduction of the prange this body is inlined into)
     block_move2[block] = 0.0
     for i in range(blocks[block], blocks[block + 1]):
-        sphere_sphere.gather(i, rows, force, torque)
-        if lists.wcand_start[i + 1] > lists.wcand_start[i]:
+        sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
+        if wcand_start[i + 1] > wcand_start[i]:
             sphere_wall.sphere_contacts(i, spheres, run, planes, lists, rows, totals)
-        if lists.cand_start[i + 1] > lists.cand_start[i]:
+        if cand_start[i + 1] > cand_start[i]:
             sphere_facet.sphere_contacts(i, spheres, run, surface, lists, contacts, totals)
         if ext_force.shape[0]:
             for k in range(3):
                 force[i, k] += ext_force[i, k]
                 torque[i, k] += ext_torque[i, k]
-        integrator.step_sphere(i, spheres, run, totals)
+        integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic, gravity,
+                               cundall, dt)
         d0, d1, d2 = pos[i, 0] - ref_pos[i, 0], pos[i, 1] - ref_pos[i, 1], pos[i, 2] - ref_pos[i, 2]
         block_move2[block] = max(block_move2[block], d0 * d0 + d1 * d1 + d2 * d2)
 

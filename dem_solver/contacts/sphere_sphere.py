@@ -100,10 +100,8 @@ def pair_forces(parallel, spheres, run, lists, rows):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def gather(i, rows, force, torque):
-    """Sets sphere i's force and torque to the sum of its pairs' rows (in pair order)."""
-    start, entries, pair_force, torque_i, torque_j = rows.p_start, rows.p_entries, rows.pair_force, rows.torque_i, \
-        rows.torque_j
+def gather(i, start, entries, pair_force, torque_i, torque_j, force, torque):
+    """Sets sphere i's force and torque to the sum of its pairs' (in pair order)."""
     fx = fy = fz = tx = ty = tz = 0.0
     for slot in range(start[i], start[i + 1]):
         e = entries[slot]
