@@ -80,11 +80,17 @@ def _group_rows_sum(facet, in_group, force):
 
 
 @njit(cache=True, nogil=True)
-def _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
-               params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
-               w_elastic, ws):
-    """Rows b * nw + w of bodies b = first..stop-1 against each wall w; w_elastic[row] its elastic energy
-    (energy.plane_contact)."""
+def _wall_rows(first, stop, shapes, planes, wall_rows, run, ws):
+    """Rows b * nw + w of bodies b = first..stop-1 against each wall w (planes.wall_vel: the walls' velocity, zero
+    for one that waits); wall_rows.elastic[row] its elastic energy (energy.plane_contact)."""
+    world_verts, face_start, face_index = shapes.world_vertices, shapes.face_start, shapes.face_index
+    vbeg, fbeg, ibeg = shapes.vbeg, shapes.fbeg, shapes.ibeg
+    pos, vel, omega, radius, mass, mat = shapes.pos, shapes.vel, shapes.omega, shapes.radius, shapes.mass, \
+        shapes.material
+    params, dt = run.params, run.dt
+    wall_point, wall_normal, wall_vel, wall_mat = planes.wall_point, planes.wall_normal, planes.wall_vel, \
+        planes.wall_mat
+    hist_pw, w_force, w_torque, w_elastic = wall_rows.hist, wall_rows.force, wall_rows.torque, wall_rows.elastic
     nw = wall_point.shape[0]
     for b in range(first, stop):
         for w in range(nw):
@@ -107,9 +113,9 @@ def _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibe
                 continue
             p = params[mat[b], wall_mat[w]]
             rx, ry, rz = cx - pos[b, 0], cy - pos[b, 1], cz - pos[b, 2]
-            vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_active[w] * wall_vel[w, 0]
-            vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_active[w] * wall_vel[w, 1]
-            vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_active[w] * wall_vel[w, 2]
+            vx = vel[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry - wall_vel[w, 0]
+            vy = vel[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz - wall_vel[w, 1]
+            vz = vel[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx - wall_vel[w, 2]
             twist = 0.5 * (omega[b, 0] * nx + omega[b, 1] * ny + omega[b, 2] * nz)
             fx, fy, fz = contact_force(volume, area, nx, ny, nz, vx, vy, vz, twist, p[table.KN], p[table.KS],
                                        p[table.MU], p[table.DAMP], mass[b], dt, hist_pw, row)
@@ -123,68 +129,45 @@ def _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibe
 
 # Rows of a run of bodies (their world frames, facet rows and contacts, wall rows), of pairs and of
 # polyhedron-sphere contacts are each a task's own: taken as they come (worksharing.py) by POLY_LANES lanes,
-# each with its own clip workspaces, so no result depends on which thread did it. The arrays go in as tuples,
-# as in stepper.py.
+# each with its own clip workspaces, so no result depends on which thread did it. The arrays go in as records
+# (records.py), as in stepper.py.
 @njit(cache=True, nogil=True, inline="always")
-def _body_rows(first, stop, shapes, facets, walls, law, ws, ws_plane, rot):
+def _body_rows(first, stop, shapes, facet_rows, planes, wall_rows, run, ws, ws_plane, rot):
     """Bodies first..stop-1: world vertices and planes, facet rows and contacts, wall rows (a call a run of
     bodies, not a body: each call passes some twenty arrays)."""
-    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
-     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
-    (pf_start, pf_facet, facet_plane, plane_count, facet_normals, facet_offsets, verts, vert_vel, tri,
-     facet_neighbours, facet_mat, hist_pf, pf_weight, footprints, fp_count, pf_contact, pf_force, pf_torque,
-     members, in_patch) = facets
-    (wall_point, wall_normal, wall_vel, wall_active, wall_mat, hist_pw, w_force, w_torque, w_elastic) = walls
-    (params, dt) = law
-    update_bodies(first, stop, rot, pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg, world_verts,
-                  world_normals, world_offsets)
+    world_verts, vbeg, radius = shapes.world_vertices, shapes.vbeg, shapes.radius
+    pf_start, pf_facet, facet_plane, plane_count = facet_rows.start, facet_rows.facet, facet_rows.plane, \
+        facet_rows.plane_count
+    facet_normals, facet_offsets = facet_rows.normals, facet_rows.offsets
+    update_bodies(first, stop, rot, shapes.pos, shapes.quat, shapes.body_vertices, shapes.body_normals,
+                  shapes.body_offsets, vbeg, shapes.fbeg, world_verts, shapes.world_normals, shapes.world_offsets)
     for b in range(first, stop):
         for c in range(pf_start[b], pf_start[b + 1]):
             f = pf_facet[c]
             if plane_count[facet_plane[f]] > 1:
                 continue  # by shared plane, below
             if _apart(world_verts, vbeg[b], vbeg[b + 1], facet_normals[f], facet_offsets[f], TOL_REL * radius[b]):
-                poly_facet.clear(c, hist_pf, pf_weight, fp_count, pf_contact)
+                poly_facet.clear(c, facet_rows.hist, facet_rows.weight, facet_rows.footprint_count,
+                                 facet_rows.contact)
                 continue
-            poly_facet._row(c, b, f, world_verts, face_start, face_index, vbeg, fbeg, ibeg, radius, facet_normals,
-                            facet_offsets, verts, tri, TOL_REL, hist_pf, pf_weight, footprints, fp_count, pf_contact,
-                            ws)
-    poly_facet.plane_rows(first, stop, pf_start, pf_facet, facet_plane, plane_count, world_verts, face_start,
-                          face_index, vbeg, fbeg, ibeg, radius, facet_normals, facet_offsets, verts, tri, TOL_REL,
-                          hist_pf, pf_weight, footprints, fp_count, pf_contact, ws, ws_plane)
-    poly_facet.patches(first, stop, pf_start, pf_facet, facet_neighbours, members, in_patch, pos, vel, omega, mass,
-                       mat, facet_mat, params, vert_vel, tri, dt, hist_pf, pf_contact, pf_weight, pf_force, pf_torque)
-    _wall_rows(first, stop, world_verts, face_start, face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat,
-               params, wall_point, wall_normal, wall_vel, wall_active, wall_mat, dt, hist_pw, w_force, w_torque,
-               w_elastic, ws)
+            poly_facet._row(c, b, f, shapes, facet_rows, TOL_REL, ws)
+    poly_facet.plane_rows(first, stop, shapes, facet_rows, TOL_REL, ws, ws_plane)
+    poly_facet.patches(first, stop, shapes, facet_rows, run.params, run.dt)
+    _wall_rows(first, stop, shapes, planes, wall_rows, run, ws)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _pair_rows(first, stop, shapes, pairs, law, ws):
-    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
-     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
-    (pp_i, pp_j, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact) = pairs
-    (params, dt) = law
+def _pair_rows(first, stop, shapes, pair_rows, run, ws):
+    params, mat = run.params, shapes.material
     for p in range(first, stop):
-        a, b = pp_i[p], pp_j[p]
-        kernel = params[mat[a], mat[b]]
-        poly_poly._pair(p, a, b, world_verts, world_normals, world_offsets, face_start, face_index, vbeg, fbeg, ibeg,
-                        pos, vel, omega, radius, mass, kernel[table.KN], kernel[table.KS], kernel[table.MU],
-                        kernel[table.DAMP], dt, TOL_REL, hist_pp, pp_cache, pair_force, torque_i, torque_j,
-                        pp_contact, ws)
+        a, b = pair_rows.pair_i[p], pair_rows.pair_j[p]
+        poly_poly._pair(p, a, b, shapes, params[mat[a], mat[b]], run.dt, TOL_REL, pair_rows, ws)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _sphere_rows(first, stop, shapes, cross, law):
-    (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start, face_index, vbeg,
-     fbeg, ibeg, world_verts, world_normals, world_offsets) = shapes
-    (ps_body, ps_sphere, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, hist_ps, ps_force, ps_torque_body,
-     ps_torque_sphere) = cross
-    (params, dt) = law
+def _sphere_rows(first, stop, shapes, spheres, cross, run):
     for c in range(first, stop):
-        poly_sphere.row(c, ps_body[c], ps_sphere[c], world_verts, world_normals, world_offsets, face_start,
-                        face_index, vbeg, fbeg, ibeg, pos, vel, omega, radius, mass, mat, s_pos, s_vel, s_omega,
-                        s_radius, s_mass, s_mat, params, dt, hist_ps, ps_force, ps_torque_body, ps_torque_sphere)
+        poly_sphere.row(c, shapes, spheres, cross, run.params, run.dt)
 
 
 # Lanes of the polyhedron regions: each lane owns a set of clip workspaces for the window (POLY_LANES of them
@@ -204,17 +187,19 @@ def _task_size(count, least):
 
 
 @njit(cache=True, nogil=True)
-def _rows_serial(pairs_kernels, spheres, shapes, facets, walls, pairs, cross, law, ws_facet, ws_plane, ws_pair):
-    _body_rows(0, shapes[0].shape[0], shapes, facets, walls, law, ws_facet, ws_plane, np.empty((3, 3)))
+def _rows_serial(pairs_kernels, sphere_kernels, shapes, facet_rows, planes, wall_rows, pair_rows, spheres, cross, run,
+                 workspaces):
+    _body_rows(0, shapes.pos.shape[0], shapes, facet_rows, planes, wall_rows, run, workspaces.facet, workspaces.plane,
+               np.empty((3, 3)))
     if pairs_kernels is not None:
-        _pair_rows(0, pairs[0].shape[0], shapes, pairs, law, ws_pair)
-    if spheres is not None:
-        _sphere_rows(0, cross[0].shape[0], shapes, cross, law)
+        _pair_rows(0, pair_rows.pair_i.shape[0], shapes, pair_rows, run, workspaces.pair)
+    if sphere_kernels is not None:
+        _sphere_rows(0, cross.body.shape[0], shapes, spheres, cross, run)
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_bank):
-    n = shapes[0].shape[0]
+def _bodies_parallel(shapes, facet_rows, planes, wall_rows, run, bank_facet, bank_plane, rot_bank):
+    n = shapes.pos.shape[0]
     size = _task_size(n, BODIES_PER_TASK)
     tasks = (n + size - 1) // size
     taken = worksharing.counter()
@@ -223,15 +208,16 @@ def _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_ban
         ws_plane = clip.lane_workspace(bank_plane, lane)
         t = worksharing.next_block(taken)
         while t < tasks:
-            _body_rows(t * size, min(n, (t + 1) * size), shapes, facets, walls, law, ws, ws_plane, rot_bank[lane])
+            _body_rows(t * size, min(n, (t + 1) * size), shapes, facet_rows, planes, wall_rows, run, ws, ws_plane,
+                       rot_bank[lane])
             t = worksharing.next_block(taken)
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _rows_parallel(pairs_kernels, spheres, shapes, pairs, cross, law, bank_pair):
+def _rows_parallel(pairs_kernels, sphere_kernels, shapes, pair_rows, spheres, cross, run, bank_pair):
     """The pair rows' tasks, then the polyhedron-sphere rows', in one region."""
-    m = pairs[0].shape[0] if pairs_kernels is not None else 0
-    mc = cross[0].shape[0] if spheres is not None else 0
+    m = pair_rows.pair_i.shape[0] if pairs_kernels is not None else 0
+    mc = cross.body.shape[0] if sphere_kernels is not None else 0
     size, size_c = _task_size(m, 1), _task_size(mc, 1)
     tasks = (m + size - 1) // size
     tasks_c = (mc + size_c - 1) // size_c
@@ -242,10 +228,10 @@ def _rows_parallel(pairs_kernels, spheres, shapes, pairs, cross, law, bank_pair)
         while t < tasks + tasks_c:
             if t < tasks:
                 if pairs_kernels is not None:
-                    _pair_rows(t * size, min(m, (t + 1) * size), shapes, pairs, law, ws)
-            elif spheres is not None:
+                    _pair_rows(t * size, min(m, (t + 1) * size), shapes, pair_rows, run, ws)
+            elif sphere_kernels is not None:
                 c = t - tasks
-                _sphere_rows(c * size_c, min(mc, (c + 1) * size_c), shapes, cross, law)
+                _sphere_rows(c * size_c, min(mc, (c + 1) * size_c), shapes, spheres, cross, run)
             t = worksharing.next_block(taken)
 
 
@@ -305,22 +291,16 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     pk_contact, pk_force, pk_footprint = body_rows.pk_contact, body_rows.pk_force, body_rows.pk_footprint
     pk_count = body_rows.pk_count
     s_pos, s_vel, s_omega = sphere_record.pos, sphere_record.vel, sphere_record.omega
-    s_radius, s_mass, s_inv_mass = sphere_record.radius, sphere_record.mass, sphere_record.inv_mass
-    s_inv_inertia, s_mat, s_kinematic = sphere_record.inv_inertia, sphere_record.material, sphere_record.kinematic
+    s_radius = sphere_record.radius
     params, gravity, cundall, dt, n_steps = run.params, run.gravity, run.cundall, run.dt, run.n_steps
-    first_step, skin, rolling, s_friction, built = run.first_step, run.skin, run.rolling, run.friction, run.built
+    first_step, skin, built = run.first_step, run.skin, run.built
     wall_point, wall_normal, wall_vel, wall_step = walls.wall_point, walls.wall_normal, walls.wall_vel, walls.wall_step
     wall_mat = walls.wall_mat
     vert_ref, u_start, u_end, vert_body = facets.vert_local, facets.u_start, facets.u_end, facets.vert_body
     body_rot, body_centre, body_vel = facets.body_rot, facets.body_centre, facets.body_vel
     body_omega, tri, facet_mat, s_depth = facets.body_omega, facets.tri, facets.facet_mat, facets.depth
     vf_start, vf_list = facets.vf_start, facets.vf_list
-    pair_i, pair_j, hist_ss, cand_start, cand_facet = lists.pair_i, lists.pair_j, lists.hist_ss, lists.cand_start, \
-        lists.cand_facet
-    hist_sf, wcand_start, wcand_wall, hist_sw = lists.hist_sf, lists.wcand_start, lists.wcand_wall, lists.hist_sw
     s_ref_pos, ref_vert, ref_wall = lists.ref_pos, lists.ref_vert, lists.ref_wall
-    c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
-        contacts.c_weight, contacts.c_overlap
     vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
     sphere_force_last = forces.sphere_force_last
     sphere_in_group, wall_in_group, facet_in_group = stop.sphere_in_group, stop.wall_in_group, stop.facet_in_group
@@ -340,6 +320,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     facet_plane = np.empty(nf, np.int64)
     plane_count = np.empty(nf, np.int64)
     ws_plane = poly_facet.plane_workspace(ws_facet)
+    workspaces = records.Workspaces(facet=ws_facet, plane=ws_plane, pair=ws_pair)
     if parallel is not None:
         lanes = POLY_LANES if n >= PARALLEL_FROM_BODIES else 0
         bank_facet = clip.workspace_bank(lanes, ws_facet)
@@ -367,17 +348,23 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     pf_members = np.empty(pf_facet.shape[0], np.int64)
     pf_in_patch = np.empty(pf_facet.shape[0], np.bool_)
     ns = s_pos.shape[0]
-    s_force = np.zeros((ns, 3))
-    s_torque = np.zeros((ns, 3))
-    s_ext_force = np.zeros((ns, 3))
-    s_ext_torque = np.zeros((ns, 3))
-    facet_unit_normal = np.empty((nf, 3))
+    # a step's records (records.py): the walls at the velocity they move at this step (wall_vel_now, zero for a
+    # wall that waits) and the bodies, for every kernel; the spheres' as stepper.advance_window builds them: the
+    # facets with their unit normals, the lists' rows and the spheres' totals
+    s_surface = records.Surface(verts=verts, vert_vel=vert_vel, tri=tri, facet_normal=np.empty((nf, 3)),
+                                facet_mat=facet_mat, vf_start=vf_start, vf_list=vf_list, depth=s_depth)
     wall_vel_now = np.empty((nw, 3))
-    s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
-    s_blocks = stepper.sphere_blocks(parallel, s_start, wcand_start, cand_start)
-    s_block_move2 = np.zeros(s_blocks.shape[0] - 1)  # written by the sphere pass, not read: checked below
-    (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
-     c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
+    planes = records.Planes(wall_point=wall_point, wall_normal=wall_normal, wall_vel=wall_vel_now, wall_mat=wall_mat)
+    shapes = records.Shapes(pos=pos, quat=quat, vel=vel, omega=omega, radius=radius, mass=mass, material=mat,
+                            body_vertices=body_verts, body_normals=body_normals, body_offsets=body_offsets,
+                            face_start=face_start, face_index=face_index, vbeg=vbeg, fbeg=fbeg, ibeg=ibeg,
+                            world_vertices=world_verts, world_normals=world_normals, world_offsets=world_offsets)
+    s_rows = stepper.list_rows(ns, lists)
+    s_blocks = stepper.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start, lists.cand_start)
+    # block_move2 is written by the sphere pass, not read: the move is checked below
+    s_totals = records.Totals(force=np.zeros((ns, 3)), torque=np.zeros((ns, 3)), ext_force=np.zeros((ns, 3)),
+                              ext_torque=np.zeros((ns, 3)), block_move2=np.zeros(s_blocks.shape[0] - 1))
+    contacts = stepper.no_contacts(lists.cand_facet.shape[0])
     ps_force = np.zeros((ps_body.shape[0], 3))
     ps_torque_body = np.zeros((ps_body.shape[0], 3))
     ps_torque_sphere = np.zeros((ps_body.shape[0], 3))
@@ -388,6 +375,9 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     for step in range(n_steps):
         frac = step / n_steps
         integrator.place_facets(vert_ref, u_start, u_end, frac, vert_body, body_rot[step], body_centre[step], verts)
+        for w in range(nw):
+            for k in range(3):
+                wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
         if step == 0 or bodies:
             moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
                                                         body_centre[step], body_vel[step], body_omega[step], verts,
@@ -399,7 +389,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             poly_facet.plane_groups(facet_normals, facet_offsets, facet_plane, plane_count, step == 0)
             if spheres is not None and ns:
                 # the sphere kernels' facet normals
-                rows.copy_into(facet_unit_normal, facet_normals[:, poly_facet.TOP])
+                rows.copy_into(s_surface.facet_normal, facet_normals[:, poly_facet.TOP])
         world_omega(quat, ang_mom, inv_inertia, omega)
         move = 0.0
         if built:
@@ -432,15 +422,10 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             footprints = np.zeros((nc, footprints.shape[1], 3))
             fp_count = np.zeros(nc, np.int64)
             if spheres is not None and ns:
-                (pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-                 hist_sw) = stepper.rebuild_lists(parallel, s_pos, s_radius, verts, tri, s_depth, wall_point,
-                                                  wall_normal, skin, s_friction, pair_i, pair_j, hist_ss,
-                                                  cand_start, cand_facet, hist_sf, wcand_start, wcand_wall,
-                                                  hist_sw)
-                s_start, s_entries = collider.pairs_by_particle(ns, pair_i, pair_j)
-                s_blocks = stepper.sphere_blocks(parallel, s_start, wcand_start, cand_start)
-                (s_pair_force, s_torque_i, s_torque_j, sw_force, c_force, c_point, c_normal, c_weight,
-                 c_overlap) = stepper.contact_arrays(pair_i.shape[0], wcand_wall.shape[0], cand_facet.shape[0])
+                lists = stepper.rebuild_lists(parallel, sphere_record, run, planes, s_surface, lists)
+                s_rows = stepper.list_rows(ns, lists)
+                s_blocks = stepper.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start, lists.cand_start)
+                contacts = stepper.no_contacts(lists.cand_facet.shape[0])
                 new_b, new_s = collider.build_cross_pairs(pos, radius, s_pos, s_radius, skin)
                 if friction:
                     hist_ps = collider.carry_rows(stepper.SERIAL, collider.first_member_start(n, ps_body), ps_sphere,
@@ -455,30 +440,31 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             rows.copy_into(ref_vert, verts)
             built = True
             rebuilds += 1
-        shapes = (pos, quat, vel, omega, radius, mass, mat, body_verts, body_normals, body_offsets, face_start,
-                  face_index, vbeg, fbeg, ibeg, world_verts, world_normals, world_offsets)
-        facets = (pf_start, pf_facet, facet_plane, plane_count, facet_normals, facet_offsets, verts, vert_vel, tri,
-                  facet_neighbours, facet_mat, hist_pf, pf_weight, footprints, fp_count, pf_contact, pf_force,
-                  pf_torque, pf_members, pf_in_patch)
-        walls = (wall_point, wall_normal, wall_vel[step], wall_active, wall_mat, hist_pw, w_force, w_torque,
-                 w_elastic)
-        pair_rows = (pp_i, pp_j, hist_pp, pp_cache, pair_force, torque_i, torque_j, pp_contact)
-        cross = (ps_body, ps_sphere, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, hist_ps, ps_force,
-                 ps_torque_body, ps_torque_sphere)
-        law = (params, dt)
+        facet_rows = records.FacetRows(start=pf_start, facet=pf_facet, plane=facet_plane, plane_count=plane_count,
+                                       normals=facet_normals, offsets=facet_offsets, verts=verts, vert_vel=vert_vel,
+                                       tri=tri, neighbours=facet_neighbours, facet_mat=facet_mat, hist=hist_pf,
+                                       weight=pf_weight, footprints=footprints, footprint_count=fp_count,
+                                       contact=pf_contact, force=pf_force, torque=pf_torque, members=pf_members,
+                                       in_patch=pf_in_patch)
+        wall_rows = records.WallRows(hist=hist_pw, force=w_force, torque=w_torque, elastic=w_elastic)
+        pair_rows = records.PolyPairs(pair_i=pp_i, pair_j=pp_j, hist=hist_pp, cache=pp_cache, force=pair_force,
+                                      torque_i=torque_i, torque_j=torque_j, contact=pp_contact)
+        cross = records.CrossRows(body=ps_body, sphere=ps_sphere, hist=hist_ps, force=ps_force,
+                                  torque_body=ps_torque_body, torque_sphere=ps_torque_sphere)
         if parallel is None:
-            _rows_serial(pairs, spheres, shapes, facets, walls, pair_rows, cross, law, ws_facet, ws_plane, ws_pair)
+            _rows_serial(pairs, spheres, shapes, facet_rows, planes, wall_rows, pair_rows, sphere_record, cross, run,
+                         workspaces)
         elif n >= PARALLEL_FROM_BODIES:
-            _bodies_parallel(shapes, facets, walls, law, bank_facet, bank_plane, rot_bank)
-            _rows_parallel(pairs, spheres, shapes, pair_rows, cross, law, bank_pair)
+            _bodies_parallel(shapes, facet_rows, planes, wall_rows, run, bank_facet, bank_plane, rot_bank)
+            _rows_parallel(pairs, spheres, shapes, pair_rows, sphere_record, cross, run, bank_pair)
         else:
-            _rows_serial(pairs, spheres, shapes, facets, walls, pair_rows, cross, law, ws_facet, ws_plane, ws_pair)
+            _rows_serial(pairs, spheres, shapes, facet_rows, planes, wall_rows, pair_rows, sphere_record, cross, run,
+                         workspaces)
         if facet_wear.shape[0]:
             wear.polyhedron_rows(pf_facet, pf_force, pf_contact, hist_pf, wear_coefficient, facet_hardness,
                                  facet_wear)
         if spheres is not None and ns:
-            sphere_sphere.pair_forces(parallel, s_pos, s_vel, s_omega, s_radius, s_mass, s_mat, params, pair_i,
-                                      pair_j, hist_ss, dt, rolling, s_pair_force, s_torque_i, s_torque_j)
+            sphere_sphere.pair_forces(parallel, sphere_record, run, lists, s_rows)
         # gather in a fixed order: pairs, facets, walls, spheres
         for b in range(n):
             for k in range(3):
@@ -499,7 +485,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
                     torque[b, k] += w_torque[b * nw + w, k]
         if spheres is not None and ns:
             poly_sphere.gather(ps_body, ps_sphere, ps_force, ps_torque_body, ps_torque_sphere, force, torque,
-                               s_ext_force, s_ext_torque)
+                               s_totals.ext_force, s_totals.ext_torque)
         elastic = energy.facet_contacts(pf_facet, pf_owner, pf_contact, facet_normals, facet_offsets, mat, facet_mat,
                                         params, hist_pf)
         for row in range(n * nw):
@@ -535,22 +521,10 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
                 contact_power += contact_torque[b, k] * centred
                 damping_power += (contact_torque[b, k] - torque[b, k]) * centred
         if spheres is not None and ns:
-            for w in range(nw):
-                for k in range(3):
-                    wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
-            stepper.sphere_pass(parallel, s_blocks, (s_pos, s_vel, s_omega, s_radius, s_mass, s_inv_mass,
-                                                     s_inv_inertia, s_mat, s_kinematic),
-                                (s_start, s_entries, s_pair_force, s_torque_i, s_torque_j),
-                                (wall_point, wall_normal, wall_vel_now, wall_mat, wcand_start, wcand_wall, hist_sw,
-                                 sw_force),
-                                (verts, vert_vel, tri, facet_unit_normal, facet_mat, vf_start, vf_list, s_depth,
-                                 cand_start, cand_facet, hist_sf, c_force, c_point, c_normal, c_weight, c_overlap),
-                                (params, gravity, cundall, dt, rolling),
-                                (s_ext_force, s_ext_torque, s_force, s_torque, s_ref_pos, s_block_move2))
+            stepper.sphere_pass(parallel, s_blocks, sphere_record, run, planes, s_surface, lists, s_rows, contacts,
+                                s_totals)
             if facet_wear.shape[0]:
-                wear.sphere_rows(cand_start, cand_facet, s_pos, s_vel, s_omega, s_mat, facet_mat, params, tri,
-                                 vert_vel, c_point, c_force, c_normal, c_weight, c_overlap, wear_coefficient,
-                                 facet_hardness, dt, facet_wear)
+                wear.sphere_rows(sphere_record, run, s_surface, lists, contacts, effects)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += wall_active[w] * wall_step[step, w, k]
@@ -558,16 +532,17 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
         if nv:
             sphere_facet.reduce_to_vertices(pf_facet, tri, pf_force, pf_weight, vertex_force_last)
             if spheres is not None and ns:
-                sphere_facet.reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force_last)
+                sphere_facet.reduce_to_vertices(lists.cand_facet, tri, contacts.c_force, contacts.c_weight,
+                                                vertex_force_last)
             integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, body_rot[step])
         wall_force_last[:] = 0.0
         for b in range(n):
             for w in range(nw):
                 for k in range(3):
                     wall_force_last[w, k] -= w_force[b * nw + w, k]
-        for c in range(wcand_wall.shape[0]):
+        for c in range(lists.wcand_wall.shape[0]):
             for k in range(3):
-                wall_force_last[wcand_wall[c], k] += sw_force[c, k]
+                wall_force_last[lists.wcand_wall[c], k] += s_rows.wall_force[c, k]
         wall_power = 0.0
         for v in range(nv):
             for k in range(3):
@@ -600,9 +575,9 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
             # in scalars: array temporaries here cost a microsecond a step
             wx, wy, wz = _group_sum(wall_in_group, wall_force_last)
             bx, by, bz = _group_sum(body_in_group, body_force_last)
-            sx, sy, sz = _group_sum(sphere_in_group, s_force)
+            sx, sy, sz = _group_sum(sphere_in_group, s_totals.force)
             px, py, pz = _group_rows_sum(pf_facet, facet_in_group, pf_force)
-            cx, cy, cz = _group_rows_sum(cand_facet, facet_in_group, c_force)
+            cx, cy, cz = _group_rows_sum(lists.cand_facet, facet_in_group, contacts.c_force)
             gx, gy, gz = wx + bx + sx - px - cx, wy + by + sy - py - cy, wz + bz + sz - pz - cz
             if np.sqrt(gx ** 2 + gy ** 2 + gz ** 2) >= force_limit:
                 reason = STOP_FORCE
@@ -633,15 +608,16 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     update_world(pos, quat, body_verts, body_normals, body_offsets, vbeg, fbeg,
                  world_verts, world_normals, world_offsets)
     world_omega(quat, ang_mom, inv_inertia, omega)
-    rows.copy_into(sphere_force_last, s_force)
+    rows.copy_into(sphere_force_last, s_totals.force)
     return (done, reason, built, rebuilds, started, vertex_force_sum,
-            records.BodyRows(pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, hist_pw, ref_pos, ps_body,
-                             ps_sphere, hist_ps, pf_force, pf_weight, pf_contact, footprints, fp_count,
-                             body_force_last, pen, vertex_force_peak, pk_facet, pk_contact, pk_force, pk_footprint,
-                             pk_count),
-            records.Lists(pair_i, pair_j, hist_ss, cand_start, cand_facet, hist_sf, wcand_start, wcand_wall, hist_sw,
-                          s_ref_pos, ref_vert, ref_wall),
-            records.Contacts(c_force, c_point, c_normal, c_weight, c_overlap))
+            records.BodyRows(pp_i=pp_i, pp_j=pp_j, hist_pp=hist_pp, pp_cache=pp_cache, pf_start=pf_start,
+                             pf_facet=pf_facet, hist_pf=hist_pf, hist_pw=hist_pw, p_ref_pos=ref_pos, ps_body=ps_body,
+                             ps_sphere=ps_sphere, hist_ps=hist_ps, pf_force=pf_force, pf_weight=pf_weight,
+                             pf_contact=pf_contact, pf_footprint=footprints, pf_count=fp_count,
+                             p_force_last=body_force_last, pen=pen, vertex_force_peak=vertex_force_peak,
+                             pk_facet=pk_facet, pk_contact=pk_contact, pk_force=pk_force, pk_footprint=pk_footprint,
+                             pk_count=pk_count),
+            lists, contacts)
 
 
 @njit(cache=True, nogil=True)

@@ -61,7 +61,42 @@ BodyRows = _record("BodyRows", ("pp_i", "pp_j", "hist_pp", "pp_cache", "pf_start
 
 STATE_FIELDS = tuple(_state)
 
+# The records the steppers build a step from, for the contact kernels: nothing in them is checkpointed.
+# The facets and the walls where they are at this step (verts, vert_vel and facet_normal written in place each
+# step, wall_vel the step's row of Walls.wall_vel); depth as in Facets
+Surface = namedtuple("Surface", ("verts", "vert_vel", "tri", "facet_normal", "facet_mat", "vf_start", "vf_list",
+                                 "depth"), module=__name__)
+Planes = namedtuple("Planes", ("wall_point", "wall_normal", "wall_vel", "wall_mat"), module=__name__)
+# made anew with each list (stepper.list_rows): the pairs by sphere (collider.pairs_by_particle) and a step's
+# force on the first sphere of each pair, the torques on both, and the force of each wall row on its sphere's wall
+ListRows = namedtuple("ListRows", ("p_start", "p_entries", "pair_force", "torque_i", "torque_j", "wall_force"),
+                      module=__name__)
+# a step's total force and torque on each sphere; ext_*: what comes from outside the sphere kernels (bonds,
+# loads, polyhedra; no rows for none); block_move2: each sphere block's largest squared move since the lists
+Totals = namedtuple("Totals", ("force", "torque", "ext_force", "ext_torque", "block_move2"), module=__name__)
+# each bond's force on its first sphere and torques on both, a step's (sphere_bond.py)
+BondForces = namedtuple("BondForces", ("force", "torque_i", "torque_j"), module=__name__)
+
 
 def from_state(record, state: dict, **rest):
     """A record of the state's arrays of its field names, the others from `rest`."""
     return record(**{name: rest[name] if name in rest else state[name] for name in record._fields})
+# The polyhedra's step records (poly_stepper.py): the bodies as the contact kernels read them (Bodies' arrays, by
+# shorter names), and the rows of their contacts, made anew with each list: polyhedron pairs (force on the
+# first body, torques on both, the contact: volume, centroid, normal, area; cache: the separating planes), the
+# bodies' facet rows (poly_facet.py: the facets' plane groups, footprints, contacts and patches), the rows of
+# each body against each wall (b * n_walls + w, with each row's elastic energy) and polyhedron-sphere rows
+Shapes = namedtuple("Shapes", ("pos", "quat", "vel", "omega", "radius", "mass", "material", "body_vertices",
+                               "body_normals", "body_offsets", "face_start", "face_index", "vbeg", "fbeg", "ibeg",
+                               "world_vertices", "world_normals", "world_offsets"), module=__name__)
+PolyPairs = namedtuple("PolyPairs", ("pair_i", "pair_j", "hist", "cache", "force", "torque_i", "torque_j",
+                                     "contact"), module=__name__)
+FacetRows = namedtuple("FacetRows", ("start", "facet", "plane", "plane_count", "normals", "offsets", "verts",
+                                     "vert_vel", "tri", "neighbours", "facet_mat", "hist", "weight", "footprints",
+                                     "footprint_count", "contact", "force", "torque", "members", "in_patch"),
+                       module=__name__)
+WallRows = namedtuple("WallRows", ("hist", "force", "torque", "elastic"), module=__name__)
+CrossRows = namedtuple("CrossRows", ("body", "sphere", "hist", "force", "torque_body", "torque_sphere"),
+                       module=__name__)
+# the clip workspaces of one lane (polyhedra/clip.py): a facet row's, a shared plane's, a pair's
+Workspaces = namedtuple("Workspaces", ("facet", "plane", "pair"), module=__name__)

@@ -127,3 +127,38 @@ def test_the_steppers_take_records_not_argument_lists():
         window = next(node for node in ast.walk(tree)
                       if isinstance(node, ast.FunctionDef) and node.name == "advance_window")
         assert len(window.args.args) <= most, path
+
+
+# Functions of the DEM solver that still take more than MOST_ARGUMENTS arguments, with their counts: the laws'
+# and the geometry's kernels of scalars (a contact's overlap, rate and direction; a triangle's corners), called
+# per contact and inlined; a sphere's integration, inlined into the sphere loop, which reads its arrays out of
+# the records once, before the loop (records read per sphere made the 8k bed slower); and the polyhedron
+# stepper's window (its records and the two kernel switches). The list only shrinks: a new kernel takes
+# records (dem_solver/records.py).
+MOST_ARGUMENTS = 11
+LONG_ARGUMENT_LISTS = {
+    "dem_solver/laws/volumetric.py:contact_force": 17,
+    "dem_solver/laws/pair.py:contact_force": 14,
+    "dem_solver/laws/coulomb.py:tangential_force": 12,
+    "dem_solver/poly_stepper.py:advance_window": 14,
+    "dem_solver/polyhedra/shape.py:update_bodies": 13,
+    "dem_solver/integrator.py:step_sphere": 13,
+    "dem_solver/contacts/sphere_facet.py:closest_point": 12,
+    "dem_solver/contacts/sphere_facet.py:_overlap": 12,
+    "dem_solver/contacts/poly_poly.py:overlap": 12,
+    "dem_solver/collider.py:_facets_into_shares": 12,
+}
+
+
+def test_kernels_take_records_and_the_long_argument_lists_only_shrink():
+    """Every function of the DEM solver takes at most MOST_ARGUMENTS arguments but those listed, and those no
+    more than listed; a listed one that got shorter comes off the list."""
+    found = {}
+    for path in sorted((ROOT / "dem_solver").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef) and len(node.args.args) > MOST_ARGUMENTS:
+                found[f"{path.relative_to(ROOT).as_posix()}:{node.name}"] = len(node.args.args)
+    grown = {name: count for name, count in found.items() if count > LONG_ARGUMENT_LISTS.get(name, MOST_ARGUMENTS)}
+    assert not grown, f"take records (dem_solver/records.py): {grown}"
+    shortened = sorted(set(LONG_ARGUMENT_LISTS) - set(found))
+    assert not shortened, f"no longer long, take off LONG_ARGUMENT_LISTS: {shortened}"
