@@ -105,15 +105,10 @@ def rebuild_time(solver) -> float:
     """What a rebuild costs a step, timed alone on the solver's state (the better of two; the state is left
     as it was): the lists with their histories, the pairs by sphere, the sphere pass's blocks and the
     contact arrays, as stepper.advance_window does them."""
-    from dem_solver import records, stepper
+    import dem_spheres
+    from dem_solver import stepper
     st = solver.state
-    spheres, run, walls, facets, lists = solver._window_records(st["u_start"], 1)[:5]
-    verts = solver.facets.vertices + st["u_start"]
-    surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), tri=facets.tri,
-                              facet_normal=np.zeros((len(facets.tri), 3)), facet_mat=facets.facet_mat,
-                              vf_start=facets.vf_start, vf_list=facets.vf_list, depth=facets.depth)
-    planes = records.Planes(wall_point=walls.wall_point, wall_normal=walls.wall_normal, wall_vel=walls.wall_vel[0],
-                            wall_mat=walls.wall_mat)
+    spheres, run, planes, surface, lists, _ = dem_spheres.step_records(solver)
     n = len(st["radius"])
     best = math.inf
     for _ in range(2):

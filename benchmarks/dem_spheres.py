@@ -58,22 +58,34 @@ def scene(n: int, seed: int, box: float) -> dict:
             "spheres": spheres, "walls": walls}
 
 
+def step_records(solver) -> tuple:
+    """The records the sphere kernels take at the first step of a window in which nothing moves (the spheres,
+    the run, the walls and facets where they are, the lists and the facet rows' contacts), from the solver's
+    state, as stepper.advance_window builds them."""
+    from dem_solver import records
+    from dem_solver.contacts import sphere_facet
+    st = solver.state
+    spheres, run, walls, facets, lists, contacts = solver._window_records(st["u_start"], 1)[:6]
+    verts = solver.facets.vertices + st["u_start"]
+    normals = np.empty((len(facets.tri), 3))
+    sphere_facet.unit_normals(verts, facets.tri, normals)
+    surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), tri=facets.tri, facet_normal=normals,
+                              facet_mat=facets.facet_mat, vf_start=facets.vf_start, vf_list=facets.vf_list,
+                              depth=facets.depth)
+    planes = records.Planes(wall_point=walls.wall_point, wall_normal=walls.wall_normal, wall_vel=walls.wall_vel[0],
+                            wall_mat=walls.wall_mat)
+    return spheres, run, planes, surface, lists, contacts
+
+
 def profile(solver, repeats: int = 200) -> dict:
     """CPU time per step of each kernel of a step, called alone on the settled state (the state moves on)."""
     from dem_solver import collider, records, stepper
-    from dem_solver.contacts import sphere_facet, sphere_sphere
-    st, f, w = solver.state, solver.facets, solver.walls
+    from dem_solver.contacts import sphere_sphere
+    st, f = solver.state, solver.facets
     n = len(st["radius"])
-    # the records of a window in which nothing moves, as the stepper takes them
-    spheres, run, _, _, lists, contacts = solver._window_records(st["u_start"], 1)[:6]
+    spheres, run, planes, surface, lists, contacts = step_records(solver)
     rows = stepper.list_rows(n, lists)
-    verts = f.vertices + st["u_start"]
-    normals = np.empty((len(f.triangles), 3))
-    sphere_facet.unit_normals(verts, f.triangles, normals)
-    surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), tri=f.triangles, facet_normal=normals,
-                              facet_mat=f.material, vf_start=f.vf_start, vf_list=f.vf_list, depth=solver.depth)
-    planes = records.Planes(wall_point=st["wall_point"], wall_normal=w.normal, wall_vel=w.velocity,
-                            wall_mat=w.material)
+    verts = surface.verts
     timings = {}
 
     def timed(name, call):

@@ -79,7 +79,7 @@ def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rou
     import numba
 
     import dem_spheres
-    from dem_solver import records, stepper
+    from dem_solver import stepper
     from dem_solver.solver import DemSolver
     n = len(state["radius"])
     solver = DemSolver(spec, facets, steps * dem_spheres.DT)
@@ -102,13 +102,7 @@ def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rou
             solver.parallel = kernels[t]
             solver.restore()
             st = solver.state
-            spheres, run, walls, facets, lists = solver._window_records(st["u_start"], 1)[:5]
-            verts = solver.facets.vertices + st["u_start"]
-            surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), tri=facets.tri,
-                                      facet_normal=np.zeros((len(facets.tri), 3)), facet_mat=facets.facet_mat,
-                                      vf_start=facets.vf_start, vf_list=facets.vf_list, depth=facets.depth)
-            planes = records.Planes(wall_point=walls.wall_point, wall_normal=walls.wall_normal,
-                                    wall_vel=walls.wall_vel[0], wall_mat=walls.wall_mat)
+            spheres, run, planes, surface, lists, _ = dem_spheres.step_records(solver)
             started = time.perf_counter()
             stepper.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
             rebuild[t].append(time.perf_counter() - started)
