@@ -261,7 +261,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     polyhedra's, bodies.poly_depth, is that of much larger bodies). `parallel` as in stepper; `spheres` None for
     a scene that never has spheres, `pairs` None for a scene of one polyhedron (their kernels are then not
     compiled), else True. bodies.energy carries the energy balance (energy.py) from step to step; effects.wear
-    (n_facets, wear.COLUMNS), or no rows without wear, the facets' wear (wear.py).
+    the facets' wear (records.Wear, wear.py; None without, and then no wear code is compiled).
 
     Returns (steps done, stop reason, whether the lists are built, rebuild count, whether a wall started, the
     window's sum of the vertex forces, then the bodies' rows, the spheres' lists and their facet rows' contacts
@@ -305,7 +305,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
     sphere_force_last = forces.sphere_force_last
     sphere_in_group, wall_in_group, facet_in_group = stop.sphere_in_group, stop.wall_in_group, stop.facet_in_group
     force_limit, check_from_step = stop.force_limit, stop.check_from_step
-    facet_wear, wear_coefficient, facet_hardness = effects.wear, effects.wear_coefficient, effects.facet_hardness
+    facet_wear = effects.wear
     vertex_force_sum = np.zeros(vert_ref.shape)
     n = pos.shape[0]
     nv = vert_ref.shape[0]
@@ -460,9 +460,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
         else:
             _rows_serial(pairs, spheres, shapes, facet_rows, planes, wall_rows, pair_rows, sphere_record, cross, run,
                          workspaces)
-        if facet_wear.shape[0]:
-            wear.polyhedron_rows(pf_facet, pf_force, pf_contact, hist_pf, wear_coefficient, facet_hardness,
-                                 facet_wear)
+        wear.polyhedron_rows(facet_wear, pf_facet, pf_force, pf_contact, hist_pf)
         if spheres is not None and ns:
             sphere_sphere.pair_forces(parallel, sphere_record, run, lists, s_rows)
         # gather in a fixed order: pairs, facets, walls, spheres
@@ -523,8 +521,7 @@ def advance_window(bodies, body_rows, sphere_record, run, walls, facets, lists, 
         if spheres is not None and ns:
             stepper.sphere_pass(parallel, s_blocks, sphere_record, run, planes, s_surface, lists, s_rows, contacts,
                                 s_totals)
-            if facet_wear.shape[0]:
-                wear.sphere_rows(sphere_record, run, s_surface, lists, contacts, effects)
+            wear.sphere_rows(sphere_record, run, s_surface, lists, contacts, facet_wear)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += wall_active[w] * wall_step[step, w, k]

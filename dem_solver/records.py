@@ -39,9 +39,15 @@ Contacts = _record("Contacts", ("c_force", "c_point", "c_normal", "c_weight", "c
 Forces = _record("Forces", ("vertex_force_last", "wall_force_last", "sphere_force_last"))
 Stop = _record("Stop", ("sphere_in_group",), ("wall_in_group", "facet_in_group", "force_limit", "kinetic_limit",
                                               "unbalanced_limit", "check_from_step"))
-# wear (wear.py; no rows without), the parallel bonds (bonds.py), the loads' share per sphere and strength
-Effects = _record("Effects", ("wear", "bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log"),
-                  ("wear_coefficient", "facet_hardness", "sphere_load", "load_factor"))
+# The effects a scene may switch on, each a record of its own: the facets' wear (wear.py) with Archard's
+# coefficient and each facet's hardness, the parallel bonds (bonds.py), the loads' share per sphere at full
+# strength (n_loads, n, 3) and their strength at each step (n_steps, n_loads)
+Wear = _record("Wear", ("wear",), ("wear_coefficient", "facet_hardness"))
+Bonds = _record("Bonds", ("bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log"))
+Loads = _record("Loads", (), ("sphere_load", "load_factor"))
+# Each None where the scene has not got it: a kernel takes the effect's record as an argument and returns at once
+# for None, a branch numba prunes on the argument's type, so a scene compiles the code of its own effects only.
+Effects = namedtuple("Effects", ("wear", "bonds", "loads"), module=__name__)
 # The polyhedra (poly_stepper.py): centroid, velocity, orientation, angular momentum (world, half a step
 # behind) and angular velocity, the energy balance (energy.py), the walls that wait for them to rest; their
 # shapes (polyhedra/shape.py), mass properties, stop rules, clipping workspaces and the facets' regions for them

@@ -54,12 +54,15 @@ def kernel_choice(spec: DemSpec) -> tuple:
 
 
 def kernel_variant(spec: DemSpec) -> str:
-    """A name for the set of kernels a scene compiles (the same name, the same compiled code)."""
+    """A name for the set of kernels a scene compiles (the same name, the same compiled code): its kind, serial or
+    parallel, and the effects whose kernels it compiles (records.Effects)."""
     parallel, spheres, pairs = kernel_choice(spec)
     kind = "spheres"
     if spec.polyhedra:
         kind = "polyhedra" + ("-pairs" if pairs else "") + ("-spheres" if spheres else "")
-    return f"dem-{kind}-{'serial' if parallel is None else 'parallel'}"
+    effects = "".join(f"+{name}" for name, on in (("wear", spec.wear is not None), ("bonds", bool(spec.bonds)),
+                                                   ("loads", bool(spec.loads))) if on)
+    return f"dem-{kind}-{'serial' if parallel is None else 'parallel'}{effects}"
 
 
 class DemSolver:
@@ -391,7 +394,6 @@ class DemSolver:
         st, sp, f, w, c = self.state, self.spec, self.facets, self.walls, self.state["counters"]
         stop = sp.stop
         rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
-        sphere_load, load_factor = self._loads(steps)
         return (
             records.from_state(records.Spheres, st, inv_mass=1.0 / st["mass"], inv_inertia=self._sphere_inv_inertia()),
             records.Run(params=self.params, gravity=self.gravity, cundall=sp.cundall_damping, dt=self.dt,
@@ -409,8 +411,17 @@ class DemSolver:
                                force_limit=self.force_limit, kinetic_limit=stop.kinetic_energy_below or 0.0,
                                unbalanced_limit=stop.unbalanced_force_below or 0.0,
                                check_from_step=math.ceil(stop.min_time / self.dt)),
-            records.from_state(records.Effects, st, wear_coefficient=self.wear_coefficient,
-                               facet_hardness=self.facet_hardness, sphere_load=sphere_load, load_factor=load_factor))
+            self._effects(steps))
+
+    def _effects(self, steps: int) -> records.Effects:
+        """The records of the effects the scene switches on, None for those it does not (records.Effects)."""
+        st, sp = self.state, self.spec
+        worn = records.from_state(records.Wear, st, wear_coefficient=self.wear_coefficient,
+                                  facet_hardness=self.facet_hardness)
+        return records.Effects(
+            wear=worn if sp.wear is not None else None,
+            bonds=records.from_state(records.Bonds, st) if sp.bonds else None,
+            loads=records.Loads(*self._loads(steps)) if sp.loads else None)
 
     def _end_window(self, target, force_sum, done, reason, built, rebuilds, steps) -> np.ndarray:
         """Counters and the facets' start for the next window (where a stop cut this one short, the facets got
@@ -569,9 +580,9 @@ class DemSolver:
 
     def _loads(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Each load's share per sphere at full strength (n_loads, n, 3) and its strength at each of the window's
-        steps, from its ramp (steps, n_loads); no rows without dem.loads."""
+        steps, from its ramp (steps, n_loads)."""
         loads, n = self.spec.loads, len(self.state["radius"])
-        share = np.zeros((len(loads), n if loads else 0, 3))
+        share = np.zeros((len(loads), n, 3))
         for k, (load, members) in enumerate(zip(loads, self.load_members)):
             share[k, members] = np.asarray(load.force) / len(members)
         times = (int(self.state["counters"][0]) + np.arange(steps)) * self.dt

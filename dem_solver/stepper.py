@@ -164,6 +164,19 @@ def _unbalanced(force, mass, gravity, kinematic, n_contact_force):
 
 
 @njit(cache=True, nogil=True)
+def _add_loads(loads, step, ext_force):
+    """Each load's share onto its spheres at this step's strength (records.Loads; None: the scene has none)."""
+    if loads is None:
+        return
+    sphere_load, load_factor = loads.sphere_load, loads.load_factor
+    for load in range(sphere_load.shape[0]):
+        factor = load_factor[step, load]
+        for i in range(sphere_load.shape[1]):
+            for k in range(3):
+                ext_force[i, k] += factor * sphere_load[load, i, k]
+
+
+@njit(cache=True, nogil=True)
 def rebuild_lists(parallel, spheres, run, planes, surface, lists):
     """The spheres' neighbour lists built anew (records.Lists, the same ref_* arrays), with the tangential history
     of the contacts that stay."""
@@ -207,10 +220,9 @@ def no_contacts(n_facet_rows):
 def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, effects, parallel):
     """Advances up to `run.n_steps` steps (the records: records.py); the facets move linearly from u_start to
     u_end across the window, the moving bodies' (vert_body >= 0) by their rigid motion at each step, the walls
-    by wall_step[step] at wall_vel[step]. wear (n_facets, wear.COLUMNS), or no rows without wear, gathers the
-    facets' wear (wear.py). bond_*: the parallel bonds (bonds.py; no rows without them). sphere_load
-    (n_loads, n, 3), no rows without dem.loads: each sphere's share of each load at full strength, scaled by
-    load_factor[step, load].
+    by wall_step[step] at wall_vel[step]. effects (records.Effects): the facets' wear, the parallel bonds and the
+    loads, each None where the scene has not got it (and then none of its code is compiled); a load is spread
+    over its spheres by loads.sphere_load at full strength, scaled by loads.load_factor[step, load].
 
     Returns (steps done, stop reason, whether the lists are built, rebuild count, the window's sum of the
     vertex forces, the lists and the facet rows' contacts as they are now: records.Lists, records.Contacts).
@@ -228,7 +240,7 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
     vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
     sphere_in_group, wall_in_group, facet_in_group = stop.sphere_in_group, stop.wall_in_group, stop.facet_in_group
     force_limit, kinetic_limit, unbalanced_limit = stop.force_limit, stop.kinetic_limit, stop.unbalanced_limit
-    bond_pair, sphere_load, load_factor = effects.bond_pair, effects.sphere_load, effects.load_factor
+    bonds, loads = effects.bonds, effects.loads
     vertex_force_sum = np.zeros(vert_ref.shape)
     n = pos.shape[0]
     nv = vert_ref.shape[0]
@@ -243,9 +255,9 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
     moving_facets = False
     list_rows_now = list_rows(n, lists)
     blocks = sphere_blocks(parallel, list_rows_now.p_start, lists.wcand_start, lists.cand_start)
-    nb = bond_pair.shape[0]
+    nb = sphere_bond.count(bonds)
     bond_forces = records.BondForces(force=np.zeros((nb, 3)), torque_i=np.zeros((nb, 3)), torque_j=np.zeros((nb, 3)))
-    loaded = sphere_load.shape[0] > 0
+    loaded = loads is not None
     no_ext = np.zeros((0, 3))
     ext_force, ext_torque = (np.zeros((n, 3)), np.zeros((n, 3))) if nb or loaded else (no_ext, no_ext)
     totals = records.Totals(force=np.empty((n, 3)), torque=np.empty((n, 3)), ext_force=ext_force,
@@ -288,23 +300,16 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
             ext_force[:] = 0.0
             ext_torque[:] = 0.0
         if nb:
-            sphere_bond.bond_forces(spheres, run, planes, effects, first_step + step, bond_forces)
-            sphere_bond.gather(bond_pair, bond_forces.force, bond_forces.torque_i, bond_forces.torque_j, ext_force,
-                               ext_torque)
-        if loaded:
-            for load in range(sphere_load.shape[0]):
-                factor = load_factor[step, load]
-                for i in range(n):
-                    for k in range(3):
-                        ext_force[i, k] += factor * sphere_load[load, i, k]
+            sphere_bond.bond_forces(spheres, run, planes, bonds, first_step + step, bond_forces)
+            sphere_bond.gather(bonds, bond_forces, ext_force, ext_torque)
+        _add_loads(loads, step, ext_force)
         # the pass as sphere_pass runs it, its branches pruned here on `parallel`: the serial pass is inlined
         # into this kernel rather than compiled as a function of its own (sphere_pass: the polyhedron stepper's)
         if parallel is None:
             _sphere_steps(0, blocks, spheres, run, planes, surface, lists, list_rows_now, contacts, totals)
         else:
             _sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, list_rows_now, contacts, totals)
-        if effects.wear.shape[0]:
-            wear.sphere_rows(spheres, run, surface, lists, contacts, effects)
+        wear.sphere_rows(spheres, run, surface, lists, contacts, effects.wear)
         for w in range(nw):
             for k in range(3):
                 wall_point[w, k] += wall_step[step, w, k]
@@ -317,8 +322,8 @@ def advance_window(spheres, run, walls, facets, lists, contacts, forces, stop, e
         for c in range(lists.wcand_wall.shape[0]):
             for k in range(3):
                 wall_force_last[lists.wcand_wall[c], k] += list_rows_now.wall_force[c, k]
-        if nb and nw:
-            sphere_bond.gather_walls(bond_pair, bond_forces.force, wall_force_last)
+        if nw:
+            sphere_bond.gather_walls(bonds, bond_forces, wall_force_last)
         done = step + 1
         if force_limit > 0.0:
             g = np.zeros(3)

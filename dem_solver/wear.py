@@ -32,32 +32,38 @@ def _add(wear, f, fx, fy, fz, nx, ny, nz, slip, coefficient, hardness):
 
 
 @njit(cache=True, nogil=True)
-def polyhedron_rows(cand_facet, force, contact, hist, coefficient, hardness, wear):
-    """The polyhedra's facet rows (poly_facet's contact array: volume, the contact's normal)."""
-    if hist.shape[0] == 0:
+def polyhedron_rows(wear, cand_facet, force, contact, hist):
+    """The polyhedra's facet rows (poly_facet's contact array: volume, the contact's normal) into `wear`
+    (records.Wear; None: wear off, and nothing of this is compiled)."""
+    if wear is None:
         return
+    if hist.shape[0] == 0:  # friction off: no slip
+        return
+    facet_wear, coefficient, hardness = wear.wear, wear.wear_coefficient, wear.facet_hardness
     for r in range(cand_facet.shape[0]):
         slip = hist[r, POLYHEDRON_SLIP]
         hist[r, POLYHEDRON_SLIP] = 0.0
         if contact[r, ROW_VOLUME] > 0.0 and slip > 0.0:
-            _add(wear, cand_facet[r], force[r, 0], force[r, 1], force[r, 2], contact[r, ROW_NORMAL],
+            _add(facet_wear, cand_facet[r], force[r, 0], force[r, 1], force[r, 2], contact[r, ROW_NORMAL],
                  contact[r, ROW_NORMAL + 1], contact[r, ROW_NORMAL + 2], slip, coefficient, hardness)
 
 
 @njit(cache=True, nogil=True)
-def sphere_rows(spheres, run, surface, lists, contacts, effects):
+def sphere_rows(spheres, run, surface, lists, contacts, wear):
     """The spheres' facet rows (sphere_facet's per-row force, point, normal, weights and overlap). A sphere's
     contact slides when its tangential force is at the Coulomb cap, mu F_n; it then slips |v_t| dt, v_t the
     tangential velocity of the sphere's point against the facet's. Counted here rather than in the law, whose
     kernel every pair of spheres runs: any write there cost a settled bed of 8k spheres 10-30 % of its speed
-    with wear off. Into effects.wear (the records: records.py)."""
+    with wear off. Into `wear` (the records: records.py; None: wear off, and nothing of this is compiled)."""
+    if wear is None:
+        return
     pos, vel, omega, mat = spheres.pos, spheres.vel, spheres.omega, spheres.material
     params, dt = run.params, run.dt
     tri, vert_vel, facet_mat = surface.tri, surface.vert_vel, surface.facet_mat
     cand_start, cand_facet = lists.cand_start, lists.cand_facet
     point, force, normal, weight, overlap = contacts.c_point, contacts.c_force, contacts.c_normal, contacts.c_weight, \
         contacts.c_overlap
-    wear, coefficient, hardness = effects.wear, effects.wear_coefficient, effects.facet_hardness
+    facet_wear, coefficient, hardness = wear.wear, wear.wear_coefficient, wear.facet_hardness
     for i in range(cand_start.shape[0] - 1):
         for r in range(cand_start[i], cand_start[i + 1]):
             if overlap[r] <= 0.0:
@@ -80,7 +86,7 @@ def sphere_rows(spheres, run, surface, lists, contacts, effects):
             vn = vx * nx + vy * ny + vz * nz
             slip = ((vx - vn * nx) ** 2 + (vy - vn * ny) ** 2 + (vz - vn * nz) ** 2) ** 0.5 * dt
             if slip > 0.0:
-                _add(wear, f, force[r, 0], force[r, 1], force[r, 2], nx, ny, nz, slip, coefficient, hardness)
+                _add(facet_wear, f, force[r, 0], force[r, 1], force[r, 2], nx, ny, nz, slip, coefficient, hardness)
 
 
 def summary(wear: np.ndarray, areas: np.ndarray) -> dict:

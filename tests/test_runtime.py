@@ -87,24 +87,31 @@ for path in copy.rglob("*"):
         path.unlink()
 os.environ["NUMBA_CACHE_DIR"] = str(copy)
 from cosim_common.scene import DemSpec, build
-from dem_solver import stepper
-from dem_solver.contacts import sphere_sphere
+from dem_solver import stepper, wear
+from dem_solver.contacts import sphere_bond, sphere_sphere
 from dem_solver.warmup import _stand_in_section, compile_for
 spec = build(DemSpec, _stand_in_section(int(sys.argv[1] == "polyhedra"), int(sys.argv[2])), "dem")
 compile_for(spec, True)
+# the types the kernels of wear, bonds and loads were compiled for, in their effect's argument
+effect_types = {str(sig[position]) for kernel, position in ((wear.sphere_rows, 5), (wear.polyhedron_rows, 0),
+                                                            (sphere_bond.bond_forces, 3), (sphere_bond.gather, 0),
+                                                            (stepper._add_loads, 0))
+                for sig in kernel.signatures}
 print(len(stepper.advance_window.signatures), len(stepper._sphere_pass_parallel.signatures),
-      len(sphere_sphere.pair_forces.signatures), len(sphere_sphere._pair_forces_parallel.signatures))
+      len(sphere_sphere.pair_forces.signatures), len(sphere_sphere._pair_forces_parallel.signatures),
+      "+".join(sorted(effect_types)))
 """
 
 
-@pytest.mark.parametrize("kind, spheres, expected", [("spheres", 2, "1 0 1 0"), ("polyhedra", 0, "0 0 0 0")])
+@pytest.mark.parametrize("kind, spheres, expected", [("spheres", 2, "1 0 1 0 none"), ("polyhedra", 0, "0 0 0 0 none")])
 def test_a_scene_compiles_only_the_kernels_it_calls(tmp_path, kind, spheres, expected):
     """Small scenes: serial kernels only (no parallel loop compiled nor started); polyhedra without spheres: no
-    sphere kernels at all."""
+    sphere kernels at all; a scene without wear, bonds and loads: their kernels compiled for None only, which
+    leaves nothing of them."""
     done = subprocess.run([sys.executable, "-c", KERNELS_USED, kind, str(spheres), str(tmp_path / "cache")],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split()[-4:] == expected.split()
+    assert done.stdout.split()[-5:] == expected.split()
 
 
 def test_a_compiled_variant_is_marked_for_these_sources_in_this_place_only(tmp_path, monkeypatch):

@@ -30,8 +30,8 @@ from ..laws.table import DAMP, KN, KS, MU
 from ..laws.volumetric import contact_force, reset_history
 from ..laws.volumetric import NORMAL as HISTORY_NORMAL
 from .sphere_facet import unit_normal
-from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_planes, copy_polytope, face_area_vector,
-                              load, make_workspace, volume_centroid)
+from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_planes, copy_polytope,
+                              face_area_vector, load, make_workspace, volume_centroid)
 
 TOP = 0
 PLANES_PER_FACET = 8

@@ -47,16 +47,26 @@ def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
 
 
 @njit(cache=True, nogil=True)
-def bond_forces(spheres, run, planes, effects, step, out):
+def count(bonds):
+    """How many bonds `bonds` (records.Bonds) holds; None (the scene has none): 0."""
+    if bonds is None:
+        return 0
+    return bonds.bond_pair.shape[0]
+
+
+@njit(cache=True, nogil=True)
+def bond_forces(spheres, run, planes, bonds, step, out):
     """Each intact bond's state advanced by this step's motion (`step`: the run's) and its force on i and torques on
     i and j in its row of out (records.BondForces; zero for a broken bond); a bond that breaks is counted in
-    effects.bond_log (broken count, the step of the first break). A bond to wall w (bond_pair[b, 1] = -1 - w) has
+    bonds.bond_log (broken count, the step of the first break). A bond to wall w (bond_pair[b, 1] = -1 - w) has
     the wall, which neither turns nor spins, as its j: its normal is the wall's, reversed, and its centre half the
-    glue's thickness in front of the sphere."""
+    glue's thickness in front of the sphere. `bonds` None (the scene has none): nothing of this is compiled."""
+    if bonds is None:
+        return
     pos, vel, omega, radius = spheres.pos, spheres.vel, spheres.omega, spheres.radius
     wall_point, wall_normal, wall_vel = planes.wall_point, planes.wall_normal, planes.wall_vel
-    pair, param, state, intact = effects.bond_pair, effects.bond_param, effects.bond_state, effects.bond_intact
-    log, dt = effects.bond_log, run.dt
+    pair, param, state, intact = bonds.bond_pair, bonds.bond_param, bonds.bond_state, bonds.bond_intact
+    log, dt = bonds.bond_log, run.dt
     force, torque_i, torque_j = out.force, out.torque_i, out.torque_j
     for b in range(pair.shape[0]):
         for k in range(3):
@@ -134,8 +144,11 @@ def bond_forces(spheres, run, planes, effects, step, out):
 
 
 @njit(cache=True, nogil=True)
-def gather(pair, force, torque_i, torque_j, sphere_force, sphere_torque):
-    """The bonds' rows added onto their spheres, in bond order."""
+def gather(bonds, rows, sphere_force, sphere_torque):
+    """The bonds' rows (records.BondForces) added onto their spheres, in bond order."""
+    if bonds is None:
+        return
+    pair, force, torque_i, torque_j = bonds.bond_pair, rows.force, rows.torque_i, rows.torque_j
     for b in range(pair.shape[0]):
         i, j = pair[b, 0], pair[b, 1]
         for k in range(3):
@@ -148,9 +161,12 @@ def gather(pair, force, torque_i, torque_j, sphere_force, sphere_torque):
 
 
 @njit(cache=True, nogil=True)
-def gather_walls(pair, force, wall_force):
+def gather_walls(bonds, rows, wall_force):
     """The wall bonds' reactions added onto their walls, in bond order."""
+    if bonds is None:
+        return
+    pair = bonds.bond_pair
     for b in range(pair.shape[0]):
         if pair[b, 1] < 0:
             for k in range(3):
-                wall_force[-1 - pair[b, 1], k] -= force[b, k]
+                wall_force[-1 - pair[b, 1], k] -= rows.force[b, k]
