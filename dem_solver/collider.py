@@ -156,9 +156,10 @@ def _room(values, used, needed):
     """values, or a copy twice as long holding its first `used` entries, until `needed` entries fit."""
     if needed <= values.shape[0]:
         return values
-    size = max(needed, 2 * values.shape[0])
-    grown = np.empty(size, values.dtype)
-    grown[:used] = values[:used]
+    grown = np.empty(max(needed, 2 * values.shape[0]), values.dtype)
+    # a loop: `grown[:used] = values[:used]` is ~2.3 s of compile (rows.py)
+    for k in range(used):
+        grown[k] = values[k]
     return grown
 
 

@@ -40,7 +40,9 @@ def stand_in_facets(spec: DemSpec, fe_body: bool) -> FacetMesh:
 
 def status(spec: DemSpec) -> dict:
     variant = kernel_variant(spec)
-    return {"variant": variant, "compiled": is_compiled(variant), "estimate_s": COMPILE_SECONDS.get(variant)}
+    # a variant with effects (dem-spheres-serial+wear) compiles their few kernels on top of its kind's
+    kind = variant.split("+")[0]
+    return {"variant": variant, "compiled": is_compiled(variant), "estimate_s": COMPILE_SECONDS.get(kind)}
 
 
 def compile_for(spec: DemSpec, fe_body: bool) -> float:
