@@ -315,7 +315,10 @@ def build_cross_pairs(pos_a, radius_a, pos_b, radius_b, skin):
                                     out_b[count] = b
                                 count += 1
             if sweep == 1:
-                out_b[first:count] = np.sort(out_b[first:count])
+                # copied back by a loop: a slice assignment is seconds of compile (rows.py)
+                in_order = np.sort(out_b[first:count])
+                for k in range(count - first):
+                    out_b[first + k] = in_order[k]
         if sweep == 0:
             out_a = np.empty(count, np.int64)
             out_b = np.empty(count, np.int64)

@@ -68,7 +68,8 @@ def _place(lo, hi, radii, old_pos, old_radius, verts, tri, seed, attempts):
             c += ck * stride
             stride *= dims[k]
         if inside:
-            pos[count] = old_pos[i]
+            for k in range(3):  # not `pos[count] = old_pos[i]`: a row copy is seconds of compile (rows.py)
+                pos[count, k] = old_pos[i, k]
             rad[count] = old_radius[i]
             nxt[count] = head[c]
             head[c] = count
