@@ -30,8 +30,8 @@ from ..laws.table import DAMP, KN, KS, MU
 from ..laws.volumetric import contact_force, reset_history
 from ..laws.volumetric import NORMAL as HISTORY_NORMAL
 from .sphere_facet import unit_normal
-from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_planes, copy_polytope,
-                              face_area_vector, load, make_workspace, volume_centroid)
+from ..polyhedra.clip import (CLIPPED, EMPTY, FIRST, clip_by_plane_range, clip_by_plane_range_called, clip_by_planes,
+                              copy_polytope, face_area_vector, load, make_workspace, volume_centroid)
 
 TOP = 0
 PLANES_PER_FACET = 8
@@ -250,7 +250,9 @@ def facet_overlaps(owner, shapes, rows, tol_rel, ws):
         _row(c, owner[c], rows.facet[c], shapes, rows, tol_rel, ws)
 
 
-@njit(cache=True, nogil=True)
+# _row and _row_overlap, made for each row, inlined: a call that passes the records is a few hundred machine words
+# wide (stepper.py)
+@njit(cache=True, nogil=True, inline="always")
 def _row(c, body, f, shapes, rows, tol_rel, ws):
     vbeg, fbeg, ibeg = shapes.vbeg, shapes.fbeg, shapes.ibeg
     volume, cx, cy, cz, area, count = overlap(ws, shapes.world_vertices[vbeg[body]:vbeg[body + 1]],
@@ -260,7 +262,7 @@ def _row(c, body, f, shapes, rows, tol_rel, ws):
     _row_overlap(c, f, volume, cx, cy, cz, area, count, rows)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _row_overlap(c, f, volume, cx, cy, cz, area, count, rows):
     """Row c's overlap outputs (zeros and a fresh history if there is none)."""
     facet_normals, verts, tri, hist, c_weight = rows.normals, rows.verts, rows.tri, rows.hist, rows.weight
@@ -380,8 +382,8 @@ def plane_rows(first, stop, shapes, rows, tol_rel, ws, ws_plane):
             nv, nf = load(ws_plane, FIRST, verts_b, faces_b, index_b)
             status, buf = EMPTY, 0
             if nv >= 0:
-                status, buf, nv, nf = clip_by_plane_range(ws_plane, nv, nf, facet_normals[g], facet_offsets[g], 0, 2,
-                                                          tol)
+                status, buf, nv, nf = clip_by_plane_range_called(ws_plane, nv, nf, facet_normals[g], facet_offsets[g],
+                                                                 0, 2, tol)
             for r in range(c, start[body + 1]):
                 f = cand_facet[r]
                 if plane[f] != g:

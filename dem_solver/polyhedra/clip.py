@@ -334,6 +334,15 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
     return clip_by_plane_range(ws, nv, nf, normals, offsets, 0, normals.shape[0], tol)
 
 
+# numba's inliner copies and types the IR of `clip` anew for each inlined call: poly_facet.plane_rows, with two,
+# compiled in 40 s. Its clip of a whole body, once per shared plane, is this call instead (its per-row clip
+# stays inlined).
+@njit(cache=True, nogil=True)
+def clip_by_plane_range_called(ws, nv, nf, normals, offsets, first, stop, tol):
+    """clip_by_plane_range as a call of its own, for a caller's infrequent clip."""
+    return clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol)
+
+
 @njit(cache=True, nogil=True, inline="always")
 def clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol):
     """clip_by_planes with the planes first..stop-1 only (the caps still tagged by their index in `normals`)."""
