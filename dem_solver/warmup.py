@@ -17,9 +17,10 @@ from cosim_common.scene import DemSpec, build
 from .shapes import FacetMesh, read_surface
 from .solver import PARALLEL_FROM_SPHERES, DemSolver, kernel_variant
 
-# Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "Start-up, compile and
-# threading layers"), for the first run's message; an unmeasured variant says nothing about its length.
-COMPILE_SECONDS = {"dem-spheres-serial": 25, "dem-spheres-parallel": 35, "dem-polyhedra-serial": 62,
+# Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "Compile what the scene calls
+# for" for spheres serial and polyhedra serial, "Start-up, compile and threading layers" for the others), for
+# the first run's message; an unmeasured variant says nothing about its length.
+COMPILE_SECONDS = {"dem-spheres-serial": 32, "dem-spheres-parallel": 35, "dem-polyhedra-serial": 100,
                    "dem-polyhedra-spheres-serial": 60}
 # One step of the stand-in: the window is far below any time step, so steps_per_window is 1.
 STAND_IN_WINDOW = 1e-12
