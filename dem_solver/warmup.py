@@ -17,9 +17,10 @@ from cosim_common.scene import DemSpec, build
 from .shapes import FacetMesh, read_surface
 from .solver import PARALLEL_FROM_SPHERES, DemSolver, kernel_variant
 
-# Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "Start-up, compile and
-# threading layers"), for the first run's message; an unmeasured variant says nothing about its length.
-COMPILE_SECONDS = {"dem-spheres-serial": 25, "dem-spheres-parallel": 35, "dem-polyhedra-serial": 62,
+# Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "Compile what the scene calls
+# for" for spheres serial and polyhedra serial, "Start-up, compile and threading layers" for the others), for
+# the first run's message; an unmeasured variant says nothing about its length.
+COMPILE_SECONDS = {"dem-spheres-serial": 32, "dem-spheres-parallel": 35, "dem-polyhedra-serial": 100,
                    "dem-polyhedra-spheres-serial": 60}
 # One step of the stand-in: the window is far below any time step, so steps_per_window is 1.
 STAND_IN_WINDOW = 1e-12
@@ -40,7 +41,9 @@ def stand_in_facets(spec: DemSpec, fe_body: bool) -> FacetMesh:
 
 def status(spec: DemSpec) -> dict:
     variant = kernel_variant(spec)
-    return {"variant": variant, "compiled": is_compiled(variant), "estimate_s": COMPILE_SECONDS.get(variant)}
+    # a variant with effects (dem-spheres-serial+wear) compiles their few kernels on top of its kind's
+    kind = variant.split("+")[0]
+    return {"variant": variant, "compiled": is_compiled(variant), "estimate_s": COMPILE_SECONDS.get(kind)}
 
 
 def compile_for(spec: DemSpec, fe_body: bool) -> float:
