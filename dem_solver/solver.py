@@ -416,10 +416,9 @@ class DemSolver:
     def _effects(self, steps: int) -> records.Effects:
         """The records of the effects the scene switches on, None for those it does not (records.Effects)."""
         st, sp = self.state, self.spec
-        worn = records.from_state(records.Wear, st, wear_coefficient=self.wear_coefficient,
-                                  facet_hardness=self.facet_hardness)
         return records.Effects(
-            wear=worn if sp.wear is not None else None,
+            wear=records.from_state(records.Wear, st, wear_coefficient=self.wear_coefficient,
+                                    facet_hardness=self.facet_hardness) if sp.wear is not None else None,
             bonds=records.from_state(records.Bonds, st) if sp.bonds else None,
             loads=records.Loads(*self._loads(steps)) if sp.loads else None)
 
