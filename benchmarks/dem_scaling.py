@@ -104,19 +104,19 @@ def build_solver(file: Path, tiles: tuple[int, int], window_steps: int):
 def rebuild_time(solver) -> float:
     """What a rebuild costs a step, timed alone on the solver's state (the better of two; the state is left
     as it was): the lists with their histories, the pairs by sphere, the sphere pass's blocks and the
-    contact arrays, as stepper.advance_window does them."""
+    contact arrays, as sphere_phases.advance_window does them."""
     import dem_spheres
-    from dem_solver import stepper
+    from dem_solver import sphere_phases
     st = solver.state
     spheres, run, planes, surface, lists, _ = dem_spheres.step_records(solver)
     n = len(st["radius"])
     best = math.inf
     for _ in range(2):
         started = time.perf_counter()
-        rebuilt = stepper.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
-        rows = stepper.list_rows(n, rebuilt)
-        stepper.sphere_blocks(solver.parallel, rows.p_start, rebuilt.wcand_start, rebuilt.cand_start)
-        stepper.no_contacts(len(rebuilt.cand_facet))
+        rebuilt = sphere_phases.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
+        rows = sphere_phases.list_rows(n, rebuilt)
+        sphere_phases.sphere_blocks(solver.parallel, rows.p_start, rebuilt.wcand_start, rebuilt.cand_start)
+        sphere_phases.no_contacts(len(rebuilt.cand_facet))
         best = min(best, time.perf_counter() - started)
     return best
 

@@ -61,7 +61,7 @@ def scene(n: int, seed: int, box: float) -> dict:
 def step_records(solver) -> tuple:
     """The records the sphere kernels take at the first step of a window in which nothing moves (the spheres,
     the run, the walls and facets where they are, the lists and the facet rows' contacts), from the solver's
-    state, as stepper.advance_window builds them."""
+    state, as sphere_phases.advance_window builds them."""
     from dem_solver import records
     from dem_solver.contacts import sphere_facet
     st = solver.state
@@ -79,12 +79,12 @@ def step_records(solver) -> tuple:
 
 def profile(solver, repeats: int = 200) -> dict:
     """CPU time per step of each kernel of a step, called alone on the settled state (the state moves on)."""
-    from dem_solver import collider, records, stepper
+    from dem_solver import collider, records, sphere_phases
     from dem_solver.contacts import sphere_sphere
     st, f = solver.state, solver.facets
     n = len(st["radius"])
     spheres, run, planes, surface, lists, contacts = step_records(solver)
-    rows = stepper.list_rows(n, lists)
+    rows = sphere_phases.list_rows(n, lists)
     verts = surface.verts
     timings = {}
 
@@ -99,10 +99,10 @@ def profile(solver, repeats: int = 200) -> dict:
     timed("pair_forces", lambda: sphere_sphere.pair_forces(solver.parallel, spheres, run, lists, rows))
 
     def sphere_pass(lists):
-        blocks = stepper.sphere_blocks(solver.parallel, rows.p_start, lists.wcand_start, lists.cand_start)
+        blocks = sphere_phases.sphere_blocks(solver.parallel, rows.p_start, lists.wcand_start, lists.cand_start)
         totals = records.Totals(force=np.zeros((n, 3)), torque=np.zeros((n, 3)), ext_force=no_ext, ext_torque=no_ext,
                                 block_move2=np.zeros(len(blocks) - 1))
-        return lambda: stepper.sphere_pass(solver.parallel, blocks, spheres, run, planes, surface, lists, rows,
+        return lambda: sphere_phases.sphere_pass(solver.parallel, blocks, spheres, run, planes, surface, lists, rows,
                                            contacts, totals)
 
     timed("sphere_pass (gather, walls, facets, integrate)", sphere_pass(lists))
@@ -136,8 +136,8 @@ def main(argv=None) -> int:
     from dem_solver.shapes import FacetMesh
     from dem_solver.solver import DemSolver
 
-    from dem_solver import stepper
-    forced = {"auto": None, "serial": stepper.SERIAL, "parallel": stepper.PARALLEL}
+    from dem_solver import sphere_phases
+    forced = {"auto": None, "serial": sphere_phases.SERIAL, "parallel": sphere_phases.PARALLEL}
 
     def make(*solver_args):
         made = DemSolver(*solver_args)

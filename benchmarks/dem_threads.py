@@ -19,7 +19,7 @@ The ceiling: a loop of sines with no memory traffic and no serial part, at each 
 at best at that time). --press runs `cosim run configs/press.toml --threads T` (one polyhedron, ~25
 contacts) for each count, in turn, and reads the DEM's time from summary.json. --rocks N ... times piles of N
 polyhedra (benchmarks/poly_box.py's, one window of --rock-steps after one untimed), the polyhedron rows
-shared among the threads from poly_stepper.PARALLEL_FROM_BODIES bodies on. Last line: one JSON object.
+shared among the threads from poly_phases.PARALLEL_FROM_BODIES bodies on. Last line: one JSON object.
 """
 from __future__ import annotations
 
@@ -79,7 +79,7 @@ def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rou
     import numba
 
     import dem_spheres
-    from dem_solver import stepper
+    from dem_solver import sphere_phases
     from dem_solver.solver import DemSolver
     n = len(state["radius"])
     solver = DemSolver(spec, facets, steps * dem_spheres.DT)
@@ -87,7 +87,7 @@ def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rou
     solver.state["counters"][3] = 0  # the first step rebuilds the lists, as after a restart
     solver.checkpoint()
     short = DemSolver(spec, facets, 10 * dem_spheres.DT)
-    kernels = {t: stepper.SERIAL if t == 1 else stepper.PARALLEL for t in threads}
+    kernels = {t: sphere_phases.SERIAL if t == 1 else sphere_phases.PARALLEL for t in threads}
     for t in threads:  # compiles (or loads) both kernel sets before any timing
         numba.set_num_threads(t)
         solver.restore()
@@ -104,7 +104,7 @@ def time_bed(name: str, spec, facets, state, threads: list[int], steps: int, rou
             st = solver.state
             spheres, run, planes, surface, lists, _ = dem_spheres.step_records(solver)
             started = time.perf_counter()
-            stepper.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
+            sphere_phases.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
             rebuild[t].append(time.perf_counter() - started)
             before = int(st["counters"][1])
             started = time.perf_counter()
@@ -135,7 +135,7 @@ def time_rocks(count: int, threads: list[int], steps: int, rounds: int) -> dict:
 
     import poly_box
     from cosim_common.scene import DemSpec, build
-    from dem_solver import stepper
+    from dem_solver import sphere_phases
     from dem_solver.shapes import FacetMesh
     from dem_solver.solver import DemSolver
     spec = build(DemSpec, poly_box.scene(count, 0.0198), "dem")
@@ -143,7 +143,7 @@ def time_rocks(count: int, threads: list[int], steps: int, rounds: int) -> dict:
     solver = DemSolver(spec, FacetMesh.empty(), steps * dt)
     solver.advance(None)  # compiles the kernels the scene chooses; the pile finds its contacts
     solver.checkpoint()
-    kernels = {t: stepper.SERIAL if t == 1 else stepper.PARALLEL for t in threads}
+    kernels = {t: sphere_phases.SERIAL if t == 1 else sphere_phases.PARALLEL for t in threads}
     for t in threads:
         numba.set_num_threads(t)
         solver.restore()

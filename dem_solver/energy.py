@@ -1,7 +1,7 @@
 """The energy balance of a scene of polyhedra: kinetic + gravitational + elastic + dissipated = the start's
 energy + the work of the moving walls and facets (FE tools included).
 
-Each step the stepper records, in one array the solver owns (`SIZE` entries):
+Each step the engine records, in one array the solver owns (`SIZE` entries):
 - the energies at this step's positions: kinetic with the time-centred velocity (the mean of the half-step
   velocities before and after the step, as the leapfrog defines it), gravitational (-m g.x) and elastic: a
   volumetric contact against a plane stores U = k_n V d (d the depth of the overlap's centroid below the plane,

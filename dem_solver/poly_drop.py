@@ -1,6 +1,6 @@
 """A standalone driver: one polyhedron under gravity on a facet plate and/or walls (volumetric law, Cundall
 damping), stepped by numba kernels. It checks the polyhedron kernels as the DEM stepper will use them, and
-times them; it is not the solver (dem_solver/stepper.py is).
+times them; it is not the solver (dem_solver/engine.py is).
 """
 from __future__ import annotations
 

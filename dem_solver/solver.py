@@ -19,7 +19,7 @@ from cosim_common.checkpoint import save_npz
 from cosim_common.scene import DemSpec
 from cosim_common.scene.motion import MotionSpec, RigidMotion
 
-from . import bonds, energy, generate, packing, poly_stepper, records, stepper, tangent, wear
+from . import bonds, energy, engine, generate, packing, poly_phases, records, sphere_phases, stops, tangent, wear
 from .contacts import poly_facet
 from .laws import table
 from .laws.volumetric import HISTORY_COLUMNS
@@ -31,25 +31,24 @@ from .polyhedra.shape import PolyhedronSet
 from .shapes import FacetMesh, Spheres, Walls, read_surface
 from .timestep import plan, sphere_count
 
-STOP_REASONS = {stepper.STOP_FORCE: "force_limit", stepper.STOP_KINETIC: "kinetic_energy",
-                stepper.STOP_UNBALANCED: "unbalanced_force", poly_stepper.STOP_REST: "at_rest",
-                poly_stepper.STOP_PEAK: "penetration_peak"}
-# the arrays that change during a run (a checkpoint's): the steppers' records' (records.py), then the inflows'
+STOP_REASONS = {stops.STOP_FORCE: "force_limit", stops.STOP_KINETIC: "kinetic_energy",
+                stops.STOP_UNBALANCED: "unbalanced_force", stops.STOP_REST: "at_rest", stops.STOP_PEAK: "penetration_peak"}
+# the arrays that change during a run (a checkpoint's): the engine's records' (records.py), then the inflows'
 # count and the counters
 STATE = records.STATE_FIELDS + ("inflow_done", "counters")
 FOOTPRINT_SLACK = 8
 # Below this many spheres a step is too short for threads to win back what starting them costs each step
 # (BENCHMARKS.md, "Serial or parallel kernels"): such scenes run, and compile, the serial kernels only, unless
-# they have poly_stepper.PARALLEL_FROM_BODIES polyhedra.
+# they have poly_phases.PARALLEL_FROM_BODIES polyhedra.
 PARALLEL_FROM_SPHERES = 2000
 
 
 def kernel_choice(spec: DemSpec) -> tuple:
-    """The steppers' compile-time choices for a scene: (stepper.SERIAL or PARALLEL, None when the scene never
-    has spheres else True, None when it has fewer than two polyhedra else True)."""
+    """The engine's compile-time choices for a scene: (sphere_phases.SERIAL or PARALLEL, None when the scene
+    never has spheres else True, None when it has fewer than two polyhedra else True)."""
     n = sphere_count(spec)
-    many = n >= PARALLEL_FROM_SPHERES or len(spec.polyhedra) >= poly_stepper.PARALLEL_FROM_BODIES
-    parallel = stepper.PARALLEL if many and numba.get_num_threads() > 1 else stepper.SERIAL
+    many = n >= PARALLEL_FROM_SPHERES or len(spec.polyhedra) >= poly_phases.PARALLEL_FROM_BODIES
+    parallel = sphere_phases.PARALLEL if many and numba.get_num_threads() > 1 else sphere_phases.SERIAL
     return parallel, (None if n == 0 else True), (None if len(spec.polyhedra) < 2 else True)
 
 
@@ -68,7 +67,7 @@ def kernel_variant(spec: DemSpec) -> str:
 class DemSolver:
     def __init__(self, spec: DemSpec, fe_facets: FacetMesh, window: float, contacts_output: bool = False,
                  fe_motion: MotionSpec | None = None):
-        # The steppers run parallel kernels inside serial ones. Loaded from the cache, a serial kernel does not
+        # The engine runs parallel kernels inside serial ones. Loaded from the cache, a serial kernel does not
         # start numba's threads as compiling it would, and its parallel part then crashes (signal 11 in a
         # solver process whose kernels another process had compiled): start them here.
         numba.get_num_threads()
@@ -104,6 +103,8 @@ class DemSolver:
         self.vert_local = self.facets.vertices.copy()
         self.vert_local[moving] -= centres[self.facets.body[moving]]
         self.walls = Walls.from_specs(spec.walls, self.material_index)
+        self.wall_waits = np.array([w.start == "at_rest" for w in spec.walls], bool).reshape(-1)
+        self.wall_gap = np.array([-1.0 if w.start_gap is None else w.start_gap for w in spec.walls]).reshape(-1)
         self.wall_motions = [RigidMotion(w.rigid_motion) if w.rigid_motion.moves else None for w in spec.walls]
         # wear on: the facets' hardness, and the polyhedra's facet rows' histories one column longer for the slip
         # (wear.py)
@@ -162,6 +163,11 @@ class DemSolver:
             # steps, rebuilds, stop reason, lists built
             "counters": np.zeros(4, np.int64),
             "wall_active": np.array([0.0 if w.start == "at_rest" else 1.0 for w in spec.walls]).reshape(-1),
+            # the stops' record (stops.py) and the spheres' facet rows at the deepest penetration
+            "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)),
+            "pk_cand_start": np.zeros(0, np.int64), "pk_cand_facet": np.zeros(0, np.int64),
+            "pk_c_force": np.zeros((0, 3)), "pk_c_point": np.zeros((0, 3)), "pk_c_normal": np.zeros((0, 3)),
+            "pk_c_weight": np.zeros((0, 3)), "pk_c_overlap": np.zeros(0),
         }
         self.state.update(self._polyhedra_state(nv, nw))
         self.state.update(bonds.make(spec, s.pos, s.radius, s.material, names, self.walls.point, self.walls.normal))
@@ -175,11 +181,15 @@ class DemSolver:
         in_boxes = [np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1) & ~s.kinematic for g in spec.loads]
         self.load_members = [bonds.loaded_spheres(in_box, self.state["bond_pair"]) if spec.bonds
                              else np.flatnonzero(in_box) for in_box in in_boxes]
-        for k, members in enumerate(self.load_members):
-            if not len(members):
-                raise ValueError(f"dem.loads[{k}] acts on no sphere: no free sphere's centre is in its box at the "
-                                 "start")
-        self.load_origin = [s.pos[members].mean(axis=0) for members in self.load_members]
+        # and each load's polyhedra: those with their centroid in its box
+        p_pos = self.state["p_pos"]
+        self.load_bodies = [np.flatnonzero(np.all((p_pos >= g.lo) & (p_pos <= g.hi), axis=1)) for g in spec.loads]
+        for k, (members, bodies_in) in enumerate(zip(self.load_members, self.load_bodies)):
+            if not len(members) and not len(bodies_in):
+                raise ValueError(f"dem.loads[{k}] acts on no particle: no free sphere's centre and no polyhedron's "
+                                 "centroid is in its box at the start")
+        self.load_origin = [np.concatenate([s.pos[members], p_pos[bodies_in]]).mean(axis=0)
+                            for members, bodies_in in zip(self.load_members, self.load_bodies)]
         self.memory_checkpoint: dict | None = None
         self.last_steps = self.steps_per_window
 
@@ -215,8 +225,6 @@ class DemSolver:
             (poly_facet.vertex_partners(self.facets.vertices, self.facets.triangles),
              poly_facet.facet_neighbours(self.facets.vertices, self.facets.triangles)) if has_facets
             else (np.zeros((0, 3), np.int64), np.zeros((0, 3), np.int64)))
-        self.wall_waits = np.array([w.start == "at_rest" for w in spec.walls], bool).reshape(-1)
-        self.wall_gap = np.array([-1.0 if w.start_gap is None else w.start_gap for w in spec.walls]).reshape(-1)
 
     def _polyhedra_state(self, nv: int, nw: int) -> dict:
         n = len(self.spec.polyhedra)
@@ -231,11 +239,9 @@ class DemSolver:
               "p_force_last": np.zeros((n, 3)), "pf_force": np.zeros((0, 3)), "pf_weight": np.zeros((0, 3)),
               "pf_contact": np.zeros((0, poly_facet.CONTACT_COLUMNS)), "pf_footprint": np.zeros((0, k, 3)),
               "pf_count": np.zeros(0, np.int64),
-              "pen": np.zeros(4), "energy": np.zeros(energy.SIZE), "vertex_force_peak": np.zeros((nv, 3)),
-              "pk_facet": np.zeros(0, np.int64),
+              "energy": np.zeros(energy.SIZE), "pk_facet": np.zeros(0, np.int64),
               "pk_contact": np.zeros((0, poly_facet.CONTACT_COLUMNS)), "pk_force": np.zeros((0, 3)),
-              "pk_footprint": np.zeros((0, k, 3)),
-              "pk_count": np.zeros(0, np.int64),
+              "pk_footprint": np.zeros((0, k, 3)), "pk_count": np.zeros(0, np.int64),
               "ps_body": np.zeros(0, np.int64), "ps_sphere": np.zeros(0, np.int64),
               "hist_ps": np.zeros((0, HISTORY_COLUMNS))}
         rot = np.empty((3, 3))
@@ -380,27 +386,33 @@ class DemSolver:
             target[:self.n_fe_vertices] = np.ascontiguousarray(u_end, dtype=float).reshape(-1, 3)
         if st["counters"][2] != 0:
             return self.coupling_force_last
-        if self.poly:
-            return self._advance_polyhedra(target, steps)
-        done, reason, built, rebuilds, force_sum, lists, contacts = stepper.advance_window(
-            *self._window_records(target, steps), self.parallel)
-        self.state.update(lists._asdict())
-        self.state.update(contacts._asdict())
+        done, reason, built, rebuilds, started, force_sum, polyhedra, lists, contacts, peak = engine.advance_window(
+            self.parallel, self.has_pairs, *self._window_records(target, steps))
+        st.update(lists._asdict())
+        st.update(contacts._asdict())
+        st.update(peak._asdict())
+        if polyhedra is not None:
+            st.update(polyhedra.rows._asdict())
+        if started:
+            print(f"dem: particles at rest at t = {(st['counters'][0] + done) * self.dt:.6g} s; the waiting walls "
+                  "start", file=sys.stderr, flush=True)
         return self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
 
     def _window_records(self, target: np.ndarray, steps: int) -> tuple:
-        """The sphere stepper's records for the coming window, built from the state by name (records.py): the
-        facets move to `target`."""
+        """The engine's records for the coming window, built from the state by name (records.py): the facets
+        move to `target`; the spheres' and the polyhedra's None where the scene never has them."""
         st, sp, f, w, c = self.state, self.spec, self.facets, self.walls, self.state["counters"]
         stop = sp.stop
         rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
+        spheres = (records.from_state(records.Spheres, st, inv_mass=1.0 / st["mass"],
+                                      inv_inertia=self._sphere_inv_inertia()) if self.has_spheres else None)
         return (
-            records.from_state(records.Spheres, st, inv_mass=1.0 / st["mass"], inv_inertia=self._sphere_inv_inertia()),
+            spheres, self._polyhedra_records(),
             records.Run(params=self.params, gravity=self.gravity, cundall=sp.cundall_damping, dt=self.dt,
                         n_steps=steps, first_step=int(c[0]), skin=self.skin, rolling=self.rolling,
                         friction=self.friction, built=bool(c[3])),
             records.from_state(records.Walls, st, wall_normal=w.normal, wall_vel=wall_vel, wall_step=wall_step,
-                               wall_mat=w.material),
+                               wall_mat=w.material, wall_waits=self.wall_waits, wall_gap=self.wall_gap),
             records.from_state(records.Facets, st, vert_local=self.vert_local, u_end=target, vert_body=f.body,
                                body_rot=rot, body_centre=centre, body_vel=velocity, body_omega=omega,
                                tri=f.triangles, facet_mat=f.material, vf_start=f.vf_start, vf_list=f.vf_list,
@@ -408,10 +420,29 @@ class DemSolver:
             records.from_state(records.Lists, st), records.from_state(records.Contacts, st),
             records.from_state(records.Forces, st),
             records.from_state(records.Stop, st, wall_in_group=self.wall_in_group, facet_in_group=self.facet_in_group,
+                               body_in_group=self.p_in_group if self.poly else np.zeros(0, bool),
                                force_limit=self.force_limit, kinetic_limit=stop.kinetic_energy_below or 0.0,
-                               unbalanced_limit=stop.unbalanced_force_below or 0.0,
-                               check_from_step=math.ceil(stop.min_time / self.dt)),
+                               unbalanced_limit=stop.unbalanced_force_below or 0.0, rest_speed=stop.rest_speed,
+                               rest_steps=max(1, math.ceil(stop.rest_duration / self.dt)), rest_stop=stop.at_rest,
+                               peak_stop=stop.penetration_peak, check_from_step=math.ceil(stop.min_time / self.dt),
+                               peak=records.from_state(records.Peak, st)),
             self._effects(steps))
+
+    def _polyhedra_records(self) -> records.Polyhedra | None:
+        """The polyhedra's records for the coming window (None: the scene has none)."""
+        if not self.poly:
+            return None
+        st, b = self.state, self.poly
+        return records.Polyhedra(
+            bodies=records.from_state(
+                records.Bodies, st, p_mass=self.p_mass, p_inv_inertia=self.p_inv_inertia, p_material=self.p_material,
+                p_friction=self.p_friction, body_vertices=b.body_vertices, body_normals=b.body_normals,
+                body_offsets=b.body_offsets, face_start=b.face_start, face_index=b.face_index, vbeg=b.vbeg,
+                fbeg=b.fbeg, ibeg=b.ibeg, bound_radius=b.radius, world_vertices=b.world_vertices,
+                world_normals=b.world_normals, world_offsets=b.world_offsets, ws_facet=self.ws_facet,
+                ws_pair=self.ws_pair, edge_dir=self.edge_dir, vertex_partner=self.vertex_partner,
+                facet_neighbours=self.facet_neighbours, poly_depth=self.poly_depth),
+            rows=records.from_state(records.BodyRows, st))
 
     def _effects(self, steps: int) -> records.Effects:
         """The records of the effects the scene switches on, None for those it does not (records.Effects)."""
@@ -439,30 +470,6 @@ class DemSolver:
         # they start there), so no torque turns a particle.
         st = self.state
         return 1.0 / (0.4 * st["mass"] * st["radius"] ** 2) if self.rotation else np.zeros_like(st["mass"])
-
-    def _advance_polyhedra(self, target: np.ndarray, steps: int) -> np.ndarray:
-        st, c, b, stop = self.state, self.state["counters"], self.poly, self.spec.stop
-        done, reason, built, rebuilds, started, force_sum, body_rows, lists, contacts = poly_stepper.advance_window(
-            records.from_state(records.Bodies, st, p_mass=self.p_mass, p_inv_inertia=self.p_inv_inertia,
-                               p_material=self.p_material, p_friction=self.p_friction, body_vertices=b.body_vertices,
-                               body_normals=b.body_normals, body_offsets=b.body_offsets, face_start=b.face_start,
-                               face_index=b.face_index, vbeg=b.vbeg, fbeg=b.fbeg, ibeg=b.ibeg, bound_radius=b.radius,
-                               world_vertices=b.world_vertices, world_normals=b.world_normals,
-                               world_offsets=b.world_offsets, ws_facet=self.ws_facet, ws_pair=self.ws_pair,
-                               p_in_group=self.p_in_group, rest_speed=stop.rest_speed,
-                               rest_steps=max(1, math.ceil(stop.rest_duration / self.dt)), rest_stop=stop.at_rest,
-                               peak_stop=stop.penetration_peak, wall_waits=self.wall_waits, wall_gap=self.wall_gap,
-                               edge_dir=self.edge_dir, vertex_partner=self.vertex_partner,
-                               facet_neighbours=self.facet_neighbours, poly_depth=self.poly_depth),
-            records.from_state(records.BodyRows, st), *self._window_records(target, steps), self.parallel,
-            self.has_spheres, self.has_pairs)
-        st.update(body_rows._asdict())
-        st.update(lists._asdict())
-        st.update(contacts._asdict())
-        if started:
-            print(f"dem: particles at rest at t = {(c[0] + done) * self.dt:.6g} s; the waiting walls start",
-                  file=sys.stderr, flush=True)
-        return self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
 
     # ------------------------------------------------------------------ checkpoints
     def checkpoint(self, path: str | None = None) -> None:
@@ -506,7 +513,7 @@ class DemSolver:
 
     @property
     def at_peak(self) -> bool:
-        return int(self.state["counters"][2]) == poly_stepper.STOP_PEAK
+        return int(self.state["counters"][2]) == stops.STOP_PEAK
 
     @property
     def vertex_force_last(self) -> np.ndarray:
@@ -546,7 +553,8 @@ class DemSolver:
         both: the larger)."""
         st = self.state
         spheres = float(st["c_overlap"].max()) if len(st["c_overlap"]) else 0.0
-        return max(float(st["pen"][poly_stepper.PEN_MAX]), spheres) if self.poly else spheres
+        return (max(float(st["pen"][stops.PEN_MAX]), spheres) if self.poly or self.spec.stop.penetration_peak
+                else spheres)
 
     def kinetic_energy(self) -> float:
         st = self.state
@@ -577,28 +585,33 @@ class DemSolver:
         force = self.vertex_force_last
         return np.cross(points - centre, force).sum(axis=0).tolist()
 
-    def _loads(self, steps: int) -> tuple[np.ndarray, np.ndarray]:
-        """Each load's share per sphere at full strength (n_loads, n, 3) and its strength at each of the window's
-        steps, from its ramp (steps, n_loads)."""
-        loads, n = self.spec.loads, len(self.state["radius"])
-        share = np.zeros((len(loads), n, 3))
-        for k, (load, members) in enumerate(zip(loads, self.load_members)):
-            share[k, members] = np.asarray(load.force) / len(members)
+    def _loads(self, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each load's share per sphere and per polyhedron at full strength ((n_loads, n, 3), (n_loads, n_bodies,
+        3): equal shares of its particles) and its strength at each of the window's steps, from its ramp (steps,
+        n_loads)."""
+        loads, n, nb = self.spec.loads, len(self.state["radius"]), len(self.state["p_pos"])
+        share, body_share = np.zeros((len(loads), n, 3)), np.zeros((len(loads), nb, 3))
+        for k, (load, members, bodies_in) in enumerate(zip(loads, self.load_members, self.load_bodies)):
+            each = np.asarray(load.force) / (len(members) + len(bodies_in))
+            share[k, members] = each
+            body_share[k, bodies_in] = each
         times = (int(self.state["counters"][0]) + np.arange(steps)) * self.dt
         factor = np.array([np.minimum(1.0, times / load.ramp) if load.ramp > 0.0 else np.ones(steps)
                            for load in loads]).T.reshape(steps, len(loads))
-        return share, np.ascontiguousarray(factor)
+        return share, body_share, np.ascontiguousarray(factor)
 
     def load_states(self) -> list[dict] | None:
-        """Each load's force now and its spheres' mean displacement since the start (None without dem.loads)."""
+        """Each load's force now and its particles' mean displacement since the start (None without dem.loads)."""
         if not self.spec.loads:
             return None
         t = (int(self.state["counters"][0]) - 1) * self.dt
         out = []
-        for load, members, origin in zip(self.spec.loads, self.load_members, self.load_origin):
+        for load, members, bodies_in, origin in zip(self.spec.loads, self.load_members, self.load_bodies,
+                                                    self.load_origin):
             factor = min(1.0, max(t, 0.0) / load.ramp) if load.ramp > 0.0 else 1.0
+            where = np.concatenate([self.state["pos"][members], self.state["p_pos"][bodies_in]])
             out.append({"force": (factor * np.asarray(load.force)).tolist(),
-                        "displacement": (self.state["pos"][members].mean(axis=0) - origin).tolist()})
+                        "displacement": (where.mean(axis=0) - origin).tolist()})
         return out
 
     def grip_forces(self) -> list[list[float]] | None:
@@ -637,7 +650,7 @@ class DemSolver:
         return 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
 
     def facet_positions(self, time: float | None = None) -> np.ndarray:
-        """The facet vertices at `time` (left out: now), as the stepper places them."""
+        """The facet vertices at `time` (left out: now), as the engine places them."""
         rot, centre = self._poses(self.time if time is None else time)
         x = self.vert_local + self.state["u_start"]
         body = self.facets.body
@@ -711,18 +724,23 @@ class DemSolver:
 
     def _sphere_facet_contacts(self, fe_only: bool) -> dict[str, np.ndarray]:
         st = self.state
-        live = st["c_overlap"] > 0.0
+        # after a penetration_peak stop: the deepest step's rows
+        start, facets, force, point, weight, normal, overlap = (
+            (st[f"pk_{key}"] for key in ("cand_start", "cand_facet", "c_force", "c_point", "c_weight", "c_normal",
+                                         "c_overlap")) if self.at_peak else
+            (st[key] for key in ("cand_start", "cand_facet", "c_force", "c_point", "c_weight", "c_normal",
+                                 "c_overlap")))
+        live = overlap > 0.0
         if fe_only:
-            live &= st["cand_facet"] < self.n_fe_facets
+            live &= facets < self.n_fe_facets
         live = np.flatnonzero(live)
-        owner = np.repeat(np.arange(len(st["radius"])), np.diff(st["cand_start"]))[live]
-        facet = st["cand_facet"][live].astype(np.int64)
-        point = st["c_point"][live]
-        return {"contact_point": point, "contact_force": -st["c_force"][live], "contact_facet": facet,
-                "contact_weight": st["c_weight"][live],
-                "contact_point_body": self._in_body_frame(point, facet),
-                "contact_radius": np.sqrt(st["radius"][owner] * st["c_overlap"][live]),
-                "contact_normal": st["c_normal"][live],
+        owner = np.repeat(np.arange(len(start) - 1), np.diff(start))[live]
+        facet = facets[live].astype(np.int64)
+        return {"contact_point": point[live], "contact_force": -force[live], "contact_facet": facet,
+                "contact_weight": weight[live],
+                "contact_point_body": self._in_body_frame(point[live], facet),
+                "contact_radius": np.sqrt(st["radius"][owner] * overlap[live]),
+                "contact_normal": normal[live],
                 "contact_polygon_start": np.zeros(len(live) + 1, np.int64),
                 "contact_polygon_body": np.zeros((0, 3))}
 

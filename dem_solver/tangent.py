@@ -12,7 +12,7 @@ centroid, where its force acts, so P_ab = (1/A) integral of l_a l_b over the foo
 shape functions), the consistent stiffness of a bed of springs, which w_a w_b alone underestimates by the
 footprint's second moment.
 
-How much of a spring the window-end displacement reaches follows the stepper (`stepper.advance_window`):
+How much of a spring the window-end displacement reaches follows the stepper (`engine.advance_window`):
 step s of n places the facets at fraction s/n of the window and moves them at x/T, and the particle answers.
 Each contact is taken as its particle's mass m on the contact's spring and dashpot, every other force on it
 held (`window_response`, the stepper's own symplectic Euler over the window's n steps): a kinematic or heavy

@@ -119,28 +119,27 @@ def test_no_import_cycle_between_packages():
         assert cycle is None, " -> ".join(cycle)
 
 
-def test_the_steppers_take_records_not_argument_lists():
-    """A window's arrays reach the steppers as records named by the state (dem_solver/records.py): two arrays of
-    one dtype and shape can no longer trade places in a call of a hundred positional arguments."""
-    for path, most in (("dem_solver/stepper.py", 10), ("dem_solver/poly_stepper.py", 14)):
-        tree = ast.parse((ROOT / path).read_text())
-        window = next(node for node in ast.walk(tree)
-                      if isinstance(node, ast.FunctionDef) and node.name == "advance_window")
-        assert len(window.args.args) <= most, path
+def test_one_window_loop_for_every_shape():
+    """The DEM has one window loop (dem_solver/engine.py), for spheres, polyhedra and both; its arrays reach it
+    as records named by the state (dem_solver/records.py)."""
+    loops = [f"{path.relative_to(ROOT).as_posix()}:{node.name}" for path in sorted((ROOT / "dem_solver").rglob("*.py"))
+             for node in ast.walk(ast.parse(path.read_text()))
+             if isinstance(node, ast.FunctionDef) and node.name == "advance_window"]
+    assert loops == ["dem_solver/engine.py:advance_window"]
 
 
 # Functions of the DEM solver that still take more than MOST_ARGUMENTS arguments, with their counts: the laws'
 # and the geometry's kernels of scalars (a contact's overlap, rate and direction; a triangle's corners), called
 # per contact and inlined; a sphere's integration, inlined into the sphere loop, which reads its arrays out of
-# the records once, before the loop (records read per sphere made the 8k bed slower); and the polyhedron
-# stepper's window (its records and the two kernel switches). The list only shrinks: a new kernel takes
-# records (dem_solver/records.py).
+# the records once, before the loop (records read per sphere made the 8k bed slower); and the engine's window
+# (its records and the two kernel switches, which numba prunes on only as arguments). The list only shrinks: a
+# new kernel takes records (dem_solver/records.py).
 MOST_ARGUMENTS = 11
 LONG_ARGUMENT_LISTS = {
     "dem_solver/laws/volumetric.py:contact_force": 17,
     "dem_solver/laws/pair.py:contact_force": 14,
     "dem_solver/laws/coulomb.py:tangential_force": 12,
-    "dem_solver/poly_stepper.py:advance_window": 14,
+    "dem_solver/engine.py:advance_window": 12,
     "dem_solver/polyhedra/shape.py:update_bodies": 13,
     "dem_solver/integrator.py:step_sphere": 13,
     "dem_solver/contacts/sphere_facet.py:closest_point": 12,

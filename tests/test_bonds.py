@@ -307,14 +307,6 @@ shear_strength = 1.0e6
     assert done.returncode != 0 and len(lines) == 1 and message in lines[0], done.stderr
 
 
-def test_bonds_with_polyhedra_are_refused():
-    done = subprocess.run([sys.executable, "-m", "cosim.cli", "check", str(CONFIGS / "press.toml"),
-                           "--set", 'dem.bonds=[{materials = ["rock", "rock"], normal_stiffness = 1.0, '
-                           'shear_stiffness = 1.0, tensile_strength = 1.0, shear_strength = 1.0}]'],
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode != 0 and "dem.bonds join spheres only" in done.stderr, done.stderr
-
-
 HANGING = """
 [run]
 end_time = 0.02

@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from dem_helpers import plate
-from dem_solver import collider, stepper
+from dem_solver import collider, sphere_phases
 
 
 # Enough spheres for runs of ~100 (collider.sphere_runs): a share sized from no previous list then holds
@@ -36,7 +36,7 @@ def test_pairs_are_those_within_reach_whoever_builds_them(expected):
     want_i, want_j = reference_pairs(pos, radius, skin)
     assert len(want_i) > 3 * len(pos)  # more than a share sized from no previous list holds
     hint = len(want_i) if expected == "exact" else 0
-    for kernels in (stepper.SERIAL, stepper.PARALLEL):
+    for kernels in (sphere_phases.SERIAL, sphere_phases.PARALLEL):
         pair_i, pair_j = collider.build_pairs(kernels, pos, radius, skin, hint)
         np.testing.assert_array_equal(pair_i, want_i)
         np.testing.assert_array_equal(pair_j, want_j)
@@ -50,10 +50,10 @@ def test_facet_candidates_are_the_same_whoever_builds_them(expected):
     pos = np.column_stack([rng.uniform(-0.055, 0.055, (1500, 2)), rng.uniform(-0.002, 0.004, 1500)])
     verts, tri = plate(12, 12, (-0.06, -0.06), (0.06, 0.06))
     depth, skin = 0.008, 0.0005
-    start, found = collider.build_facet_candidates(stepper.SERIAL, pos, radius, verts, tri, depth, skin, 0)
+    start, found = collider.build_facet_candidates(sphere_phases.SERIAL, pos, radius, verts, tri, depth, skin, 0)
     assert start[-1] > 3 * len(pos)
     hint = int(start[-1]) if expected == "exact" else 0
-    p_start, p_found = collider.build_facet_candidates(stepper.PARALLEL, pos, radius, verts, tri, depth, skin, hint)
+    p_start, p_found = collider.build_facet_candidates(sphere_phases.PARALLEL, pos, radius, verts, tri, depth, skin, hint)
     np.testing.assert_array_equal(p_start, start)
     np.testing.assert_array_equal(p_found, found)
     touching = pos[:, 2] < radius

@@ -55,7 +55,6 @@ def weight(s):
     ({"polyhedra": [{"voronoi": {"size": [0.1, 0.1]}}]}, "dem.polyhedra[0].voronoi.size must have 3 entries"),
     ({"spheres": [{"radius": 0.01, "density": 1000.0, "position": [0, 0, 1]}]},
      "dem.spheres[0].material = 'default' is the material of polyhedra too"),
-    ({"stop": {"kinetic_energy_below": 1e-6}}, "dem.stop.kinetic_energy_below is a stop of scenes of spheres"),
 ])
 def test_scene_errors_name_the_key(change, message):
     with pytest.raises(SceneError) as err:

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dem_solver.poly_stepper import PARALLEL_FROM_BODIES
+from dem_solver.poly_phases import PARALLEL_FROM_BODIES
 
 HERE = Path(__file__).resolve().parent
 
@@ -21,15 +21,15 @@ RUNS = textwrap.dedent("""
     import dem_solver
     import numba
     from dem_helpers import plate, solver
-    from dem_solver import stepper
+    from dem_solver import sphere_phases
     from dem_solver.solver import STATE
 
     scenes = json.loads(sys.argv[1])
     out = sys.argv[2]
     arrays = {}
     for name, scene in scenes.items():
-        for threads, kernels in ((1, stepper.SERIAL), (1, stepper.PARALLEL), (2, stepper.PARALLEL),
-                                 (3, stepper.PARALLEL)):
+        for threads, kernels in ((1, sphere_phases.SERIAL), (1, sphere_phases.PARALLEL), (2, sphere_phases.PARALLEL),
+                                 (3, sphere_phases.PARALLEL)):
             numba.set_num_threads(threads)
             s = solver(scene, 1e-3, facets=plate(8, 8, (-0.06, -0.06), (0.06, 0.06)))
             s.parallel = kernels   # small beds run the serial kernels by themselves
@@ -70,7 +70,7 @@ ON_ROCKS = {
     "walls": WALLS,
 }
 
-# Enough polyhedra for the parallel kernels to share their rows among the threads (poly_stepper.
+# Enough polyhedra for the parallel kernels to share their rows among the threads (poly_phases.
 # PARALLEL_FROM_BODIES): 64 cubes pressed into the plate and into each other, spheres falling onto them.
 SIDE = 0.004
 SMALL = [[x, y, z] for x in (-SIDE, SIDE) for y in (-SIDE, SIDE) for z in (-SIDE, SIDE)]

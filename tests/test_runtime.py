@@ -76,18 +76,18 @@ KERNELS_USED = """
 import os, shutil, sys
 import dem_solver  # sets NUMBA_CACHE_DIR to the sources' cache
 from pathlib import Path
-# A copy of the cache without the steppers, the serial-or-parallel switches and any parallel kernel: these are
+# A copy of the cache without the engine, the serial-or-parallel switches and any parallel kernel: these are
 # compiled anew, loading what they call from the cache, so the dispatchers below hold exactly the loops this
-# scene's stepper calls.
+# scene's engine calls.
 copy = Path(sys.argv[3])
 shutil.copytree(os.environ["NUMBA_CACHE_DIR"], copy, dirs_exist_ok=True)
-anew = ("advance_window-", "stepper.sphere_pass-", "sphere_sphere.pair_forces-", "_parallel-")
+anew = ("advance_window-", "sphere_phases.sphere_pass-", "sphere_sphere.pair_forces-", "_parallel-")
 for path in copy.rglob("*"):
     if any(part in path.name for part in anew):
         path.unlink()
 os.environ["NUMBA_CACHE_DIR"] = str(copy)
 from cosim_common.scene import DemSpec, build
-from dem_solver import stepper, wear
+from dem_solver import engine, poly_phases, sphere_phases, wear
 from dem_solver.contacts import sphere_bond, sphere_sphere
 from dem_solver.warmup import _stand_in_section, compile_for
 spec = build(DemSpec, _stand_in_section(int(sys.argv[1] == "polyhedra"), int(sys.argv[2])), "dem")
@@ -95,23 +95,25 @@ compile_for(spec, True)
 # the types the kernels of wear, bonds and loads were compiled for, in their effect's argument
 effect_types = {str(sig[position]) for kernel, position in ((wear.sphere_rows, 5), (wear.polyhedron_rows, 0),
                                                             (sphere_bond.bond_forces, 3), (sphere_bond.gather, 0),
-                                                            (stepper._add_loads, 0))
+                                                            (engine._add_loads, 0))
                 for sig in kernel.signatures}
-print(len(stepper.advance_window.signatures), len(stepper._sphere_pass_parallel.signatures),
+print(len(engine.advance_window.signatures), len(sphere_phases.sphere_pass_parallel.signatures),
       len(sphere_sphere.pair_forces.signatures), len(sphere_sphere._pair_forces_parallel.signatures),
+      len(poly_phases.contact_rows.signatures), len(sphere_phases.rebuild_lists.signatures),
       "+".join(sorted(effect_types)))
 """
 
 
-@pytest.mark.parametrize("kind, spheres, expected", [("spheres", 2, "1 0 1 0 none"), ("polyhedra", 0, "0 0 0 0 none")])
+@pytest.mark.parametrize("kind, spheres, expected", [("spheres", 2, "1 0 1 0 0 1 none"),
+                                                     ("polyhedra", 0, "1 0 0 0 1 0 none")])
 def test_a_scene_compiles_only_the_kernels_it_calls(tmp_path, kind, spheres, expected):
-    """Small scenes: serial kernels only (no parallel loop compiled nor started); polyhedra without spheres: no
-    sphere kernels at all; a scene without wear, bonds and loads: their kernels compiled for None only, which
-    leaves nothing of them."""
+    """Small scenes: serial kernels only (no parallel loop compiled nor started); spheres alone: no polyhedron
+    kernel; polyhedra without spheres: no sphere kernels at all; a scene without wear, bonds and loads: their
+    kernels compiled for None only, which leaves nothing of them. One window loop (the engine's) for both."""
     done = subprocess.run([sys.executable, "-c", KERNELS_USED, kind, str(spheres), str(tmp_path / "cache")],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split()[-5:] == expected.split()
+    assert done.stdout.split()[-7:] == expected.split()
 
 
 def test_a_compiled_variant_is_marked_for_these_sources_in_this_place_only(tmp_path, monkeypatch):

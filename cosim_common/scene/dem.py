@@ -225,8 +225,9 @@ class StopSpec:
     rest_duration: float = spec(1e-3, doc="particles are at rest once slower than rest_speed for this long "
                                 "(a bounce's apex is slow only for an instant)", unit="s", gt=0)
     at_rest: bool = spec(False, doc="stop when every particle is at rest")
-    penetration_peak: bool = spec(False, doc="stop once the deepest penetration of a polyhedron into a facet "
-                                  "has passed (fallen to half its maximum, or contact lost); the facet forces "
+    penetration_peak: bool = spec(False, doc="stop once the deepest penetration into a facet (of a polyhedron: "
+                                  "its deepest vertex behind the facet's plane; of a sphere: its overlap) has "
+                                  "passed (fallen to half its maximum, or contact lost); the facet forces "
                                   "reported are those of the step of deepest penetration")
 
     def check(self, path: str) -> None:
@@ -307,10 +308,11 @@ class BondSpec:
 
 @dataclass(kw_only=True)
 class LoadSpec:
-    """A force spread in equal shares over the free spheres of a box: a tip load on a bonded body."""
-    lo: list[float] = spec(doc="lower corner of the box the loaded spheres have their centres in at the start "
-                           "(free spheres; with dem.bonds, those of the bonded body with the most spheres there: a "
-                           "loose grain is no part of it)", unit="m", length=3)
+    """A force spread in equal shares over the free spheres and the polyhedra of a box: a tip load on a bonded
+    body, a load on a rock."""
+    lo: list[float] = spec(doc="lower corner of the box the loaded particles have their centres in at the start "
+                           "(free spheres and polyhedra, by their centroid; with dem.bonds, the spheres of the bonded "
+                           "body with the most spheres there: a loose grain is no part of it)", unit="m", length=3)
     hi: list[float] = spec(doc="upper corner of that box", unit="m", length=3)
     force: list[float] = spec(doc="the total force on them", unit="N", length=3)
     ramp: float = spec(0.0, doc="the force grows linearly from zero over this time, then holds (0: at once; a "
@@ -366,8 +368,8 @@ class DemSpec:
     bonds: list[BondSpec] = spec(doc="parallel bonds between spheres, made at the start; a broken bond leaves "
                                  "the pair its ordinary contact and never forms again (left out: no bonds, and no "
                                  "bond arrays)", factory=list)
-    loads: list[LoadSpec] = spec(doc="forces on the spheres of boxes (history.csv: each load's force and its "
-                                 "spheres' mean displacement)", factory=list)
+    loads: list[LoadSpec] = spec(doc="forces on the particles of boxes (history.csv: each load's force and its "
+                                 "particles' mean displacement)", factory=list)
 
     def wear_hardness_missing(self, materials: list[tuple[str, str]]) -> None:
         """With wear on, each (key, material) of a facet needs the material's hardness."""
@@ -440,9 +442,6 @@ class DemSpec:
                 raise SceneError(f"{path}.polyhedra[{i}]: material '{p.material}' needs a density")
             if not self.rotation and any(p.angular_velocity):
                 raise SceneError(f"{path}.polyhedra[{i}].angular_velocity must be zero with {path}.rotation = false")
-        if self.bonds and self.polyhedra:
-            raise SceneError(f"{path}.bonds join spheres only: a scene with {path}.polyhedra cannot have them (not "
-                             "supported)")
         pairs = [(b.to, b.materials[0], b.materials[1]) if b.to == "walls" else (b.to, *sorted(b.materials))
                  for b in self.bonds]
         for i, pair in enumerate(pairs):
@@ -453,28 +452,9 @@ class DemSpec:
             if b.to == "walls" and b.materials[1] not in wall_materials:
                 raise SceneError(f"{path}.bonds[{i}].materials[1] = '{b.materials[1]}' is the material of no "
                                  f"{path}.walls entry (to = 'walls' glues spheres to walls; to meshes: not supported)")
-        if self.loads and self.polyhedra:
-            raise SceneError(f"{path}.loads act on spheres: a scene with {path}.polyhedra cannot have them (not "
-                             "supported)")
         stop = self.stop
         groups = ({s.group for s in self.spheres} | {f.group for f in self.sphere_files} | {w.group for w in self.walls} | {m.group for m in self.meshes}
                   | {p.group for p in self.polyhedra} | {g.group for g in self.grips})
         if stop.force_limit is not None and stop.force_group not in groups:
             raise SceneError(f"{path}.stop.force_group = '{stop.force_group}' is not a group of a body")
-        if stop.penetration_peak and not self.polyhedra:
-            raise SceneError(f"{path}.stop.penetration_peak needs polyhedra")
-        if stop.penetration_peak and self.has_spheres:
-            raise SceneError(f"{path}.stop.penetration_peak is for polyhedra alone (the deepest step's contacts "
-                             "of spheres are not kept)")
-        if stop.at_rest and not self.polyhedra:
-            raise SceneError(f"{path}.stop.at_rest needs polyhedra (spheres alone: {path}.stop.kinetic_energy_below "
-                             "or unbalanced_force_below)")
-        waiting = [i for i, w in enumerate(self.walls) if w.start == "at_rest"]
-        if waiting and not self.polyhedra:
-            raise SceneError(f"{path}.walls[{waiting[0]}].start = 'at_rest' needs polyhedra in the scene (a wall "
-                             "among spheres alone starts now)")
         self.wear_hardness_missing([(f"{path}.meshes[{i}].material", m.material) for i, m in enumerate(self.meshes)])
-        for key in ("kinetic_energy_below", "unbalanced_force_below"):
-            if getattr(stop, key) is not None and self.polyhedra:
-                raise SceneError(f"{path}.stop.{key} is a stop of scenes of spheres alone (with polyhedra: "
-                                 f"{path}.stop.at_rest)")

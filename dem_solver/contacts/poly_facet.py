@@ -251,7 +251,7 @@ def facet_overlaps(owner, shapes, rows, tol_rel, ws):
 
 
 # _row and _row_overlap, made for each row, inlined: a call that passes the records is a few hundred machine words
-# wide (stepper.py)
+# wide (sphere_phases.py)
 @njit(cache=True, nogil=True, inline="always")
 def _row(c, body, f, shapes, rows, tol_rel, ws):
     vbeg, fbeg, ibeg = shapes.vbeg, shapes.fbeg, shapes.ibeg

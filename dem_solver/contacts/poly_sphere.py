@@ -158,10 +158,8 @@ def row(c, shapes, spheres, cross, params, dt):
 
 @njit(cache=True, nogil=True)
 def gather(body, sphere, row_force, row_torque_body, row_torque_sphere, force, torque, s_force, s_torque):
-    """Adds the rows to the polyhedra's force and torque and sets the spheres' (in row order: the rows are
-    sorted by (body, sphere), so the sums do not depend on how the list was built)."""
-    s_force[:] = 0.0
-    s_torque[:] = 0.0
+    """Adds the rows to the polyhedra's force and torque and to the spheres' (in row order: the rows are sorted
+    by (body, sphere), so the sums do not depend on how the list was built)."""
     for c in range(body.shape[0]):
         b, s = body[c], sphere[c]
         for k in range(3):

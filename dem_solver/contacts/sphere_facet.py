@@ -97,7 +97,7 @@ def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
     return True
 
 
-# inlined into the sphere loop (stepper._sphere_steps): a call passing its records is too wide to make per sphere
+# inlined into the sphere loop (sphere_phases.sphere_steps): a call passing its records is too wide to make per sphere
 @njit(cache=True, nogil=True, inline="always")
 def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
     """Adds sphere i's facet contacts (its candidates, lists.cand_*) to its force and torque (totals) and records

@@ -12,7 +12,7 @@ from ..laws import coulomb
 from ..laws.pair import contact_force
 from ..laws.table import MU_ROLL
 
-# Pairs are called a chunk at a time: a call per pair passing 15 arrays costs more than the pair (stepper.py).
+# Pairs are called a chunk at a time: a call per pair passing 15 arrays costs more than the pair (sphere_phases.py).
 # The threads take chunks as they come (worksharing.py); at most MAX_CHUNKS of them, so that taking one (an
 # atomic add) stays a small part of the pass.
 CHUNK = 256

@@ -6,7 +6,7 @@ from ..laws.pair import contact_force
 from ..laws.table import MU_ROLL
 
 
-# inlined into the sphere loop (stepper._sphere_steps): a call passing its records is too wide to make per sphere
+# inlined into the sphere loop (sphere_phases.sphere_steps): a call passing its records is too wide to make per sphere
 @njit(cache=True, nogil=True, inline="always")
 def sphere_contacts(i, spheres, run, planes, lists, rows, totals):
     """Adds sphere i's wall contacts (over its candidate walls, lists.wcand_*) to its force and torque (totals);
