@@ -115,7 +115,7 @@ def rebuild_time(solver) -> float:
         started = time.perf_counter()
         rebuilt = sphere_phases.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
         rows = sphere_phases.list_rows(n, rebuilt)
-        sphere_phases.sphere_blocks(solver.parallel, rows.p_start, rebuilt.wcand_start, rebuilt.cand_start)
+        sphere_phases.sphere_blocks(rows.p_start, rebuilt.wcand_start, rebuilt.cand_start)
         sphere_phases.no_contacts(len(rebuilt.cand_facet))
         best = min(best, time.perf_counter() - started)
     return best

@@ -79,7 +79,7 @@ def step_records(solver) -> tuple:
 
 def profile(solver, repeats: int = 200) -> dict:
     """CPU time per step of each kernel of a step, called alone on the settled state (the state moves on)."""
-    from dem_solver import collider, records, sphere_phases
+    from dem_solver import collider, records, sphere_energy, sphere_phases
     from dem_solver.contacts import sphere_sphere
     st, f = solver.state, solver.facets
     n = len(st["radius"])
@@ -99,11 +99,12 @@ def profile(solver, repeats: int = 200) -> dict:
     timed("pair_forces", lambda: sphere_sphere.pair_forces(solver.parallel, spheres, run, lists, rows))
 
     def sphere_pass(lists):
-        blocks = sphere_phases.sphere_blocks(solver.parallel, rows.p_start, lists.wcand_start, lists.cand_start)
+        blocks = sphere_phases.sphere_blocks(rows.p_start, lists.wcand_start, lists.cand_start)
         totals = records.Totals(force=np.zeros((n, 3)), torque=np.zeros((n, 3)), ext_force=no_ext, ext_torque=no_ext,
-                                block_move2=np.zeros(len(blocks) - 1))
+                                block_move2=np.zeros(len(blocks) - 1),
+                                block_energy=np.zeros((len(blocks) - 1, sphere_energy.BLOCK_COLUMNS)))
         return lambda: sphere_phases.sphere_pass(solver.parallel, blocks, spheres, run, planes, surface, lists, rows,
-                                           contacts, totals)
+                                                 contacts, totals)
 
     timed("sphere_pass (gather, walls, facets, integrate)", sphere_pass(lists))
     no_cand = np.zeros(n + 1, np.int64)

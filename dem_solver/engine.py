@@ -21,7 +21,7 @@ repeats the original bit for bit (docs/threads.md).
 import numpy as np
 from numba import njit
 
-from . import energy, integrator, poly_phases, records, rows, sphere_phases, stops, wear
+from . import energy, integrator, poly_phases, records, rows, sphere_energy, sphere_phases, stops, wear
 from .contacts import poly_facet, sphere_bond, sphere_facet, sphere_sphere
 from .polyhedra.rotation import world_omega
 from .polyhedra.shape import update_world
@@ -47,6 +47,29 @@ def _sphere_move(spheres, lists, totals, step):
     if spheres is None:
         return 0.0
     return np.sqrt(sphere_phases.max_move2(spheres.pos, lists.ref_pos) if step == 0 else totals.block_move2.max())
+
+
+@njit(cache=True, nogil=True)
+def _load_power(loads, step, vel):
+    """The power of the loads on the spheres at this step's strength for velocities `vel` (None: no loads)."""
+    if loads is None:
+        return 0.0
+    sphere_load, load_factor = loads.sphere_load, loads.load_factor
+    power = 0.0
+    for load in range(sphere_load.shape[0]):
+        factor = load_factor[step, load]
+        for i in range(sphere_load.shape[1]):
+            for k in range(3):
+                power += factor * sphere_load[load, i, k] * vel[i, k]
+    return power
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _block_sum(totals, column):
+    total = 0.0
+    for b in range(totals.block_energy.shape[0]):
+        total += totals.block_energy[b, column]
+    return total
 
 
 @njit(cache=True, nogil=True)
@@ -110,14 +133,18 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                             wall_mat=walls.wall_mat)
     ns = 0
     totals = records.Totals(force=np.empty((0, 3)), torque=np.empty((0, 3)), ext_force=np.zeros((0, 3)),
-                            ext_torque=np.zeros((0, 3)), block_move2=np.zeros(0))
+                            ext_torque=np.zeros((0, 3)), block_move2=np.zeros(0),
+                            block_energy=np.zeros((0, sphere_energy.BLOCK_COLUMNS)))
+    balance = forces.energy
+    sphere_elastic = 0.0
     if spheres is not None:
         ns = spheres.pos.shape[0]
         s_rows = sphere_phases.list_rows(ns, lists)
-        blocks = sphere_phases.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start, lists.cand_start)
+        blocks = sphere_phases.sphere_blocks(s_rows.p_start, lists.wcand_start, lists.cand_start)
         ext_force, ext_torque = _outside_forces(ns, bonds, loads, polyhedra)
         totals = records.Totals(force=np.empty((ns, 3)), torque=np.empty((ns, 3)), ext_force=ext_force,
-                                ext_torque=ext_torque, block_move2=np.zeros(blocks.shape[0] - 1))
+                                ext_torque=ext_torque, block_move2=np.zeros(blocks.shape[0] - 1),
+                                block_energy=np.zeros((blocks.shape[0] - 1, sphere_energy.BLOCK_COLUMNS)))
         nb = sphere_bond.count(bonds)
         bond_rows = records.BondForces(force=np.zeros((nb, 3)), torque_i=np.zeros((nb, 3)),
                                        torque_j=np.zeros((nb, 3)))
@@ -127,7 +154,6 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         work = poly_phases.window_work(parallel, bodies, facets, nw)
         every_body = np.ones(n_bodies, np.bool_)
         poly_lists = poly_phases.lists_of(body_rows)
-        balance = bodies.energy
     moving_facets = False
     rebuilds = 0
     done = 0
@@ -173,8 +199,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 if polyhedra is None or ns:
                     lists = sphere_phases.rebuild_lists(parallel, spheres, run, planes, surface, lists)
                     s_rows = sphere_phases.list_rows(ns, lists)
-                    blocks = sphere_phases.sphere_blocks(parallel, s_rows.p_start, lists.wcand_start,
-                                                         lists.cand_start)
+                    blocks = sphere_phases.sphere_blocks(s_rows.p_start, lists.wcand_start, lists.cand_start)
                     contacts = sphere_phases.no_contacts(lists.cand_facet.shape[0])
                     rows.copy_into(lists.ref_pos, spheres.pos)
                     rows.copy_into(ref_wall, wall_point)
@@ -201,17 +226,23 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         if polyhedra is not None:
             poly_phases.gather(spheres, poly_lists, work, nw, totals)
             elastic = poly_phases.elastic_energy(pairs, bodies, poly_lists, work, surface, run)
-            kinetic, potential, contact_power, damping_power, load_power = poly_phases.integrate(
+            kinetic, potential, contact_power, damping_power, body_load_power = poly_phases.integrate(
                 bodies, work, run, body_rows.p_force_last, loads, step)
         if spheres is not None:
+            load_power = _load_power(loads, step, spheres.vel)
             # the sphere pass as sphere_phases.sphere_pass runs it, its branches pruned here on `parallel`
             if parallel is None:
-                sphere_phases.sphere_steps(0, blocks, spheres, run, planes, surface, lists, s_rows, contacts,
-                                           totals)
+                for b in range(blocks.shape[0] - 1):
+                    sphere_phases.sphere_steps(b, blocks, spheres, run, planes, surface, lists, s_rows, contacts,
+                                               totals)
             else:
                 sphere_phases.sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, s_rows, contacts,
                                                    totals)
+            load_power = 0.5 * (load_power + _load_power(loads, step, spheres.vel))
             wear.sphere_rows(spheres, run, surface, lists, contacts, effects.wear)
+            if balance[energy.STARTED] == 0.0:
+                sphere_elastic = (sphere_energy.elastic(spheres, run, lists, contacts, planes, surface,
+                                                        np.zeros((nw, 3))) + sphere_energy.bond_energy(bonds))
         # 6. the walls moved, the reactions, the energy
         for w in range(nw):
             for k in range(3):
@@ -237,18 +268,28 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                     wall_force_last[lists.wcand_wall[c], k] += s_rows.wall_force[c, k]
             if nw:
                 sphere_bond.gather_walls(bonds, bond_rows, wall_force_last)
-        if polyhedra is not None:
-            wall_power = 0.0
-            for v in range(nv):
-                for k in range(3):
-                    wall_power -= vertex_force_last[v, k] * surface.vert_vel[v, k]
-            for w in range(nw):
-                for k in range(3):
-                    wall_power -= wall_force_last[w, k] * wall_active[w] * wall_vel[step, w, k]
-            energy.add_power(balance, energy.WALL_WORK, wall_power + load_power, dt)
-            energy.add_power(balance, energy.CONTACT_WORK, contact_power, dt)
-            energy.add_power(balance, energy.LOCAL_DAMPING, damping_power, dt)
-            energy.sample(balance, kinetic, potential, elastic)
+        wall_power = 0.0
+        for v in range(nv):
+            for k in range(3):
+                wall_power -= vertex_force_last[v, k] * surface.vert_vel[v, k]
+        for w in range(nw):
+            for k in range(3):
+                wall_power -= wall_force_last[w, k] * wall_active[w] * wall_vel[step, w, k]
+        if polyhedra is None:
+            kinetic, potential, elastic, contact_power, damping_power, body_load_power = 0.0, 0.0, 0.0, 0.0, 0.0, \
+                0.0
+        if spheres is not None:
+            s_kinetic, s_potential = _block_sum(totals, sphere_energy.KINETIC), _block_sum(totals, sphere_energy.GRAVITY)
+            kinetic += s_kinetic
+            potential += s_potential
+            elastic += sphere_elastic
+            contact_power += _block_sum(totals, sphere_energy.CONTACT_POWER)
+            damping_power += _block_sum(totals, sphere_energy.DAMPING_POWER)
+            wall_power += _block_sum(totals, sphere_energy.DRIVEN_POWER) + load_power
+        energy.add_power(balance, energy.WALL_WORK, wall_power + body_load_power, dt)
+        energy.add_power(balance, energy.CONTACT_WORK, contact_power, dt)
+        energy.add_power(balance, energy.LOCAL_DAMPING, damping_power, dt)
+        energy.sample(balance, kinetic, potential, elastic)
         done = step + 1
         global_step = first_step + step + 1
         # 7. the stops
@@ -324,6 +365,16 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
             break
     if spheres is not None:
         rows.copy_into(forces.sphere_force_last, totals.force)
+        if done:
+            # what the springs hold at the last step: the walls one step back
+            back = np.empty((nw, 3))
+            for w in range(nw):
+                for k in range(3):
+                    back[w, k] = wall_active[w] * wall_step[done - 1, w, k]
+            poly_elastic = elastic - sphere_elastic
+            sphere_elastic = (sphere_energy.elastic(spheres, run, lists, contacts, planes, surface, back)
+                              + sphere_energy.bond_energy(bonds))
+            energy.sample(balance, kinetic, potential, poly_elastic + sphere_elastic)
     # (a branch on a shape that is not None is typed and compiled both ways: the two returns are of one type)
     if polyhedra is None:
         return done, reason, built, rebuilds, started, vertex_force_sum, polyhedra, lists, contacts, peak

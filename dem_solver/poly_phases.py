@@ -394,7 +394,7 @@ def integrate(bodies, work, run, contact_force_last, loads, step):
     """Damps and integrates the bodies a step from their gathered forces (the contact force kept in
     contact_force_last) and the loads at this step's strength (records.Loads, None: the scene has none);
     returns the kinetic energy at the time-centred velocities, the gravitational energy, and the powers of the
-    contacts, of the damping and of the loads."""
+    contacts (the loads' with them), of the damping and of the loads."""
     pos, vel, quat, ang_mom, omega = bodies.p_pos, bodies.p_vel, bodies.p_quat, bodies.p_angmom, bodies.p_omega
     mass, inv_inertia = bodies.p_mass, bodies.p_inv_inertia
     force, torque, contact_torque = work.force, work.torque, work.contact_torque
@@ -424,6 +424,9 @@ def integrate(bodies, work, run, contact_force_last, loads, step):
             if loads is not None:
                 load = _load(loads, step, b, k)
                 load_power += load * centred
+                # the balance takes a load's work as a wall's: put in from outside (load_power) and done on the
+                # body beside the contacts' (contact_power)
+                contact_power += load * centred
                 damping_power += (contact_force_last[b, k] + mass[b] * gravity[k] + load - force[b, k]) * centred
             else:
                 damping_power += (contact_force_last[b, k] + mass[b] * gravity[k] - force[b, k]) * centred

@@ -37,8 +37,8 @@ Lists = _record("Lists", ("pair_i", "pair_j", "hist_ss", "cand_start", "cand_fac
                           "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall"))
 # the spheres' facet rows' last force, contact point, normal, barycentric weights and overlap
 Contacts = _record("Contacts", ("c_force", "c_point", "c_normal", "c_weight", "c_overlap"))
-# the last step's forces, written in place
-Forces = _record("Forces", ("vertex_force_last", "wall_force_last", "sphere_force_last"))
+# the last step's forces, and the energy balance (energy.py), written in place
+Forces = _record("Forces", ("vertex_force_last", "wall_force_last", "sphere_force_last", "energy"))
 # The stops (stops.py), every one for every shape: the groups a force limit sums, the limits (0: off), the rest
 # rule (speed, steps held, whether resting stops the run) and whether the deepest penetration stops it; pen: the
 # deepest penetration so far, this step's, the step it happened at, the steps every particle has been at rest
@@ -60,9 +60,9 @@ Loads = _record("Loads", (), ("sphere_load", "body_load", "load_factor"))
 # for None, a branch numba prunes on the argument's type, so a scene compiles the code of its own effects only.
 Effects = namedtuple("Effects", ("wear", "bonds", "loads"), module=__name__)
 # The polyhedra (poly_phases.py): centroid, velocity, orientation, angular momentum (world, half a step
-# behind) and angular velocity, the energy balance (energy.py); their shapes (polyhedra/shape.py), mass
+# behind) and angular velocity; their shapes (polyhedra/shape.py), mass
 # properties, clipping workspaces and the facets' regions for them
-Bodies = _record("Bodies", ("p_pos", "p_vel", "p_quat", "p_angmom", "p_omega", "energy"),
+Bodies = _record("Bodies", ("p_pos", "p_vel", "p_quat", "p_angmom", "p_omega"),
                  ("p_mass", "p_inv_inertia", "p_material", "p_friction", "body_vertices", "body_normals",
                   "body_offsets", "face_start", "face_index", "vbeg", "fbeg", "ibeg", "bound_radius",
                   "world_vertices", "world_normals", "world_offsets", "ws_facet", "ws_pair", "edge_dir",
@@ -88,8 +88,10 @@ Planes = namedtuple("Planes", ("wall_point", "wall_normal", "wall_vel", "wall_ma
 ListRows = namedtuple("ListRows", ("p_start", "p_entries", "pair_force", "torque_i", "torque_j", "wall_force"),
                       module=__name__)
 # a step's total force and torque on each sphere; ext_*: what comes from outside the sphere kernels (bonds,
-# loads, polyhedra; no rows for none); block_move2: each sphere block's largest squared move since the lists
-Totals = namedtuple("Totals", ("force", "torque", "ext_force", "ext_torque", "block_move2"), module=__name__)
+# loads, polyhedra; no rows for none); block_move2: each sphere block's largest squared move since the lists;
+# block_energy: each block's energies and powers of the step (sphere_energy.py)
+Totals = namedtuple("Totals", ("force", "torque", "ext_force", "ext_torque", "block_move2", "block_energy"),
+                    module=__name__)
 # each bond's force on its first sphere and torques on both, a step's (sphere_bond.py)
 BondForces = namedtuple("BondForces", ("force", "torque_i", "torque_j"), module=__name__)
 

@@ -567,9 +567,9 @@ class DemSolver:
                                + 0.5 * np.sum(np.einsum("ij,ij->i", st["p_omega"], st["p_angmom"])))
 
     def energy_balance(self) -> dict | None:
-        """The energy balance at the last step (energy.py), for scenes of polyhedra without spheres (the sphere
-        kernels keep no balance yet); None for the others and before the first step."""
-        if not self.poly or len(self.state["radius"]) or not self.state["energy"][energy.STARTED]:
+        """The energy balance at the last step (energy.py; spheres: sphere_energy.py), None before the first
+        step."""
+        if not self.state["energy"][energy.STARTED]:
             return None
         return energy.balance(self.state["energy"])
 

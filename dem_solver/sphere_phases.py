@@ -10,7 +10,7 @@ original bit for bit (docs/threads.md).
 import numpy as np
 from numba import njit, prange
 
-from . import collider, integrator, records, worksharing
+from . import collider, integrator, records, sphere_energy, worksharing
 from .contacts import sphere_facet, sphere_sphere, sphere_wall
 
 # The kernels' `parallel` argument: SERIAL (None) or PARALLEL. numba prunes the branch of the other on the
@@ -29,7 +29,8 @@ def sphere_steps(block, blocks, spheres, run, planes, surface, lists, rows, cont
     """Gathers the contacts of the spheres of block `block` (blocks[block] to blocks[block + 1] - 1; totals'
     ext_force/ext_torque: forces from outside the sphere kernels, e.g. of polyhedra, no rows for none),
     integrates them and keeps the largest squared move since the lists were built in totals.block_move2[block]
-    (the next step's skin check, without a pass of its own)."""
+    (the next step's skin check, without a pass of its own) and the block's energies and powers in
+    totals.block_energy[block] (sphere_energy.py)."""
     pos, vel, omega, mass, inv_mass = spheres.pos, spheres.vel, spheres.omega, spheres.mass, spheres.inv_mass
     inv_inertia, kinematic = spheres.inv_inertia, spheres.kinematic
     gravity, cundall, dt = run.gravity, run.cundall, run.dt
@@ -37,10 +38,13 @@ def sphere_steps(block, blocks, spheres, run, planes, surface, lists, rows, cont
     p_start, p_entries, pair_force, torque_i, torque_j = rows.p_start, rows.p_entries, rows.pair_force, \
         rows.torque_i, rows.torque_j
     ext_force, ext_torque, force, torque = totals.ext_force, totals.ext_torque, totals.force, totals.torque
-    block_move2 = totals.block_move2
+    block_move2, energy = totals.block_move2, totals.block_energy
     # kept in the array as it goes: a local maximum, stored once after the loop, came out 0 in the parallel
     # pass (numba 0.68 took it for a reduction of the prange this body is inlined into)
     block_move2[block] = 0.0
+    for k in range(sphere_energy.BLOCK_COLUMNS):
+        energy[block, k] = 0.0
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
     for i in range(blocks[block], blocks[block + 1]):
         sphere_sphere.gather(i, p_start, p_entries, pair_force, torque_i, torque_j, force, torque)
         if wcand_start[i + 1] > wcand_start[i]:
@@ -51,20 +55,48 @@ def sphere_steps(block, blocks, spheres, run, planes, surface, lists, rows, cont
             for k in range(3):
                 force[i, k] += ext_force[i, k]
                 torque[i, k] += ext_torque[i, k]
+        x0, x1, x2 = pos[i, 0], pos[i, 1], pos[i, 2]
+        v0, v1, v2 = vel[i, 0], vel[i, 1], vel[i, 2]
+        w0, w1, w2 = omega[i, 0], omega[i, 1], omega[i, 2]
         integrator.step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic, gravity,
                                cundall, dt)
         d0, d1, d2 = pos[i, 0] - ref_pos[i, 0], pos[i, 1] - ref_pos[i, 1], pos[i, 2] - ref_pos[i, 2]
         block_move2[block] = max(block_move2[block], d0 * d0 + d1 * d1 + d2 * d2)
+        # the energy at the time-centred velocities, and the powers: of the contacts, and of the damping as
+        # what the contacts and gravity put in that the motion did not take
+        c0, c1, c2 = 0.5 * (v0 + vel[i, 0]), 0.5 * (v1 + vel[i, 1]), 0.5 * (v2 + vel[i, 2])
+        o0, o1, o2 = 0.5 * (w0 + omega[i, 0]), 0.5 * (w1 + omega[i, 1]), 0.5 * (w2 + omega[i, 2])
+        power = (force[i, 0] * c0 + force[i, 1] * c1 + force[i, 2] * c2
+                 + torque[i, 0] * o0 + torque[i, 1] * o1 + torque[i, 2] * o2)
+        if kinematic[i]:
+            energy[block, sphere_energy.DRIVEN_POWER] -= power
+            continue
+        m = mass[i]
+        spin = 0.0
+        if inv_inertia[i] > 0.0:
+            inertia = 1.0 / inv_inertia[i]
+            spin = inertia * (o0 * o0 + o1 * o1 + o2 * o2)
+            power_rotation = inertia / dt * ((omega[i, 0] - w0) * o0 + (omega[i, 1] - w1) * o1
+                                             + (omega[i, 2] - w2) * o2)
+        else:
+            power_rotation = 0.0
+        energy[block, sphere_energy.CONTACT_POWER] += power
+        energy[block, sphere_energy.DAMPING_POWER] += (
+            power + m * (gx * c0 + gy * c1 + gz * c2)
+            - m / dt * ((vel[i, 0] - v0) * c0 + (vel[i, 1] - v1) * c1 + (vel[i, 2] - v2) * c2) - power_rotation)
+        energy[block, sphere_energy.KINETIC] += 0.5 * (m * (c0 * c0 + c1 * c1 + c2 * c2) + spin)
+        energy[block, sphere_energy.GRAVITY] -= m * (gx * x0 + gy * x1 + gz * x2)
 
 
 # Relative cost of a sphere's parts in the sphere pass (1 = a pair row gathered), measured on the settled 8k
 # bed: integrating a sphere ~15 ns, gathering a pair row ~4 ns, a wall row ~30 ns, a facet row ~250 ns (its
 # closest point and the features shared with the neighbouring facets).
 COST_SPHERE, COST_PAIR_ROW, COST_WALL_ROW, COST_FACET_ROW = 4, 1, 8, 60
-# Blocks of the parallel sphere pass, whatever the thread count (numba's thread count read in a kernel would
-# keep it out of the cache), taken by the threads as they come (worksharing.py): enough for 16 threads to
-# share evenly, few enough that taking them (an atomic add each) stays a few microseconds a step.
-PARALLEL_BLOCKS = 64
+# Blocks of the sphere pass, whatever the thread count (numba's thread count read in a kernel would keep it out
+# of the cache), taken by the threads as they come (worksharing.py): enough for 16 threads to share evenly,
+# few enough that taking them (an atomic add each) stays a few microseconds a step. The serial pass runs the
+# same blocks one after the other, so that the energy's sums over blocks are the same bits.
+BLOCKS = 64
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -98,9 +130,9 @@ def balanced_blocks(n_blocks, p_start, wcand_start, cand_start):
 
 
 @njit(cache=True, nogil=True)
-def sphere_blocks(parallel, p_start, wcand_start, cand_start):
-    """The sphere pass's blocks for the current lists (one block for the serial kernels)."""
-    return balanced_blocks(1 if parallel is None else PARALLEL_BLOCKS, p_start, wcand_start, cand_start)
+def sphere_blocks(p_start, wcand_start, cand_start):
+    """The sphere pass's blocks for the current lists."""
+    return balanced_blocks(BLOCKS, p_start, wcand_start, cand_start)
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -121,7 +153,8 @@ def sphere_pass(parallel, blocks, spheres, run, planes, surface, lists, rows, co
     branches in its own body (engine.advance_window), so that the serial pass is inlined there; this is the
     pass alone, for the benchmarks."""
     if parallel is None:
-        sphere_steps(0, blocks, spheres, run, planes, surface, lists, rows, contacts, totals)
+        for b in range(blocks.shape[0] - 1):
+            sphere_steps(b, blocks, spheres, run, planes, surface, lists, rows, contacts, totals)
     else:
         sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, rows, contacts, totals)
 

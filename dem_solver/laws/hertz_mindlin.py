@@ -77,7 +77,8 @@ def tangent(rows, contacts):
             8.0 * rows[:, G_STAR] * np.sqrt(r * delta))
 
 
-KERNELS = ("normal_force", "tangential_stiffness", "force_and_tangent_stiffness", "unit_impact_force")
+KERNELS = ("normal_force", "tangential_stiffness", "force_and_tangent_stiffness", "unit_impact_force",
+           "elastic_energy")
 
 
 def _compiled() -> dict:
@@ -116,10 +117,18 @@ def _compiled() -> dict:
         xp = x if x > 0.0 else 0.0
         return xp * math.sqrt(xp) + c * math.sqrt(math.sqrt(xp)) * v
 
+    @njit(inline="always")
+    def elastic_energy(p, overlap, r_eff):
+        """The Hertzian spring's stored energy 2/5 k_h delta^(5/2) (k_h delta^(3/2) its gradient) and the
+        tangential spring's stiffness at this overlap."""
+        k_h = 4.0 / 3.0 * p[E_STAR] * math.sqrt(r_eff)
+        return 0.4 * k_h * overlap * overlap * math.sqrt(overlap), tangential_stiffness(overlap, p[G_STAR], r_eff)
+
     return {"normal_force": normal_force,
             "tangential_stiffness": tangential_stiffness,
             "force_and_tangent_stiffness": force_and_tangent_stiffness,
-            "unit_impact_force": unit_impact_force}
+            "unit_impact_force": unit_impact_force,
+            "elastic_energy": elastic_energy}
 
 
 __getattr__ = kernels_on_first_use(__name__, KERNELS, _compiled)

@@ -60,7 +60,7 @@ def tangent(rows, contacts):
     return k, 2.0 * rows[:, DAMP] * np.sqrt(contacts.mass * k), rows[:, KS]
 
 
-KERNELS = ("normal_force", "force_and_tangent_stiffness", "unit_impact_force")
+KERNELS = ("normal_force", "force_and_tangent_stiffness", "unit_impact_force", "elastic_energy")
 
 
 def _compiled() -> dict:
@@ -102,9 +102,15 @@ def _compiled() -> dict:
         """The law in its dimensionless form, x'' = -(x + 2 zeta x'), for the damping of a restitution."""
         return x + 2.0 * c * v
 
+    @njit(inline="always")
+    def elastic_energy(p, overlap, r_eff):
+        """The normal spring's stored energy k delta^2 / 2 and the tangential spring's stiffness."""
+        return 0.5 * p[KN] * overlap * overlap, p[KS]
+
     return {"normal_force": normal_force,
             "force_and_tangent_stiffness": force_and_tangent_stiffness,
-            "unit_impact_force": unit_impact_force}
+            "unit_impact_force": unit_impact_force,
+            "elastic_energy": elastic_energy}
 
 
 __getattr__ = kernels_on_first_use(__name__, KERNELS, _compiled)
