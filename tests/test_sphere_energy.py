@@ -4,7 +4,6 @@ rubbing, spinning heap with a pushing wall and a grip closes its balance with th
 taking energy out, never putting it in; a bonded pair swinging stores and gives back; a rock with grains and a
 load closes it too. The balance's error is the integrator's (the kinetic theorem of the leapfrog over the run,
 O(dt^2)); the dissipation of an undamped contact the leapfrog's O(dt)."""
-import math
 
 import numpy as np
 import pytest
