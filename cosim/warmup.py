@@ -39,7 +39,7 @@ def jobs_for(scenes: list) -> list[tuple]:
     """One job per distinct DEM kernel variant the scenes need (all of them without scenes), and the FE
     assembly where a scene has an FE body (or without scenes)."""
     from dem_solver import warmup
-    from dem_solver.solver import kernel_variant
+    from dem_solver.kernels import kernel_variant
     if scenes:
         dem = [(s.dem, s.fem is not None) for s in scenes]
     else:

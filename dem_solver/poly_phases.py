@@ -256,9 +256,13 @@ def facet_regions(surface, bodies, work, first):
 
 
 @njit(cache=True, nogil=True)
-def _lists(pp_i, pp_j, hist_pp, pp_cache, pf_start, pf_facet, hist_pf, pf_force, pf_weight, pf_contact, footprints,
-           fp_count, ps_body, ps_sphere, hist_ps):
-    """records.PolyLists of these list arrays, their step arrays at zero."""
+def _lists(pairs, facet_rows, cross):
+    """records.PolyLists of these list arrays, their step arrays at zero: pairs (pp_i, pp_j, hist, cache), facet
+    rows (start, facet, hist, force, weight, contact, footprints, footprint count), polyhedron-sphere rows (body,
+    sphere, hist)."""
+    pp_i, pp_j, hist_pp, pp_cache = pairs
+    pf_start, pf_facet, hist_pf, pf_force, pf_weight, pf_contact, footprints, fp_count = facet_rows
+    ps_body, ps_sphere, hist_ps = cross
     m, nc, mc = pp_i.shape[0], pf_facet.shape[0], ps_body.shape[0]
     return records.PolyLists(pp_i=pp_i, pp_j=pp_j, hist_pp=hist_pp, pp_cache=pp_cache, pair_force=np.zeros((m, 3)),
                              torque_i=np.zeros((m, 3)), torque_j=np.zeros((m, 3)), pp_contact=np.zeros((m, 8)),
@@ -275,8 +279,9 @@ def lists_of(body_rows):
     """The lists as the last window left them (the facet rows' last forces and footprints kept: the solver
     reports them)."""
     r = body_rows
-    return _lists(r.pp_i, r.pp_j, r.hist_pp, r.pp_cache, r.pf_start, r.pf_facet, r.hist_pf, r.pf_force, r.pf_weight,
-                  r.pf_contact, r.pf_footprint, r.pf_count, r.ps_body, r.ps_sphere, r.hist_ps)
+    return _lists((r.pp_i, r.pp_j, r.hist_pp, r.pp_cache),
+                  (r.pf_start, r.pf_facet, r.hist_pf, r.pf_force, r.pf_weight, r.pf_contact, r.pf_footprint,
+                   r.pf_count), (r.ps_body, r.ps_sphere, r.hist_ps))
 
 
 @njit(cache=True, nogil=True)
@@ -303,9 +308,10 @@ def rebuild(bodies, surface, skin, lists, spheres):
                                               collider.first_member_start(n, new_b), new_s)
             ps_body, ps_sphere = new_b, new_s
     nc = new_facet.shape[0]
-    return _lists(new_i, new_j, hist_pp, np.zeros(new_i.shape[0], np.int64), new_start, new_facet, hist_pf,
-                  np.zeros((nc, 3)), np.zeros((nc, 3)), np.zeros((nc, poly_facet.CONTACT_COLUMNS)),
-                  np.zeros((nc, lists.footprints.shape[1], 3)), np.zeros(nc, np.int64), ps_body, ps_sphere, hist_ps)
+    return _lists((new_i, new_j, hist_pp, np.zeros(new_i.shape[0], np.int64)),
+                  (new_start, new_facet, hist_pf, np.zeros((nc, 3)), np.zeros((nc, 3)),
+                   np.zeros((nc, poly_facet.CONTACT_COLUMNS)), np.zeros((nc, lists.footprints.shape[1], 3)),
+                   np.zeros(nc, np.int64)), (ps_body, ps_sphere, hist_ps))
 
 
 @njit(cache=True, nogil=True)

@@ -15,7 +15,8 @@ from cosim_common.kernel_cache import is_compiled, mark_compiled
 from cosim_common.scene import DemSpec, build
 
 from .shapes import FacetMesh, read_surface
-from .solver import PARALLEL_FROM_SPHERES, DemSolver, kernel_variant
+from .kernels import PARALLEL_FROM_SPHERES, kernel_variant
+from .solver import DemSolver
 
 # Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "Compile what the scene calls
 # for" for spheres serial and polyhedra serial, "Start-up, compile and threading layers" for the others), for

@@ -128,6 +128,14 @@ def test_one_window_loop_for_every_shape():
     assert loops == ["dem_solver/engine.py:advance_window"]
 
 
+def test_the_dem_solver_is_its_set_up_its_advance_and_its_reports_each_a_module_of_its_own():
+    """DemSolver (solver.py: the window, the records, checkpoints) stands on SetUp (solver_setup.py) and Reports
+    (solver_reports.py); none of the three over 400 lines."""
+    for path in ("dem_solver/solver.py", "dem_solver/solver_setup.py", "dem_solver/solver_reports.py"):
+        classes = [node for node in ast.parse((ROOT / path).read_text()).body if isinstance(node, ast.ClassDef)]
+        assert len(classes) == 1 and classes[0].end_lineno - classes[0].lineno < 400, path
+
+
 # Functions of the DEM solver that still take more than MOST_ARGUMENTS arguments, with their counts: the laws'
 # and the geometry's kernels of scalars (a contact's overlap, rate and direction; a triangle's corners), called
 # per contact and inlined; a sphere's integration, inlined into the sphere loop, which reads its arrays out of
