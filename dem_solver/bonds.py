@@ -2,7 +2,9 @@
 their critical step, their energy and their summary. The step's kernel is contacts/sphere_bond.py.
 
 Arrays the solver owns (zero rows without bonds, and no bond kernel runs):
-    bond_pair (nb, 2) the spheres i < j, or the sphere i and -1 - w for a bond to wall w (`to = "walls"`);
+    bond_pair (nb, 2) the spheres i < j, or the sphere i and -1 - w for a bond to wall w (`to = "walls"`), or
+        -1 - n_walls - f for a bond to facet f (`to = "meshes"`, the FE body's facets among them);
+    bond_weight (nb, 3) a facet bond's anchor on its facet: barycentric weights, fixed at the start;
     bond_param (nb, PARAM_COLUMNS) geometry, stiffness, strengths;
     bond_state (nb, STATE_COLUMNS) forces, moments and the last normal;  bond_intact (nb,) 1 or 0;
     bond_log (2,) the broken count and the step of the first break (-1: none yet).
@@ -31,7 +33,7 @@ BONDS_PER_SPHERE = 12
 def empty() -> dict[str, np.ndarray]:
     return {"bond_pair": np.zeros((0, 2), np.int64), "bond_param": np.zeros((0, PARAM_COLUMNS)),
             "bond_state": np.zeros((0, STATE_COLUMNS)), "bond_intact": np.zeros(0, np.int64),
-            "bond_log": np.array([0, -1], np.int64)}
+            "bond_log": np.array([0, -1], np.int64), "bond_weight": np.zeros((0, 3))}
 
 
 def _sphere_pairs(dem, pos, radius, material, names):
@@ -73,6 +75,61 @@ def _wall_pairs(dem, pos, radius, material, names, wall_point, wall_normal):
     return out
 
 
+def _closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Barycentric weights (m, 3) of the points of triangles (a, b, c: (m, 3)) closest to points p (m, 3): the
+    projection, clamped to the triangle (its nearest edge's closest point where it falls outside)."""
+    best = np.full(len(p), np.inf)
+    weights = np.zeros((len(p), 3))
+    e1, e2 = b - a, c - a
+    g11, g12, g22 = (np.einsum("ij,ij->i", u, v) for u, v in ((e1, e1), (e1, e2), (e2, e2)))
+    rel = p - a
+    r1, r2 = np.einsum("ij,ij->i", rel, e1), np.einsum("ij,ij->i", rel, e2)
+    det = g11 * g22 - g12 * g12
+    wb, wc = (g22 * r1 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+    inside = (wb >= 0.0) & (wc >= 0.0) & (wb + wc <= 1.0)
+    candidates = [np.column_stack([1.0 - wb - wc, wb, wc])]
+    for (u, v), (iu, iv) in (((a, b), (0, 1)), ((b, c), (1, 2)), ((c, a), (2, 0))):
+        t = np.clip(np.einsum("ij,ij->i", p - u, v - u) / np.einsum("ij,ij->i", v - u, v - u), 0.0, 1.0)
+        w = np.zeros((len(p), 3))
+        w[:, iu], w[:, iv] = 1.0 - t, t
+        candidates.append(w)
+    for k, w in enumerate(candidates):
+        point = w[:, :1] * a + w[:, 1:2] * b + w[:, 2:] * c
+        d = np.linalg.norm(p - point, axis=1)
+        take = (d < best) & (inside if k == 0 else ~inside)
+        best[take], weights[take] = d[take], w[take]
+    return weights
+
+
+def _facet_pairs(dem, pos, radius, material, names, n_walls, facets):
+    """Per mesh-bond spec the (sphere, -1 - n_walls - facet) pairs it glues and their anchors' barycentric
+    weights: each sphere of its first material glued to the one facet of its second material nearest to it, if
+    its surface is at most the gap from the facet, in front of it (the facets: vertices, triangles, material
+    indices, unit normals)."""
+    verts, tri, facet_material, normals = facets
+    out = []
+    for spec in (b for b in dem.bonds if b.to == "meshes"):
+        glue = np.flatnonzero(facet_material == names.index(spec.materials[1]))
+        spheres = np.flatnonzero(material == names.index(spec.materials[0]))
+        pairs, weights = np.zeros((0, 2), np.int64), np.zeros((0, 3))
+        if len(glue) and len(spheres):
+            i = np.repeat(spheres, len(glue))
+            f = np.tile(glue, len(spheres))
+            corners = verts[tri[f]]
+            w = _closest_on_triangles(pos[i], corners[:, 0], corners[:, 1], corners[:, 2])
+            anchor = np.einsum("mk,mkj->mj", w, corners)
+            distance = np.linalg.norm(pos[i] - anchor, axis=1)
+            height = np.einsum("ij,ij->i", pos[i] - anchor, normals[f])
+            distance = np.where((height > 0.0) & (distance - radius[i] <= spec.gap), distance, np.inf)
+            nearest = distance.reshape(len(spheres), len(glue)).argmin(axis=1)
+            rows = np.arange(len(spheres)) * len(glue) + nearest
+            rows = rows[np.isfinite(distance[rows])]
+            pairs = np.column_stack([i[rows], -1 - n_walls - f[rows]]).astype(np.int64)
+            weights = w[rows]
+        out.append((spec, pairs, weights))
+    return out
+
+
 def _params(spec, r: np.ndarray) -> np.ndarray:
     p = np.zeros((len(r), PARAM_COLUMNS))
     p[:, RADIUS], p[:, AREA] = r, math.pi * r ** 2
@@ -84,11 +141,12 @@ def _params(spec, r: np.ndarray) -> np.ndarray:
 
 
 def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: list[str], wall_point: np.ndarray,
-         wall_normal: np.ndarray) -> dict[str, np.ndarray]:
+         wall_normal: np.ndarray, facets: tuple) -> dict[str, np.ndarray]:
     """The bonds of the scene's spheres as they are placed: each pair of a bonded material pair whose surfaces
     are at most its `gap` apart (the sphere pairs in pair order), then each sphere glued to a wall (`to =
-    "walls"`, in spec, wall and sphere order; the walls' unit normals). A wall bond's radius is the fraction of
-    the sphere's."""
+    "walls"`, in spec, wall and sphere order; the walls' unit normals), then to a facet (`to = "meshes"`, in spec
+    and sphere order; `facets`: as _facet_pairs takes them). A bond to a wall or a facet has the fraction of the
+    sphere's radius."""
     out = empty()
     if not dem.bonds:
         return out
@@ -106,19 +164,27 @@ def make(dem, pos: np.ndarray, radius: np.ndarray, material: np.ndarray, names: 
     for spec, glued in _wall_pairs(dem, pos, radius, material, names, wall_point, wall_normal):
         bond_pair = np.concatenate([bond_pair, glued])
         params.append(_params(spec, spec.radius_fraction * radius[glued[:, 0]]))
+    weights = np.zeros((len(bond_pair), 3))
+    for spec, glued, anchors in _facet_pairs(dem, pos, radius, material, names, len(wall_point), facets):
+        bond_pair = np.concatenate([bond_pair, glued])
+        weights = np.concatenate([weights, anchors])
+        params.append(_params(spec, spec.radius_fraction * radius[glued[:, 0]]))
     if not len(bond_pair):
         return out
+    out["bond_weight"] = np.ascontiguousarray(weights)
     out["bond_pair"] = np.ascontiguousarray(bond_pair, dtype=np.int64)
     out["bond_param"] = np.ascontiguousarray(np.concatenate(params))
     state = np.zeros((len(bond_pair), STATE_COLUMNS))
-    state[:, NORMAL:NORMAL + 3] = _normals(pos, out["bond_pair"], wall_normal)
+    state[:, NORMAL:NORMAL + 3] = _normals(pos, out["bond_pair"], np.concatenate([wall_normal.reshape(-1, 3),
+                                                                                   facets[3]]))
     out["bond_state"] = state
     out["bond_intact"] = np.ones(len(bond_pair), np.int64)
     return out
 
 
 def _normals(pos: np.ndarray, pair: np.ndarray, wall_normal: np.ndarray) -> np.ndarray:
-    """Each bond's unit normal from its sphere i towards its partner (for a wall: against the wall's normal)."""
+    """Each bond's unit normal from its sphere i towards its partner (for a wall or a facet: against its normal;
+    wall_normal: the walls' normals, then the facets')."""
     n = np.zeros((len(pair), 3))
     spheres = pair[:, 1] >= 0
     d = pos[pair[spheres, 1]] - pos[pair[spheres, 0]]
@@ -130,7 +196,7 @@ def _normals(pos: np.ndarray, pair: np.ndarray, wall_normal: np.ndarray) -> np.n
 def wall_ends(pos: np.ndarray, pair: np.ndarray, wall_point: np.ndarray, wall_normal: np.ndarray) -> np.ndarray:
     """The wall bonds' other ends, in bond order, for drawing: the foot of the sphere's centre on its wall as the
     wall is now (unit normals)."""
-    glued = np.flatnonzero(pair[:, 1] < 0)
+    glued = np.flatnonzero((pair[:, 1] < 0) & (-1 - pair[:, 1] < len(wall_point)))
     i, w = pair[glued, 0], -1 - pair[glued, 1]
     height = np.einsum("ij,ij->i", pos[i] - wall_point[w], wall_normal[w])
     return pos[i] - height[:, None] * wall_normal[w]
@@ -192,3 +258,10 @@ def elastic_energy(param: np.ndarray, state: np.ndarray, intact: np.ndarray) -> 
 def summary(intact: np.ndarray, log: np.ndarray, dt: float) -> dict:
     return {"count": int(len(intact)), "intact": int(intact.sum()), "broken": int(log[BROKEN]),
             "first_break_time": None if log[FIRST_BREAK] < 0 else float((log[FIRST_BREAK] + 1) * dt)}
+
+
+def facet_ends(pair: np.ndarray, weight: np.ndarray, n_walls: int, verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """The mesh bonds' other ends, in bond order, for drawing: their anchors on the facets as they are now."""
+    glued = np.flatnonzero(-1 - pair[:, 1] >= n_walls)
+    f = -1 - n_walls - pair[glued, 1]
+    return np.einsum("mk,mkj->mj", weight[glued], verts[tri[f]])

@@ -1,5 +1,5 @@
-"""The energy balance of a scene of polyhedra: kinetic + gravitational + elastic + dissipated = the start's
-energy + the work of the moving walls and facets (FE tools included).
+"""The energy balance of a scene: kinetic + gravitational + elastic + dissipated = the start's energy (and what
+inflows bring in) + the work of the moving walls, facets (FE tools included), grips and loads.
 
 Each step the engine records, in one array the solver owns (`SIZE` entries):
 - the energies at this step's positions: kinetic with the time-centred velocity (the mean of the half-step
@@ -13,7 +13,8 @@ undamped frictionless contact up to the step's error. What is left, K + G + U + 
 is the integrator's energy error, O(dt^2) (`balance`).
 
 Between two polyhedra the volumetric law is the gradient of no energy in general; their U is taken as that of
-the lens k_n V h / 2 with h = V / A the overlap's thickness (exact for two parallel faces).
+the lens k_n V h / 2 with h = V / A the overlap's thickness (exact for two parallel faces). The spheres' terms
+are sphere_energy.py's; a polyhedron-sphere contact's U is not taken (what it holds shows in D while it lasts).
 """
 from __future__ import annotations
 
@@ -95,6 +96,13 @@ def sample(energy, kinetic, gravity, elastic):
         energy[START_MECHANICAL] = kinetic + gravity + elastic
         energy[START_ELASTIC] = elastic
         energy[STARTED] = 1.0
+
+
+def add_inflow(energy: np.ndarray, mechanical: float) -> None:
+    """Particles that enter the scene bring their kinetic and gravitational energy: it counts as the start's
+    (before the first sample, the first sample takes them in by itself)."""
+    if energy[STARTED]:
+        energy[START_MECHANICAL] += mechanical
 
 
 def _work(energy: np.ndarray, slot: int) -> float:

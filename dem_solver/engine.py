@@ -219,7 +219,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 totals.ext_force[:] = 0.0
                 totals.ext_torque[:] = 0.0
             if nb:
-                sphere_bond.bond_forces(spheres, run, planes, bonds, first_step + step, bond_rows)
+                sphere_bond.bond_forces(spheres, run, planes, surface, bonds, first_step + step, bond_rows)
                 sphere_bond.gather(bonds, bond_rows, totals.ext_force, totals.ext_torque)
             _add_loads(loads, step, totals.ext_force)
         # 5. integration
@@ -255,6 +255,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
             if spheres is not None:
                 sphere_facet.reduce_to_vertices(lists.cand_facet, surface.tri, contacts.c_force, contacts.c_weight,
                                                 vertex_force_last)
+                if nb:
+                    sphere_bond.gather_facets(bonds, bond_rows, surface.tri, nw, vertex_force_last)
             integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, body_rot[step])
         wall_force_last[:] = 0.0
         if polyhedra is not None:

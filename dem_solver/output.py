@@ -20,7 +20,7 @@ def write_particles(path, state) -> None:
 
 def write_bonds(path, state, wall_ends) -> None:
     """Each bond as a line between its spheres' centres (a bond to a wall: from the sphere's centre to its foot
-    on the wall, `wall_ends` in bond order); per line whether it holds (1) or broke (0), its normal force
+    on the wall; to a facet: to its anchor; `wall_ends` the walls' and then the facets' in bond order); per line whether it holds (1) or broke (0), its normal force
     (compression positive), shear force, twisting and bending moments (on the first sphere, world axes), and its
     largest tensile and shear stresses against the strengths (zero once broken)."""
     p, s = state["bond_param"], state["bond_state"]

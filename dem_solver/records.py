@@ -54,7 +54,7 @@ Peak = _record("Peak", ("vertex_force_peak", "pk_facet", "pk_contact", "pk_force
 # coefficient and each facet's hardness, the parallel bonds (bonds.py), the loads' share per sphere and per
 # polyhedron at full strength (n_loads, n, 3) and their strength at each step (n_steps, n_loads)
 Wear = _record("Wear", ("wear",), ("wear_coefficient", "facet_hardness"))
-Bonds = _record("Bonds", ("bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log"))
+Bonds = _record("Bonds", ("bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log"), ("bond_weight",))
 Loads = _record("Loads", (), ("sphere_load", "body_load", "load_factor"))
 # Each None where the scene has not got it: a kernel takes the effect's record as an argument and returns at once
 # for None, a branch numba prunes on the argument's type, so a scene compiles the code of its own effects only.

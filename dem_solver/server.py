@@ -106,8 +106,11 @@ class DemServer:
             files.append(particles.name)
         if len(s.state["bond_pair"]):
             bonded = stem.with_name(stem.name + "_bonds.vtu")
-            output.write_bonds(bonded, s.state, bonds.wall_ends(s.state["pos"], s.state["bond_pair"],
-                                                                s.state["wall_point"], s.walls.normal))
+            ends = np.concatenate([bonds.wall_ends(s.state["pos"], s.state["bond_pair"], s.state["wall_point"],
+                                                   s.walls.normal),
+                                   bonds.facet_ends(s.state["bond_pair"], s.bond_weight, len(s.walls.point),
+                                                    s.facet_positions(), s.facets.triangles)])
+            output.write_bonds(bonded, s.state, ends)
             files.append(bonded.name)
         csv_files = []
         if len(s.facets.triangles):

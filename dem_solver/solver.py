@@ -129,7 +129,7 @@ class DemSolver(SetUp, Reports):
         return records.Effects(
             wear=records.from_state(records.Wear, st, wear_coefficient=self.wear_coefficient,
                                     facet_hardness=self.facet_hardness) if sp.wear is not None else None,
-            bonds=records.from_state(records.Bonds, st) if sp.bonds else None,
+            bonds=records.from_state(records.Bonds, st, bond_weight=self.bond_weight) if sp.bonds else None,
             loads=self.loads.record(st, int(st["counters"][0]), steps, self.dt) if sp.loads else None)
 
     def _end_window(self, target, force_sum, done, reason, built, rebuilds, steps) -> np.ndarray:

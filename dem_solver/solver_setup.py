@@ -139,7 +139,12 @@ class SetUp:
             "pk_c_weight": np.zeros((0, 3)), "pk_c_overlap": np.zeros(0),
         }
         self.state.update(self._polyhedra_state(nv, nw))
-        self.state.update(bonds.make(spec, s.pos, s.radius, s.material, names, self.walls.point, self.walls.normal))
+        made = bonds.make(spec, s.pos, s.radius, s.material, names, self.walls.point, self.walls.normal,
+                          (self.facets.vertices, self.facets.triangles, self.facets.material,
+                           _unit_normals(self.facets.vertices, self.facets.triangles)))
+        # a facet bond's anchor is fixed from the start: no state
+        self.bond_weight = made.pop("bond_weight")
+        self.state.update(made)
         # each grip's spheres: those it made kinematic at the start (inflows come later, outside every grip)
         self.grip_members = [np.flatnonzero(s.kinematic & np.all((s.pos >= g.lo) & (s.pos <= g.hi), axis=1))
                              for g in spec.grips]
@@ -303,3 +308,12 @@ class SetUp:
             for key in ("cand_start", "wcand_start"):
                 st[key] = np.concatenate([st[key], np.full(m, st[key][-1])])
             st["counters"][3] = 0
+            # what they bring in counts with the energy at the start (energy.py)
+            energy.add_inflow(st["energy"], float(np.sum(0.5 * grow["mass"] * np.einsum("ij,ij->i", grow["vel"],
+                                                                                         grow["vel"])
+                                                         - grow["mass"] * (centres @ self.gravity))))
+
+
+def _unit_normals(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    n = np.cross(verts[tri[:, 1]] - verts[tri[:, 0]], verts[tri[:, 2]] - verts[tri[:, 0]]).reshape(-1, 3)
+    return n / np.linalg.norm(n, axis=1)[:, None]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import CONFIGS
-from dem_helpers import solver, sphere
+from dem_helpers import plate, solver, sphere
 from dem_solver import bonds
 from dem_solver.timestep import critical_dt
 
@@ -362,3 +362,39 @@ def test_a_bonded_chain_through_the_cli(tmp_path, tensile):
         assert broken > 0 and broken == 9 - summary["bonds"]["intact"]
         assert 0.0 < summary["bonds"]["first_break_time"] < 0.02
         assert (lines.cell_data["intact"][0] == 0.0).sum() == broken
+
+
+GLUED = {"materials": ["default", "default"], "to": "meshes", "gap": 1e-5, "normal_stiffness": 1e10,
+         "shear_stiffness": 5e9, "tensile_strength": 1e9, "shear_strength": 1e9}
+
+
+def _glued(pull, **bond):
+    r = 0.005
+    dem = {"gravity": [0.0, 0.0, 0.0], "cundall_damping": 0.7, "bonds": [{**GLUED, **bond}],
+           "contact": {"law": "linear", "stiffness": 1e5, "restitution": 0.5},
+           "spheres": [sphere(r, (0.013, 0.007, r + 5e-6))],
+           "loads": [{"lo": [-0.1, -0.1, 0.0], "hi": [0.1, 0.1, 0.1], "force": [0.0, 0.0, pull]}]}
+    s = solver(dem, 2e-3, facets=plate(4, 4, (-0.05, -0.05), (0.05, 0.05)))
+    z0 = s.state["pos"][0, 2]
+    for _ in range(20):
+        s.advance(None)
+    return s, z0, r
+
+
+def test_a_sphere_glued_to_a_tool_s_facets_hangs_on_its_bond_and_the_tool_carries_the_pull():
+    pull = 1.0
+    s, z0, r = _glued(pull)
+    assert len(s.state["bond_pair"]) == 1 and s.state["bond_pair"][0, 1] < 0
+    stiffness = GLUED["normal_stiffness"] * math.pi * r ** 2
+    assert s.state["pos"][0, 2] - z0 == pytest.approx(pull / stiffness, rel=1e-3)
+    # the bond's reaction reaches the facets' vertices as a contact's would: the tool carries the pull
+    assert s.vertex_force_last[:, 2].sum() == pytest.approx(pull, rel=1e-6)
+    assert s.bond_summary()["intact"] == 1
+
+
+def test_a_pull_beyond_the_glue_s_strength_tears_the_sphere_off_the_tool():
+    r = 0.005
+    strength = 0.5 / (math.pi * r ** 2)   # a pull of 0.5 N breaks it
+    s, z0, _ = _glued(1.0, tensile_strength=strength)
+    assert s.bond_summary()["broken"] == 1
+    assert s.state["pos"][0, 2] - z0 > 1e-3 and abs(s.vertex_force_last[:, 2].sum()) < 1e-12

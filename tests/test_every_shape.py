@@ -3,8 +3,9 @@ refused only because of which of two loops a scene landed in, against closed for
 
 - spheres alone: the rest stop, a wall that waits for the spheres to rest, the penetration-peak stop (the
   deepest overlap of an undamped linear contact, v0 sqrt(m/k), and the contacts of that step);
-- polyhedra and spheres: a load shared by a rock and a grain (each accelerates as its share over its mass),
-  bonded grains beside a rock (a bond's normal stiffness), a settling stop on kinetic energy;
+- polyhedra and spheres: a load shared by a rock and a bonded pair (each accelerates as its share over its
+  mass), bonded grains glued to the plate beside a loaded rock settling to a kinetic-energy stop with the plate
+  carrying the weight and the load (tests/test_sphere_energy.py: the same scene's energy balance);
 - the scene check accepts every one of them through the real CLI."""
 from __future__ import annotations
 
@@ -95,6 +96,8 @@ ROCK = {"law": "volumetric", "volumetric_stiffness": 5e10, "tangential_stiffness
 SAND = {"law": "linear", "stiffness": 2e5, "restitution": 0.5, "friction": 0.5}
 BOND = {"materials": ["sand", "sand"], "gap": 1e-5, "normal_stiffness": 1e10, "shear_stiffness": 1e10,
         "tensile_strength": 1e9, "shear_strength": 1e9}
+# the pair's lower grain glued to the plate (the FE body's facets)
+GLUE = {**BOND, "materials": ["sand", "steel"], "to": "meshes"}
 # a load on the rock and the bonded pair (not on the loose grain: with bonds, a load's spheres are its box's
 # bonded body's)
 LOAD_BOX = {"lo": [-0.02, -0.02, 0.0], "hi": [0.04, 0.02, 0.025]}
@@ -102,15 +105,15 @@ LOAD_BOX = {"lo": [-0.02, -0.02, 0.0], "hi": [0.04, 0.02, 0.025]}
 
 def mixed(force, **extra):
     """A rock, a bonded pair of grains beside it and a loose grain, each just touching the plate z = 0 (so that
-    they settle without a bounce), a load shared by the rock and the pair: one compiled variant (polyhedra,
-    spheres, bonds, loads) for the tests below."""
+    they settle without a bounce; the pair's lower grain glued to it where there is a plate), a load shared by
+    the rock and the pair: one compiled variant (polyhedra, spheres, bonds, loads) for the tests below."""
     base = {"contact": dict(ROCK), "dt_safety": 0.4,
             "contact_pairs": [{"materials": ["sand", "sand"], **SAND}, {"materials": ["sand", "steel"], **SAND},
                               {"materials": ["rock", "sand"], "law": "volumetric", "volumetric_stiffness": 1e9,
                                "tangential_stiffness": 1e5, "friction_angle": 0.5}],
             "materials": [{"name": "rock", "density": 2700.0}, {"name": "sand", "density": 2600.0},
                           {"name": "steel"}],
-            "facet_material": "steel", "bonds": [BOND], "loads": [{**LOAD_BOX, "force": list(force)}],
+            "facet_material": "steel", "bonds": [BOND, GLUE], "loads": [{**LOAD_BOX, "force": list(force)}],
             "polyhedra": [{"vertices": CUBE, "position": [0.0, 0.0, HALF], "material": "rock"}],
             "spheres": [sphere(0.003, (0.0, 0.03, 0.003), material="sand"),
                         sphere(0.003, (0.03, 0.0, 0.003), material="sand"),
@@ -143,7 +146,7 @@ def test_bonded_grains_beside_a_loaded_rock_settle_and_a_kinetic_energy_stop_end
                      stop={"kinetic_energy_below": 1e-12, "min_time": 0.01}), 5e-3)
     run(s, 200)
     assert s.stop_reason == "kinetic_energy"
-    assert s.bond_summary()["intact"] == 1
+    assert s.bond_summary()["intact"] == 3   # the pair's, and its lower grain and the loose one glued to the plate
     # the plate carries the particles' weight and the load
     assert -s.vertex_force_last[:, 2].sum() == pytest.approx(s.total_mass * 9.81 + push, rel=1e-3)
     assert s.state["pos"][2, 2] > s.state["pos"][1, 2]
@@ -175,7 +178,8 @@ contact_pairs = [
 polyhedra = [{ vertices = [[-0.01, -0.01, 0.03], [0.01, -0.01, 0.03], [-0.01, 0.01, 0.03], [0.01, 0.01, 0.03], [-0.01, -0.01, 0.05], [0.01, -0.01, 0.05], [-0.01, 0.01, 0.05], [0.01, 0.01, 0.05]], material = "rock" }]
 spheres = [{ radius = 0.003, position = [0.03, 0.0, 0.03], material = "sand" },
            { radius = 0.003, position = [0.03, 0.0, 0.03601], material = "sand" }]
-bonds = [{ materials = ["sand", "sand"], gap = 1e-5, normal_stiffness = 1e12, shear_stiffness = 1e12, tensile_strength = 1e9, shear_strength = 1e9 }]
+bonds = [{ materials = ["sand", "sand"], gap = 1e-5, normal_stiffness = 1e12, shear_stiffness = 1e12, tensile_strength = 1e9, shear_strength = 1e9 },
+         { materials = ["sand", "steel"], to = "meshes", gap = 1e-5, normal_stiffness = 1e12, shear_stiffness = 1e12, tensile_strength = 1e9, shear_strength = 1e9 }]
 loads = [{ lo = [-0.02, -0.02, 0.02], hi = [0.02, 0.02, 0.06], force = [0.0, 0.0, -1.0] }]
 walls = [{ point = [0.0, 0.0, 0.08], normal = [0.0, 0.0, -1.0], material = "steel", start = "at_rest", velocity = [0.0, 0.0, -0.01] }]
 stop = { kinetic_energy_below = 1e-9, penetration_peak = true }

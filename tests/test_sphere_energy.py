@@ -97,3 +97,13 @@ def test_a_rock_with_bonded_grains_and_a_load_closes_its_balance():
     assert e["work_of_walls_and_facets"] > 0.0   # the load pushed them down
     assert abs(e["relative_error"]) < 1e-3
     assert e["dissipated_in_contacts"] > 0.0
+
+
+def test_spheres_poured_in_bring_their_energy_with_them():
+    s, e = balance_after({"contact": {"law": "linear", "stiffness": 1e4, "restitution": 0.3, "friction": 0.3},
+                          "materials": [{"name": "default", "density": 2600.0}],
+                          "generate": [{"lo": [-0.03, -0.03, 0.02], "hi": [0.03, 0.03, 0.04], "count": 20,
+                                        "radius_min": 0.003, "radius_max": 0.004, "rate": 400.0, "seed": 3,
+                                        "velocity": [0.0, 0.0, -0.5]}]}, 10)
+    assert len(s.state["radius"]) == 20
+    assert abs(e["relative_error"]) < 1e-3 and e["dissipated_in_contacts"] > 0.0

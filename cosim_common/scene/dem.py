@@ -301,9 +301,10 @@ class BondSpec:
     shear_stiffness: float = spec(doc="shear stiffness per unit area of the bond", unit="Pa/m", gt=0)
     tensile_strength: float = spec(doc="the bond breaks where -F_n/A + |M_b| R/I reaches it", unit="Pa", gt=0)
     shear_strength: float = spec(doc="the bond breaks where |F_s|/A + |M_t| R/J reaches it", unit="Pa", gt=0)
-    to: Literal["spheres", "walls"] = spec("spheres", doc="what the bonds join: pairs of spheres, or spheres to "
-                                          "the walls (planes) of the other material, a bonded body glued to a mount "
-                                          "(the sphere's material first)")
+    to: Literal["spheres", "walls", "meshes"] = spec(
+        "spheres", doc="what the bonds join: pairs of spheres, or spheres to the walls (planes) or to the facets "
+        "(meshes, the FE body's facets: dem.facet_material) of the other material, a bonded body glued to a mount "
+        "or a tool (the sphere's material first; on a mesh each sphere to its nearest facet within the gap)")
 
 
 @dataclass(kw_only=True)
@@ -442,16 +443,20 @@ class DemSpec:
                 raise SceneError(f"{path}.polyhedra[{i}]: material '{p.material}' needs a density")
             if not self.rotation and any(p.angular_velocity):
                 raise SceneError(f"{path}.polyhedra[{i}].angular_velocity must be zero with {path}.rotation = false")
-        pairs = [(b.to, b.materials[0], b.materials[1]) if b.to == "walls" else (b.to, *sorted(b.materials))
-                 for b in self.bonds]
+        pairs = [(b.to, *b.materials) if b.to != "spheres" else (b.to, *sorted(b.materials)) for b in self.bonds]
         for i, pair in enumerate(pairs):
             if pair in pairs[:i]:
                 raise SceneError(f"{path}.bonds[{i}].materials {list(pair[1:])} are bonded twice")
         wall_materials = {w.material for w in self.walls}
+        facet_materials = {self.facet_material} | {m.material for m in self.meshes}
         for i, b in enumerate(self.bonds):
             if b.to == "walls" and b.materials[1] not in wall_materials:
                 raise SceneError(f"{path}.bonds[{i}].materials[1] = '{b.materials[1]}' is the material of no "
-                                 f"{path}.walls entry (to = 'walls' glues spheres to walls; to meshes: not supported)")
+                                 f"{path}.walls entry (to = 'walls' glues spheres to walls)")
+            if b.to == "meshes" and b.materials[1] not in facet_materials:
+                raise SceneError(f"{path}.bonds[{i}].materials[1] = '{b.materials[1]}' is the material of no facets "
+                                 f"({path}.facet_material or a {path}.meshes entry's; to = 'meshes' glues spheres to "
+                                 "them)")
         stop = self.stop
         groups = ({s.group for s in self.spheres} | {f.group for f in self.sphere_files} | {w.group for w in self.walls} | {m.group for m in self.meshes}
                   | {p.group for p in self.polyhedra} | {g.group for g in self.grips})

@@ -46,6 +46,16 @@ def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
     state[b, col], state[b, col + 1], state[b, col + 2] = vx - along * nx, vy - along * ny, vz - along * nz
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _anchor(values, tri, f, weight, b):
+    """A value at a facet bond's anchor: the barycentric mean of its facet's vertex values."""
+    a, c, d = tri[f, 0], tri[f, 1], tri[f, 2]
+    wa, wc, wd = weight[b, 0], weight[b, 1], weight[b, 2]
+    return (wa * values[a, 0] + wc * values[c, 0] + wd * values[d, 0],
+            wa * values[a, 1] + wc * values[c, 1] + wd * values[d, 1],
+            wa * values[a, 2] + wc * values[c, 2] + wd * values[d, 2])
+
+
 @njit(cache=True, nogil=True)
 def count(bonds):
     """How many bonds `bonds` (records.Bonds) holds; None (the scene has none): 0."""
@@ -55,12 +65,14 @@ def count(bonds):
 
 
 @njit(cache=True, nogil=True)
-def bond_forces(spheres, run, planes, bonds, step, out):
+def bond_forces(spheres, run, planes, surface, bonds, step, out):
     """Each intact bond's state advanced by this step's motion (`step`: the run's) and its force on i and torques on
     i and j in its row of out (records.BondForces; zero for a broken bond); a bond that breaks is counted in
     bonds.bond_log (broken count, the step of the first break). A bond to wall w (bond_pair[b, 1] = -1 - w) has
     the wall, which neither turns nor spins, as its j: its normal is the wall's, reversed, and its centre half the
-    glue's thickness in front of the sphere. `bonds` None (the scene has none): nothing of this is compiled."""
+    glue's thickness in front of the sphere; a bond to facet f (-1 - n_walls - f) the same with the facet's plane
+    at its anchor (bonds.bond_weight on the facet as records.Surface has it now), moving with the facet's
+    vertices (a facet's spin taken as none). `bonds` None (the scene has none): nothing of this is compiled."""
     if bonds is None:
         return
     pos, vel, omega, radius = spheres.pos, spheres.vel, spheres.omega, spheres.radius
@@ -84,13 +96,21 @@ def bond_forces(spheres, run, planes, bonds, step, out):
             ai, aj = radius[i] + 0.5 * gap, radius[j] + 0.5 * gap
             vjx, vjy, vjz = vel[j, 0], vel[j, 1], vel[j, 2]
             ojx, ojy, ojz = omega[j, 0], omega[j, 1], omega[j, 2]
-        else:
+        elif -1 - j < wall_point.shape[0]:
             w = -1 - j
             nx, ny, nz = -wall_normal[w, 0], -wall_normal[w, 1], -wall_normal[w, 2]
             height = -((pos[i, 0] - wall_point[w, 0]) * nx + (pos[i, 1] - wall_point[w, 1]) * ny
                        + (pos[i, 2] - wall_point[w, 2]) * nz)
             ai, aj = 0.5 * (radius[i] + height), 0.0
             vjx, vjy, vjz = wall_vel[w, 0], wall_vel[w, 1], wall_vel[w, 2]
+            ojx, ojy, ojz = 0.0, 0.0, 0.0
+        else:
+            f = -1 - wall_point.shape[0] - j
+            nx, ny, nz = -surface.facet_normal[f, 0], -surface.facet_normal[f, 1], -surface.facet_normal[f, 2]
+            ax, ay, az = _anchor(surface.verts, surface.tri, f, bonds.bond_weight, b)
+            height = -((pos[i, 0] - ax) * nx + (pos[i, 1] - ay) * ny + (pos[i, 2] - az) * nz)
+            ai, aj = 0.5 * (radius[i] + height), 0.0
+            vjx, vjy, vjz = _anchor(surface.vert_vel, surface.tri, f, bonds.bond_weight, b)
             ojx, ojy, ojz = 0.0, 0.0, 0.0
         # the bond's centre on i against j's, and i's spin against j's
         wx = ai * omega[i, 0] + aj * ojx
@@ -167,6 +187,21 @@ def gather_walls(bonds, rows, wall_force):
         return
     pair = bonds.bond_pair
     for b in range(pair.shape[0]):
-        if pair[b, 1] < 0:
+        if pair[b, 1] < 0 and -1 - pair[b, 1] < wall_force.shape[0]:
             for k in range(3):
                 wall_force[-1 - pair[b, 1], k] -= rows.force[b, k]
+
+
+@njit(cache=True, nogil=True)
+def gather_facets(bonds, rows, tri, n_walls, vertex_force):
+    """The facet bonds' reactions added onto their facets' vertices by their anchors' weights, in bond order
+    (as a contact's force goes to them)."""
+    if bonds is None:
+        return
+    pair, weight = bonds.bond_pair, bonds.bond_weight
+    for b in range(pair.shape[0]):
+        f = -1 - n_walls - pair[b, 1]
+        if pair[b, 1] < 0 and f >= 0:
+            for c in range(3):
+                for k in range(3):
+                    vertex_force[tri[f, c], k] -= weight[b, c] * rows.force[b, k]
