@@ -39,6 +39,8 @@ def test_a_law_declares_what_the_solver_asks_of_it(law):
     if law.PARTICLES == "spheres":
         # the contact kernels and the restitution call these through the registry's dispatch
         assert callable(law.force_and_tangent_stiffness) and callable(law.unit_impact_force)
+        # the energy balance's: a law without it would be given the last law's in the dispatch chain
+        assert callable(law.elastic_energy)
 
 
 @pytest.mark.parametrize("law", [law for law in laws.LAWS if law.PARTICLES == "spheres"], ids=lambda law: law.NAME)
