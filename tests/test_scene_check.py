@@ -93,3 +93,16 @@ def test_check_reports_the_steps_per_window_the_solver_runs(write_scene, tmp_pat
     proc = run_cli("cosim", "run", str(scene), "--out", str(out), "--no-plots", "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert read_summary(out)["dem"]["steps"] == 50
+
+
+@pytest.mark.parametrize("config", sorted(p.name for p in CONFIGS.glob("*.toml")))
+def test_every_shipped_scene_passes_the_check(config):
+    """`cosim check` (main() in this process, as the console script calls it) takes every scene we ship."""
+    from contextlib import redirect_stdout
+    from io import StringIO
+
+    from cosim.cli import main
+    printed = StringIO()
+    with redirect_stdout(printed):
+        assert main(["check", str(CONFIGS / config)]) == 0
+    assert "processes: dem-solver" in printed.getvalue()
