@@ -94,7 +94,7 @@ spec = build(DemSpec, _stand_in_section(int(sys.argv[1] == "polyhedra"), int(sys
 compile_for(spec, True)
 # the types the kernels of wear, bonds and loads were compiled for, in their effect's argument
 effect_types = {str(sig[position]) for kernel, position in ((wear.sphere_rows, 5), (wear.polyhedron_rows, 0),
-                                                            (sphere_bond.bond_forces, 3), (sphere_bond.gather, 0),
+                                                            (sphere_bond.bond_forces, 4), (sphere_bond.gather, 0),
                                                             (engine._add_loads, 0))
                 for sig in kernel.signatures}
 print(len(engine.advance_window.signatures), len(sphere_phases.sphere_pass_parallel.signatures),
