@@ -81,16 +81,6 @@ def _outside_forces(n, bonds, loads, polyhedra):
 
 
 @njit(cache=True, nogil=True)
-def _no_peak():
-    return records.Peak(vertex_force_peak=np.zeros((0, 3)), pk_facet=np.zeros(0, np.int64),
-                        pk_contact=np.zeros((0, poly_facet.CONTACT_COLUMNS)), pk_force=np.zeros((0, 3)),
-                        pk_footprint=np.zeros((0, 1, 3)), pk_count=np.zeros(0, np.int64),
-                        pk_cand_start=np.zeros(0, np.int64), pk_cand_facet=np.zeros(0, np.int64),
-                        pk_c_force=np.zeros((0, 3)), pk_c_point=np.zeros((0, 3)), pk_c_normal=np.zeros((0, 3)),
-                        pk_c_weight=np.zeros((0, 3)), pk_c_overlap=np.zeros(0))
-
-
-@njit(cache=True, nogil=True)
 def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, lists, contacts, forces, stop, effects):
     """Advances up to `run.n_steps` steps (the records: records.py). The facets move linearly from u_start to
     u_end across the window, the moving bodies' (vert_body >= 0) by their rigid motion at each step, the walls

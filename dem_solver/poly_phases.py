@@ -18,8 +18,7 @@ from .laws.volumetric import contact_force, reset_history
 from .polyhedra.rotation import step_rotation, world_omega
 from .polyhedra import clip
 from .polyhedra.shape import update_bodies
-
-SERIAL = None
+from .sphere_phases import SERIAL
 TOL_REL = 1e-12
 # From this many polyhedra on, the parallel kernels share a step's polyhedron rows among the threads; below,
 # a region's start and join cost more than it saves (BENCHMARKS.md, "Threads (issue 19)").
