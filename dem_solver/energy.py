@@ -105,6 +105,20 @@ def add_inflow(energy: np.ndarray, mechanical: float) -> None:
         energy[START_MECHANICAL] += mechanical
 
 
+@njit(cache=True, nogil=True)
+def wall_power(vertex_force, vert_vel, wall_force, wall_active, wall_vel):
+    """The power of the facets and the walls on the particles (minus that of the particles' forces on them; a
+    wall that waits does none)."""
+    power = 0.0
+    for v in range(vertex_force.shape[0]):
+        for k in range(3):
+            power -= vertex_force[v, k] * vert_vel[v, k]
+    for w in range(wall_force.shape[0]):
+        for k in range(3):
+            power -= wall_force[w, k] * wall_active[w] * wall_vel[w, k]
+    return power
+
+
 def _work(energy: np.ndarray, slot: int) -> float:
     return float(energy[slot] - energy[slot + 1])
 

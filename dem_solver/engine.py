@@ -64,14 +64,6 @@ def _load_power(loads, step, vel):
     return power
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _block_sum(totals, column):
-    total = 0.0
-    for b in range(totals.block_energy.shape[0]):
-        total += totals.block_energy[b, column]
-    return total
-
-
 @njit(cache=True, nogil=True)
 def _outside_forces(n, bonds, loads, polyhedra):
     """The spheres' forces from outside the sphere kernels (bonds, loads, polyhedra), no rows without any."""
@@ -142,7 +134,6 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         bodies, body_rows = polyhedra.bodies, polyhedra.rows
         n_bodies = bodies.p_pos.shape[0]
         work = poly_phases.window_work(parallel, bodies, facets, nw)
-        every_body = np.ones(n_bodies, np.bool_)
         poly_lists = poly_phases.lists_of(body_rows)
     moving_facets = False
     rebuilds = 0
@@ -255,29 +246,22 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                     for k in range(3):
                         wall_force_last[w, k] -= work.w_force[b * nw + w, k]
         if spheres is not None:
-            for c in range(lists.wcand_wall.shape[0]):
-                for k in range(3):
-                    wall_force_last[lists.wcand_wall[c], k] += s_rows.wall_force[c, k]
+            sphere_phases.wall_reactions(lists, s_rows, wall_force_last)
             if nw:
                 sphere_bond.gather_walls(bonds, bond_rows, wall_force_last)
-        wall_power = 0.0
-        for v in range(nv):
-            for k in range(3):
-                wall_power -= vertex_force_last[v, k] * surface.vert_vel[v, k]
-        for w in range(nw):
-            for k in range(3):
-                wall_power -= wall_force_last[w, k] * wall_active[w] * wall_vel[step, w, k]
+        wall_power = energy.wall_power(vertex_force_last, surface.vert_vel, wall_force_last, wall_active,
+                                       wall_vel[step])
         if polyhedra is None:
             kinetic, potential, elastic, contact_power, damping_power, body_load_power = 0.0, 0.0, 0.0, 0.0, 0.0, \
                 0.0
         if spheres is not None:
-            s_kinetic, s_potential = _block_sum(totals, sphere_energy.KINETIC), _block_sum(totals, sphere_energy.GRAVITY)
+            s_kinetic, s_potential, s_contact, s_damping, s_driven = sphere_energy.step_sums(totals)
             kinetic += s_kinetic
             potential += s_potential
             elastic += sphere_elastic
-            contact_power += _block_sum(totals, sphere_energy.CONTACT_POWER)
-            damping_power += _block_sum(totals, sphere_energy.DAMPING_POWER)
-            wall_power += _block_sum(totals, sphere_energy.DRIVEN_POWER) + load_power
+            contact_power += s_contact
+            damping_power += s_damping
+            wall_power += s_driven + load_power
         energy.add_power(balance, energy.WALL_WORK, wall_power + body_load_power, dt)
         energy.add_power(balance, energy.CONTACT_WORK, contact_power, dt)
         energy.add_power(balance, energy.LOCAL_DAMPING, damping_power, dt)
@@ -306,13 +290,12 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         if stop.force_limit > 0.0:
             # in scalars: array temporaries here cost a microsecond a step
             gx, gy, gz = stops.group_sum(stop.wall_in_group, wall_force_last)
+            # (each sum in the order the force limit has always taken it: its rounding decides the stop's step)
             if polyhedra is not None:
-                bx, by, bz = stops.group_sum(stop.body_in_group, body_rows.p_force_last)
-                px, py, pz = stops.group_rows_sum(poly_lists.pf_facet, stop.facet_in_group, poly_lists.pf_force)
+                bx, by, bz, px, py, pz = stops.body_group_force(stop, body_rows, poly_lists)
                 gx, gy, gz = gx + bx - px, gy + by - py, gz + bz - pz
             if spheres is not None:
-                sx, sy, sz = stops.group_sum(stop.sphere_in_group, totals.force)
-                cx, cy, cz = stops.group_rows_sum(lists.cand_facet, stop.facet_in_group, contacts.c_force)
+                sx, sy, sz, cx, cy, cz = stops.sphere_group_force(stop, totals, lists, contacts)
                 gx, gy, gz = gx + sx - cx, gy + sy - cy, gz + sz - cz
             if np.sqrt(gx ** 2 + gy ** 2 + gz ** 2) >= stop.force_limit:
                 reason = stops.STOP_FORCE
@@ -320,24 +303,20 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 and global_step % stops.EQUILIBRIUM_CHECK_EVERY == 0:
             kinetic_now, net, contact = 0.0, 0.0, 0.0
             if spheres is not None:
-                kinetic_now += stops.kinetic(spheres.vel, spheres.omega, spheres.mass, spheres.inv_inertia)
-                s_net, s_contact = stops.unbalanced_sums(totals.force, spheres.mass, gravity, ~spheres.kinematic)
+                s_kinetic, s_net, s_contact = stops.sphere_settling(spheres, totals, gravity)
+                kinetic_now += s_kinetic
                 net += s_net
                 contact += s_contact
             if polyhedra is not None:
-                kinetic_now += stops.body_kinetic(bodies.p_vel, bodies.p_omega, bodies.p_angmom, bodies.p_mass)
-                b_net, b_contact = stops.unbalanced_sums(body_rows.p_force_last, bodies.p_mass, gravity,
-                                                         every_body)
+                b_kinetic, b_net, b_contact = stops.body_settling(bodies, body_rows, gravity)
+                kinetic_now += b_kinetic
                 net += b_net
                 contact += b_contact
             if stop.kinetic_limit > 0.0 and kinetic_now < stop.kinetic_limit:
                 reason = stops.STOP_KINETIC
             if stop.unbalanced_limit > 0.0 and (net / contact if contact > 0.0 else np.inf) < stop.unbalanced_limit:
                 reason = stops.STOP_UNBALANCED
-        waiting = False
-        for w in range(nw):
-            if walls.wall_waits[w] and wall_active[w] == 0.0:
-                waiting = True
+        waiting = stops.walls_waiting(walls)
         if (stop.rest_stop or waiting) and global_step >= stop.check_from_step:
             resting = True
             if polyhedra is not None:
@@ -359,10 +338,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         rows.copy_into(forces.sphere_force_last, totals.force)
         if done:
             # what the springs hold at the last step: the walls one step back
-            back = np.empty((nw, 3))
-            for w in range(nw):
-                for k in range(3):
-                    back[w, k] = wall_active[w] * wall_step[done - 1, w, k]
+            back = sphere_energy.walls_moved(walls, done - 1)
             poly_elastic = elastic - sphere_elastic
             sphere_elastic = (sphere_energy.elastic(spheres, run, lists, contacts, planes, surface, back)
                               + sphere_energy.bond_energy(bonds))

@@ -7,6 +7,7 @@ window's last, from the state after the step: the positions one step back (x - d
 them), the contacts' springs as the step left them. The dissipation of the contacts (dashpots, friction, a
 bond's energy when it breaks) is what the balance leaves over, as for polyhedra.
 """
+import numpy as np
 from numba import njit
 
 from . import bonds as layout
@@ -54,6 +55,27 @@ def elastic(spheres, run, lists, contacts, planes, surface, wall_back):
                 total += stored_energy(params[mat[i], surface.facet_mat[lists.cand_facet[c]]], contacts.c_overlap[c],
                                        radius[i], lists.hist_sf, c)
     return total
+
+
+@njit(cache=True, nogil=True)
+def step_sums(totals):
+    """The step's sums over the blocks of the sphere pass: kinetic and gravitational energy, the powers of the
+    contacts, of the damping and of the drives (in block order: the same bits serial or parallel)."""
+    sums = np.zeros(BLOCK_COLUMNS)
+    for b in range(totals.block_energy.shape[0]):
+        for k in range(BLOCK_COLUMNS):
+            sums[k] += totals.block_energy[b, k]
+    return sums[KINETIC], sums[GRAVITY], sums[CONTACT_POWER], sums[DAMPING_POWER], sums[DRIVEN_POWER]
+
+
+@njit(cache=True, nogil=True)
+def walls_moved(walls, step):
+    """How far each wall moved over step `step` (zero for one that waits)."""
+    moved = np.empty(walls.wall_point.shape)
+    for w in range(moved.shape[0]):
+        for k in range(3):
+            moved[w, k] = walls.wall_active[w] * walls.wall_step[step, w, k]
+    return moved
 
 
 @njit(cache=True, nogil=True)

@@ -18,7 +18,7 @@ PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 EQUILIBRIUM_CHECK_EVERY = 10
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def group_sum(in_group, force):
     """Sum of the rows of `force` whose own index is in the group (walls, bodies, spheres)."""
     x, y, z = 0.0, 0.0, 0.0
@@ -30,7 +30,7 @@ def group_sum(in_group, force):
     return x, y, z
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def group_rows_sum(facet, in_group, force):
     """Sum of the contact rows whose facet is in the group."""
     x, y, z = 0.0, 0.0, 0.0
@@ -40,6 +40,48 @@ def group_rows_sum(facet, in_group, force):
             y += force[r, 1]
             z += force[r, 2]
     return x, y, z
+
+
+# The stops' sums, each a call of the engine's rather than inlined into it: numba's compile of one function grows
+# faster than its length (the engine with them inlined compiled 8 s longer in a scene of spheres).
+@njit(cache=True, nogil=True)
+def sphere_group_force(stop, totals, lists, contacts):
+    """The force limit's sums of the spheres: the group's spheres' contact forces and the group's facets' forces
+    from the spheres (to be taken off)."""
+    sx, sy, sz = group_sum(stop.sphere_in_group, totals.force)
+    cx, cy, cz = group_rows_sum(lists.cand_facet, stop.facet_in_group, contacts.c_force)
+    return sx, sy, sz, cx, cy, cz
+
+
+@njit(cache=True, nogil=True)
+def body_group_force(stop, body_rows, poly_lists):
+    """The force limit's sums of the polyhedra, as sphere_group_force's."""
+    bx, by, bz = group_sum(stop.body_in_group, body_rows.p_force_last)
+    px, py, pz = group_rows_sum(poly_lists.pf_facet, stop.facet_in_group, poly_lists.pf_force)
+    return bx, by, bz, px, py, pz
+
+
+@njit(cache=True, nogil=True)
+def sphere_settling(spheres, totals, gravity):
+    """The spheres' kinetic energy, and their sums of |net force| and |contact force| (the free ones)."""
+    net, contact = unbalanced_sums(totals.force, spheres.mass, gravity, spheres.kinematic, True)
+    return kinetic(spheres.vel, spheres.omega, spheres.mass, spheres.inv_inertia), net, contact
+
+
+@njit(cache=True, nogil=True)
+def body_settling(bodies, body_rows, gravity):
+    """The polyhedra's, as sphere_settling's."""
+    net, contact = unbalanced_sums(body_rows.p_force_last, bodies.p_mass, gravity, bodies.p_mass, False)
+    return body_kinetic(bodies.p_vel, bodies.p_omega, bodies.p_angmom, bodies.p_mass), net, contact
+
+
+@njit(cache=True, nogil=True)
+def walls_waiting(walls):
+    """Whether a wall waits for the particles to rest."""
+    for w in range(walls.wall_point.shape[0]):
+        if walls.wall_waits[w] and walls.wall_active[w] == 0.0:
+            return True
+    return False
 
 
 @njit(cache=True, nogil=True)
@@ -64,12 +106,13 @@ def body_kinetic(vel, omega, ang_mom, mass):
 
 
 @njit(cache=True, nogil=True)
-def unbalanced_sums(force, mass, gravity, free):
-    """(sum of |net force|, sum of |contact force|) over the particles where `free` (contact force in `force`)."""
+def unbalanced_sums(force, mass, gravity, kinematic, some_held):
+    """(sum of |net force|, sum of |contact force|) over the particles (contact force in `force`) but those held
+    (kinematic[i], read where some_held)."""
     net = 0.0
     contact = 0.0
     for i in range(force.shape[0]):
-        if not free[i]:
+        if some_held and kinematic[i]:
             continue
         fx = force[i, 0] + mass[i] * gravity[0]
         fy = force[i, 1] + mass[i] * gravity[1]

@@ -23,7 +23,9 @@ def contact_force(p, overlap, rate, nx, ny, nz, vtx, vty, vtz, hist, row, m_eff,
     return fn, ftx, fty, ftz
 
 
-@njit(cache=True, nogil=True, inline="always")
+# a call (at a window's first and last step only): inlined at the three kinds of rows, each copy of the laws'
+# chain compiled anew
+@njit(cache=True, nogil=True)
 def stored_energy(p, overlap, r_eff, hist, row):
     """The energy a contact's springs hold: the normal law's and the tangential spring's k_t |xi|^2 / 2."""
     u, kt = normal_energy(p[LAW], p, overlap, r_eff)
