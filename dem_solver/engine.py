@@ -65,14 +65,6 @@ def _load_power(loads, step, vel):
 
 
 @njit(cache=True, nogil=True)
-def _outside_forces(n, bonds, loads, polyhedra):
-    """The spheres' forces from outside the sphere kernels (bonds, loads, polyhedra), no rows without any."""
-    if sphere_bond.count(bonds) or loads is not None or polyhedra is not None:
-        return np.zeros((n, 3)), np.zeros((n, 3))
-    return np.zeros((0, 3)), np.zeros((0, 3))
-
-
-@njit(cache=True, nogil=True)
 def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, lists, contacts, forces, stop, effects):
     """Advances up to `run.n_steps` steps (the records: records.py). The facets move linearly from u_start to
     u_end across the window, the moving bodies' (vert_body >= 0) by their rigid motion at each step, the walls
@@ -123,7 +115,9 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         ns = spheres.pos.shape[0]
         s_rows = sphere_phases.list_rows(ns, lists)
         blocks = sphere_phases.sphere_blocks(s_rows.p_start, lists.wcand_start, lists.cand_start)
-        ext_force, ext_torque = _outside_forces(ns, bonds, loads, polyhedra)
+        # forces from outside the sphere kernels: rows only where the scene has something to put there
+        outside = ns if sphere_bond.count(bonds) or loads is not None or polyhedra is not None else 0
+        ext_force, ext_torque = np.zeros((outside, 3)), np.zeros((outside, 3))
         totals = records.Totals(force=np.empty((ns, 3)), torque=np.empty((ns, 3)), ext_force=ext_force,
                                 ext_torque=ext_torque, block_move2=np.zeros(blocks.shape[0] - 1),
                                 block_energy=np.zeros((blocks.shape[0] - 1, sphere_energy.BLOCK_COLUMNS)))
@@ -222,8 +216,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
             load_power = 0.5 * (load_power + _load_power(loads, step, spheres.vel))
             wear.sphere_rows(spheres, run, surface, lists, contacts, effects.wear)
             if balance[energy.STARTED] == 0.0:
-                sphere_elastic = (sphere_energy.elastic(spheres, run, lists, contacts, planes, surface,
-                                                        np.zeros((nw, 3))) + sphere_energy.bond_energy(bonds))
+                sphere_elastic = (sphere_energy.elastic(spheres, run, lists, contacts, walls, surface, -1)
+                                  + sphere_energy.bond_energy(bonds))
         # 6. the walls moved, the reactions, the energy
         for w in range(nw):
             for k in range(3):
@@ -246,7 +240,9 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                     for k in range(3):
                         wall_force_last[w, k] -= work.w_force[b * nw + w, k]
         if spheres is not None:
-            sphere_phases.wall_reactions(lists, s_rows, wall_force_last)
+            for c in range(lists.wcand_wall.shape[0]):
+                for k in range(3):
+                    wall_force_last[lists.wcand_wall[c], k] += s_rows.wall_force[c, k]
             if nw:
                 sphere_bond.gather_walls(bonds, bond_rows, wall_force_last)
         wall_power = energy.wall_power(vertex_force_last, surface.vert_vel, wall_force_last, wall_active,
@@ -337,10 +333,9 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
     if spheres is not None:
         rows.copy_into(forces.sphere_force_last, totals.force)
         if done:
-            # what the springs hold at the last step: the walls one step back
-            back = sphere_energy.walls_moved(walls, done - 1)
+            # what the springs hold at the last step (the walls one step back)
             poly_elastic = elastic - sphere_elastic
-            sphere_elastic = (sphere_energy.elastic(spheres, run, lists, contacts, planes, surface, back)
+            sphere_elastic = (sphere_energy.elastic(spheres, run, lists, contacts, walls, surface, done - 1)
                               + sphere_energy.bond_energy(bonds))
             energy.sample(balance, kinetic, potential, poly_elastic + sphere_elastic)
     # (a branch on a shape that is not None is typed and compiled both ways: the two returns are of one type)

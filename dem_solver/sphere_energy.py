@@ -25,9 +25,9 @@ def _back(spheres, dt, i, k):
 
 
 @njit(cache=True, nogil=True)
-def elastic(spheres, run, lists, contacts, planes, surface, wall_back):
-    """U of the spheres' pair, wall and facet contacts at the step before the state's (wall_back (nw, 3): how
-    far each wall moved since that step)."""
+def elastic(spheres, run, lists, contacts, walls, surface, moved_at):
+    """U of the spheres' pair, wall and facet contacts at the step before the state's (the walls have moved
+    since by their step `moved_at` of the window, none for -1)."""
     radius, mat, params, dt = spheres.radius, spheres.material, run.params, run.dt
     total = 0.0
     pair_i, pair_j = lists.pair_i, lists.pair_j
@@ -40,13 +40,14 @@ def elastic(spheres, run, lists, contacts, planes, surface, wall_back):
         overlap = reach - (d0 * d0 + d1 * d1 + d2 * d2) ** 0.5
         if overlap > 0.0:
             total += stored_energy(params[mat[i], mat[j]], overlap, radius[i] * radius[j] / reach, lists.hist_ss, p)
-    wall_point, wall_normal, wall_mat = planes.wall_point, planes.wall_normal, planes.wall_mat
+    wall_point, wall_normal, wall_mat = walls.wall_point, walls.wall_normal, walls.wall_mat
     for i in range(radius.shape[0]):
         for row in range(lists.wcand_start[i], lists.wcand_start[i + 1]):
             w = lists.wcand_wall[row]
             gap = 0.0
             for k in range(3):
-                gap += (_back(spheres, dt, i, k) - wall_point[w, k] + wall_back[w, k]) * wall_normal[w, k]
+                back = walls.wall_active[w] * walls.wall_step[moved_at, w, k] if moved_at >= 0 else 0.0
+                gap += (_back(spheres, dt, i, k) - wall_point[w, k] + back) * wall_normal[w, k]
             overlap = radius[i] - gap
             if overlap > 0.0:
                 total += stored_energy(params[mat[i], wall_mat[w]], overlap, radius[i], lists.hist_sw, row)
@@ -66,16 +67,6 @@ def step_sums(totals):
         for k in range(BLOCK_COLUMNS):
             sums[k] += totals.block_energy[b, k]
     return sums[KINETIC], sums[GRAVITY], sums[CONTACT_POWER], sums[DAMPING_POWER], sums[DRIVEN_POWER]
-
-
-@njit(cache=True, nogil=True)
-def walls_moved(walls, step):
-    """How far each wall moved over step `step` (zero for one that waits)."""
-    moved = np.empty(walls.wall_point.shape)
-    for w in range(moved.shape[0]):
-        for k in range(3):
-            moved[w, k] = walls.wall_active[w] * walls.wall_step[step, w, k]
-    return moved
 
 
 @njit(cache=True, nogil=True)

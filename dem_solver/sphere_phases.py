@@ -160,14 +160,6 @@ def sphere_pass(parallel, blocks, spheres, run, planes, surface, lists, rows, co
 
 
 @njit(cache=True, nogil=True)
-def wall_reactions(lists, rows, wall_force):
-    """The spheres' wall rows' forces added onto their walls, in row order."""
-    for c in range(lists.wcand_wall.shape[0]):
-        for k in range(3):
-            wall_force[lists.wcand_wall[c], k] += rows.wall_force[c, k]
-
-
-@njit(cache=True, nogil=True)
 def max_move2(pos, ref):
     """The largest squared distance of a row of pos from the same row of ref."""
     m = 0.0
