@@ -61,11 +61,11 @@ def scene(n: int, seed: int, box: float) -> dict:
 def step_records(solver) -> tuple:
     """The records the sphere kernels take at the first step of a window in which nothing moves (the spheres,
     the run, the walls and facets where they are, the lists and the facet rows' contacts), from the solver's
-    state, as sphere_phases.advance_window builds them."""
+    state, as engine.advance_window builds them."""
     from dem_solver import records
     from dem_solver.contacts import sphere_facet
     st = solver.state
-    spheres, run, walls, facets, lists, contacts = solver._window_records(st["u_start"], 1)[:6]
+    spheres, _, run, walls, facets, lists, contacts = solver._window_records(st["u_start"], 1)[:7]
     verts = solver.facets.vertices + st["u_start"]
     normals = np.empty((len(facets.tri), 3))
     sphere_facet.unit_normals(verts, facets.tri, normals)
