@@ -18,11 +18,11 @@ from .shapes import FacetMesh, read_surface
 from .kernels import PARALLEL_FROM_SPHERES, kernel_variant
 from .solver import DemSolver
 
-# Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "Compile what the scene calls
-# for" for spheres serial and polyhedra serial, "Start-up, compile and threading layers" for the others), for
-# the first run's message; an unmeasured variant says nothing about its length.
-COMPILE_SECONDS = {"dem-spheres-serial": 32, "dem-spheres-parallel": 35, "dem-polyhedra-serial": 100,
-                   "dem-polyhedra-spheres-serial": 60}
+# Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "One engine for every shape" for
+# spheres serial and polyhedra serial; the others grown by the same share from "Start-up, compile and threading
+# layers"), for the first run's message; an unmeasured variant says nothing about its length.
+COMPILE_SECONDS = {"dem-spheres-serial": 44, "dem-spheres-parallel": 48, "dem-polyhedra-serial": 150,
+                   "dem-polyhedra-spheres-serial": 85}
 # One step of the stand-in: the window is far below any time step, so steps_per_window is 1.
 STAND_IN_WINDOW = 1e-12
 FAR = 1e6
