@@ -12,8 +12,6 @@ time, each an FE solve.
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 BUDGET_BYTES = 256 * 2 ** 20
@@ -35,11 +33,8 @@ class InterfaceCompliance:
         c = self.coupling
         k = len(vertex_forces)
         fe = np.array([c.mapping.vertex_forces_to_fe(v.reshape(-1, 3)) for v in vertex_forces])
-        started = time.perf_counter()
-        reply = c.transport.request("fem", "respond", {"window": c.window}, {"interface_forces": fe})
-        c.fem_time += time.perf_counter() - started
+        u = np.array(c.fem.respond(c.record.windows_done, fe))
         self.solves += k
-        u = np.array(reply["interface_displacements"])
         return np.array([c.mapping.displacements_to_dem(ui).ravel() for ui in u])
 
     def keeps(self, dofs: np.ndarray) -> bool:

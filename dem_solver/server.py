@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim_common import replies
 from cosim_common.protocol import Message
 from cosim_common.scene import DemSpec, build
 from cosim_common.scene.motion import MotionSpec
@@ -27,7 +28,7 @@ class DemServer:
 
     def kernels(self, msg: Message) -> Message:
         """Whether the scene's kernels are in the cache already, and roughly how long compiling them takes."""
-        return Message("ok", warmup.status(build(DemSpec, msg.fields["dem"], "dem")))
+        return replies.DemKernels(**warmup.status(build(DemSpec, msg.fields["dem"], "dem"))).message()
 
     def compile(self, msg: Message) -> Message:
         spec = build(DemSpec, msg.fields["dem"], "dem")
@@ -35,7 +36,7 @@ class DemServer:
             seconds = warmup.compile_for(spec, bool(msg.fields["fe_body"]))
         except (OSError, ValueError) as exc:
             raise CommandError(f"dem compile: {exc}") from None
-        return Message("ok", {"seconds": seconds})
+        return replies.DemCompiled(seconds=seconds).message()
 
     def init(self, msg: Message) -> Message:
         spec = build(DemSpec, msg.fields["dem"], "dem")
@@ -54,15 +55,14 @@ class DemServer:
         except (OSError, ValueError) as exc:
             raise CommandError(f"dem init: {exc}") from None
         s = self.solver
-        return Message("ok", {"dt": s.dt, "critical_dt": s.critical_dt, "steps_per_window": s.steps_per_window,
-                              "particles": s.n_particles, "facets": int(len(facets.triangles)),
-                              "facets_total": int(len(s.facets.triangles)),
-                              "total_mass": s.total_mass, "friction": s.friction, "effects": s.effects(),
-                              "threading": {**self.threading,
-                                            "kernels": "serial" if s.parallel is None else "parallel",
-                                            # serial kernels run on the calling thread alone
-                                            "threads_in_use": 1 if s.parallel is None else self.threading["threads"]}},
-                       {"facet_vertices": facets.vertices, "facet_triangles": facets.triangles})
+        return replies.DemStarted(
+            dt=s.dt, critical_dt=s.critical_dt, steps_per_window=s.steps_per_window, particles=s.n_particles,
+            facets=int(len(facets.triangles)), facets_total=int(len(s.facets.triangles)), total_mass=s.total_mass,
+            friction=s.friction, effects=s.effects(),
+            threading={**self.threading, "kernels": "serial" if s.parallel is None else "parallel",
+                       # serial kernels run on the calling thread alone
+                       "threads_in_use": 1 if s.parallel is None else self.threading["threads"]},
+            arrays={"facet_vertices": facets.vertices, "facet_triangles": facets.triangles}).message()
 
     def advance(self, msg: Message) -> Message:
         s = self._solver()
@@ -79,17 +79,14 @@ class DemServer:
             k = s.facet_tangent(msg.fields["tangent"])
             arrays.update(tangent_indptr=k.indptr.astype(np.int64), tangent_indices=k.indices.astype(np.int64),
                           tangent_data=k.data)
-        return Message("ok", {"time": s.time, "steps": s.steps, "kinetic_energy": s.kinetic_energy(),
-                              "wall_force": s.state["wall_force_last"].sum(axis=0).tolist(),
-                              "particles": s.n_particles, "max_penetration": s.max_penetration,
-                              "tangential_history_rows": s.tangential_history_rows(), "total_mass": s.total_mass,
-                              "state_mb": s.state_bytes() / 2 ** 20,
-                              "memory_peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-                              "stopped": bool(s.stop_reason), "stop_reason": s.stop_reason,
-                              "energy": s.energy_balance(), "wear": s.wear_summary(), "bonds": s.bond_summary(),
-                              "grip_forces": s.grip_forces(), "loads": s.load_states(),
-                              "tool_force": s.vertex_force_last.sum(axis=0).tolist() if s.n_fe_facets else None,
-                              "tool_torque": s.tool_torque()}, arrays)
+        return replies.DemWindow(
+            time=s.time, steps=s.steps, particles=s.n_particles, total_mass=s.total_mass,
+            max_penetration=s.max_penetration, wall_force=s.state["wall_force_last"].sum(axis=0).tolist(),
+            tool_force=s.vertex_force_last.sum(axis=0).tolist() if s.n_fe_facets else None,
+            stopped=bool(s.stop_reason), stop_reason=s.stop_reason,
+            tangential_history_rows=s.tangential_history_rows(), state_mb=s.state_bytes() / 2 ** 20,
+            memory_peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            history=s.history_columns(), summaries=s.effect_summaries(), arrays=arrays).message()
 
     def output(self, msg: Message) -> Message:
         s = self._solver()
@@ -128,7 +125,7 @@ class DemServer:
         arrays = {}
         if s.spec.wear is not None and s.n_fe_facets:
             arrays["fe_vertex_wear_depth"] = s.fe_vertex_wear_depth()
-        return Message("ok", {"files": files, "csv_files": csv_files}, arrays)
+        return replies.DemOutputs(files=files, csv_files=csv_files, arrays=arrays).message()
 
     def checkpoint(self, msg: Message) -> Message:
         s = self._solver()
@@ -136,7 +133,7 @@ class DemServer:
             s.checkpoint(msg.fields.get("path"))
         except OSError as exc:
             raise CommandError(f"dem checkpoint: {exc}") from None
-        return Message("ok", {"time": s.time, "steps": s.steps})
+        return replies.DemClock(time=s.time, steps=s.steps).message()
 
     def restore(self, msg: Message) -> Message:
         s = self._solver()
@@ -144,7 +141,7 @@ class DemServer:
             s.restore(msg.fields.get("path"))
         except (OSError, ValueError) as exc:
             raise CommandError(f"dem restore: {exc}") from None
-        return Message("ok", {"time": s.time, "steps": s.steps})
+        return replies.DemClock(time=s.time, steps=s.steps).message()
 
     def _solver(self) -> DemSolver:
         if self.solver is None:

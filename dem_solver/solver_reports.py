@@ -1,6 +1,7 @@
 """What the DEM solver reports from its state: the facet contacts (the coupling's and the output's), the
 footprints, the contact tangent for interface-newton, the forces and torques on the tool, the energy balance,
-the effects' summaries (each effect's own module makes it: wear.py, bonds.py, loads), the finiteness check."""
+the effects' summaries (each effect's own module makes it: wear.py, bonds.py, loads) and the DEM's history
+columns, the finiteness check."""
 from __future__ import annotations
 
 import math
@@ -109,6 +110,35 @@ class Reports:
         if self.spec.wear is None:
             return None
         return wear.summary(self.state["wear"], self.facet_areas())
+
+    def effect_summaries(self) -> dict:
+        """Each present effect's summary under its summary.json key."""
+        found = {"energy": self.energy_balance(), "wear": self.wear_summary(), "bonds": self.bond_summary(),
+                 "loads": self.load_states()}
+        return {name: value for name, value in found.items() if value is not None}
+
+    def history_columns(self) -> dict[str, float]:
+        """The DEM's columns of a history.csv row, in their order: the same keys every window of a run."""
+        facet_force = self.vertex_force_last.sum(axis=0).tolist() if self.n_fe_facets else [0.0, 0.0, 0.0]
+        row = {"kinetic_energy": self.kinetic_energy()}
+        row.update(zip(("facet_force_x", "facet_force_y", "facet_force_z"), facet_force))
+        row.update(zip(("wall_force_x", "wall_force_y", "wall_force_z"),
+                       self.state["wall_force_last"].sum(axis=0).tolist()))
+        for k, force in enumerate(self.grip_forces() or []):
+            row.update(zip((f"grip{k}_force_x", f"grip{k}_force_y", f"grip{k}_force_z"), force))
+        for k, load in enumerate(self.load_states() or []):
+            row.update(zip((f"load{k}_force_x", f"load{k}_force_y", f"load{k}_force_z"), load["force"]))
+            row.update(zip((f"load{k}_displacement_x", f"load{k}_displacement_y", f"load{k}_displacement_z"),
+                           load["displacement"]))
+        torque = self.tool_torque()
+        if torque is not None:
+            row.update(zip(("tool_torque_x", "tool_torque_y", "tool_torque_z"), torque))
+        balance = self.energy_balance()
+        if balance is not None:
+            row.update(elastic_energy=balance["elastic"],
+                       dissipated_energy=balance["dissipated_in_contacts"] + balance["dissipated_by_local_damping"],
+                       energy_error=balance["error"])
+        return row
 
     def fe_vertex_wear_depth(self) -> np.ndarray:
         """The FE facets' worn depth at their vertices: the mean of the touching facets' depths weighted by their

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim_common import replies
 from cosim_common.protocol import Message
 from cosim_common.checkpoint import load_npz, save_npz
 from cosim_common.scene import FemSpec, SceneError, build
@@ -34,11 +35,11 @@ class FemServer:
         except (MeshError, SolverUnavailable, SceneError, SingularStiffness) as exc:
             raise CommandError(str(exc)) from None
         s = self.body.interface
-        return Message("ok", {"nodes": int(self.body.n_nodes), "dofs": int(self.body.n_dofs),
-                              "setup_time_s": self.body.setup_time, "solver": self.body.system.solver_name,
-                              "solver_threads": self.threads},
-                       {"interface_nodes": s.nodes, "interface_coords": s.coords,
-                        "interface_triangles": s.triangles.astype(np.int64), "interface_normals": s.normals})
+        return replies.FemStarted(
+            nodes=int(self.body.n_nodes), dofs=int(self.body.n_dofs), setup_time_s=self.body.setup_time,
+            solver=self.body.system.solver_name, solver_threads=self.threads,
+            arrays={"interface_nodes": s.nodes, "interface_coords": s.coords,
+                    "interface_triangles": s.triangles.astype(np.int64), "interface_normals": s.normals}).message()
 
     def solve(self, msg: Message) -> Message:
         """One load case (static) or one time step (dynamic), the interface forces in the body's own axes,
@@ -61,7 +62,8 @@ class FemServer:
             u = body.solve_interface_load(force, float(msg.fields.get("time", 0.0)))
         except ValueError as exc:
             raise CommandError(f"fem solve: {exc}") from None
-        return Message("ok", {"reaction_total": body.reaction_total().tolist()}, {"interface_displacement": u})
+        return replies.FemSolved(reaction_total=body.reaction_total().tolist(),
+                                 arrays={"interface_displacement": u}).message()
 
     def respond(self, msg: Message) -> Message:
         """The interface displacements answering a stack of interface loads, each on its own: the body's
@@ -70,15 +72,15 @@ class FemServer:
             u = self._body().interface_response(msg["interface_forces"])
         except ValueError as exc:
             raise CommandError(f"fem respond: {exc}") from None
-        return Message("ok", {}, {"interface_displacements": u})
+        return replies.FemResponse(arrays={"interface_displacements": u}).message()
 
     def accept(self, msg: Message) -> Message:
         self._body().commit()
         self.last_window = None
-        return Message("ok", {})
+        return replies.Done().message()
 
     def results(self, msg: Message) -> Message:
-        return Message("ok", self._body().results())
+        return replies.FemResults(results=self._body().results()).message()
 
     def output(self, msg: Message) -> Message:
         path = Path(msg.fields["path"] + ".vtu")
@@ -90,20 +92,20 @@ class FemServer:
             depth[np.asarray(msg.arrays["wear_depth_nodes"], dtype=np.int64)] = msg.arrays["wear_depth"]
             extra["wear_depth"] = depth
         self._body().write_vtu(path, float(msg.fields.get("time", 0.0)), extra)
-        return Message("ok", {"files": [path.name]})
+        return replies.FemOutputs(files=[path.name]).message()
 
     def checkpoint(self, msg: Message) -> Message:
         body = self._body()
         body.commit()
         self.last_window = None
         save_npz(msg.fields["path"], body.state())
-        return Message("ok")
+        return replies.Done().message()
 
     def restore(self, msg: Message) -> Message:
         body = self._body()
         body.set_state(load_npz(msg.fields["path"]))
         self.last_window = None
-        return Message("ok")
+        return replies.Done().message()
 
     def _body(self) -> ElasticBody:
         if self.body is None:

@@ -136,6 +136,20 @@ def test_the_dem_solver_is_its_set_up_its_advance_and_its_reports_each_a_module_
         assert len(classes) == 1 and classes[0].end_lineno - classes[0].lineno < 400, path
 
 
+def test_the_master_is_a_coupling_on_typed_clients_and_the_replies_are_declared_once():
+    """Coupling (cosim/master.py) under 400 lines; it talks to each solver through its client
+    (cosim/solver_clients.py), never the transport; every server answers with a reply declared once in
+    cosim_common/replies.py, which the client reads back."""
+    tree = ast.parse((ROOT / "cosim/master.py").read_text())
+    (coupling,) = [node for node in tree.body if isinstance(node, ast.ClassDef) and node.name == "Coupling"]
+    assert coupling.end_lineno - coupling.lineno < 400
+    assert not [node for node in ast.walk(coupling) if isinstance(node, ast.Attribute) and node.attr == "transport"]
+    for path in ("dem_solver/server.py", "fem_solver/server.py"):
+        untyped = [node.lineno for node in ast.walk(ast.parse((ROOT / path).read_text()))
+                   if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "Message"]
+        assert not untyped, f"{path}: a reply built by hand at line {untyped[0]}"
+
+
 # Functions of the DEM solver that still take more than MOST_ARGUMENTS arguments, with their counts: the laws'
 # and the geometry's kernels of scalars (a contact's overlap, rate and direction; a triangle's corners), called
 # per contact and inlined; a sphere's integration, inlined into the sphere loop, which reads its arrays out of

@@ -21,16 +21,14 @@ class FeStandIn:
     """The `respond` command of an FE body whose interface compliance is the matrix S, identity mapping."""
     def __init__(self, S):
         self.S, self.messages = S, 0
-        self.window, self.fem_time = 0, 0.0
-        self.transport = self
+        self.record = type("Record", (), {"windows_done": 0})()
+        self.fem = self
         self.mapping = type("Identity", (), {"vertex_forces_to_fe": staticmethod(lambda f: f),
                                              "displacements_to_dem": staticmethod(lambda u: u)})()
 
-    def request(self, role, command, fields, arrays):
-        assert (role, command) == ("fem", "respond")
+    def respond(self, window_index, loads):
         self.messages += 1
-        loads = arrays["interface_forces"]
-        return {"interface_displacements": np.array([(self.S @ f.ravel()).reshape(-1, 3) for f in loads])}
+        return np.array([(self.S @ f.ravel()).reshape(-1, 3) for f in loads])
 
 
 def spring_bed(n_vertices=6, seed=3):

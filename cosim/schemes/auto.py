@@ -33,15 +33,15 @@ class Scheme:
     def run(self) -> None:
         c = self.coupling
         total = c.scene.n_windows
-        while self.two_way is None and c.window < total:
-            w = c.window + 1
+        while self.two_way is None and c.record.windows_done < total:
+            w = c.record.windows_done + 1
             if self.last_force is not None and np.any(self.last_force) and w % self.spec.check_every == 0:
                 if self._measure() > self.spec.threshold:
                     self._switch()
                     break
             reply = c.advance_dem()
             self.last_force = np.array(reply["vertex_force_last"])
-            if c.window + 1 == total or reply.fields.get("stopped"):
+            if c.record.windows_done + 1 == total or reply.stopped:
                 c.exchange(self.last_force)
             c.end_window(reply, self)
             if c.stopped:
@@ -60,8 +60,8 @@ class Scheme:
         c.restore_dem()
         scale = np.linalg.norm(rigid)
         feedback = float(np.linalg.norm(flexible - rigid) / scale) if scale > 0 else 0.0
-        self.feedback.append((c.window + 1, feedback))
-        c.events["auto_feedback_max"] = max(c.events.get("auto_feedback_max", 0.0), feedback)
+        self.feedback.append((c.record.windows_done + 1, feedback))
+        c.record.events["auto_feedback_max"] = max(c.record.events.get("auto_feedback_max", 0.0), feedback)
         return feedback
 
     def _switch(self) -> None:
@@ -70,10 +70,10 @@ class Scheme:
         mode = self.spec.switch_to
         reason = (f"feeding the FE displacement back changes the facet forces by {100 * feedback:.3g}% "
                   f"(threshold {100 * self.spec.threshold:.3g}%)")
-        c.events["auto_switch"] = {"window": window, "time": c.time, "to": mode, "feedback": feedback,
+        c.record.events["auto_switch"] = {"window": window, "time": c.record.time, "to": mode, "feedback": feedback,
                                    "threshold": self.spec.threshold, "reason": reason}
         if not c.quiet:
-            print(f"auto: switching to {mode} at window {window} (t = {c.time:.4g} s): {reason}",
+            print(f"auto: switching to {mode} at window {window} (t = {c.record.time:.4g} s): {reason}",
                   file=sys.stderr, flush=True)
         self.two_way = _scheme(mode)(c)
 

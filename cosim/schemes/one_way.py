@@ -13,10 +13,10 @@ class Scheme:
         c = self.coupling
         every = c.scene.coupling.exchange_every
         total = c.scene.n_windows
-        while c.window < total and not c.stopped:
+        while c.record.windows_done < total and not c.stopped:
             reply = c.advance_dem()
-            w = c.window + 1
-            if c.has_fem and ((every and w % every == 0) or w == total or reply.fields.get("stopped")):
+            w = c.record.windows_done + 1
+            if c.has_fem and ((every and w % every == 0) or w == total or reply.stopped):
                 c.exchange(reply["vertex_force_last"])
             c.end_window(reply, self)
             if c.stopped:

@@ -20,7 +20,7 @@ class Scheme:
 
     def run(self) -> None:
         c = self.coupling
-        while c.window < c.scene.n_windows and not c.stopped:
+        while c.record.windows_done < c.scene.n_windows and not c.stopped:
             reply = c.advance_dem(self.u_target)
             used = self.u_target
             c.facet_displacement = used
@@ -30,8 +30,8 @@ class Scheme:
             residual = float(np.linalg.norm(self.u_target - (0.0 if used is None else used)))
             scale = float(np.linalg.norm(self.u_target))
             relative = residual / scale if scale > 0 else 0.0
-            c.log_iteration(1, residual, relative, None, False, c.dem_info["steps_per_window"] * c.dem_info["dt"])
-            c.interface_residual = relative
+            c.log_iteration(1, residual, relative, None, False, c.dem_setup.steps_per_window * c.dem_setup.dt)
+            c.record.interface_residual = relative
             c.window_iterations(1, True)
             c.end_window(reply, self)
             if c.stopped:

@@ -108,7 +108,7 @@ class Scheme:
 
     def run(self) -> None:
         c = self.coupling
-        while c.window < c.scene.n_windows and not c.stopped:
+        while c.record.windows_done < c.scene.n_windows and not c.stopped:
             reply = self._adaptive_window() if c.scene.coupling.adapt else self._window(None, False)
             c.end_window(reply, self)
             if c.stopped:
@@ -120,8 +120,8 @@ class Scheme:
         the pieces double again where the coarser cut allows."""
         c = self.coupling
         spec = c.scene.coupling
-        n = c.dem_info["steps_per_window"]
-        dt = c.dem_info["dt"]
+        n = c.dem_setup.steps_per_window
+        dt = c.dem_setup.dt
         shortest = max(1, math.ceil(spec.shortest_window() / dt - 1e-9))
         start = 0
         c.smallest_window = n * dt
@@ -132,13 +132,13 @@ class Scheme:
             if reply is None:
                 self.level += 1
                 self.in_a_row = 0
-                c.window_halvings += 1
+                c.record.window_halvings += 1
                 continue
             start += size
             c.smallest_window = min(c.smallest_window, size * dt)
-            if reply.fields.get("stopped"):
+            if reply.stopped:
                 break
-            c.time = float(reply.fields["time"])
+            c.record.time = float(reply.time)
             self.in_a_row += 1
             if (self.in_a_row >= spec.grow_after and self.level > 0
                     and piece(n, self.level - 1, start) is not None):
@@ -151,14 +151,14 @@ class Scheme:
         did not converge and can be halved (the DEM is back at the window's start)."""
         c = self.coupling
         spec = c.scene.coupling
-        n_steps = c.dem_info["steps_per_window"] if steps is None else steps
+        n_steps = c.dem_setup.steps_per_window if steps is None else steps
         end_step = self.accepted[-1][0] + n_steps
         x = _predict(self.accepted, spec.predictor, end_step)
         c.checkpoint_dem()
         self.accelerator.start_window()
         self.convergence.start_window()
         norms: list[float] = []
-        size = n_steps * c.dem_info["dt"]
+        size = n_steps * c.dem_setup.dt
         for iteration in range(1, spec.convergence.max_iterations + 1):
             if iteration > 1:
                 c.restore_dem()
@@ -171,13 +171,13 @@ class Scheme:
                 break
             diverging = _diverging(norms)
             if (diverging or iteration == spec.convergence.max_iterations) and can_halve:
-                c.iterations_total += iteration
+                c.record.iterations_total += iteration
                 c.restore_dem()
                 self.accelerator.end_window()
                 return None
             if diverging:
                 raise CouplingDiverged(
-                    f"two-way-implicit iteration diverged in window {c.window + 1} at iteration "
+                    f"two-way-implicit iteration diverged in window {c.record.windows_done + 1} at iteration "
                     f"{iteration} (|r| = {r_norm:.3g} m, first {norms[0]:.3g} m, accelerator "
                     f"'{spec.accelerator.type}'): try {advice(spec)}")
             if iteration == spec.convergence.max_iterations:
@@ -185,10 +185,10 @@ class Scheme:
             model = InterfaceModel(_tangent(reply), c.compliance) if self.accelerator.uses_tangent else None
             x = np.ascontiguousarray(self.accelerator.update(x, x_tilde, model))
         c.window_iterations(iteration, converged)
-        c.interface_residual = measure
+        c.record.interface_residual = measure
         if not converged and spec.convergence.on_max_iterations == "stop":
             raise CouplingDiverged(
-                f"two-way-implicit window {c.window + 1} did not converge in {iteration} iterations "
+                f"two-way-implicit window {c.record.windows_done + 1} did not converge in {iteration} iterations "
                 f"(|r| = {norms[-1]:.3g} m, measure {measure:.3g} >= tolerance {spec.convergence.tolerance:g}); "
                 f"try {advice(spec)}, raise coupling.convergence.max_iterations, or set "
                 f"coupling.convergence.on_max_iterations = 'continue' to go on with the window flagged")
