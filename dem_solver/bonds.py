@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from .sphere_sizes import smallest_spheres
+
 # bond_param columns
 RADIUS, AREA, INERTIA, POLAR, KN, KS, TENSILE, SHEAR = range(8)
 PARAM_COLUMNS = 8
@@ -227,7 +229,6 @@ def critical_dt(dem) -> float:
     """The step a bonded sphere needs, per bonded material: its smallest sphere holding BONDS_PER_SPHERE bonds of
     the largest radius its pair allows, in translation (k_n A or k_s A each) and in rotation (k_n I or k_s J, and
     k_s A r^2, the shear force's arm); 2 / omega as for a contact spring. inf without bonds."""
-    from .timestep import smallest_spheres
     smallest = smallest_spheres(dem)
     best = math.inf
     for spec in dem.bonds:

@@ -7,7 +7,7 @@ import numba
 from cosim_common.scene import DemSpec
 
 from . import poly_phases, sphere_phases
-from .timestep import sphere_count
+from .sphere_sizes import sphere_count
 
 # Below this many spheres a step is too short for threads to win back what starting them costs each step
 # (BENCHMARKS.md, "Serial or parallel kernels"): such scenes run, and compile, the serial kernels only, unless

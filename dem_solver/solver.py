@@ -7,13 +7,13 @@ solver_setup.py's, the reports solver_reports.py's.
 """
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from cosim_common.checkpoint import save_npz
+from cosim_common.steps import whole_steps
 
 from . import engine, records, stops
 from .solver_reports import Reports
@@ -102,8 +102,8 @@ class DemSolver(SetUp, Reports):
                                body_in_group=self.p_in_group if self.poly else np.zeros(0, bool),
                                force_limit=self.force_limit, kinetic_limit=stop.kinetic_energy_below or 0.0,
                                unbalanced_limit=stop.unbalanced_force_below or 0.0, rest_speed=stop.rest_speed,
-                               rest_steps=max(1, math.ceil(stop.rest_duration / self.dt)), rest_stop=stop.at_rest,
-                               peak_stop=stop.penetration_peak, check_from_step=math.ceil(stop.min_time / self.dt),
+                               rest_steps=whole_steps(stop.rest_duration, self.dt), rest_stop=stop.at_rest,
+                               peak_stop=stop.penetration_peak, check_from_step=whole_steps(stop.min_time, self.dt),
                                peak=records.from_state(records.Peak, st)),
             self._effects(steps))
 

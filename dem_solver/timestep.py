@@ -7,10 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim_common import spherefiles
+from cosim_common.steps import whole_steps
 
-from . import bonds, packing
+from . import bonds
 from .laws import LAWS, table
+from .sphere_sizes import smallest_spheres, sphere_count
 
 
 @dataclass(frozen=True)
@@ -25,29 +26,6 @@ class Particle:
     pair_mass: float
     pair_inertia: float = 0.0
     contacts: float = 0.0  # shear springs of the simultaneous contacts of a polyhedron
-
-
-def smallest_spheres(dem) -> dict[str, tuple[float, float]]:
-    """Per material: (smallest radius, density of that sphere) over the placed and generated spheres."""
-    out: dict[str, tuple[float, float]] = {}
-    items = [(s.material, s.radius, s.density or dem.material(s.material).density) for s in dem.spheres]
-    items += [(f.material, float(spherefiles.read(f.file).radius.min()), f.density or dem.material(f.material).density)
-              for f in dem.sphere_files]
-    items += [(g.material, g.radius_min, dem.material(g.material).density) for g in dem.generate]
-    items += [(g.material, float(packing.radii(g).min()), dem.material(g.material).density) for g in dem.pack]
-    for name, radius, density in items:
-        if density is None:
-            continue
-        mass = 4.0 / 3.0 * math.pi * radius ** 3 * density
-        if name not in out or mass < 4.0 / 3.0 * math.pi * out[name][0] ** 3 * out[name][1]:
-            out[name] = (radius, density)
-    return out
-
-
-def sphere_count(dem) -> int:
-    """The most spheres the scene will ever have (placed, read, generated, packed)."""
-    return (len(dem.spheres) + sum(len(spherefiles.read(f.file)) for f in dem.sphere_files)
-            + sum(g.count for g in dem.generate) + sum(len(packing.radii(g)) for g in dem.pack))
 
 
 # A polyhedron's simultaneous contacts: each wall, body or patch of facets it rests on is one contact with one
@@ -104,18 +82,12 @@ class StepPlan:
     above_critical: str | None  # why the scene's own step is above the critical one, or None
 
 
-def steps_per_window(window: float, dt_wanted: float) -> int:
-    """The fewest steps whose length is at most the one wanted; a hair of tolerance, so that a window of 0.05 s
-    at 1e-3 s is 50 steps and not the 51 its floating-point ratio 50.00000000000001 would round up to."""
-    return max(1, math.ceil(window / dt_wanted - 1e-9))
-
-
 def plan(dem, window: float) -> StepPlan:
     """The run's step for a coupling window: the scene's own, or dt_safety x the critical one, shortened to
-    a whole number of steps per window."""
+    a whole number of steps per window (the fewest whose length is at most the one wanted)."""
     dt_crit = critical_dt(dem)
     dt_wanted = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
-    steps = steps_per_window(window, dt_wanted)
+    steps = whole_steps(window, dt_wanted)
     return StepPlan(dt_crit, window / steps, steps, above_critical(dem, dt_crit))
 
 

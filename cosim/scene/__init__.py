@@ -13,6 +13,7 @@ from typing import Any, Optional
 import tomli_w
 
 from cosim_common.scene import DemSpec, FemSpec, SceneError, build, spec, to_dict
+from cosim_common.steps import whole_steps
 
 from ..accelerators import ACCELERATORS
 from .coupling import CouplingSpec
@@ -81,7 +82,7 @@ class Scene:
 
     @property
     def n_windows(self) -> int:
-        return max(1, math.ceil(self.run.end_time / self.coupling.window - 1e-9))
+        return whole_steps(self.run.end_time, self.coupling.window)
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
