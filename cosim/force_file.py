@@ -16,14 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from cosim_common.scene import FemSpec, SceneError, build
-from fem_solver.body import ElasticBody, NonFiniteSolution
-from fem_solver.mesh import MeshError
-from fem_solver.solve import SolverUnavailable
+from fem_solver import preflight as fem_preflight
 
 from .mapping import FootprintMapping, MappingError, PointLoads
 from .results import json_safe
 from .scene import apply_override, parse_override, resolve_paths
-from .scene.inputs import check_fem
 
 
 class OneWayError(ValueError):
@@ -49,7 +46,7 @@ def load_fem_spec(scene_path: str | Path, overrides: list[str]) -> FemSpec:
         resolve_paths(data, path.parent)
         spec = build(FemSpec, data["fem"], "fem")
         spec.check("fem")
-        for text in check_fem(spec):
+        for text in fem_preflight.check(spec):
             print(f"warning: {text}", file=sys.stderr, flush=True)
         return spec
     except SceneError as exc:
@@ -106,8 +103,8 @@ def run(scene_path, forces_path, out, overrides=(), tolerance=None, overwrite=Fa
             raise OneWayError(f"results directory {str(out)!r} exists; pass --overwrite to replace it")
         shutil.rmtree(out)
     try:
-        body = ElasticBody(spec)
-    except (MeshError, SolverUnavailable, ValueError) as exc:
+        body = fem_preflight.elastic_body(spec)
+    except (fem_preflight.MeshError, fem_preflight.SolverUnavailable, ValueError) as exc:
         raise OneWayError(str(exc).splitlines()[0]) from None
     s = body.interface
     tol = tolerance if tolerance is not None else 1e-6 * float(np.linalg.norm(np.ptp(s.coords, axis=0)))
@@ -137,7 +134,7 @@ def _solve_and_write(body, loads, tol, forces_path, out, scene_path, started) ->
         raise OneWayError(f"{forces_path}: {exc} (data rows counted from 0; --tolerance sets the limit)") from None
     try:
         body.solve_interface_load(fe_force)
-    except NonFiniteSolution as exc:
+    except fem_preflight.NonFiniteSolution as exc:
         raise OneWayError(f"{forces_path}: {exc}") from None
     out.mkdir(parents=True, exist_ok=True)
     body.write_vtu(out / "fe_body.vtu")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fem_solver.numbering import FACE_SUBTRIANGLES
+from cosim_common.fe_numbering import FACE_SUBTRIANGLES
 
 
 def _pyplot():

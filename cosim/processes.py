@@ -16,7 +16,7 @@ def fem_threads(solver: str, threads: int | None) -> int | None:
     56-63 ms with one thread or two), and the idle ones spin between its calls and take a core from the DEM and
     the master: the pile's first 0.1 s ran 7.6-8.7 s against 10.1-10.8 s (BENCHMARKS.md, issue 12)."""
     from cosim_common.threads import BLAS_THREAD_VARIABLES
-    from fem_solver.solve import resolve
+    from fem_solver.preflight import resolve
     if threads or any(name in os.environ for name in BLAS_THREAD_VARIABLES):
         return threads
     return 1 if resolve(solver) == "superlu" else None

@@ -20,30 +20,29 @@ def _compile(job: tuple) -> tuple[str, float | None]:
     kind, section, fe_body = job
     if kind == FEM_KERNELS:
         from cosim_common.kernel_cache import is_compiled, mark_compiled
-        from fem_solver.assembly import warm_up
+        from fem_solver.preflight import warm_up
         if is_compiled(FEM_KERNELS):
             return FEM_KERNELS, None
         started = time.perf_counter()
         warm_up()
         mark_compiled(FEM_KERNELS)
         return FEM_KERNELS, time.perf_counter() - started
-    from dem_solver import warmup
+    from dem_solver import preflight
     spec = scene_mod.build(scene_mod.DemSpec, section, "dem")
-    state = warmup.status(spec)
+    state = preflight.warm_up_status(spec)
     if state["compiled"]:
         return state["variant"], None
-    return state["variant"], warmup.compile_for(spec, fe_body)
+    return state["variant"], preflight.warm_up(spec, fe_body)
 
 
 def jobs_for(scenes: list) -> list[tuple]:
     """One job per distinct DEM kernel variant the scenes need (all of them without scenes), and the FE
     assembly where a scene has an FE body (or without scenes)."""
-    from dem_solver import warmup
-    from dem_solver.kernels import kernel_variant
+    from dem_solver.preflight import every_kind, kernel_variant
     if scenes:
         dem = [(s.dem, s.fem is not None) for s in scenes]
     else:
-        dem = [(spec, True) for spec in warmup.every_kind()]
+        dem = [(spec, True) for spec in every_kind()]
     jobs, seen = [], set()
     for spec, fe_body in dem:
         variant = kernel_variant(spec)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import scipy.sparse as sparse
 
-from . import bonds, energy, stops, tangent, wear
+from . import bonds, effects, energy, stops, tangent, wear
 from .contacts import poly_facet
 from .solver_setup import STATE
 
@@ -303,11 +303,8 @@ class Reports:
         return loaded, centroid, total[loaded]
 
     def effects(self) -> dict[str, bool]:
-        """The effects this solver built in, as it decided them from its own tables."""
-        return {"gravity": bool(np.any(self.gravity != 0.0)),
-                "friction": self.friction or bool(self.poly and self.p_friction),
-                "rolling_resistance": self.rolling, "damping": self.spec.cundall_damping > 0.0,
-                "rotation": self.rotation, "wear": self.spec.wear is not None, "bonds": bool(self.spec.bonds)}
+        """The effects this solver built in (effects.py)."""
+        return effects.switched_on(self.spec, self.laws)
 
     def state_bytes(self) -> int:
         """The bytes of the arrays that evolve (what a checkpoint holds)."""

@@ -42,10 +42,11 @@ class SetUp:
         numba.get_num_threads()
         self.spec = spec
         self.contacts_output = contacts_output
-        names, self.params = table.build(spec)
+        self.laws = table.build(spec)
+        names, self.params = self.laws.names, self.laws.params
         self.material_index = {name: i for i, name in enumerate(names)}
-        self.friction = table.friction_used(self.params)
-        self.rolling = table.rolling_used(self.params)
+        self.friction = self.laws.friction_used()
+        self.rolling = self.laws.rolling_used()
         self.rotation = spec.rotation
         self.n_fe_vertices = len(fe_facets.vertices)
         self.n_fe_facets = len(fe_facets.triangles)
@@ -96,7 +97,7 @@ class SetUp:
         self.depth = spec.facet_depth if spec.facet_depth is not None else 2.0 * r_spheres.max(initial=0.0)
         self.poly_depth = (spec.facet_depth if spec.facet_depth is not None
                            else 2.0 * self.poly.radius.max() if self.poly else 0.0)
-        steps = plan(spec, window)
+        steps = plan(spec, window, self.laws)
         if steps.above_critical and not spec.allow_unstable_dt:
             # a solver started without the master's scene check
             raise ValueError(f"{steps.above_critical} (set dem.allow_unstable_dt = true to run anyway)")
@@ -174,7 +175,7 @@ class SetUp:
         self.p_in_group = np.array([p.group == spec.stop.force_group and (spec.stop.force_limit or 0.0) > 0
                                     for p in spec.polyhedra], bool)
         self.p_initial = placed
-        self.p_friction = table.volumetric_friction_used(self.params)
+        self.p_friction = self.laws.volumetric_friction_used()
         most_faces = int(np.diff(self.poly.fbeg).max())
         self.ws_facet = workspace_for(self.poly.vbeg, self.poly.fbeg, poly_facet.PLANES_PER_FACET)
         self.ws_pair = workspace_for(self.poly.vbeg, self.poly.fbeg, most_faces)

@@ -50,7 +50,7 @@ def _particles(dem) -> list[Particle]:
     return out
 
 
-def critical_dt(dem) -> float:
+def critical_dt(dem, laws: table.LawTable) -> float:
     """Stability limit of the step for the stiffest contact the scene can form: the smallest of every law's
     own limit (its module's critical_dt) over the particles it holds, and the bonds' (bonds.py). It does not
     depend on the facets: a polyhedron on a finely cut tool makes one contact with it.
@@ -58,7 +58,7 @@ def critical_dt(dem) -> float:
     A sphere meets a law of polyhedra only on a polyhedron: those rows are its pairs with the polyhedra's
     materials; every other law acts on a particle through any row of its material.
     """
-    names, params = table.build(dem)
+    names, params = laws.names, laws.params
     poly = [names.index(p.material) for p in dem.polyhedra]
     best = math.inf
     for particle in _particles(dem):
@@ -82,10 +82,10 @@ class StepPlan:
     above_critical: str | None  # why the scene's own step is above the critical one, or None
 
 
-def plan(dem, window: float) -> StepPlan:
+def plan(dem, window: float, laws: table.LawTable) -> StepPlan:
     """The run's step for a coupling window: the scene's own, or dt_safety x the critical one, shortened to
     a whole number of steps per window (the fewest whose length is at most the one wanted)."""
-    dt_crit = critical_dt(dem)
+    dt_crit = critical_dt(dem, laws)
     dt_wanted = dem.dt if dem.dt is not None else dem.dt_safety * dt_crit
     steps = whole_steps(window, dt_wanted)
     return StepPlan(dt_crit, window / steps, steps, above_critical(dem, dt_crit))

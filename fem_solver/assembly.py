@@ -1,6 +1,6 @@
 """Linear-elastic stiffness, mass and stress recovery on P1 (4-node) and P2 (10-node) straight tetrahedra.
 
-The node numbering is `numbering.py`'s (scikit-fem's); DOF c of node n is 3n + c. The element kernels
+The node numbering is `cosim_common/fe_numbering.py`'s (scikit-fem's); DOF c of node n is 3n + c. The element kernels
 work on the constant barycentric gradients of each affine tet and integrate exactly, and the CSR pattern is
 built once on the node graph (3x3 blocks) with every element entry's position in `data` precomputed, so an
 assembly is a plain scatter-add: ~0.1 s at 50k DOF where scikit-fem's generic `asm` takes ~13 s.
@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 
-from .numbering import TET_EDGES, element_nodes, node_coordinates
+from cosim_common.fe_numbering import TET_EDGES, element_nodes, node_coordinates
 
 
 def lame_parameters(E, nu):

@@ -10,6 +10,7 @@ from cosim_common.scene import FemSpec
 
 from . import mesh as meshing
 from .assembly import ElasticityAssembler
+from .errors import NonFiniteSolution
 from .frame import MovingFrame
 from .solve import ElasticSystem
 from .stress import StressRecovery, principal, turned, von_mises
@@ -20,10 +21,6 @@ PEAK_STRESS_NOTE = ("max_von_mises is the largest nodal value; under a concentra
 
 def peak_memory_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-class NonFiniteSolution(ValueError):
-    """A solve gave NaN or infinity; the message names the first such node."""
 
 
 class ElasticBody:

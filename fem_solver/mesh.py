@@ -10,11 +10,8 @@ from skfem import MeshTet
 
 from cosim_common.scene.fem import BLOCK_FACES, BoundarySpec, MeshSpec
 
-from .numbering import FACE_EDGES, edge_nodes, node_coordinates
-
-
-class MeshError(ValueError):
-    """A mesh file or a boundary selection the solver cannot use; the message is one line for the user."""
+from .errors import MeshError
+from cosim_common.fe_numbering import FACE_EDGES, edge_nodes, node_coordinates
 
 
 # Tetrahedron quality 6 sqrt(2) V / l_rms^3: 1 for the regular one; a Kuhn tet of a 100:100:1 cell is ~0.01.
@@ -251,7 +248,7 @@ class Surface:
     """Boundary triangles of the FE body: outward-oriented, with their FE node numbers.
 
     `nodes` are global node numbers (vertices first, then edge midpoints for P2); `triangles` index into
-    `nodes`, 3 corners then (P2) the mid-nodes of numbering.FACE_EDGES.
+    `nodes`, 3 corners then (P2) the mid-nodes of fe_numbering.FACE_EDGES.
     """
     nodes: np.ndarray       # (ni,)
     coords: np.ndarray      # (ni, 3)
@@ -281,7 +278,7 @@ def surface(mesh: MeshTet, facets: np.ndarray, order: int) -> Surface:
 
 
 def node_coords(mesh: MeshTet, order: int) -> np.ndarray:
-    """Coordinates (n_nodes, 3) of the FE nodes in `numbering.py`'s order."""
+    """Coordinates (n_nodes, 3) of the FE nodes in `cosim_common/fe_numbering.py`'s order."""
     return node_coordinates(mesh.p, mesh.t, order).T.copy()
 
 

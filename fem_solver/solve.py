@@ -19,11 +19,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .errors import SolverUnavailable
+
 AUTO_ORDER = ("cholmod", "pardiso", "superlu")
-
-
-class SolverUnavailable(RuntimeError):
-    """The scene asked for a back-end whose package is not installed."""
 
 
 FRAME_ITERATIONS = 50

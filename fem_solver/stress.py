@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .assembly import ElasticityAssembler, shape_functions
-from .numbering import TET_EDGES
+from cosim_common.fe_numbering import TET_EDGES
 
 VOIGT = ("xx", "yy", "zz", "yz", "xz", "xy")
 

@@ -13,6 +13,7 @@ import pytest
 from conftest import CONFIGS
 from dem_helpers import plate, solver, sphere
 from dem_solver import bonds
+from dem_solver.laws import table
 from dem_solver.timestep import critical_dt
 
 R = 0.01
@@ -275,8 +276,8 @@ def test_bonds_are_only_where_the_scene_asks():
     assert len(solver(far, 10 * DT).state["bond_pair"]) == 0
     from cosim_common.scene import build
     from cosim_common.scene.dem import DemSpec
-    with_bonds = build(DemSpec, pair_scene(), "dem")
-    assert critical_dt(with_bonds) < critical_dt(build(DemSpec, plain, "dem"))
+    with_bonds, without = build(DemSpec, pair_scene(), "dem"), build(DemSpec, plain, "dem")
+    assert critical_dt(with_bonds, table.build(with_bonds)) < critical_dt(without, table.build(without))
 
 
 @pytest.mark.parametrize("sets, message", [

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from cosim.scene.inputs import check_dem
+from dem_solver.preflight import Preflight
 from cosim_common.scene import DemSpec, SceneError, build
 from dem_helpers import plate
 from dem_solver.shapes import FacetMesh
@@ -28,7 +28,7 @@ def scene(**extra):
 def solver(dem: dict, window: float, facets=None) -> DemSolver:
     spec = build(DemSpec, dem, "dem")
     spec.check("dem")                   # as the scene's build does for its [dem]
-    check_dem(spec)                     # and the master's pre-flight
+    Preflight(spec).check()             # and the master's pre-flight
     return DemSolver(spec, FacetMesh.build(*facets) if facets is not None else FacetMesh.empty(), window)
 
 

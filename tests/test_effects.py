@@ -10,6 +10,7 @@ import pytest
 from conftest import read_summary, run_cli
 from cosim.pipeline import LABELS, resolved_effects
 from cosim.scene import load_scene
+from dem_solver.preflight import Preflight
 from dem_helpers import plate, solver, sphere
 
 # ---------------------------------------------------------------- DEM effects, in memory
@@ -244,7 +245,8 @@ def test_check_prints_the_effects_the_solvers_built(runs):
         built["tool_inertia"] = s.get("fem", {}).get("analysis") == "dynamic"
         built["two_way_feedback"] = s["coupling"]["displacement_messages"] > 0
         assert printed == built, name
-        assert printed == resolved_effects(load_scene(r["path"])), name
+        scene = load_scene(r["path"])
+        assert printed == resolved_effects(scene, Preflight(scene.dem)), name
         assert s["dem"]["tangential_history_rows"] == 0  # frictionless scene
         if "fem" in s:
             assert ("the mass matrix is assembled" in fem_solver) == built["tool_inertia"], name

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.scene.inputs import check_dem
+from dem_solver.preflight import Preflight
 from cosim_common.scene import DemSpec, build
 from dem_helpers import plate, sphere
 from dem_solver.shapes import FacetMesh
@@ -34,7 +34,7 @@ LINEAR = {"law": "linear", "stiffness": 1e4, "restitution": 1.0}
 def solver(dem: dict, window: float, facets=PLATE) -> DemSolver:
     spec = build(DemSpec, dem, "dem")
     spec.check("dem")
-    check_dem(spec)
+    Preflight(spec).check()
     return DemSolver(spec, FacetMesh.build(*facets) if facets is not None else FacetMesh.empty(), window)
 
 

@@ -72,10 +72,11 @@ def test_cosim_check_reports_the_critical_step_of_polyhedra_the_dem_solver_takes
     FE body is built."""
     from cosim.pipeline import describe
     from cosim.scene import load_scene
+    from dem_solver.laws import table
     from dem_solver.timestep import critical_dt
     scene = load_scene(str(CONFIGS / "press.toml"))
     line = next(line for line in describe(scene) if line.startswith("dem time step"))
-    assert f"critical {critical_dt(scene.dem):.4g} s" in line
+    assert f"critical {critical_dt(scene.dem, table.build(scene.dem)):.4g} s" in line
 
 
 def test_check_reports_the_steps_per_window_the_solver_runs(write_scene, tmp_path):

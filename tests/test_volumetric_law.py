@@ -65,6 +65,7 @@ def test_the_step_of_polyhedra_counts_the_shear_springs_of_three_contacts():
     spring), however finely the tool is cut; three hold it in place."""
     from cosim_common.scene import DemSpec, build
     from dem_solver.polyhedra.bodies import shapes_of
+    from dem_solver.laws import table
     from dem_solver.timestep import critical_dt
     dem = build(DemSpec, {"contact": {"law": "volumetric", "volumetric_stiffness": 5e10,
                                       "tangential_stiffness": 1e10, "friction_angle": 0.5},
@@ -73,7 +74,7 @@ def test_the_step_of_polyhedra_counts_the_shear_springs_of_three_contacts():
     shape = shapes_of(dem)[0][0]
     mass, inertia, r = 2700.0 * shape.volume, 2700.0 * float(np.diag(shape.inertia).min()), shape.radius
     expected = critical_time_step(mass, inertia, r, 5e10, np.pi * r * r, 3 * 1e10)
-    assert critical_dt(dem) == pytest.approx(expected, rel=1e-12)
+    assert critical_dt(dem, table.build(dem)) == pytest.approx(expected, rel=1e-12)
 
 
 def test_tangent_stiffness_kn_area_sets_the_stability_limit():

@@ -1,6 +1,6 @@
 """The DEM's facets of the FE coupling surface, and the consistent nodal loads of contacts on them.
 
-A 3-node face is one DEM facet. A 6-node face is its 4 straight sub-triangles (`fem_solver.numbering`'s
+A 3-node face is one DEM facet. A 6-node face is its 4 straight sub-triangles (`cosim_common.fe_numbering`'s
 FACE_SUBTRIANGLES): DEM facet 4 k + j is sub-triangle j of face k, its vertices nodes of the face, so the DEM
 moves with the mid-node displacements too.
 
@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fem_solver.numbering import FACE_NODE_COORDINATES, FACE_SUBTRIANGLES
+from cosim_common.fe_numbering import FACE_NODE_COORDINATES, FACE_SUBTRIANGLES
 
 from .surface import triangle_shape_functions
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fem_solver.numbering import FACE_EDGES
+from cosim_common.fe_numbering import FACE_EDGES
 
 from .geometry import closest_on_triangles
 
@@ -15,7 +15,7 @@ class MappingError(ValueError):
 
 def triangle_shape_functions(bary: np.ndarray, n_nodes: int) -> np.ndarray:
     """Values (n, 3|6) of the 3-node or 6-node triangle shape functions in the FE's face node order (corners,
-    then the mid-nodes of numbering.FACE_EDGES)."""
+    then the mid-nodes of fe_numbering.FACE_EDGES)."""
     if n_nodes == 3:
         return bary.copy()
     return np.column_stack([bary * (2 * bary - 1), 4 * bary[:, FACE_EDGES[:, 0]] * bary[:, FACE_EDGES[:, 1]]])

@@ -1,6 +1,6 @@
 """Scene files: TOML parsed once, at the edge, into typed dataclasses: the whole scene, its run, output and
 coupling sections (the master's), the `[dem]` and `[fem]` sections from the ground floor (`cosim_common.scene`),
-then the pre-flight checks (`inputs.py`)."""
+then the pre-flight checks that need the solvers' knowledge (each solver's pre-flight face)."""
 from __future__ import annotations
 
 import math
@@ -17,7 +17,6 @@ from cosim_common.steps import whole_steps
 
 from ..accelerators import ACCELERATORS
 from .coupling import CouplingSpec
-from .inputs import check_inputs
 
 # The FE body is solved once a window in its own frame; its frame loads (fem.dynamics) settle by a fixed point
 # that contracts by about the angle turned in a window (fem_solver/solve.py).
@@ -138,6 +137,19 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     for text in check_inputs(scene):
         print(f"warning: {text}", file=sys.stderr, flush=True)
     return scene
+
+
+def check_inputs(scene: Scene) -> list[str]:
+    """What the scene points at, checked once at load so that a bad input stops before anything starts: the
+    mesh files, the FE body's boundaries, supports and linear solver, the contact laws, particles that overlap
+    at the start, a scene's own time step against the critical one. The warnings to print."""
+    # not at import: every command imports cosim.scene, only those that load a scene need the solvers
+    from dem_solver.preflight import Preflight
+    warnings = Preflight(scene.dem).check()
+    if scene.fem is not None:
+        from fem_solver import preflight as fem_preflight
+        warnings += fem_preflight.check(scene.fem)
+    return warnings
 
 
 def resolve_paths(data: dict, base: Path) -> None:

@@ -7,13 +7,13 @@ import typing
 
 from cosim_common.scene import ContactSpec, FemSpec
 from cosim_common.scene.core import _type_name
-from dem_solver import laws
-from fem_solver.solve import BACKENDS
+from dem_solver.preflight import LAWS
+from fem_solver import preflight as fem_preflight
 
 from . import Scene
 
 # Ground-floor keys whose choices the solvers own (the ground floor cannot import them): their registries.
-CHOSEN_BY_NAME = {(ContactSpec, "law"): laws.LAWS.names, (FemSpec, "solver"): lambda: ["auto", *BACKENDS]}
+CHOSEN_BY_NAME = {(ContactSpec, "law"): LAWS.names, (FemSpec, "solver"): fem_preflight.solver_names}
 
 
 def _toml(value) -> str:
@@ -92,7 +92,7 @@ def sections(cls=Scene, prefix: str = "") -> list[str]:
 def _law_sections(prefix: str) -> list[str]:
     """Each registered law's own keys, given in line with the shared ones when `law` names it."""
     lines = []
-    for law in laws.LAWS:
+    for law in LAWS:
         own = sections(law.Parameters, prefix)[4:]
         lines += [f"### `{prefix}law = \"{law.NAME}\"`", "", f"{law.DOC[0].upper()}{law.DOC[1:]} (acts on "
                   f"{law.PARTICLES}); its own keys:" if own[:-1] else f"{law.DOC[0].upper()}{law.DOC[1:]} (acts "

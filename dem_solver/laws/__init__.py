@@ -8,8 +8,12 @@ how it fills its row of the table (`fill`), its critical time step (`critical_dt
 `unit_impact_force` (the dimensionless impact that sets its damping for a restitution).
 Registering it is its line in LAWS; the table, the time step, the restitution, the contact kernels, the scene
 check and the scene reference all loop over LAWS.
+
+A scene's contact entries are read once (`read`: here, without numba, for the master's check); the law table
+(`table.build`) is made from what was read.
 """
 from cosim_common.registry import Registry
+from cosim_common.scene import SceneError
 
 from . import hertz_mindlin, linear, volumetric
 
@@ -22,3 +26,20 @@ def own_parameters(contact, path: str = "dem.contact"):
     from cosim_common.scene.core import build_choice
     return build_choice(LAWS[contact.law].Parameters, [law.Parameters for law in LAWS], contact.parameters,
                         path)
+
+
+def read(dem, path: str = "dem") -> list:
+    """The own parameters of each contact entry (dem.contact, then each of dem.contact_pairs), read once and in
+    that order: the law a registered one, its own keys its Parameters, its own scene rules (`check`) met;
+    SceneError naming the key."""
+    own = []
+    for where, contact in [(f"{path}.contact", dem.contact)] + [(f"{path}.contact_pairs[{i}]", c)
+                                                                for i, c in enumerate(dem.contact_pairs)]:
+        if contact.law not in LAWS.names():
+            raise SceneError(f"{where}.law must be one of {', '.join(repr(n) for n in LAWS.names())}, got "
+                             f"'{contact.law}'")
+        law = LAWS[contact.law]
+        own.append(own_parameters(contact, where))
+        if hasattr(law, "check"):
+            law.check(dem, contact, own[-1], where)
+    return own
