@@ -1,8 +1,9 @@
 """One-way from a force file (`fem-solver solve`): the scene's FE body loaded by the forces in a CSV.
 
 It is the master's job without a DEM: the mapping (cosim.mapping) takes the forces to the FE body, built in this
-process, so that a user can load the FE body with forces from any source, as in the seed. The command keeps the
-name users know; the FE solver's own command line only serves a master.
+process, so that a user can load the FE body with forces from any source, as in the seed. The command line is
+the FE solver's (fem_solver/cli.py), which this module plugs into (`command`, the entry point `solve` of the
+group fem_solver.commands in pyproject.toml).
 """
 from __future__ import annotations
 
@@ -21,6 +22,21 @@ from fem_solver import preflight as fem_preflight
 from .mapping import FootprintMapping, MappingError, PointLoads
 from .results import json_safe
 from .scene import apply_override, parse_override, resolve_paths
+
+
+def command(args) -> int:
+    """`fem-solver solve` with its parsed arguments: runs it and prints its line, or its error."""
+    try:
+        summary = run(args.scene, args.forces, args.out, args.overrides, args.tolerance, args.overwrite)
+    except OneWayError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        fem = summary["fem"]
+        print(f"{summary['out']}: {fem['dofs']} DOF P{fem['order']}, {summary['coupling']['loaded_points']} loads, "
+              f"max displacement {fem['max_displacement']:.4g} m, max von Mises {fem['max_von_mises']:.4g} Pa "
+              f"(mesh-dependent under point loads)")
+    return 0
 
 
 class OneWayError(ValueError):

@@ -1,9 +1,13 @@
 """The layering, read from the sources' imports (ast, nothing imported): a ground floor (`cosim_common`) that imports
-nothing of ours, the solvers above it that import only it and never each other, the master (`cosim`) on top, and
-no import cycle between packages, subpackages included."""
+nothing of ours, the solvers above it that import only it and never each other, the master (`cosim`) on top that
+sees each solver through its pre-flight face alone, and no import cycle between packages, subpackages included.
+The faces' weight is measured in a process of its own."""
 from __future__ import annotations
 
 import ast
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,6 +74,48 @@ def test_the_solvers_import_only_the_ground_floor_and_never_each_other():
         bad = {m: sorted(i for i in imps if i.split(".")[0] not in (GROUND, solver))
                for m, imps in modules.items() if m.split(".")[0] == solver}
         assert not {m: i for m, i in bad.items() if i}, solver
+
+
+def _solver_modules_imported_by_the_master() -> dict[str, set[str]]:
+    """Per module of the master, the solvers' modules it imports (`from dem_solver import x` imports
+    dem_solver.x; `from dem_solver.x import y` imports dem_solver.x, y being a name in it or a module below)."""
+    found = {}
+    for path in sorted((ROOT / MASTER).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                names = ([f"{node.module}.{alias.name}" for alias in node.names] if node.module in SOLVERS
+                         else [node.module])
+            else:
+                continue
+            solver = {n for n in names if n.split(".")[0] in SOLVERS}
+            if solver:
+                found.setdefault(_module_name(path), set()).update(solver)
+    return found
+
+
+def test_the_master_sees_each_solver_through_its_pre_flight_face_only():
+    """cosim imports dem_solver.preflight and fem_solver.preflight and nothing else of the solvers, and the
+    faces (which stand in the solvers' packages) do not import the master."""
+    faces = {f"{solver}.preflight" for solver in SOLVERS}
+    bad = {m: sorted(i for i in imps if i not in faces and not any(i.startswith(f + ".") for f in faces))
+           for m, imps in _solver_modules_imported_by_the_master().items()}
+    assert not {m: i for m, i in bad.items() if i}
+    modules = _sources()
+    assert faces <= set(modules)
+    assert not {face: sorted(i for i in modules[face] if i.split(".")[0] == MASTER) for face in faces
+                if any(i.split(".")[0] == MASTER for i in modules[face])}
+
+
+def test_the_faces_load_none_of_the_solvers_heavy_modules():
+    """Every run's master loads the faces before its solvers start: numba, scipy and scikit-fem only where an
+    answer needs them."""
+    code = ("import sys, dem_solver.preflight, fem_solver.preflight; "
+            "print(sorted(m for m in ('numba', 'scipy', 'skfem') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.stdout.strip() == "[]"
 
 
 def _package_graph(modules: dict) -> dict[str, set[str]]:
