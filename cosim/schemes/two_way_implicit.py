@@ -18,9 +18,9 @@ end only.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from cosim_common.steps import whole_steps
 
 from ..accelerators import make as make_accelerator, own_parameters
 from ..accelerators.interface_newton import InterfaceModel
@@ -122,7 +122,7 @@ class Scheme:
         spec = c.scene.coupling
         n = c.dem_setup.steps_per_window
         dt = c.dem_setup.dt
-        shortest = max(1, math.ceil(spec.shortest_window() / dt - 1e-9))
+        shortest = whole_steps(spec.shortest_window(), dt)
         start = 0
         c.smallest_window = n * dt
         while start < n:
