@@ -10,6 +10,7 @@ and stored in a second, so the lists are the same whatever the thread count.
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -67,12 +68,11 @@ def build_cells(pos, min_cell_size):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j):
-    """Counts sphere i's partners j > i within reach, and stores them sorted from out_j[start[i]] where out_j
-    has room (a counting pass gives empty ones: a flag argument instead would compile this twice, once per
-    literal value)."""
-    cell_start, cell_particles, particle_cell, dims = cells
-    store = out_j.shape[0] > 0
+def _sphere_pairs(i, search, start, found):
+    """Sphere i's partners j > i within reach, sorted: the pair list's search (PairSearch)."""
+    pos, radius, skin, dims = search.pos, search.radius, search.skin, search.dims
+    cell_start, cell_particles, particle_cell = search.cell_start, search.cell_particles, search.particle_cell
+    store = found.shape[0] > 0
     first = start[i]
     count = first
     nx, ny, nz = dims[0], dims[1], dims[2]
@@ -94,11 +94,10 @@ def _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j):
                     reach = radius[i] + radius[j] + skin
                     if d0 * d0 + d1 * d1 + d2 * d2 < reach * reach:
                         if store:
-                            out_i[count] = i
-                            out_j[count] = j
+                            found[count] = j
                         count += 1
     if store:
-        _sort_range(out_j, first, count)
+        _sort_range(found, first, count)
     return count - first
 
 
@@ -127,28 +126,6 @@ def sphere_runs(n):
     """Spheres per run, and runs, of n spheres: at least RUNS_PER_LANE runs for each of the work-sharing lanes."""
     run = max(16, n // (worksharing.LANES * RUNS_PER_LANE))
     return run, (n + run - 1) // run
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _pairs_parallel(pos, radius, skin, cells, start, out_i, out_j, counts):
-    n = pos.shape[0]
-    run, runs = sphere_runs(n)
-    taken = worksharing.counter()
-    for _ in prange(worksharing.LANES):
-        r = worksharing.next_block(taken)
-        while r < runs:
-            for i in range(r * run, min(n, (r + 1) * run)):
-                counts[i] = _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
-            r = worksharing.next_block(taken)
-
-
-@njit(cache=True, nogil=True)
-def _pairs_pass(parallel, pos, radius, skin, cells, start, out_i, out_j, counts):
-    if parallel is None:
-        for i in range(pos.shape[0]):
-            counts[i] = _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
-    else:
-        _pairs_parallel(pos, radius, skin, cells, start, out_i, out_j, counts)
 
 
 @njit(cache=True, nogil=True)
@@ -184,23 +161,37 @@ def _room_a_run(n, expected, most):
     return run * (2 + 2 * expected // max(n, 1)) + most
 
 
-@njit(cache=True, nogil=True)
-def _pairs_one_sweep(pos, radius, skin, cells, expected):
-    n = pos.shape[0]
-    most_partners = 27 * _most_in_a_cell(cells[0])  # the spheres in a sphere's 27 cells
-    out_i = np.empty(2 * expected + most_partners, np.int64)
-    out_j = np.empty(2 * expected + most_partners, np.int64)
-    start = np.zeros(n + 1, np.int64)
-    for i in range(n):
-        out_i = _room(out_i, start[i], start[i] + most_partners)
-        out_j = _room(out_j, start[i], start[i] + most_partners)
-        start[i + 1] = start[i] + _sphere_pairs(i, pos, radius, skin, cells, start, out_i, out_j)
-    return out_i[:start[n]].copy(), out_j[:start[n]].copy()
+# The two lists grouped by sphere are built by the same passes (_grouped), from sphere i's rows as its search
+# finds them: its partners in the cells (_sphere_pairs), or its facets in the facet grid (_sphere_facets). Each
+# counts sphere i's rows and stores them from found[start[i]] where found has room (a counting pass gives an
+# empty one: a flag argument instead would compile it twice, once per literal value). The passes take both
+# searches, one of them None, and test each where they call it: numba prunes a test `is not None` of an
+# argument that is None before it inlines, so each list compiles its own search only (a test inside an inlined
+# function is pruned after: the cold compile took 1.7x as long). The records are flat: numba's parallel loops
+# take no tuple nested in a tuple.
+PairSearch = namedtuple("PairSearch", ("pos", "radius", "skin", "cell_start", "cell_particles", "particle_cell",
+                                       "dims"))
+FacetSearch = namedtuple("FacetSearch", ("pos", "radius", "depth", "skin", "verts", "tri", "plane_normal",
+                                         "plane_norm", "lo", "cell", "dims", "cell_start", "members"))
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _pairs_into_shares(pos, radius, skin, cells, room, most, at, out_i, out_j, counts, overflow):
-    n = pos.shape[0]
+def _each_sphere(n, pairs, facets, start, found, counts):
+    run, runs = sphere_runs(n)
+    taken = worksharing.counter()
+    for _ in prange(worksharing.LANES):
+        r = worksharing.next_block(taken)
+        while r < runs:
+            for i in range(r * run, min(n, (r + 1) * run)):
+                if pairs is not None:
+                    counts[i] = _sphere_pairs(i, pairs, start, found)
+                if facets is not None:
+                    counts[i] = _sphere_facets(i, facets, start, found)
+            r = worksharing.next_block(taken)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _into_shares(n, pairs, facets, room, most, at, found, counts, overflow):
     run, runs = sphere_runs(n)
     taken = worksharing.counter()
     for _ in prange(worksharing.LANES):
@@ -213,9 +204,47 @@ def _pairs_into_shares(pos, radius, skin, cells, room, most, at, out_i, out_j, c
                     overflow[r] = True
                     break
                 at[i] = row
-                counts[i] = _sphere_pairs(i, pos, radius, skin, cells, at, out_i, out_j)
+                if pairs is not None:
+                    counts[i] = _sphere_pairs(i, pairs, at, found)
+                if facets is not None:
+                    counts[i] = _sphere_facets(i, facets, at, found)
                 row += counts[i]
             r = worksharing.next_block(taken)
+
+
+@njit(cache=True, nogil=True)
+def _grouped(parallel, n, pairs, facets, most, expected):
+    """The rows of n spheres grouped by sphere, its CSR starts and its rows; each sphere's are found by one task, in parallel unless `parallel` is None. most: the most rows one sphere can have;
+    expected: about how many rows there are (the previous list's; 0 for none), which sizes the arrays they
+    are stored into."""
+    start = np.zeros(n + 1, np.int64)
+    if parallel is None:
+        found = np.empty(2 * expected + most, np.int64)
+        for i in range(n):
+            found = _room(found, start[i], start[i] + most)
+            if pairs is not None:
+                start[i + 1] = start[i] + _sphere_pairs(i, pairs, start, found)
+            if facets is not None:
+                start[i + 1] = start[i] + _sphere_facets(i, facets, start, found)
+        return start, found[:start[n]].copy()
+    counts = np.empty(n, np.int64)
+    room = _room_a_run(n, expected, most)
+    _, runs = sphere_runs(n)
+    at = np.zeros(n + 1, np.int64)
+    shares = np.empty(runs * room, np.int64)
+    overflow = np.zeros(runs, np.bool_)
+    _into_shares(n, pairs, facets, room, most, at, shares, counts, overflow)
+    if not overflow.any():
+        start = csr_start(counts)
+        found = np.empty(start[n], np.int64)
+        _close_up(at, counts, start, shares, found)
+        return start, found
+    for sweep in range(2):
+        found = np.empty(start[n], np.int64)
+        _each_sphere(n, pairs, facets, start, found, counts)
+        if sweep == 0:
+            start = csr_start(counts)
+    return start, found
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -248,29 +277,10 @@ def build_pairs(parallel, pos, radius, skin, expected):
     if n < 2:
         return empty, empty
     cell_start, cell_particles, particle_cell, dims, _, _ = build_cells(pos, 2.0 * radius.max() + skin)
-    cells = (cell_start, cell_particles, particle_cell, dims)
-    if parallel is None:
-        return _pairs_one_sweep(pos, radius, skin, cells, expected)
-    counts = np.empty(n, np.int64)
-    most = 27 * _most_in_a_cell(cell_start)
-    room = _room_a_run(n, expected, most)
-    _, runs = sphere_runs(n)
-    at = np.zeros(n + 1, np.int64)
-    shares_i, shares_j = np.empty(runs * room, np.int64), np.empty(runs * room, np.int64)
-    overflow = np.zeros(runs, np.bool_)
-    _pairs_into_shares(pos, radius, skin, cells, room, most, at, shares_i, shares_j, counts, overflow)
-    if not overflow.any():
-        start = csr_start(counts)
-        pair_i, pair_j = np.empty(start[n], np.int64), np.empty(start[n], np.int64)
-        _close_up(at, counts, start, shares_i, pair_i)
-        _close_up(at, counts, start, shares_j, pair_j)
-        return pair_i, pair_j
-    _pairs_pass(parallel, pos, radius, skin, cells, np.zeros(n + 1, np.int64), empty, empty, counts)
-    start = csr_start(counts)
-    pair_i = np.empty(start[n], np.int64)
-    pair_j = np.empty(start[n], np.int64)
-    _pairs_pass(parallel, pos, radius, skin, cells, start, pair_i, pair_j, counts)
-    return pair_i, pair_j
+    search = PairSearch(pos, radius, skin, cell_start, cell_particles, particle_cell, dims)
+    most = 27 * _most_in_a_cell(cell_start)  # the spheres in a sphere's 27 cells
+    start, pair_j = _grouped(parallel, n, search, None, most, expected)
+    return candidate_owner(start), pair_j
 
 
 @njit(cache=True, nogil=True)
@@ -429,11 +439,12 @@ def _height(pos, i, verts, a, b, c):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
-    """Counts the facets sphere i may touch, and stores them (in increasing order: the grid's cells list
-    their facets so) from found[start[i]] where found has room."""
-    verts, tri, plane_normal, plane_norm = mesh
-    lo, cell, dims, cell_start, members = grid
+def _sphere_facets(i, search, start, found):
+    """The facets sphere i may touch, in increasing order (the grid's cells list their facets so): the facet
+    list's search (FacetSearch)."""
+    pos, radius, depth, skin = search.pos, search.radius, search.depth, search.skin
+    verts, tri, plane_normal, plane_norm = search.verts, search.tri, search.plane_normal, search.plane_norm
+    lo, cell, dims, cell_start, members = search.lo, search.cell, search.dims, search.cell_start, search.members
     store = found.shape[0] > 0
     count = start[i]
     inside = True
@@ -480,39 +491,6 @@ def _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found):
     return count - start[i]
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts):
-    n = pos.shape[0]
-    run, runs = sphere_runs(n)
-    taken = worksharing.counter()
-    for _ in prange(worksharing.LANES):
-        r = worksharing.next_block(taken)
-        while r < runs:
-            for i in range(r * run, min(n, (r + 1) * run)):
-                counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
-            r = worksharing.next_block(taken)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _facets_into_shares(pos, radius, depth, skin, mesh, grid, room, most, at, found, counts, overflow):
-    n = pos.shape[0]
-    run, runs = sphere_runs(n)
-    taken = worksharing.counter()
-    for _ in prange(worksharing.LANES):
-        r = worksharing.next_block(taken)
-        while r < runs:
-            share_end = (r + 1) * room
-            row = r * room
-            for i in range(r * run, min(n, (r + 1) * run)):
-                if row + most > share_end:
-                    overflow[r] = True
-                    break
-                at[i] = row
-                counts[i] = _sphere_facets(i, pos, radius, depth, skin, mesh, grid, at, found)
-                row += counts[i]
-            r = worksharing.next_block(taken)
-
-
 @njit(cache=True, nogil=True)
 def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin, expected):
     """Facets each sphere may touch before the next rebuild (CSR by sphere, facets in increasing order):
@@ -523,34 +501,12 @@ def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin, expec
     if tri.shape[0] == 0 or n == 0:
         return np.zeros(n + 1, np.int64), np.empty(0, np.int64)
     reach = max(radius.max(), depth) + skin
-    grid = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
-    mesh = (verts, tri) + _planes(verts, tri)
-    start = np.zeros(n + 1, np.int64)
-    most = _most_in_a_cell(grid[3])  # a sphere's candidates are facets of its cell
-    if parallel is None:
-        found = np.empty(2 * expected + most, np.int64)
-        for i in range(n):
-            found = _room(found, start[i], start[i] + most)
-            start[i + 1] = start[i] + _sphere_facets(i, pos, radius, depth, skin, mesh, grid, start, found)
-        return start, found[:start[n]].copy()
-    counts = np.empty(n, np.int64)
-    room = _room_a_run(n, expected, most)
-    _, runs = sphere_runs(n)
-    at = np.zeros(n + 1, np.int64)
-    shares = np.empty(runs * room, np.int64)
-    overflow = np.zeros(runs, np.bool_)
-    _facets_into_shares(pos, radius, depth, skin, mesh, grid, room, most, at, shares, counts, overflow)
-    if not overflow.any():
-        start = csr_start(counts)
-        found = np.empty(start[n], np.int64)
-        _close_up(at, counts, start, shares, found)
-        return start, found
-    for sweep in range(2):
-        found = np.empty(start[n], np.int64)
-        _facets_parallel(pos, radius, depth, skin, mesh, grid, start, found, counts)
-        if sweep == 0:
-            start = csr_start(counts)
-    return start, found
+    lo, cell, dims, cell_start, members = _facet_grid(verts, tri, reach, max(2.0 * reach, 1e-12))
+    plane_normal, plane_norm = _planes(verts, tri)
+    search = FacetSearch(pos, radius, depth, skin, verts, tri, plane_normal, plane_norm, lo, cell, dims, cell_start,
+                         members)
+    most = _most_in_a_cell(cell_start)  # a sphere's candidates are facets of its cell
+    return _grouped(parallel, n, None, search, most, expected)
 
 
 @njit(cache=True, nogil=True)

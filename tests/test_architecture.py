@@ -153,7 +153,6 @@ LONG_ARGUMENT_LISTS = {
     "dem_solver/contacts/sphere_facet.py:closest_point": 12,
     "dem_solver/contacts/sphere_facet.py:_overlap": 12,
     "dem_solver/contacts/poly_poly.py:overlap": 12,
-    "dem_solver/collider.py:_facets_into_shares": 12,
 }
 
 
