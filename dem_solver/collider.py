@@ -214,9 +214,9 @@ def _into_shares(n, pairs, facets, room, most, at, found, counts, overflow):
 
 @njit(cache=True, nogil=True)
 def _grouped(parallel, n, pairs, facets, most, expected):
-    """The rows of n spheres grouped by sphere, its CSR starts and its rows; each sphere's are found by one task, in parallel unless `parallel` is None. most: the most rows one sphere can have;
-    expected: about how many rows there are (the previous list's; 0 for none), which sizes the arrays they
-    are stored into."""
+    """The rows of n spheres grouped by sphere, its CSR starts and its rows; each sphere's are found by one
+    task, in parallel unless `parallel` is None. most: the most rows one sphere can have; expected: about how
+    many rows there are (the previous list's; 0 for none), which sizes the arrays they are stored into."""
     start = np.zeros(n + 1, np.int64)
     if parallel is None:
         found = np.empty(2 * expected + most, np.int64)
