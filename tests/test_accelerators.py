@@ -141,3 +141,25 @@ def test_aitken_factor_stays_bounded_on_noisy_residuals():
         xt = x + base + 1e-9 * rng.normal(size=3)
         x = acc.update(x, xt)
         assert abs(acc.relaxation) <= 2.0
+
+
+@pytest.mark.parametrize("kind, adapt, expected", [
+    ("constant", False, "coupling.adapt = true (halves the windows that do not converge), a smaller coupling.window, "
+     "coupling.accelerator.type = 'interface-newton' (the DEM's contact tangent in a Newton step), "
+     "coupling.accelerator.type = 'iqn-ils' or a smaller coupling.accelerator.omega (now 0.3)"),
+    ("aitken", True, "a smaller coupling.min_window, coupling.accelerator.type = 'interface-newton' (the DEM's "
+     "contact tangent in a Newton step), coupling.accelerator.type = 'iqn-ils' or a smaller "
+     "coupling.accelerator.omega (now 0.05)"),
+    ("iqn-ils", True, "a smaller coupling.min_window, coupling.accelerator.type = 'interface-newton' (the DEM's "
+     "contact tangent in a Newton step) or a smaller coupling.accelerator.omega (now 0.05)"),
+    ("interface-newton", False, "coupling.adapt = true (halves the windows that do not converge) or a smaller "
+     "coupling.window"),
+])
+def test_the_advice_names_the_stronger_accelerators_and_the_own_keys(kind, adapt, expected):
+    """What a window that will not converge advises: each accelerator says what it offers (accelerators.advice)."""
+    from cosim.schemes.two_way_implicit import advice
+    from cosim.scene.coupling import CouplingSpec
+    parameters = {} if kind == "constant" else {"omega": 0.05}
+    spec = CouplingSpec(window=1e-3, mode="two-way-implicit", adapt=adapt,
+                        accelerator=AcceleratorSpec(type=kind, parameters=parameters))
+    assert advice(spec) == expected

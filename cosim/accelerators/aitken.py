@@ -14,9 +14,14 @@ import numpy as np
 
 from cosim_common.scene.core import spec
 
+from . import base
+
 OMEGA_BOUND = 2.0
 NAME = "aitken"
 DOC = "Aitken dynamic relaxation"
+RANK = 0
+OFFERS = ""
+SMALLER = ("omega",)
 
 
 @dataclass(kw_only=True)
@@ -24,9 +29,7 @@ class Parameters:
     omega: float = spec(0.5, doc="aitken: the first factor (omega_0)", gt=0, le=1)
 
 
-class Accelerator:
-    uses_tangent = False
-
+class Accelerator(base.Accelerator):
     def __init__(self, spec: Parameters):
         self.omega0 = spec.omega
         self.omega = spec.omega

@@ -35,11 +35,14 @@ import numpy as np
 
 from cosim_common.scene.core import spec
 
+from . import base
 from .secants import Secants
 
 NAME = "interface-newton"
 DOC = "Newton step with the DEM's contact tangent and the FE compliance, corrected by IQN-ILS"
-USES_TANGENT = True
+RANK = 2
+OFFERS = "the DEM's contact tangent in a Newton step"
+SMALLER = ()    # omega relaxes only the iterations with neither a tangent nor history
 
 
 @dataclass(kw_only=True)
@@ -61,7 +64,7 @@ class InterfaceModel:
     compliance: object
 
 
-class Accelerator:
+class Accelerator(base.Accelerator):
     uses_tangent = True
 
     def __init__(self, spec: Parameters):

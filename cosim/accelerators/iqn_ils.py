@@ -15,10 +15,14 @@ import numpy as np
 
 from cosim_common.scene.core import spec
 
+from . import base
 from .secants import Secants
 
 NAME = "iqn-ils"
 DOC = "IQN-ILS quasi-Newton"
+RANK = 1
+OFFERS = ""
+SMALLER = ("omega",)
 
 
 @dataclass(kw_only=True)
@@ -28,9 +32,7 @@ class Parameters:
     filter: float = spec(1e-2, doc="iqn-ils: QR filter limit (drop near-dependent columns)", gt=0, lt=1)
 
 
-class Accelerator:
-    uses_tangent = False
-
+class Accelerator(base.Accelerator):
     def __init__(self, spec: Parameters):
         self.omega = spec.omega
         self.secants = Secants(spec.reuse, spec.filter)

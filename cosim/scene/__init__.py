@@ -75,7 +75,7 @@ class Scene:
                                  f"window: the body is solved once a window in its own frame; keep it below "
                                  f"{MAX_TURN_PER_WINDOW} rad (a shorter coupling.window)")
         accelerator = self.coupling.accelerator.type
-        if self.fem is None and getattr(ACCELERATORS[accelerator], "USES_TANGENT", False):
+        if self.fem is None and ACCELERATORS[accelerator].Accelerator.uses_tangent:
             raise SceneError(f"coupling.accelerator.type = '{accelerator}' needs an FE body ([fem]): its Newton "
                              "step uses the FE body's compliance")
 

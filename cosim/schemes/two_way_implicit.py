@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from ..accelerators import make as make_accelerator, own_parameters
+from ..accelerators import advice as accelerator_advice, make as make_accelerator
 from ..accelerators.interface_newton import InterfaceModel
 from ..convergence import Convergence
 
@@ -75,14 +75,7 @@ def advice(spec) -> str:
     """What to try when a window will not converge, leaving out what the run already does."""
     tries = ["a smaller coupling.min_window"] if spec.adapt else [
         "coupling.adapt = true (halves the windows that do not converge)", "a smaller coupling.window"]
-    acc = spec.accelerator
-    if acc.type != "interface-newton":
-        tries.append("coupling.accelerator.type = 'interface-newton' (the DEM's contact tangent in a Newton step)")
-    if acc.type in ("constant", "aitken"):
-        tries.append("coupling.accelerator.type = 'iqn-ils'")
-    if acc.type in ("constant", "aitken", "iqn-ils"):
-        omega = own_parameters(acc).omega
-        tries.append(f"a smaller coupling.accelerator.omega (now {omega:g})")
+    tries += accelerator_advice(spec.accelerator)
     return ", ".join(tries[:-1]) + " or " + tries[-1] if len(tries) > 1 else tries[0]
 
 
