@@ -66,10 +66,12 @@ def block_tets(size, divisions, origin) -> MeshTet:
             corner[axis] = 1
             path.append(node(i + corner[0], j + corner[1], k + corner[2]))
         tets.append(np.vstack(path))
-    return _positive_mesh(points, np.hstack(tets))
+    return positive_mesh(points, np.hstack(tets))
 
 
-def _positive_mesh(points: np.ndarray, t: np.ndarray) -> MeshTet:
+def positive_mesh(points: np.ndarray, t: np.ndarray) -> MeshTet:
+    """The mesh of tetrahedra t (4, m) on points (3, n), each turned to a positive volume (a block's corners
+    moved onto a curved body may turn some over)."""
     a, b, c, d = (points[:, t[r]] for r in range(4))
     volume = np.einsum("ij,ij->j", np.cross(b - a, c - a, axis=0), d - a)
     flip = volume < 0
@@ -136,7 +138,7 @@ def read_mesh_file(path: str, scale: float) -> FeMesh:
                         f"({len(bad)} such nodes)")
     compact = compact.reshape(tets.shape)
     quality = _check_tets(path, points, compact)
-    mesh = _positive_mesh(points.T, compact.T)
+    mesh = positive_mesh(points.T, compact.T)
     renumber = np.full(len(m.points), -1, dtype=np.int64)
     renumber[used] = np.arange(len(used))
 

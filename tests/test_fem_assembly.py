@@ -5,14 +5,14 @@ from skfem import Basis, BilinearForm, ElementTetP1, ElementTetP2, ElementVector
 from skfem.models.elasticity import lame_parameters, linear_elasticity
 
 from fem_solver.assembly import ElasticityAssembler
-from fem_solver.mesh import block_tets, _positive_mesh
+from fem_solver.mesh import block_tets, positive_mesh
 
 
 def distorted_mesh(seed=0):
     m = block_tets([0.3, 0.2, 0.1], [3, 2, 2], [0, 0, 0])
     rng = np.random.default_rng(seed)
     p = m.p + rng.uniform(-0.15, 0.15, m.p.shape) * 0.05
-    return _positive_mesh(p, m.t)
+    return positive_mesh(p, m.t)
 
 
 @pytest.mark.parametrize("order", [1, 2])

@@ -8,7 +8,7 @@ import pytest
 from fem_helpers import fem_spec, graded_axis, uniform_traction_loads, write_graded_block
 from fem_solver.assembly import ElasticityAssembler
 from fem_solver.body import ElasticBody
-from fem_solver.mesh import block_tets, _positive_mesh
+from fem_solver.mesh import block_tets, positive_mesh
 from fem_solver.solve import ElasticSystem
 from fem_solver.stress import StressRecovery
 
@@ -26,7 +26,7 @@ def test_patch_test_reproduces_uniform_stress_on_a_distorted_mesh(order):
     interior = np.all((p > 1e-9) & (p < 1 - 1e-9), axis=0)
     rng = np.random.default_rng(3)
     p[:, interior] += rng.uniform(-0.12, 0.12, (3, interior.sum()))
-    mesh = _positive_mesh(p, mesh.t)
+    mesh = positive_mesh(p, mesh.t)
     asm = ElasticityAssembler(mesh.p, mesh.t, order)
     K = asm.assemble(E, NU)
     X = asm.node_coords.T

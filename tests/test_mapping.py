@@ -8,7 +8,7 @@ from scipy.spatial import Delaunay
 from cosim.mapping import (ConsistentFaceLoads, FeSurface, FootprintMapping, MappingError, PointLoads, VertexMapping,
                            conservation, faces, vertex)
 from fem_solver import mesh as meshing
-from fem_solver.mesh import block_tets, _positive_mesh
+from fem_solver.mesh import block_tets, positive_mesh
 
 
 def flat_top(order=2, divisions=(6, 5, 1), size=(0.3, 0.25, 0.05)):
@@ -22,7 +22,7 @@ def curved_top(order=2, R=0.2):
     m = block_tets([0.3, 0.1, 0.04], [8, 3, 1], [-0.15, 0, -0.04])
     x, y, z = m.p
     theta, r = x / R, R + z
-    bent = _positive_mesh(np.vstack([r * np.sin(theta), y, r * np.cos(theta) - R]), m.t)
+    bent = positive_mesh(np.vstack([r * np.sin(theta), y, r * np.cos(theta) - R]), m.t)
     boundary = bent.boundary_facets()
     radius = np.hypot(bent.p[0], bent.p[2] + R)[bent.facets[:, boundary]]
     facets = boundary[np.all(np.abs(radius - R) < 1e-12, axis=0)]

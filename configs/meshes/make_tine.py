@@ -5,18 +5,19 @@
 The shank is a plate of thickness H and width B whose centre line (in the x-z plane) runs straight down from
 the mount at z = TOP for L_STRAIGHT, then bends forward (+x, the direction of travel) on an arc of radius R
 through ANGLE, ending in a flat toe. Structured: the (along, through, across) grid of hexahedra is mapped onto
-the curved shank and each hexahedron cut into 6 tetrahedra (Kuhn), so the mesh is conforming and the script
-needs only numpy and meshio (no Gmsh). Physical surfaces: "mount" (the top face, clamped to the frame) and
+the curved shank and each hexahedron cut into 6 tetrahedra (Kuhn: fem_solver.mesh.block_tets), so the mesh is
+conforming and the script needs no Gmsh. Physical surfaces: "mount" (the top face, clamped to the frame) and
 "skin" (every other boundary face: the coupling surface); physical volume "tine". Metres, world position at
 the start of the scene configs/tine_in_soil.toml.
 """
 from __future__ import annotations
 
-import itertools
 from pathlib import Path
 
 import meshio
 import numpy as np
+
+from fem_solver.mesh import block_tets, positive_mesh
 
 H, B = 0.012, 0.04                 # thickness (x at the top), width (y)
 TOP, L_STRAIGHT = 0.185, 0.12      # z of the mount, length of the straight part
@@ -39,28 +40,13 @@ def tetrahedra():
                         L_STRAIGHT + R * ANGLE * np.linspace(0.0, 1.0, N_ARC + 1)[1:]])
     t = np.linspace(-H / 2, H / 2, N_THROUGH + 1)
     w = np.linspace(Y0 - B / 2, Y0 + B / 2, N_ACROSS + 1)
-    S, T, W = np.meshgrid(s, t, w, indexing="ij")
-    x, z, nx, nz = centre_line(S)
-    points = np.column_stack([(x + T * nx).ravel(), W.ravel(), (z + T * nz).ravel()])
-    dims = S.shape
-
-    def node(i, j, k):
-        return (i * dims[1] + j) * dims[2] + k
-
-    i, j, k = (a.ravel() for a in np.meshgrid(*(np.arange(d - 1) for d in dims), indexing="ij"))
-    tets = []
-    for perm in itertools.permutations(range(3)):
-        corner = np.zeros(3, dtype=int)
-        path = [node(i, j, k)]
-        for axis in perm:
-            corner[axis] = 1
-            path.append(node(i + corner[0], j + corner[1], k + corner[2]))
-        tets.append(np.column_stack(path))
-    tets = np.vstack(tets)
-    a, b, c, d = (points[tets[:, r]] for r in range(4))
-    negative = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) < 0
-    tets[negative, 1], tets[negative, 2] = tets[negative, 2].copy(), tets[negative, 1].copy()
-    return points, tets
+    # the block of the grid's (along, through, across) indices, its corners moved onto the shank
+    cells = [len(s) - 1, len(t) - 1, len(w) - 1]
+    grid = block_tets(cells, cells, [0, 0, 0])
+    i, j, k = np.rint(grid.p).astype(int)
+    x, z, nx, nz = centre_line(s[i])
+    points = np.column_stack([x + t[j] * nx, w[k], z + t[j] * nz])
+    return points, positive_mesh(points.T, grid.t).t.T
 
 
 def boundary(tets: np.ndarray) -> np.ndarray:
