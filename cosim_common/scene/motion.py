@@ -151,15 +151,20 @@ class RigidMotion:
                 rotations = Rotation.from_quat(q[:, [1, 2, 3, 0]])      # scipy's order: x, y, z, w
             self._table = (time, CubicSpline(time, position, axis=0), RotationSpline(time, rotations))
 
+    def _on_table(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The table's times nearest `times` (it holds its end poses beyond its ends), whether each is within
+        the table ((n, 1): the rates are zero beyond), and R at them."""
+        time, _, rotation = self._table
+        t = np.clip(times, time[0], time[-1])
+        inside = ((times >= time[0]) & (times <= time[-1]))[:, None]
+        return t, inside, rotation(t).as_matrix().reshape(len(times), 3, 3)
+
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         times = np.asarray(times, dtype=float)
         n = len(times)
         if self._table is not None:
-            time, position, rotation = self._table
-            t = np.clip(times, time[0], time[-1])
-            inside = ((times >= time[0]) & (times <= time[-1]))[:, None]
-            rot = rotation(t)
-            R = rot.as_matrix().reshape(n, 3, 3)
+            _, position, rotation = self._table
+            t, inside, R = self._on_table(times)
             # RotationSpline's rate is in the body's frame: omega = R rate in the world
             omega = np.einsum("nij,nj->ni", R, rotation(t, 1).reshape(n, 3)) * inside
             return R, position(t).reshape(n, 3), position(t, 1).reshape(n, 3) * inside, omega
@@ -181,10 +186,8 @@ class RigidMotion:
         times = np.asarray(times, dtype=float)
         n = len(times)
         if self._table is not None:
-            time, position, rotation = self._table
-            t = np.clip(times, time[0], time[-1])
-            inside = ((times >= time[0]) & (times <= time[-1]))[:, None]
-            R = rotation(t).as_matrix().reshape(n, 3, 3)
+            _, position, rotation = self._table
+            t, inside, R = self._on_table(times)
             # RotationSpline's rate and its derivative are the body frame's already
             return (np.einsum("nji,nj->ni", R, position(t, 2).reshape(n, 3)) * inside,
                     rotation(t, 1).reshape(n, 3) * inside, rotation(t, 2).reshape(n, 3) * inside)
