@@ -18,7 +18,9 @@ import math
 
 from numba import njit
 
-from .sphere_wall import plane_contact
+from ..laws import coulomb
+from ..laws.pair import contact_force
+from ..laws.table import MU_ROLL
 
 FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = 0, 1, 2, 3, 4, 5, 6
 COS_MERGE_ANGLE = math.cos(math.radians(30.0))
@@ -100,12 +102,15 @@ def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
 def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
     """Adds sphere i's facet contacts (its candidates, lists.cand_*) to its force and torque (totals) and records
     each candidate's contact (the records: records.py)."""
-    pos, radius, mat, params = spheres.pos, spheres.radius, spheres.material, run.params
+    pos, vel, omega, radius, mass, mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass, \
+        spheres.material
+    params, dt, rolling = run.params, run.dt, run.rolling
     verts, vert_vel, tri, facet_normal = surface.verts, surface.vert_vel, surface.tri, surface.facet_normal
     facet_mat, vf_start, vf_list, depth = surface.facet_mat, surface.vf_start, surface.vf_list, surface.depth
     cand_start, cand_facet, hist = lists.cand_start, lists.cand_facet, lists.hist_sf
     c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
         contacts.c_weight, contacts.c_overlap
+    force, torque = totals.force, totals.torque
     r = radius[i]
     p = pos[i]
     first, last = cand_start[i], cand_start[i + 1]
@@ -128,13 +133,31 @@ def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
         a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
         wa, wb, wc = c_weight[c, 0], c_weight[c, 1], c_weight[c, 2]
         nx, ny, nz = c_normal[c, 0], c_normal[c, 1], c_normal[c, 2]
+        arm = r - overlap
         for k in range(3):
             c_point[c, k] = wa * verts[a, k] + wb * verts[b, k] + wc * verts[cc, k]
         wvx = wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[cc, 0]
         wvy = wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[cc, 1]
         wvz = wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[cc, 2]
+        vx = vel[i, 0] - wvx - arm * (omega[i, 1] * nz - omega[i, 2] * ny)
+        vy = vel[i, 1] - wvy - arm * (omega[i, 2] * nx - omega[i, 0] * nz)
+        vz = vel[i, 2] - wvz - arm * (omega[i, 0] * ny - omega[i, 1] * nx)
+        rate = -(vx * nx + vy * ny + vz * nz)
         pp = params[mat[i], facet_mat[f]]
-        fx, fy, fz = plane_contact(i, spheres, run, totals, pp, overlap, (nx, ny, nz), (wvx, wvy, wvz), hist, c)
+        fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx + rate * nx, vy + rate * ny,
+                                          vz + rate * nz, hist, c, mass[i], r, dt)
+        fx, fy, fz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        torque[i, 0] -= arm * (ny * ftz - nz * fty)
+        torque[i, 1] -= arm * (nz * ftx - nx * ftz)
+        torque[i, 2] -= arm * (nx * fty - ny * ftx)
+        if rolling:
+            rx, ry, rz = coulomb.rolling_torque(omega[i, 0], omega[i, 1], omega[i, 2], pp[MU_ROLL], r, fn)
+            torque[i, 0] += rx
+            torque[i, 1] += ry
+            torque[i, 2] += rz
         c_force[c, 0], c_force[c, 1], c_force[c, 2] = fx, fy, fz
         c_overlap[c] = overlap
 

@@ -11,10 +11,13 @@ from ..laws.table import MU_ROLL
 def sphere_contacts(i, spheres, run, planes, lists, rows, totals):
     """Adds sphere i's wall contacts (over its candidate walls, lists.wcand_*) to its force and torque (totals);
     rows.wall_force[c] gets the force on the wall of candidate c (the records: records.py)."""
-    pos, radius, mat, params = spheres.pos, spheres.radius, spheres.material, run.params
+    pos, vel, omega, radius, mass, mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass, \
+        spheres.material
+    params, dt, rolling = run.params, run.dt, run.rolling
     wall_point, wall_normal, wall_vel, wall_mat = planes.wall_point, planes.wall_normal, planes.wall_vel, \
         planes.wall_mat
-    cand_start, cand_wall, hist, wall_force = lists.wcand_start, lists.wcand_wall, lists.hist_sw, rows.wall_force
+    cand_start, cand_wall, hist = lists.wcand_start, lists.wcand_wall, lists.hist_sw
+    force, torque, wall_force = totals.force, totals.torque, rows.wall_force
     for row in range(cand_start[i], cand_start[i + 1]):
         w = cand_wall[row]
         nx, ny, nz = wall_normal[w, 0], wall_normal[w, 1], wall_normal[w, 2]
@@ -30,42 +33,27 @@ def sphere_contacts(i, spheres, run, planes, lists, rows, totals):
                 hist[row, 1] = 0.0
                 hist[row, 2] = 0.0
             continue
+        arm = radius[i] - overlap
+        # contact point velocity of the sphere (arm along -n) relative to the wall
+        vx = vel[i, 0] - wall_vel[w, 0] - arm * (omega[i, 1] * nz - omega[i, 2] * ny)
+        vy = vel[i, 1] - wall_vel[w, 1] - arm * (omega[i, 2] * nx - omega[i, 0] * nz)
+        vz = vel[i, 2] - wall_vel[w, 2] - arm * (omega[i, 0] * ny - omega[i, 1] * nx)
+        rate = -(vx * nx + vy * ny + vz * nz)
         pp = params[mat[i], wall_mat[w]]
-        fx, fy, fz = plane_contact(i, spheres, run, totals, pp, overlap, (nx, ny, nz),
-                                   (wall_vel[w, 0], wall_vel[w, 1], wall_vel[w, 2]), hist, row)
+        fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx + rate * nx, vy + rate * ny,
+                                          vz + rate * nz, hist, row, mass[i], radius[i], dt)
+        fx, fy, fz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        torque[i, 0] -= arm * (ny * ftz - nz * fty)
+        torque[i, 1] -= arm * (nz * ftx - nx * ftz)
+        torque[i, 2] -= arm * (nx * fty - ny * ftx)
+        if rolling:
+            rx, ry, rz = coulomb.rolling_torque(omega[i, 0], omega[i, 1], omega[i, 2], pp[MU_ROLL], radius[i], fn)
+            torque[i, 0] += rx
+            torque[i, 1] += ry
+            torque[i, 2] += rz
         wall_force[row, 0] = -fx
         wall_force[row, 1] = -fy
         wall_force[row, 2] = -fz
-
-
-# inlined into the walls' and the facets' contacts (sphere_facet.sphere_contacts): a facet's is a plane's at the
-# point it touches
-@njit(cache=True, nogil=True, inline="always")
-def plane_contact(i, spheres, run, totals, pp, overlap, normal, surface_vel, hist, row):
-    """The force on sphere i of a plane of unit normal `normal` (towards the sphere) moving at surface_vel where
-    the sphere touches it, overlap deep: the law's with the parameters pp and the tangential history hist[row],
-    added with its torque (and the rolling resistance) to the sphere's (totals)."""
-    vel, omega, radius, mass = spheres.vel, spheres.omega, spheres.radius, spheres.mass
-    force, torque = totals.force, totals.torque
-    nx, ny, nz = normal
-    arm = radius[i] - overlap
-    # contact point velocity of the sphere (arm along -n) relative to the surface
-    vx = vel[i, 0] - surface_vel[0] - arm * (omega[i, 1] * nz - omega[i, 2] * ny)
-    vy = vel[i, 1] - surface_vel[1] - arm * (omega[i, 2] * nx - omega[i, 0] * nz)
-    vz = vel[i, 2] - surface_vel[2] - arm * (omega[i, 0] * ny - omega[i, 1] * nx)
-    rate = -(vx * nx + vy * ny + vz * nz)
-    fn, ftx, fty, ftz = contact_force(pp, overlap, rate, nx, ny, nz, vx + rate * nx, vy + rate * ny,
-                                      vz + rate * nz, hist, row, mass[i], radius[i], run.dt)
-    fx, fy, fz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
-    force[i, 0] += fx
-    force[i, 1] += fy
-    force[i, 2] += fz
-    torque[i, 0] -= arm * (ny * ftz - nz * fty)
-    torque[i, 1] -= arm * (nz * ftx - nx * ftz)
-    torque[i, 2] -= arm * (nx * fty - ny * ftx)
-    if run.rolling:
-        rx, ry, rz = coulomb.rolling_torque(omega[i, 0], omega[i, 1], omega[i, 2], pp[MU_ROLL], radius[i], fn)
-        torque[i, 0] += rx
-        torque[i, 1] += ry
-        torque[i, 2] += rz
-    return fx, fy, fz
