@@ -19,7 +19,7 @@ from . import worksharing
 from .contacts.sphere_facet import closest_point
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def build_cells(pos, min_cell_size):
     """Counting sort of the particles into cells at least `min_cell_size` wide over their bounding box; also
     returns the grid (cells per axis, lower corner, cell width)."""
@@ -67,7 +67,7 @@ def build_cells(pos, min_cell_size):
     return cell_start, cell_particles, particle_cell, dims, lo, cell
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _sphere_pairs(i, search, start, found):
     """Sphere i's partners j > i within reach, sorted: the pair list's search (PairSearch)."""
     pos, radius, skin, dims = search.pos, search.radius, search.skin, search.dims
@@ -101,7 +101,7 @@ def _sphere_pairs(i, search, start, found):
     return count - first
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _sort_range(values, first, stop):
     """Insertion sort of values[first:stop] (a sphere's few neighbours)."""
     for a in range(first + 1, stop):
@@ -121,14 +121,14 @@ def _sort_range(values, first, stop):
 RUNS_PER_LANE = 8
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def sphere_runs(n):
     """Spheres per run, and runs, of n spheres: at least RUNS_PER_LANE runs for each of the work-sharing lanes."""
     run = max(16, n // (worksharing.LANES * RUNS_PER_LANE))
     return run, (n + run - 1) // run
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _room(values, used, needed):
     """values, or a copy twice as long holding its first `used` entries, until `needed` entries fit."""
     if needed <= values.shape[0]:
@@ -146,7 +146,7 @@ def _room(values, used, needed):
 # spheres (sphere_runs) has its share of one array, sized from the previous list (`expected` rows), and the
 # shares are closed up in run order after: the same list as one thread's. A run that outgrows its share sends
 # the whole list back to counting first.
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _most_in_a_cell(cell_start):
     most = 0
     for c in range(cell_start.shape[0] - 1):
@@ -154,7 +154,7 @@ def _most_in_a_cell(cell_start):
     return most
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _room_a_run(n, expected, most):
     """Rows of a run's share: twice the expected rows of its spheres, and one sphere's most."""
     run, _ = sphere_runs(n)
@@ -175,7 +175,7 @@ FacetSearch = namedtuple("FacetSearch", ("pos", "radius", "depth", "skin", "vert
                                          "plane_norm", "lo", "cell", "dims", "cell_start", "members"))
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def _each_sphere(n, pairs, facets, start, found, counts):
     run, runs = sphere_runs(n)
     taken = worksharing.counter()
@@ -190,7 +190,7 @@ def _each_sphere(n, pairs, facets, start, found, counts):
             r = worksharing.next_block(taken)
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def _into_shares(n, pairs, facets, room, most, at, found, counts, overflow):
     run, runs = sphere_runs(n)
     taken = worksharing.counter()
@@ -212,7 +212,7 @@ def _into_shares(n, pairs, facets, room, most, at, found, counts, overflow):
             r = worksharing.next_block(taken)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _grouped(parallel, n, pairs, facets, most, expected):
     """The rows of n spheres grouped by sphere, its CSR starts and its rows; each sphere's are found by one
     task, in parallel unless `parallel` is None. most: the most rows one sphere can have; expected: about how
@@ -247,7 +247,7 @@ def _grouped(parallel, n, pairs, facets, most, expected):
     return start, found
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def _close_up(at, counts, start, shares, out):
     """Each sphere's rows from shares[at[i]:] to out[start[i]:] (its place in the list)."""
     n = counts.shape[0]
@@ -258,7 +258,7 @@ def _close_up(at, counts, start, shares, out):
                 out[start[i] + k] = shares[at[i] + k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def csr_start(counts):
     """Row starts of a list grouped by sphere from each sphere's count."""
     start = np.zeros(counts.shape[0] + 1, np.int64)
@@ -335,7 +335,7 @@ def build_cross_pairs(pos_a, radius_a, pos_b, radius_b, skin):
     return out_a, out_b
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def pairs_by_particle(n, pair_i, pair_j):
     """CSR of each particle's pairs in increasing pair order; an entry is 2*pair + (0: first, 1: second)."""
     start = np.zeros(n + 1, np.int64)
@@ -355,7 +355,7 @@ def pairs_by_particle(n, pair_i, pair_j):
     return start, entries
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _facet_grid(verts, tri, reach, cell):
     nf = tri.shape[0]
     lo = np.empty(3)
@@ -410,7 +410,7 @@ def _facet_grid(verts, tri, reach, cell):
     return lo, cell, dims, counts, members
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _planes(verts, tri):
     """Each facet's normal, not normalised (edge cross product), and its length."""
     normal = np.empty((tri.shape[0], 3))
@@ -426,7 +426,7 @@ def _planes(verts, tri):
     return normal, norm
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _height(pos, i, verts, a, b, c):
     """Signed distance of sphere i's centre from the plane of triangle abc (outward side positive)."""
     e1x, e1y, e1z = verts[b, 0] - verts[a, 0], verts[b, 1] - verts[a, 1], verts[b, 2] - verts[a, 2]
@@ -438,7 +438,7 @@ def _height(pos, i, verts, a, b, c):
             + (pos[i, 2] - verts[a, 2]) * nz) / math.sqrt(nx * nx + ny * ny + nz * nz)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _sphere_facets(i, search, start, found):
     """The facets sphere i may touch, in increasing order (the grid's cells list their facets so): the facet
     list's search (FacetSearch)."""
@@ -509,7 +509,7 @@ def build_facet_candidates(parallel, pos, radius, verts, tri, depth, skin, expec
     return _grouped(parallel, n, None, search, most, expected)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def candidate_owner(start):
     owner = np.empty(start[-1], np.int64)
     for i in range(start.shape[0] - 1):
@@ -518,7 +518,7 @@ def candidate_owner(start):
     return owner
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def build_wall_candidates(pos, radius, wall_point, wall_normal, skin):
     """Walls each sphere may touch before the next rebuild (CSR by sphere, walls in increasing order)."""
     n = pos.shape[0]
@@ -538,7 +538,7 @@ def build_wall_candidates(pos, radius, wall_point, wall_normal, skin):
     return start, found[:count].copy()
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _carry_sphere(i, old_start, old_b, old_hist, new_start, new_b, hist):
     o = old_start[i]
     for p in range(new_start[i], new_start[i + 1]):
@@ -549,13 +549,13 @@ def _carry_sphere(i, old_start, old_b, old_hist, new_start, new_b, hist):
                 hist[p, k] = old_hist[o, k]
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def _carry_parallel(old_start, old_b, old_hist, new_start, new_b, hist):
     for i in prange(new_start.shape[0] - 1):
         _carry_sphere(i, old_start, old_b, old_hist, new_start, new_b, hist)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def carry_rows(parallel, old_start, old_b, old_hist, new_start, new_b):
     """History rows of a new list grouped by sphere (CSR starts, second members increasing in each sphere's
     rows): the old row of the same contact, zero for a new one; a sphere a task unless `parallel` is None."""
@@ -570,7 +570,7 @@ def carry_rows(parallel, old_start, old_b, old_hist, new_start, new_b):
     return hist
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def first_member_start(n, first):
     """CSR starts of a list sorted by its first members (a pair list) over n spheres."""
     start = np.zeros(n + 1, np.int64)

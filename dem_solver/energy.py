@@ -32,14 +32,14 @@ START_MECHANICAL, START_ELASTIC, STARTED, PEAK_KINETIC = 9, 10, 11, 12
 SIZE = 13
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def shear(hist, row, ks):
     if hist.shape[0] == 0 or ks <= 0.0:
         return 0.0
     return 0.5 * (hist[row, SHEAR] ** 2 + hist[row, SHEAR + 1] ** 2 + hist[row, SHEAR + 2] ** 2) / ks
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def plane_contact(volume, depth, kn, ks, hist, row):
     """U of one volumetric contact against a plane: overlap volume, its centroid's depth behind the plane."""
     return kn * volume * depth + shear(hist, row, ks)
@@ -65,7 +65,7 @@ def facet_contacts(cand_facet, owner, contact, facet_normals, facet_offsets, mat
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def pair_contacts(pair_i, pair_j, contact, mat, params, hist):
     """U of the polyhedron pairs (columns of poly_poly's contact: volume 0, area 7), as lenses."""
     total = 0.0
@@ -80,7 +80,7 @@ def pair_contacts(pair_i, pair_j, contact, mat, params, hist):
     return total
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def add_power(energy, slot, power, dt):
     """Trapezoidal rule over the steps: this step's power counts half now and half once the next step's sample
     is taken (the half kept apart in slot + 1 until then)."""
@@ -105,7 +105,7 @@ def add_inflow(energy: np.ndarray, mechanical: float) -> None:
         energy[START_MECHANICAL] += mechanical
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def wall_power(vertex_force, vert_vel, wall_force, wall_active, wall_vel):
     """The power of the facets and the walls on the particles (minus that of the particles' forces on them; a
     wall that waits does none)."""

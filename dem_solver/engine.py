@@ -27,7 +27,7 @@ from .polyhedra.rotation import world_omega
 from .polyhedra.shape import update_world
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _add_loads(loads, step, ext_force):
     """Each load's share onto its spheres at this step's strength (records.Loads; None: the scene has none)."""
     if loads is None:
@@ -40,7 +40,7 @@ def _add_loads(loads, step, ext_force):
                 ext_force[i, k] += factor * sphere_load[load, i, k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _sphere_move(spheres, lists, totals, step):
     """The spheres' largest move since the lists were built: as the last sphere pass measured it, but at the
     window's start (None: no spheres)."""
@@ -49,7 +49,7 @@ def _sphere_move(spheres, lists, totals, step):
     return np.sqrt(sphere_phases.max_move2(spheres.pos, lists.ref_pos) if step == 0 else totals.block_move2.max())
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _load_power(loads, step, vel):
     """The power of the loads on the spheres at this step's strength for velocities `vel` (None: no loads)."""
     if loads is None:
@@ -200,7 +200,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         # 5. integration
         if polyhedra is not None:
             poly_phases.gather(spheres, poly_lists, work, nw, totals)
-            elastic = poly_phases.elastic_energy(pairs, bodies, poly_lists, work, surface, run)
+            elastic = poly_phases.contact_energy(pairs, bodies, poly_lists, work, surface, run)
             kinetic, potential, contact_power, damping_power, body_load_power = poly_phases.integrate(
                 bodies, work, run, body_rows.p_force_last, loads, step)
         if spheres is not None:
@@ -349,7 +349,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
             records.Polyhedra(bodies=bodies, rows=rows_now), lists, contacts, peak)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _sphere_peak(lists, contacts, vertex_force_last, peak):
     """records.Peak of this step in a scene of spheres: copies of their facet contacts."""
     return records.Peak(vertex_force_peak=vertex_force_last.copy(), pk_facet=peak.pk_facet,
@@ -360,7 +360,7 @@ def _sphere_peak(lists, contacts, vertex_force_last, peak):
                             pk_c_weight=contacts.c_weight.copy(), pk_c_overlap=contacts.c_overlap.copy())
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _peak(poly_lists, lists, contacts, vertex_force_last):
     """records.Peak of this step: copies of the polyhedra's and the spheres' facet contacts."""
     return records.Peak(vertex_force_peak=vertex_force_last.copy(), pk_facet=poly_lists.pf_facet.copy(),
@@ -372,7 +372,7 @@ def _peak(poly_lists, lists, contacts, vertex_force_last):
                         pk_c_overlap=contacts.c_overlap.copy())
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _start_walls(polyhedra, spheres, walls):
     """Every waiting wall started, each placed its start gap (wall_gap; negative: none) from the particles."""
     world_verts = np.zeros((0, 3))

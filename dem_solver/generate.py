@@ -15,7 +15,7 @@ from .contacts.sphere_facet import closest_point
 ATTEMPTS_PER_SPHERE = 2000
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _winding_and_clearance(p, verts, tri):
     """Generalised winding number of the closed surface about p, and p's distance to it."""
     total = 0.0

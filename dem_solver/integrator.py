@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, kinematic, gravity, cundall, dt):
     free = 0.0 if kinematic[i] else 1.0
     scale_v = free * dt * inv_mass[i]
@@ -27,7 +27,7 @@ def step_sphere(i, pos, vel, omega, force, torque, mass, inv_mass, inv_inertia, 
         pos[i, k] += dt * v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def cundall_damping(force, velocity, alpha):
     """Local non-viscous damping: each component loses alpha |F| against its velocity."""
     for k in range(3):
@@ -37,7 +37,7 @@ def cundall_damping(force, velocity, alpha):
             force[k] += alpha * abs(force[k])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def place_facets(vert_local, u_start, u_end, frac, vert_body, rot, centre, verts):
     """Facet vertices at fraction `frac` of the window: the FE displacement interpolated in time, then, for a
     vertex of a moving body (vert_body >= 0, its position relative to the body's centre as drawn in
@@ -56,7 +56,7 @@ def place_facets(vert_local, u_start, u_end, frac, vert_body, rot, centre, verts
         verts[v, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + centre[b, 2]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def add_in_body_frame(vertex_force_sum, vertex_force, vert_body, rot):
     """Adds this step's vertex forces into the window's sum, those on a moving body's vertices turned into its
     own axes with this step's rotation (R^T f), as its elastic solve wants them: a turning body's load summed in
@@ -75,7 +75,7 @@ def add_in_body_frame(vertex_force_sum, vertex_force, vert_body, rot):
         vertex_force_sum[v, 2] += r[0, 2] * fx + r[1, 2] * fy + r[2, 2] * fz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, omega, verts, vert_vel):
     """Facet vertex velocities at this step: the FE displacement's rate, turned with its body, plus the rigid
     motion's surface velocity d' + omega x (x - c) (velocity, omega: (n_bodies, 3)); returns whether any
@@ -99,7 +99,7 @@ def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, o
     return moving
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def moving_facets(tri, vert_body, u_start, u_end):
     """(nf,) whether a facet moves in this window: a corner of a moving body or displaced by the FE body."""
     moving = np.zeros(tri.shape[0], np.bool_)

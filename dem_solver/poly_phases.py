@@ -25,7 +25,7 @@ TOL_REL = 1e-12
 PARALLEL_FROM_BODIES = 64
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _apart(world_verts, v0, v1, normals, offsets, tol):
     """True if every vertex is outside one of a facet region's planes (no overlap, without clipping)."""
     for p in range(normals.shape[0]):
@@ -40,7 +40,7 @@ def _apart(world_verts, v0, v1, normals, offsets, tol):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _wall_rows(first, stop, shapes, planes, wall_rows, run, ws):
     """Rows b * nw + w of bodies b = first..stop-1 against each wall w (planes.wall_vel: the walls' velocity, zero
     for one that waits); wall_rows.elastic[row] its elastic energy (energy.plane_contact)."""
@@ -92,7 +92,7 @@ def _wall_rows(first, stop, shapes, planes, wall_rows, run, ws):
 # polyhedron-sphere contacts are each a task's own: taken as they come (worksharing.py) by POLY_LANES lanes,
 # each with its own clip workspaces, so no result depends on which thread did it. The arrays go in as records
 # (records.py), as in sphere_phases.py.
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _body_rows(first, stop, shapes, facet_rows, planes, wall_rows, run, ws, ws_plane, rot):
     """Bodies first..stop-1: world vertices and planes, facet rows and contacts, wall rows (a call a run of
     bodies, not a body: each call passes some twenty arrays)."""
@@ -117,7 +117,7 @@ def _body_rows(first, stop, shapes, facet_rows, planes, wall_rows, run, ws, ws_p
     _wall_rows(first, stop, shapes, planes, wall_rows, run, ws)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _pair_rows(first, stop, shapes, pair_rows, run, ws):
     params, mat = run.params, shapes.material
     for p in range(first, stop):
@@ -125,7 +125,7 @@ def _pair_rows(first, stop, shapes, pair_rows, run, ws):
         poly_poly._pair(p, a, b, shapes, params[mat[a], mat[b]], run.dt, TOL_REL, pair_rows, ws)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _sphere_rows(first, stop, shapes, spheres, cross, run):
     for c in range(first, stop):
         poly_sphere.row(c, shapes, spheres, cross, run.params, run.dt)
@@ -142,12 +142,12 @@ POLY_TASKS = 256
 BODIES_PER_TASK = 8
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _task_size(count, least):
     return max(least, (count + POLY_TASKS - 1) // POLY_TASKS)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _rows_serial(pairs_kernels, sphere_kernels, shapes, facet_rows, planes, wall_rows, pair_rows, spheres, cross, run,
                  workspaces):
     _body_rows(0, shapes.pos.shape[0], shapes, facet_rows, planes, wall_rows, run, workspaces.facet, workspaces.plane,
@@ -158,7 +158,7 @@ def _rows_serial(pairs_kernels, sphere_kernels, shapes, facet_rows, planes, wall
         _sphere_rows(0, cross.body.shape[0], shapes, spheres, cross, run)
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def _bodies_parallel(shapes, facet_rows, planes, wall_rows, run, bank_facet, bank_plane, rot_bank):
     n = shapes.pos.shape[0]
     size = _task_size(n, BODIES_PER_TASK)
@@ -174,7 +174,7 @@ def _bodies_parallel(shapes, facet_rows, planes, wall_rows, run, bank_facet, ban
             t = worksharing.next_block(taken)
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def _rows_parallel(pairs_kernels, sphere_kernels, shapes, pair_rows, spheres, cross, run, bank_pair):
     """The pair rows' tasks, then the polyhedron-sphere rows', in one region."""
     m = pair_rows.pair_i.shape[0] if pairs_kernels is not None else 0
@@ -196,7 +196,7 @@ def _rows_parallel(pairs_kernels, sphere_kernels, shapes, pair_rows, spheres, cr
             t = worksharing.next_block(taken)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _penetration(owner, cand_facet, pf_contact, world_verts, vbeg, facet_normals, facet_offsets):
     """Deepest point of any body behind the plane of a facet it overlaps."""
     deepest = 0.0
@@ -212,7 +212,7 @@ def _penetration(owner, cand_facet, pf_contact, world_verts, vbeg, facet_normals
     return deepest
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def shapes_of(bodies):
     """The bodies as the contact kernels read them (records.Shapes)."""
     return records.Shapes(pos=bodies.p_pos, quat=bodies.p_quat, vel=bodies.p_vel, omega=bodies.p_omega,
@@ -224,7 +224,7 @@ def shapes_of(bodies):
                           world_offsets=bodies.world_offsets)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def window_work(parallel, bodies, facets, n_walls):
     """The window's arrays of the polyhedra's phases (records.PolyWork); `parallel` as sphere_phases has it."""
     n = bodies.p_pos.shape[0]
@@ -245,7 +245,7 @@ def window_work(parallel, bodies, facets, n_walls):
         bank_pair=clip.workspace_bank(lanes, ws_pair), rot_bank=np.empty((lanes, 3, 3)))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def facet_regions(surface, bodies, work, first):
     """The facets' regions for polyhedra where they are now (every facet's at the window's start, `first`; then
     those of the facets that move) and their groups by shared plane."""
@@ -254,7 +254,7 @@ def facet_regions(surface, bodies, work, first):
     poly_facet.plane_groups(work.facet_normals, work.facet_offsets, work.facet_plane, work.plane_count, first)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _lists(pairs, facet_rows, cross):
     """records.PolyLists of these list arrays, their step arrays at zero: pairs (pp_i, pp_j, hist, cache), facet
     rows (start, facet, hist, force, weight, contact, footprints, footprint count), polyhedron-sphere rows (body,
@@ -273,7 +273,7 @@ def _lists(pairs, facet_rows, cross):
                              ps_torque_body=np.zeros((mc, 3)), ps_torque_sphere=np.zeros((mc, 3)))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def lists_of(body_rows):
     """The lists as the last window left them (the facet rows' last forces and footprints kept: the solver
     reports them)."""
@@ -283,7 +283,7 @@ def lists_of(body_rows):
                    r.pf_count), (r.ps_body, r.ps_sphere, r.hist_ps))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def rebuild(bodies, surface, skin, lists, spheres):
     """The polyhedra's lists built anew (pairs, facet rows, and with `spheres` (records.Spheres, None: the scene
     has none) polyhedron-sphere rows) with the shear histories of the contacts that stay."""
@@ -313,7 +313,7 @@ def rebuild(bodies, surface, skin, lists, spheres):
                    np.zeros(nc, np.int64)), (ps_body, ps_sphere, hist_ps))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def contact_rows(parallel, pairs, spheres, bodies, body_rows, lists, work, surface, planes, run):
     """Every polyhedron's rows of this step: world frames, facet, wall, pair and polyhedron-sphere contacts
     (`pairs` None: a scene of one polyhedron, no pair kernels compiled; `spheres` None: no spheres)."""
@@ -340,7 +340,7 @@ def contact_rows(parallel, pairs, spheres, bodies, body_rows, lists, work, surfa
                      work.workspaces)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def gather(spheres, lists, work, n_walls, outside):
     """Each body's force and torque from its rows in a fixed order (pairs, facets, walls, spheres); the
     polyhedron-sphere rows' reactions go onto the spheres' forces from outside (`outside`, records.Totals)."""
@@ -371,8 +371,8 @@ def gather(spheres, lists, work, n_walls, outside):
                            lists.ps_torque_sphere, force, torque, outside.ext_force, outside.ext_torque)
 
 
-@njit(cache=True, nogil=True)
-def elastic_energy(pairs, bodies, lists, work, surface, run):
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
+def contact_energy(pairs, bodies, lists, work, surface, run):
     """U of the polyhedra's contacts now (energy.py)."""
     elastic = energy.facet_contacts(lists.pf_facet, lists.pf_owner, lists.pf_contact, work.facet_normals,
                                     work.facet_offsets, bodies.p_material, surface.facet_mat, run.params,
@@ -385,7 +385,7 @@ def elastic_energy(pairs, bodies, lists, work, surface, run):
     return elastic
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _load(loads, step, b, k):
     """Component k of the loads on body b at this step's strength."""
     total = 0.0
@@ -394,7 +394,7 @@ def _load(loads, step, b, k):
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def integrate(bodies, work, run, contact_force_last, loads, step):
     """Damps and integrates the bodies a step from their gathered forces (the contact force kept in
     contact_force_last) and the loads at this step's strength (records.Loads, None: the scene has none);
@@ -446,14 +446,14 @@ def integrate(bodies, work, run, contact_force_last, loads, step):
     return kinetic, potential, contact_power, damping_power, load_power
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def penetration(bodies, lists, work):
     """Deepest point of any body behind the plane of a facet it overlaps."""
     return _penetration(lists.pf_owner, lists.pf_facet, lists.pf_contact, bodies.world_vertices, bodies.vbeg,
                         work.facet_normals, work.facet_offsets)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def rows_of(lists, hist_pw, ref_pos, force_last):
     """records.BodyRows of the lists as they are now (the checkpointed state)."""
     return records.BodyRows(pp_i=lists.pp_i, pp_j=lists.pp_j, hist_pp=lists.hist_pp, pp_cache=lists.pp_cache,

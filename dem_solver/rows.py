@@ -6,7 +6,7 @@ of compile for the first one in a kernel set, against well under a second for th
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def copy_into(dst, src):
     for i in range(dst.shape[0]):
         for k in range(dst.shape[1]):

@@ -19,12 +19,12 @@ BLOCK_COLUMNS = 5
 CONTACT_POWER, DAMPING_POWER, DRIVEN_POWER, KINETIC, GRAVITY = range(BLOCK_COLUMNS)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _back(spheres, dt, i, k):
     return spheres.pos[i, k] - dt * spheres.vel[i, k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def elastic(spheres, run, lists, contacts, walls, surface, moved_at):
     """U of the spheres' pair, wall and facet contacts at the step before the state's (the walls have moved
     since by their step `moved_at` of the window, none for -1)."""
@@ -58,7 +58,7 @@ def elastic(spheres, run, lists, contacts, walls, surface, moved_at):
     return total
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def step_sums(totals):
     """The step's sums over the blocks of the sphere pass: kinetic and gravitational energy, the powers of the
     contacts, of the damping and of the drives (in block order: the same bits serial or parallel)."""
@@ -69,7 +69,7 @@ def step_sums(totals):
     return sums[KINETIC], sums[GRAVITY], sums[CONTACT_POWER], sums[DAMPING_POWER], sums[DRIVEN_POWER]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def bond_energy(bonds):
     """U of the intact bonds: F_n^2 / (2 k_n A) + |F_s|^2 / (2 k_s A) + M_t^2 / (2 k_s J) + |M_b|^2 / (2 k_n I)
     (None: the scene has none)."""
@@ -89,6 +89,6 @@ def bond_energy(bonds):
     return total
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _sum_sq(state, b, col):
     return state[b, col] ** 2 + state[b, col + 1] ** 2 + state[b, col + 2] ** 2

@@ -24,7 +24,7 @@ SERIAL, PARALLEL = None, True
 # step (8k settled spheres, 1.1 against 7.9 M particle-steps/s). The wall and facet contacts are inlined too: a
 # call that passes the records is some 300 machine words wide, and the 8k bed ran 10 % slower for it. The
 # arrays the loop itself reads come out of the records once, before it.
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def sphere_steps(block, blocks, spheres, run, planes, surface, lists, rows, contacts, totals):
     """Gathers the contacts of the spheres of block `block` (blocks[block] to blocks[block + 1] - 1; totals'
     ext_force/ext_torque: forces from outside the sphere kernels, e.g. of polyhedra, no rows for none),
@@ -99,14 +99,14 @@ COST_SPHERE, COST_PAIR_ROW, COST_WALL_ROW, COST_FACET_ROW = 4, 1, 8, 60
 BLOCKS = 64
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _sphere_cost(i, p_start, wcand_start, cand_start):
     return (COST_SPHERE + COST_PAIR_ROW * (p_start[i + 1] - p_start[i])
             + COST_WALL_ROW * (wcand_start[i + 1] - wcand_start[i])
             + COST_FACET_ROW * (cand_start[i + 1] - cand_start[i]))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def balanced_blocks(n_blocks, p_start, wcand_start, cand_start):
     """Boundaries of n_blocks runs of consecutive spheres of about equal work in the sphere pass.
 
@@ -135,7 +135,7 @@ def sphere_blocks(p_start, wcand_start, cand_start):
     return balanced_blocks(BLOCKS, p_start, wcand_start, cand_start)
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, rows, contacts, totals):
     taken = worksharing.counter()
     for _ in prange(worksharing.LANES):
@@ -159,7 +159,7 @@ def sphere_pass(parallel, blocks, spheres, run, planes, surface, lists, rows, co
         sphere_pass_parallel(blocks, spheres, run, planes, surface, lists, rows, contacts, totals)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def max_move2(pos, ref):
     """The largest squared distance of a row of pos from the same row of ref."""
     m = 0.0

@@ -18,7 +18,7 @@ PEN_MAX, PEN_NOW, PEN_STEP, REST_STEPS = 0, 1, 2, 3
 EQUILIBRIUM_CHECK_EVERY = 10
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def group_sum(in_group, force):
     """Sum of the rows of `force` whose own index is in the group (walls, bodies, spheres)."""
     x, y, z = 0.0, 0.0, 0.0
@@ -30,7 +30,7 @@ def group_sum(in_group, force):
     return x, y, z
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def group_rows_sum(facet, in_group, force):
     """Sum of the contact rows whose facet is in the group."""
     x, y, z = 0.0, 0.0, 0.0
@@ -44,7 +44,7 @@ def group_rows_sum(facet, in_group, force):
 
 # The stops' sums, each a call of the engine's rather than inlined into it: numba's compile of one function grows
 # faster than its length (the engine with them inlined compiled 8 s longer in a scene of spheres).
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def sphere_group_force(stop, totals, lists, contacts):
     """The force limit's sums of the spheres: the group's spheres' contact forces and the group's facets' forces
     from the spheres (to be taken off)."""
@@ -53,7 +53,7 @@ def sphere_group_force(stop, totals, lists, contacts):
     return sx, sy, sz, cx, cy, cz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def body_group_force(stop, body_rows, poly_lists):
     """The force limit's sums of the polyhedra, as sphere_group_force's."""
     bx, by, bz = group_sum(stop.body_in_group, body_rows.p_force_last)
@@ -61,21 +61,21 @@ def body_group_force(stop, body_rows, poly_lists):
     return bx, by, bz, px, py, pz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def sphere_settling(spheres, totals, gravity):
     """The spheres' kinetic energy, and their sums of |net force| and |contact force| (the free ones)."""
     net, contact = unbalanced_sums(totals.force, spheres.mass, gravity, spheres.kinematic, True)
     return kinetic(spheres.vel, spheres.omega, spheres.mass, spheres.inv_inertia), net, contact
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def body_settling(bodies, body_rows, gravity):
     """The polyhedra's, as sphere_settling's."""
     net, contact = unbalanced_sums(body_rows.p_force_last, bodies.p_mass, gravity, bodies.p_mass, False)
     return body_kinetic(bodies.p_vel, bodies.p_omega, bodies.p_angmom, bodies.p_mass), net, contact
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def walls_waiting(walls):
     """Whether a wall waits for the particles to rest."""
     for w in range(walls.wall_point.shape[0]):
@@ -84,7 +84,7 @@ def walls_waiting(walls):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def kinetic(vel, omega, mass, inv_inertia):
     """Kinetic energy of spheres (inv_inertia (n,): zero where rotation is off)."""
     e = 0.0
@@ -95,7 +95,7 @@ def kinetic(vel, omega, mass, inv_inertia):
     return e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def body_kinetic(vel, omega, ang_mom, mass):
     """Kinetic energy of polyhedra: translation and (omega . L) / 2."""
     e = 0.0
@@ -105,7 +105,7 @@ def body_kinetic(vel, omega, ang_mom, mass):
     return e
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def unbalanced_sums(force, mass, gravity, kinematic, some_held):
     """(sum of |net force|, sum of |contact force|) over the particles (contact force in `force`) but those held
     (kinematic[i], read where some_held)."""
@@ -122,7 +122,7 @@ def unbalanced_sums(force, mass, gravity, kinematic, some_held):
     return net, contact
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def at_rest(vel, omega, radius, rest_speed):
     """Whether every particle's centre and every point of it move slower than rest_speed."""
     for b in range(vel.shape[0]):
@@ -133,7 +133,7 @@ def at_rest(vel, omega, radius, rest_speed):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def place_wall(w, wall_point, wall_normal, world_verts, s_pos, s_radius, gap):
     """Moves wall w along its normal so the nearest polyhedron vertex or sphere surface in front of it is `gap`
     away."""
@@ -153,7 +153,7 @@ def place_wall(w, wall_point, wall_normal, world_verts, s_pos, s_radius, gap):
     wall_point[w, 2] += shift * nz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def deepest_overlap(overlap):
     deepest = 0.0
     for c in range(overlap.shape[0]):

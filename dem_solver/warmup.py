@@ -64,7 +64,7 @@ def _stand_in_section(polyhedra: int, spheres: int) -> dict:
                for k in range(spheres)]
     volumetric = {"law": "volumetric", "volumetric_stiffness": 5e10, "tangential_stiffness": 1e7,
                   "friction_angle": 0.5}
-    section = {"materials": [{"name": "grain", "density": 2600.0}, {"name": "rock", "density": 2700.0},
+    section = {"materials": [{"name": "grain", "density": 2600.0, "young": 1e8}, {"name": "rock", "density": 2700.0},
                              {"name": "steel"}],
                "facet_material": "steel",
                "contact": {"law": "hertz_mindlin", "restitution": 0.5, "friction": 0.5, "rolling_friction": 0.1},

@@ -22,7 +22,7 @@ VOLUME, NORMAL_WORK, SHEAR_WORK = 0, 1, 2     # the columns of the (n_facets, 3)
 COLUMNS = 3
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _add(wear, f, fx, fy, fz, nx, ny, nz, slip, coefficient, hardness):
     fn = abs(fx * nx + fy * ny + fz * nz)
     ft = max(0.0, fx * fx + fy * fy + fz * fz - fn * fn) ** 0.5
@@ -31,7 +31,7 @@ def _add(wear, f, fx, fy, fz, nx, ny, nz, slip, coefficient, hardness):
     wear[f, SHEAR_WORK] += ft * slip
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def polyhedron_rows(wear, cand_facet, force, contact, hist):
     """The polyhedra's facet rows (poly_facet's contact array: volume, the contact's normal) into `wear`
     (records.Wear; None: wear off, and nothing of this is compiled)."""
@@ -48,7 +48,7 @@ def polyhedron_rows(wear, cand_facet, force, contact, hist):
                  contact[r, ROW_NORMAL + 1], contact[r, ROW_NORMAL + 2], slip, coefficient, hardness)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def sphere_rows(spheres, run, surface, lists, contacts, wear):
     """The spheres' facet rows (sphere_facet's per-row force, point, normal, weights and overlap). A sphere's
     contact slides when its tangential force is at the Coulomb cap, mu F_n; it then slips |v_t| dt, v_t the

@@ -27,12 +27,12 @@ def _fetch_add_one(typingctx, counter, index):
     return types.int64(counter, index), codegen
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def next_block(counter):
     """The next block nobody has taken (counter: one int64, 0 at the region's start)."""
     return _fetch_add_one(counter, 0)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def counter():
     return np.zeros(1, np.int64)

@@ -228,3 +228,95 @@ def test_kernels_take_records_and_the_long_argument_lists_only_shrink():
     assert not grown, f"take records (dem_solver/records.py): {grown}"
     shortened = sorted(set(LONG_ARGUMENT_LISTS) - set(found))
     assert not shortened, f"no longer long, take off LONG_ARGUMENT_LISTS: {shortened}"
+
+
+# ---------------------------------------------------------------- kernels compiled without numba's CPython wrapper
+def _jit_options(fn: ast.FunctionDef) -> dict | None:
+    """The keyword options of fn's njit decorator (None: not compiled)."""
+    for decorator in fn.decorator_list:
+        call = decorator if isinstance(decorator, ast.Call) else None
+        target = call.func if call else decorator
+        if getattr(target, "id", getattr(target, "attr", "")) == "njit":
+            return {k.arg: getattr(k.value, "value", None) for k in call.keywords} if call else {}
+    return None
+
+
+def _aliases(tree: ast.Module, module: str, is_package: bool) -> dict[str, str]:
+    """Each name a file binds by an import, anywhere in it, to the dotted name it stands for."""
+    package = module if is_package else module.rpartition(".")[0]
+    found = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                found[alias.asname or alias.name.split(".")[0]] = alias.name if alias.asname else alias.name.split(".")[0]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([node.module] if node.module else []))
+            for alias in node.names:
+                found[alias.asname or alias.name] = f"{base}.{alias.name}"
+    return found
+
+
+def _dotted(node: ast.expr) -> str | None:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        head = _dotted(node.value)
+        return None if head is None else f"{head}.{node.attr}"
+    return None
+
+
+def _python_calls() -> tuple[set[str], set[str]]:
+    """What is called from Python (outside compiled functions) in our sources, the tests, the benchmarks and the
+    configs' scripts: the dotted names of the calls whose names resolve through the imports, and the last names
+    of those called on an object (`law.elastic_energy(...)`: any kernel of that name may be the one called)."""
+    calls, on_objects = set(), set()
+    for top in OURS + ("tests", "benchmarks", "configs"):
+        for path in sorted((ROOT / top).rglob("*.py")):
+            tree = ast.parse(path.read_text(), str(path))
+            module = _module_name(path)
+            aliases = _aliases(tree, module, path.name == "__init__.py")
+            own = {node.name for node in tree.body if isinstance(node, ast.FunctionDef)}
+
+            def visit(node, compiled):
+                for child in ast.iter_child_nodes(node):
+                    inside = compiled or (isinstance(child, ast.FunctionDef) and _jit_options(child) is not None)
+                    if isinstance(child, ast.Call) and not compiled:
+                        name = _dotted(child.func)
+                        if name:
+                            head, _, rest = name.partition(".")
+                            if head in aliases:
+                                calls.add(aliases[head] + (f".{rest}" if rest else ""))
+                            elif head in own and not rest:
+                                calls.add(f"{module}.{head}")
+                            elif rest:
+                                on_objects.add(name.rpartition(".")[2])
+                    visit(child, inside)
+            visit(tree, False)
+    return calls, on_objects
+
+
+def test_kernels_only_compiled_code_calls_have_no_python_wrapper_and_python_calls_none_of_them():
+    """numba's CPython wrapper of a kernel unboxes every array of every record it takes, and compiling the
+    wrappers was most of a cold compile (the press's 150 s, the sphere scenes' 44 s). So a kernel that only
+    compiled code calls is built without one (no_cpython_wrapper=True), and a kernel with one is called from
+    Python somewhere. Called from Python, a kernel without its wrapper crashes the interpreter: no Python code
+    (the solvers', the master's, the tests', the benchmarks') may call one."""
+    calls, on_objects = _python_calls()
+    crashes, needless = [], []
+    for path in sorted((ROOT / "dem_solver").rglob("*.py")):
+        module = _module_name(path)
+        for node in ast.walk(ast.parse(path.read_text())):
+            options = _jit_options(node) if isinstance(node, ast.FunctionDef) else None
+            if options is None:
+                continue
+            name = f"{module}.{node.name}"
+            called = name in calls or node.name in on_objects
+            if options.get("no_cpython_wrapper") and called:
+                crashes.append(name)
+            if not options.get("no_cpython_wrapper") and not called:
+                needless.append(name)
+    assert not crashes, f"called from Python but compiled without its wrapper: {crashes}"
+    assert not needless, f"compiled with a CPython wrapper no Python code calls: {needless}"

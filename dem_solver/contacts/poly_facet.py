@@ -252,7 +252,7 @@ def facet_overlaps(owner, shapes, rows, tol_rel, ws):
 
 # _row and _row_overlap, made for each row, inlined: a call that passes the records is a few hundred machine words
 # wide (sphere_phases.py)
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _row(c, body, f, shapes, rows, tol_rel, ws):
     vbeg, fbeg, ibeg = shapes.vbeg, shapes.fbeg, shapes.ibeg
     volume, cx, cy, cz, area, count = overlap(ws, shapes.world_vertices[vbeg[body]:vbeg[body + 1]],
@@ -262,7 +262,7 @@ def _row(c, body, f, shapes, rows, tol_rel, ws):
     _row_overlap(c, f, volume, cx, cy, cz, area, count, rows)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _row_overlap(c, f, volume, cx, cy, cz, area, count, rows):
     """Row c's overlap outputs (zeros and a fresh history if there is none)."""
     facet_normals, verts, tri, hist, c_weight = rows.normals, rows.verts, rows.tri, rows.hist, rows.weight
@@ -335,7 +335,7 @@ def plane_groups(normals, offsets, plane, count, rebuild):
         count[plane[f]] += 1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _same_planes(normals, offsets, f, g):
     for p in range(2):
         if offsets[f, p] != offsets[g, p]:
@@ -362,7 +362,7 @@ def facet_rows(shapes, rows, tol_rel, ws, ws_plane):
     plane_rows(0, rows.start.shape[0] - 1, shapes, rows, tol_rel, ws, ws_plane)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def plane_rows(first, stop, shapes, rows, tol_rel, ws, ws_plane):
     """facet_rows of bodies first..stop-1: writes their rows only, so runs of bodies can go side by side (each
     run with its workspaces)."""
@@ -426,7 +426,7 @@ def patch_forces(shapes, rows, params, dt):
     patches(0, rows.start.shape[0] - 1, shapes, rows, params, dt)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def patches(first_body, stop_body, shapes, rows, params, dt):
     """patch_forces of bodies first_body..stop_body-1. rows.members, rows.in_patch: scratch of a row each, of which
     each body uses its own rows, so runs of bodies can go side by side."""
@@ -461,7 +461,7 @@ def patches(first_body, stop_body, shapes, rows, params, dt):
             _patch_force(members[first:first + count], body, shapes, rows, params, dt)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _row_of_facet(cand_facet, first, last, f):
     """The row of facet f among rows first..last-1 (a body's, facets in increasing order), or -1."""
     lo, hi = first, last
@@ -474,7 +474,7 @@ def _row_of_facet(cand_facet, first, last, f):
     return lo if lo < last and cand_facet[lo] == f else -1
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _patch_force(members, body, shapes, rows, params, dt):
     """The force of one contact, the union of rows `members`, shared among them (patch_forces)."""
     pos, vel, omega, mass, mat = shapes.pos, shapes.vel, shapes.omega, shapes.mass, shapes.material
@@ -536,13 +536,13 @@ def _patch_force(members, body, shapes, rows, params, dt):
                 hist[r, k] = hist[lead, k]
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _has_history(hist, r):
     """A row that touched at the last step carries its contact's frame (a zero normal marks a fresh one)."""
     return hist[r, HISTORY_NORMAL] != 0.0 or hist[r, HISTORY_NORMAL + 1] != 0.0 or hist[r, HISTORY_NORMAL + 2] != 0.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def clear(c, hist, c_weight, footprint_count, contact):
     """Row c without overlap: what _row_overlap writes for it, without measuring."""
     reset_history(hist, c)
@@ -553,7 +553,7 @@ def clear(c, hist, c_weight, footprint_count, contact):
         contact[c, k] = 0.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _seen(plane, cand_facet, first, c, g):
     """True if a row before c (from `first`) has a facet of plane group g: that row's pass did c too."""
     for r in range(first, c):
@@ -562,7 +562,7 @@ def _seen(plane, cand_facet, first, c, g):
     return False
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _outside_a_side(ws, buf, nv, normals, offsets, tol):
     """True if every vertex of the part lies on or outside one side plane: what clip_by_planes would report as
     EMPTY, found before copying the part."""
@@ -589,7 +589,7 @@ def gather(start, c_force, c_torque, force, torque):
                 torque[body, k] += c_torque[c, k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _barycentric(px, py, pz, verts, a, b, c, nx, ny, nz):
     """Barycentric weights of p projected on triangle abc along n, clamped to the triangle (weights >= 0)."""
     wa = ((verts[b, 1] - py) * (verts[c, 2] - pz) - (verts[b, 2] - pz) * (verts[c, 1] - py)) * nx \

@@ -13,7 +13,7 @@ from ..laws.volumetric import contact_force, reset_history
 from ..polyhedra.clip import CLIPPED, FIRST, clip_by_planes, load, surface_normal, volume_centroid
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _all_outside(verts, nx, ny, nz, d, tol):
     for i in range(verts.shape[0]):
         if verts[i, 0] * nx + verts[i, 1] * ny + verts[i, 2] * nz - d < -tol:
@@ -21,7 +21,7 @@ def _all_outside(verts, nx, ny, nz, d, tol):
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _cached_separation(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol, code):
     if code > 0:
         k = code - 1
@@ -32,7 +32,7 @@ def _cached_separation(verts_a, normals_a, offsets_a, verts_b, normals_b, offset
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def find_separating_face(verts_a, normals_a, offsets_a, verts_b, normals_b, offsets_b, tol):
     """Cache code of a face plane of either body that has the other wholly outside, or 0 if none does
     (then only an edge-edge axis separates them, or they touch)."""
@@ -45,7 +45,7 @@ def find_separating_face(verts_a, normals_a, offsets_a, verts_b, normals_b, offs
     return 0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _centre_line(verts_a, verts_b):
     """Fallback normal when every face of the overlap lies on both bodies (A and B coincide there)."""
     dx = 0.0
@@ -110,7 +110,7 @@ def pair_forces(shapes, kernel, dt, tol_rel, pairs, ws):
         _pair(p, pairs.pair_i[p], pairs.pair_j[p], shapes, kernel, dt, tol_rel, pairs, ws)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _pair(p, a, b, shapes, kernel, dt, tol_rel, pairs, ws):
     world_vertices, world_normals, world_offsets = shapes.world_vertices, shapes.world_normals, shapes.world_offsets
     face_start, face_index, vbeg, fbeg, ibeg = shapes.face_start, shapes.face_index, shapes.vbeg, shapes.fbeg, \

@@ -14,7 +14,7 @@ from ..laws import table
 from ..laws.volumetric import contact_force, reset_history
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _segment_distance2(px, py, pz, ax, ay, az, bx, by, bz):
     ex, ey, ez = bx - ax, by - ay, bz - az
     len2 = ex * ex + ey * ey + ez * ez
@@ -103,7 +103,7 @@ def rows(shapes, spheres, cross, params, dt):
         row(c, shapes, spheres, cross, params, dt)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def row(c, shapes, spheres, cross, params, dt):
     """Row c of `rows`."""
     b, s = cross.body[c], cross.sphere[c]
@@ -156,7 +156,7 @@ def row(c, shapes, spheres, cross, params, dt):
     row_torque_sphere[c, 2] = -(rsx * fy - rsy * fx)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def gather(body, sphere, row_force, row_torque_body, row_torque_sphere, force, torque, s_force, s_torque):
     """Adds the rows to the polyhedra's force and torque and to the spheres' (in row order: the rows are sorted
     by (body, sphere), so the sums do not depend on how the list was built)."""

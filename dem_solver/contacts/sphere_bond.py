@@ -22,7 +22,7 @@ from numba import njit
 from .. import bonds as layout
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
     """The vector state[b, col:col+3], perpendicular to the old normal o, turned onto the plane of the new
     normal n by the rotation that takes o to n (v + k x v + k x (k x v) / (1 + o.n), k = o x n: exact, no
@@ -46,7 +46,7 @@ def _carry(state, b, col, nx, ny, nz, ox, oy, oz, spin):
     state[b, col], state[b, col + 1], state[b, col + 2] = vx - along * nx, vy - along * ny, vz - along * nz
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _anchor(values, tri, f, weight, b):
     """A value at a facet bond's anchor: the barycentric mean of its facet's vertex values."""
     a, c, d = tri[f, 0], tri[f, 1], tri[f, 2]
@@ -56,7 +56,7 @@ def _anchor(values, tri, f, weight, b):
             wa * values[a, 2] + wc * values[c, 2] + wd * values[d, 2])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def count(bonds):
     """How many bonds `bonds` (records.Bonds) holds; None (the scene has none): 0."""
     if bonds is None:
@@ -64,7 +64,7 @@ def count(bonds):
     return bonds.bond_pair.shape[0]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def bond_forces(spheres, run, planes, surface, bonds, step, out):
     """Each intact bond's state advanced by this step's motion (`step`: the run's) and its force on i and torques on
     i and j in its row of out (records.BondForces; zero for a broken bond); a bond that breaks is counted in
@@ -163,7 +163,7 @@ def bond_forces(spheres, run, planes, surface, bonds, step, out):
         torque_j[b, 2] = aj * cz - mt * nz - mz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def gather(bonds, rows, sphere_force, sphere_torque):
     """The bonds' rows (records.BondForces) added onto their spheres, in bond order."""
     if bonds is None:
@@ -180,7 +180,7 @@ def gather(bonds, rows, sphere_force, sphere_torque):
                 sphere_torque[j, k] += torque_j[b, k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def gather_walls(bonds, rows, wall_force):
     """The wall bonds' reactions added onto their walls, in bond order."""
     if bonds is None:
@@ -192,7 +192,7 @@ def gather_walls(bonds, rows, wall_force):
                 wall_force[-1 - pair[b, 1], k] -= rows.force[b, k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def gather_facets(bonds, rows, tri, n_walls, vertex_force):
     """The facet bonds' reactions added onto their facets' vertices by their anchors' weights, in bond order
     (as a contact's force goes to them)."""

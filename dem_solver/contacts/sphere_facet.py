@@ -26,7 +26,7 @@ FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = 0, 1, 2, 3, 4, 5
 COS_MERGE_ANGLE = math.cos(math.radians(30.0))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def closest_point(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """Barycentric weights (wa, wb, wc) of the point of triangle abc nearest to p, and its feature."""
     abx, aby, abz = bx - ax, by - ay, bz - az
@@ -64,7 +64,7 @@ def closest_point(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
     return 1.0 - v - w, v, w, FACE
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _distance(p, verts, tri, f):
     a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
     wa, wb, wc, _ = closest_point(p[0], p[1], p[2], verts[a, 0], verts[a, 1], verts[a, 2],
@@ -75,7 +75,7 @@ def _distance(p, verts, tri, f):
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
     """True where facet f's edge/vertex contact is the surface's one contact for that feature."""
     if feature >= VERTEX_A:
@@ -98,7 +98,7 @@ def _owns_feature(p, dist, f, feature, verts, tri, vf_start, vf_list):
 
 
 # inlined into the sphere loop (sphere_phases.sphere_steps): a call passing its records is too wide to make per sphere
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
     """Adds sphere i's facet contacts (its candidates, lists.cand_*) to its force and torque (totals) and records
     each candidate's contact (the records: records.py)."""
@@ -162,7 +162,7 @@ def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
         c_overlap[c] = overlap
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _merge_near_parallel(first, last, c_overlap, c_normal, hist):
     """Keeps one contact per contact direction: the deepest, greedily, dropping the others whose normal is
     within MERGE_ANGLE of a kept one.
@@ -199,7 +199,7 @@ def _merge_near_parallel(first, last, c_overlap, c_normal, hist):
             c_overlap[c] = -c_overlap[c]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _overlap(p, r, f, verts, tri, facet_normal, vf_start, vf_list, depth, c_normal, c_weight, c):
     """Overlap of the sphere with facet f (<= 0: no contact of this facet); sets the normal and weights."""
     a, b, cc = tri[f, 0], tri[f, 1], tri[f, 2]
@@ -237,7 +237,7 @@ def unit_normals(verts, tri, out):
         out[f, 0], out[f, 1], out[f, 2] = unit_normal(verts, tri, f)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def unit_normal(verts, tri, f):
     """Facet f's outward unit normal."""
     a, b, c = tri[f, 0], tri[f, 1], tri[f, 2]
@@ -250,7 +250,7 @@ def unit_normal(verts, tri, f):
     return nx / length, ny / length, nz / length
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def reduce_to_vertices(cand_facet, tri, c_force, c_weight, vertex_force):
     """Adds each contact's reaction (-force on the sphere) to its facet's vertices by barycentric weights."""
     for c in range(cand_facet.shape[0]):

@@ -19,7 +19,7 @@ CHUNK = 256
 MAX_CHUNKS = 128
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def _pair_forces(first, stop, spheres, run, lists, rows):
     """Force on the first sphere of each pair first..stop-1, and the torques on both (the records: records.py)."""
     pos, vel, omega, radius, mass, mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass, \
@@ -77,7 +77,7 @@ def _pair_forces(first, stop, spheres, run, lists, rows):
         torque_j[p, 0], torque_j[p, 1], torque_j[p, 2] = tjx, tjy, tjz
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, no_cpython_wrapper=True)
 def _pair_forces_parallel(spheres, run, lists, rows):
     n = lists.pair_i.shape[0]
     chunk = max(CHUNK, n // MAX_CHUNKS + 1)
@@ -99,7 +99,7 @@ def pair_forces(parallel, spheres, run, lists, rows):
         _pair_forces_parallel(spheres, run, lists, rows)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def gather(i, start, entries, pair_force, torque_i, torque_j, force, torque):
     """Sets sphere i's force and torque to the sum of its pairs' (in pair order)."""
     fx = fy = fz = tx = ty = tz = 0.0

@@ -7,7 +7,7 @@ from ..laws.table import MU_ROLL
 
 
 # inlined into the sphere loop (sphere_phases.sphere_steps): a call passing its records is too wide to make per sphere
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def sphere_contacts(i, spheres, run, planes, lists, rows, totals):
     """Adds sphere i's wall contacts (over its candidate walls, lists.wcand_*) to its force and torque (totals);
     rows.wall_force[c] gets the force on the wall of candidate c (the records: records.py)."""

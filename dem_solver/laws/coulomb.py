@@ -9,7 +9,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def tangential_force(hist, row, nx, ny, nz, vtx, vty, vtz, kt, mu, fn, dt):
     """Tangential force on the first body (opposing its slip velocity vt relative to the second)."""
     hx, hy, hz = hist[row, 0], hist[row, 1], hist[row, 2]
@@ -34,7 +34,7 @@ def tangential_force(hist, row, nx, ny, nz, vtx, vty, vtz, kt, mu, fn, dt):
     return fx, fy, fz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def rolling_torque(wx, wy, wz, mu_r, r_star, fn):
     """Constant rolling-resistance torque on the first body against the relative angular velocity w."""
     w = math.sqrt(wx * wx + wy * wy + wz * wz)

@@ -20,14 +20,14 @@ a step), which removes the phase of the contact's end; the Hertz law's end is sm
 from numba import njit
 
 
-@njit(inline="always")
+@njit(inline="always", no_cpython_wrapper=True)
 def velocity(overlap_rate, damping, effective_mass, dt):
     """The overlap rate the dashpot is evaluated with: the half-step one taken a quarter step on under the
     contact's own dashpot of coefficient `damping` (N s/m), implicitly (so the damping cannot overshoot)."""
     return overlap_rate / (1.0 + 0.25 * damping * dt / effective_mass)
 
 
-@njit(inline="always")
+@njit(inline="always", no_cpython_wrapper=True)
 def starts_this_step(overlap, overlap_rate, dt):
     """Whether the contact began since the last step (that step's overlap, overlap - rate dt, was none).
     An overlap of a millionth of the step's travel counts as none: a body that arrives on a step's boundary

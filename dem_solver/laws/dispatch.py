@@ -16,12 +16,12 @@ from numba.extending import overload
 def _link3(law_id, kernel, tail):
     if tail is None:
         # the last law needs no test: the scene's checks admit no other id
-        @njit(inline="always")
+        @njit(inline="always", no_cpython_wrapper=True)
         def last(which, a, b, c):
             return kernel(a, b, c)
         return last
 
-    @njit(inline="always")
+    @njit(inline="always", no_cpython_wrapper=True)
     def link(which, a, b, c):
         if which == law_id:
             return kernel(a, b, c)
@@ -31,12 +31,12 @@ def _link3(law_id, kernel, tail):
 
 def _link6(law_id, kernel, tail):
     if tail is None:
-        @njit(inline="always")
+        @njit(inline="always", no_cpython_wrapper=True)
         def last(which, a, b, c, d, e, f):
             return kernel(a, b, c, d, e, f)
         return last
 
-    @njit(inline="always")
+    @njit(inline="always", no_cpython_wrapper=True)
     def link(which, a, b, c, d, e, f):
         if which == law_id:
             return kernel(a, b, c, d, e, f)

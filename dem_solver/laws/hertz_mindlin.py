@@ -87,7 +87,7 @@ def _compiled() -> dict:
 
     from . import dashpot
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, no_cpython_wrapper=True)
     def normal_force(overlap, overlap_rate, e_star, r_star, alpha, effective_mass, dt):
         k_h = 4.0 / 3.0 * e_star * math.sqrt(r_star)
         root = math.sqrt(overlap)
@@ -102,7 +102,7 @@ def _compiled() -> dict:
         force = k_h * overlap * root + damping
         return force if force > 0.0 else 0.0
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, no_cpython_wrapper=True)
     def tangential_stiffness(overlap, g_star, r_star):
         return 8.0 * g_star * math.sqrt(r_star * overlap)
 
@@ -111,7 +111,7 @@ def _compiled() -> dict:
         return (normal_force(overlap, rate, p[E_STAR], r_eff, p[DAMP], m_eff, dt),
                 tangential_stiffness(overlap, p[G_STAR], r_eff))
 
-    @njit(inline="always")
+    @njit(inline="always", no_cpython_wrapper=True)
     def unit_impact_force(x, v, c):
         """The law in its dimensionless form, x'' = -(x^1.5 + alpha x^0.25 x'), for the damping of a restitution."""
         xp = x if x > 0.0 else 0.0

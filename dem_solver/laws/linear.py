@@ -69,7 +69,7 @@ def _compiled() -> dict:
 
     from . import dashpot
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, no_cpython_wrapper=True)
     def normal_force(overlap, overlap_rate, stiffness, damping_ratio, effective_mass, dt):
         """The force averaged over the step of length dt around now: over a step the overlap grows at a constant
         rate, so the unclamped force is linear in time and its clamped average is exact."""
@@ -97,7 +97,7 @@ def _compiled() -> dict:
     def force_and_tangent_stiffness(p, overlap, rate, r_eff, m_eff, dt):
         return normal_force(overlap, rate, p[KN], p[DAMP], m_eff, dt), p[KS]
 
-    @njit(inline="always")
+    @njit(inline="always", no_cpython_wrapper=True)
     def unit_impact_force(x, v, c):
         """The law in its dimensionless form, x'' = -(x + 2 zeta x'), for the damping of a restitution."""
         return x + 2.0 * c * v

@@ -10,7 +10,7 @@ normal_energy = by_law("elastic_energy", "spheres")
 
 
 # Inlined into its callers (a pair, a wall row, a facet row): called, it cost the 8k bed's pair pass 13 %.
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def contact_force(p, overlap, rate, nx, ny, nz, vtx, vty, vtz, hist, row, m_eff, r_eff, dt):
     """Normal force magnitude (>= 0) and tangential force vector on the first body.
 
@@ -25,7 +25,7 @@ def contact_force(p, overlap, rate, nx, ny, nz, vtx, vty, vtz, hist, row, m_eff,
 
 # a call (at a window's first and last step only): inlined at the three kinds of rows, each copy of the laws'
 # chain compiled anew
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def stored_energy(p, overlap, r_eff, hist, row):
     """The energy a contact's springs hold: the normal law's and the tangential spring's k_t |xi|^2 / 2."""
     u, kt = normal_energy(p[LAW], p, overlap, r_eff)

@@ -18,7 +18,7 @@ from .dispatch import by_law
 unit_impact_force = by_law("unit_impact_force", "spheres")
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _accel(law, x, v, c):
     f = unit_impact_force(law, x, v, c)
     return -f if f > 0.0 else 0.0

@@ -46,7 +46,7 @@ def make_workspace(max_vertices=512, max_faces=256):
                      np.zeros(max_faces, dtype=np.int64), np.zeros(max_faces))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def workspace_bank(lanes, ws):
     """`lanes` workspaces of ws's size in one allocation, for a parallel region's lanes (lane_workspace)."""
     return Workspace(np.zeros((lanes,) + ws.vx.shape), np.zeros((lanes,) + ws.fstart.shape, dtype=np.int64),
@@ -61,7 +61,7 @@ def workspace_bank(lanes, ws):
                      np.zeros((lanes,) + ws.order.shape, dtype=np.int64), np.zeros((lanes,) + ws.rank.shape))
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def lane_workspace(bank, lane):
     """Lane `lane`'s workspace of a workspace_bank: views, of the same types as a workspace's own arrays."""
     return Workspace(bank.vx[lane], bank.fstart[lane], bank.fidx[lane], bank.ftag[lane], bank.dist[lane],
@@ -101,7 +101,7 @@ def load(ws, buf, verts, face_start, face_index):
     return nv, nf
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _pseudo_angle(x, y):
     """Monotone in the polar angle of (x, y), in [0, 4): orders points around a centre without atan2."""
     s = abs(x) + abs(y)
@@ -111,7 +111,7 @@ def _pseudo_angle(x, y):
     return 1.0 - p if y >= 0.0 else 3.0 + p
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
     """Keeps the part of the polytope in buffer `src` where n.x <= d.
 
@@ -298,7 +298,7 @@ def clip(ws, src, nv, nf, nx, ny, nz, d, tag, tol):
     return CLIPPED, k, nfo
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def copy_polytope(src_ws, src, nv, nf, ws):
     """Copies the polytope in buffer `src` of another workspace into buffer 0 of `ws`, face tags included (a
     part clipped once, to be clipped further in several ways); returns (n_vertices, n_faces), or (-1, -1) if
@@ -337,13 +337,13 @@ def clip_by_planes(ws, nv, nf, normals, offsets, tol):
 # numba's inliner copies and types the IR of `clip` anew for each inlined call: poly_facet.plane_rows, with two,
 # compiled in 40 s. Its clip of a whole body, once per shared plane, is this call instead (its per-row clip
 # stays inlined).
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def clip_by_plane_range_called(ws, nv, nf, normals, offsets, first, stop, tol):
     """clip_by_plane_range as a call of its own, for a caller's infrequent clip."""
     return clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
 def clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol):
     """clip_by_planes with the planes first..stop-1 only (the caps still tagged by their index in `normals`)."""
     vx = ws.vx[0]
@@ -387,7 +387,7 @@ def clip_by_plane_range(ws, nv, nf, normals, offsets, first, stop, tol):
     return CLIPPED, src, nv, nf
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def volume_centroid(ws, buf, nv, nf):
     """Volume and centroid by a fan of tetrahedra from the vertex mean (divergence theorem, exact for planar faces).
 
@@ -437,7 +437,7 @@ def volume_centroid(ws, buf, nv, nf):
     return six_v / 6.0, rx + sx / (4.0 * six_v), ry + sy / (4.0 * six_v), rz + sz / (4.0 * six_v)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def face_area_vector(ws, buf, f):
     """Outward area vector of face f (its normal times its area)."""
     vx = ws.vx[buf]
@@ -467,7 +467,7 @@ def face_area_vector(ws, buf, f):
     return 0.5 * sx, 0.5 * sy, 0.5 * sz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def surface_normal(ws, buf, nf):
     """Contact normal from the overlap's faces, pointing out of B into A, and the contact area.
 

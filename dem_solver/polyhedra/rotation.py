@@ -27,7 +27,7 @@ def rotation_matrix(q, out):
     out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _times_exp(q, ox, oy, oz, h, out):
     """out = q * exp(omega_body h / 2): q advanced by the body-frame rotation vector omega h, normalised."""
     ax, ay, az = ox * h, oy * h, oz * h
@@ -47,7 +47,7 @@ def _times_exp(q, ox, oy, oz, h, out):
     out[3] = rz / norm
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _body_omega(q, lx, ly, lz, inv_inertia, rot):
     """Body-frame angular velocity I_b^-1 R^T L."""
     rotation_matrix(q, rot)

@@ -197,7 +197,7 @@ def update_world(pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbe
                   fbeg, world_vertices, world_normals, world_offsets)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def update_bodies(first, stop, rot, pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbeg,
                   world_vertices, world_normals, world_offsets):
     """update_world of bodies first..stop-1 (rot: (3, 3) scratch), so runs of bodies can go side by side."""
