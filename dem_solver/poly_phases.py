@@ -100,8 +100,9 @@ def _body_rows(first, stop, shapes, facet_rows, planes, wall_rows, run, ws, ws_p
     pf_start, pf_facet, facet_plane, plane_count = facet_rows.start, facet_rows.facet, facet_rows.plane, \
         facet_rows.plane_count
     facet_normals, facet_offsets = facet_rows.normals, facet_rows.offsets
-    update_bodies(first, stop, rot, shapes.pos, shapes.quat, shapes.body_vertices, shapes.body_normals,
-                  shapes.body_offsets, vbeg, shapes.fbeg, world_verts, shapes.world_normals, shapes.world_offsets)
+    update_bodies(first, stop, rot, shapes.pos, shapes.quat,
+                  records.Frames(shapes.body_vertices, shapes.body_normals, shapes.body_offsets, vbeg, shapes.fbeg,
+                                 world_verts, shapes.world_normals, shapes.world_offsets))
     for b in range(first, stop):
         for c in range(pf_start[b], pf_start[b + 1]):
             f = pf_facet[c]

@@ -104,6 +104,9 @@ def from_state(record, state: dict, **rest):
 # first body, torques on both, the contact: volume, centroid, normal, area; cache: the separating planes), the
 # bodies' facet rows (poly_facet.py: the facets' plane groups, footprints, contacts and patches), the rows of
 # each body against each wall (b * n_walls + w, with each row's elastic energy) and polyhedron-sphere rows
+# a body's frame in its own axes and in the world's (polyhedra/shape.py:update_bodies writes the world's)
+Frames = namedtuple("Frames", ("body_vertices", "body_normals", "body_offsets", "vbeg", "fbeg", "world_vertices",
+                               "world_normals", "world_offsets"), module=__name__)
 Shapes = namedtuple("Shapes", ("pos", "quat", "vel", "omega", "radius", "mass", "material", "body_vertices",
                                "body_normals", "body_offsets", "face_start", "face_index", "vbeg", "fbeg", "ibeg",
                                "world_vertices", "world_normals", "world_offsets"), module=__name__)

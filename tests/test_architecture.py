@@ -208,7 +208,6 @@ LONG_ARGUMENT_LISTS = {
     "dem_solver/laws/pair.py:contact_force": 14,
     "dem_solver/laws/coulomb.py:tangential_force": 12,
     "dem_solver/engine.py:advance_window": 12,
-    "dem_solver/polyhedra/shape.py:update_bodies": 13,
     "dem_solver/integrator.py:step_sphere": 13,
     "dem_solver/contacts/sphere_facet.py:closest_point": 12,
     "dem_solver/contacts/sphere_facet.py:_overlap": 12,

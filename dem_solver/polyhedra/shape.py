@@ -193,14 +193,18 @@ class PolyhedronSet:
 def update_world(pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbeg,
                  world_vertices, world_normals, world_offsets):
     """World-frame vertices and face planes of every body from its centroid position and orientation."""
-    update_bodies(0, pos.shape[0], np.empty((3, 3)), pos, quat, body_vertices, body_normals, body_offsets, vbeg,
-                  fbeg, world_vertices, world_normals, world_offsets)
+    update_bodies(0, pos.shape[0], np.empty((3, 3)), pos, quat,
+                  records.Frames(body_vertices, body_normals, body_offsets, vbeg, fbeg, world_vertices, world_normals,
+                                 world_offsets))
 
 
 @njit(cache=True, nogil=True, no_cpython_wrapper=True)
-def update_bodies(first, stop, rot, pos, quat, body_vertices, body_normals, body_offsets, vbeg, fbeg,
-                  world_vertices, world_normals, world_offsets):
-    """update_world of bodies first..stop-1 (rot: (3, 3) scratch), so runs of bodies can go side by side."""
+def update_bodies(first, stop, rot, pos, quat, frames):
+    """update_world of bodies first..stop-1 (rot: (3, 3) scratch; frames: records.Frames), so runs of bodies can
+    go side by side."""
+    body_vertices, body_normals, body_offsets, vbeg, fbeg = frames.body_vertices, frames.body_normals, \
+        frames.body_offsets, frames.vbeg, frames.fbeg
+    world_vertices, world_normals, world_offsets = frames.world_vertices, frames.world_normals, frames.world_offsets
     for b in range(first, stop):
         rotation_matrix(quat[b], rot)
         for i in range(vbeg[b], vbeg[b + 1]):
