@@ -21,7 +21,7 @@ from .solver import DemSolver
 # Cold compile times of the variants measured alone on 2 cores (BENCHMARKS.md, "One engine for every shape" for
 # spheres serial and polyhedra serial; the others grown by the same share from "Start-up, compile and threading
 # layers"), for the first run's message; an unmeasured variant says nothing about its length.
-COMPILE_SECONDS = {"dem-spheres-serial": 44, "dem-spheres-parallel": 48, "dem-polyhedra-serial": 150,
+COMPILE_SECONDS = {"dem-spheres-serial": 44, "dem-spheres-parallel": 48, "dem-polyhedra-serial": 110,
                    "dem-polyhedra-spheres-serial": 85}
 # One step of the stand-in: the window is far below any time step, so steps_per_window is 1.
 STAND_IN_WINDOW = 1e-12
