@@ -218,10 +218,7 @@ class Coupling:
         self.dem.restore(str(path / "dem.npz"))
         if self.has_fem:
             self.fem.restore(str(path / "fem.npz"))
-        self.record = RunRecord.from_state(state["record"])
-        self.dem.record = self.record
-        if self.has_fem:
-            self.fem.record = self.record
+        self.record.restore(state["record"])
         if state["exchange_errors"] is not None:
             self.last_exchange = Exchange(arrays["exchange_dem_force"], arrays["exchange_fe_force"],
                                           *state["exchange_errors"])

@@ -23,6 +23,7 @@ class RunRecord:
     def state(self) -> dict:
         return asdict(self)
 
-    @classmethod
-    def from_state(cls, state: dict) -> RunRecord:
-        return cls(**{f.name: state[f.name] for f in fields(cls)})
+    def restore(self, state: dict) -> None:
+        """Back to a checkpoint's state, in place: the solver clients keep counting into this record."""
+        for f in fields(self):
+            setattr(self, f.name, state[f.name])
