@@ -65,7 +65,7 @@ def step_records(solver) -> tuple:
     from dem_solver import records
     from dem_solver.contacts import sphere_facet
     st = solver.state
-    spheres, _, run, walls, facets, lists, contacts = solver._window_records(st["u_start"], 1)[:7]
+    spheres, _, run, walls, facets, lists, contacts = solver._window_records(st["u_start"], 1, solver._kinematics(1))[:7]
     verts = solver.facets.vertices + st["u_start"]
     normals = np.empty((len(facets.tri), 3))
     sphere_facet.unit_normals(verts, facets.tri, normals)

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from .failures import GuardTripped
 from .mapping import MappingError
 from cosim_common.scene import SceneError
 from .scene import load_scene
@@ -137,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     except CouplingDiverged as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 4
+    except GuardTripped as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 6
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -228,8 +232,8 @@ def _resume_point(scene, run_dir: Path) -> Path:
     resolved = run_dir / "scene.resolved.toml"
     if not resolved.is_file():
         raise SceneError(f"--resume {str(run_dir)!r}: not a results directory (no scene.resolved.toml)")
-    before = to_dict(scene_from_dict(tomllib.loads(resolved.read_text())))
-    now = to_dict(scene)
+    before = _without_step(to_dict(scene_from_dict(tomllib.loads(resolved.read_text()))))
+    now = _without_step(to_dict(scene))
     if before != now:
         key = _first_difference(before, now)
         raise SceneError(f"--resume {str(run_dir)!r}: the scene differs from the interrupted run's at '{key}'")
@@ -237,6 +241,15 @@ def _resume_point(scene, run_dir: Path) -> Path:
     if point is None:
         raise SceneError(f"--resume {str(run_dir)!r}: no checkpoint in it (see output.checkpoint_every)")
     return point
+
+
+# What a resumed run may change: the DEM's step (the remedy the stability guard names) and the guard itself;
+# the DEM goes on from the checkpoint's time at the new step.
+RESUMABLE_CHANGES = ("dt", "dt_safety", "allow_unstable_dt", "guard")
+
+
+def _without_step(scene: dict) -> dict:
+    return {**scene, "dem": {k: v for k, v in scene["dem"].items() if k not in RESUMABLE_CHANGES}}
 
 
 def _first_difference(a, b, path=""):

@@ -14,6 +14,7 @@ from cosim_common.transport import MasterTransport, SolverFault
 from . import processes, specimen
 from . import scene as scene_mod
 from .compliance import InterfaceCompliance
+from .failures import GuardTripped
 from .mapping import MAPPINGS, Mapping, faces
 from .progress import Progress
 from .results import ResultsDir
@@ -134,6 +135,8 @@ class Coupling:
         self.fault_context = f"in window {window + 1} (t = {self.record.time:.6g} s)"
         self.record.displacement_messages += u_end is not None
         self.last_dem_reply = self.dem.advance(window, u_end, tangent, steps)
+        if self.last_dem_reply.guard_trip:
+            raise GuardTripped(f"the DEM's stability guard stopped the run: {self.last_dem_reply.guard_trip}")
         return self.last_dem_reply
 
     def checkpoint_dem(self) -> None:
@@ -349,6 +352,21 @@ def run(scene: Scene, options: RunOptions) -> dict:
             summary["error"] = str(exc)
             results.write_json("summary.json", summary)
             raise
+        except GuardTripped as exc:
+            # nothing lost: the last good window's outputs and a checkpoint of it (the DEM undid the bad one)
+            coupling.fault_context = "while writing the last good window"
+            coupling.write_outputs()
+            coupling.write_checkpoint(scheme)
+            record = coupling.record
+            message = (f"{exc}. The last good window ({record.windows_done}, t = {record.time:.6g} s) is written "
+                       f"with a checkpoint: after the change, `cosim run SCENE --resume {options.out}` goes on "
+                       "from there")
+            summary = coupling.summary(time.perf_counter() - started)
+            summary["error"] = message
+            # what the guard saw in the window it stopped, beside the last good window's results
+            summary["guard"] = coupling.last_dem_reply.summaries["guard"]
+            results.write_json("summary.json", summary)
+            raise GuardTripped(message) from None
         coupling.fault_context = "while writing the results"
         coupling.write_outputs()
         summary = coupling.summary(time.perf_counter() - started)

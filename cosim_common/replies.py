@@ -75,6 +75,7 @@ class DemWindow(Reply):
     tool_force: list[float] | None
     stopped: bool
     stop_reason: str
+    guard_trip: str       # the stability guard's finding, the window undone ("": none)
     tangential_history_rows: int
     state_mb: float
     memory_peak_mb: float

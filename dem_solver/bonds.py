@@ -256,9 +256,10 @@ def elastic_energy(param: np.ndarray, state: np.ndarray, intact: np.ndarray) -> 
                         + np.sum(s[:, BENDING:BENDING + 3] ** 2, axis=1) / (2.0 * p[:, KN] * p[:, INERTIA])))
 
 
-def summary(intact: np.ndarray, log: np.ndarray, dt: float) -> dict:
+def summary(intact: np.ndarray, log: np.ndarray, time_at) -> dict:
+    """The bonds' count, how many broke, and when the first did (time_at: the time after a number of steps)."""
     return {"count": int(len(intact)), "intact": int(intact.sum()), "broken": int(log[BROKEN]),
-            "first_break_time": None if log[FIRST_BREAK] < 0 else float((log[FIRST_BREAK] + 1) * dt)}
+            "first_break_time": None if log[FIRST_BREAK] < 0 else float(time_at(int(log[FIRST_BREAK]) + 1))}
 
 
 def facet_ends(pair: np.ndarray, weight: np.ndarray, n_walls: int, verts: np.ndarray, tri: np.ndarray) -> np.ndarray:

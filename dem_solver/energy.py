@@ -29,7 +29,10 @@ KINETIC, GRAVITY, ELASTIC = 0, 1, 2
 # integrated powers; the slot after each holds the half step past this step's sample, taken off when reported
 WALL_WORK, CONTACT_WORK, LOCAL_DAMPING = 3, 5, 7
 START_MECHANICAL, START_ELASTIC, STARTED, PEAK_KINETIC = 9, 10, 11, 12
-SIZE = 13
+# the start's gravitational part (with the inflows'), and the most energy the scene has been given so far, a
+# scale no blow-up inflates (the stability guard's: guard.py)
+START_GRAVITY, GIVEN = 13, 14
+SIZE = 15
 
 
 @njit(cache=True, nogil=True, inline="always", no_cpython_wrapper=True)
@@ -95,14 +98,16 @@ def sample(energy, kinetic, gravity, elastic):
     if energy[STARTED] == 0.0:
         energy[START_MECHANICAL] = kinetic + gravity + elastic
         energy[START_ELASTIC] = elastic
+        energy[START_GRAVITY] = gravity
         energy[STARTED] = 1.0
 
 
-def add_inflow(energy: np.ndarray, mechanical: float) -> None:
+def add_inflow(energy: np.ndarray, kinetic: float, gravity: float) -> None:
     """Particles that enter the scene bring their kinetic and gravitational energy: it counts as the start's
     (before the first sample, the first sample takes them in by itself)."""
     if energy[STARTED]:
-        energy[START_MECHANICAL] += mechanical
+        energy[START_MECHANICAL] += kinetic + gravity
+        energy[START_GRAVITY] += gravity
 
 
 @njit(cache=True, nogil=True, no_cpython_wrapper=True)
@@ -121,6 +126,15 @@ def wall_power(vertex_force, vert_vel, wall_force, wall_active, wall_vel):
 
 def _work(energy: np.ndarray, slot: int) -> float:
     return float(energy[slot] - energy[slot + 1])
+
+
+def given(energy: np.ndarray) -> float:
+    """The energy the scene was given up to now: at the start (kinetic and elastic, with the inflows'), the
+    work of gravity (its fall from the start), the work of the walls, facets, grips and loads. A blow-up takes
+    its energy from none of these, so measured against this a blow-up shows (the stability guard's scale)."""
+    start = float(energy[START_MECHANICAL] - energy[START_GRAVITY])
+    fallen = float(energy[START_GRAVITY] - energy[GRAVITY])
+    return abs(start) + max(fallen, 0.0) + abs(_work(energy, WALL_WORK))
 
 
 def balance(energy: np.ndarray) -> dict:

@@ -33,16 +33,16 @@ class LoadSet:
                   for members, bodies_in in zip(spheres, bodies)]
         return cls(specs, spheres, bodies, origin)
 
-    def record(self, state: dict, first_step: int, steps: int, dt: float) -> records.Loads:
+    def record(self, state: dict, times: np.ndarray) -> records.Loads:
         """Each load's share per sphere and per polyhedron at full strength ((n_loads, n, 3), (n_loads, n_bodies,
-        3)) and its strength at each of the window's steps, from its ramp (steps, n_loads)."""
+        3)) and its strength at each of the window's steps (at `times`), from its ramp (steps, n_loads)."""
         n, nb = len(state["radius"]), len(state["p_pos"])
         share, body_share = np.zeros((len(self.specs), n, 3)), np.zeros((len(self.specs), nb, 3))
         for k, (load, members, bodies_in) in enumerate(zip(self.specs, self.spheres, self.bodies)):
             each = np.asarray(load.force) / (len(members) + len(bodies_in))
             share[k, members] = each
             body_share[k, bodies_in] = each
-        times = (first_step + np.arange(steps)) * dt
+        steps = len(times)
         factor = np.array([np.minimum(1.0, times / load.ramp) if load.ramp > 0.0 else np.ones(steps)
                            for load in self.specs]).T.reshape(steps, len(self.specs))
         return records.Loads(sphere_load=share, body_load=body_share, load_factor=np.ascontiguousarray(factor))

@@ -83,7 +83,7 @@ class DemServer:
             time=s.time, steps=s.steps, particles=s.n_particles, total_mass=s.total_mass,
             max_penetration=s.max_penetration, wall_force=s.state["wall_force_last"].sum(axis=0).tolist(),
             tool_force=s.vertex_force_last.sum(axis=0).tolist() if s.n_fe_facets else None,
-            stopped=bool(s.stop_reason), stop_reason=s.stop_reason,
+            stopped=bool(s.stop_reason), stop_reason=s.stop_reason, guard_trip=s.guard_message(),
             tangential_history_rows=s.tangential_history_rows(), state_mb=s.state_bytes() / 2 ** 20,
             memory_peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
             history=s.history_columns(), summaries=s.effect_summaries(), arrays=arrays).message()

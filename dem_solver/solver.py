@@ -32,7 +32,7 @@ class DemSolver(SetUp, Reports):
         """The moving bodies' poses and velocities at each step of the coming window (rotation, centre, the
         centre's velocity, angular velocity: (steps, n_bodies, ...)) and the walls' velocity and displacement
         over each step ((steps, nw, 3)); at rest, no bodies and zeros."""
-        times = (int(self.state["counters"][0]) + np.arange(steps)) * self.dt
+        times = self.time_at(int(self.state["counters"][0]) + np.arange(steps))
         nb, nw = len(self.motions), len(self.wall_motions)
         rot, centre = np.empty((steps, nb, 3, 3)), np.empty((steps, nb, 3))
         velocity, omega = np.empty((steps, nb, 3)), np.empty((steps, nb, 3))
@@ -54,7 +54,8 @@ class DemSolver(SetUp, Reports):
 
     def advance(self, u_end: np.ndarray | None, steps: int | None = None) -> np.ndarray:
         """One window (of `steps` DEM steps; left out, the scene's window) with the FE facets moving to `u_end`;
-        returns the window's mean FE vertex forces."""
+        returns the window's mean FE vertex forces. With the guard on, a window it finds blown up is undone (the
+        state back at its start) and guard_trip says why."""
         st = self.state
         steps = self.steps_per_window if steps is None else int(steps)
         self.last_steps = steps
@@ -65,24 +66,39 @@ class DemSolver(SetUp, Reports):
             target[:self.n_fe_vertices] = np.ascontiguousarray(u_end, dtype=float).reshape(-1, 3)
         if st["counters"][2] != 0:
             return self.coupling_force_last
+        kinematics = self._kinematics(steps)
+        start = None
+        if self.guard is not None:
+            start = {key: self.state[key].copy() for key in STATE}
+            self.guard.drive(kinematics, float(np.linalg.norm(target - st["u_start"], axis=1).max(initial=0.0))
+                             / (steps * self.dt))
         done, reason, built, rebuilds, started, force_sum, polyhedra, lists, contacts, peak = engine.advance_window(
-            self.parallel, self.has_pairs, *self._window_records(target, steps))
+            self.parallel, self.has_pairs, *self._window_records(target, steps, kinematics))
         st.update(lists._asdict())
         st.update(contacts._asdict())
         st.update(peak._asdict())
         if polyhedra is not None:
             st.update(polyhedra.rows._asdict())
         if started:
-            print(f"dem: particles at rest at t = {(st['counters'][0] + done) * self.dt:.6g} s; the waiting walls "
+            print(f"dem: particles at rest at t = {self.time_at(st['counters'][0] + done):.6g} s; the waiting walls "
                   "start", file=sys.stderr, flush=True)
-        return self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
+        forces = self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
+        if self.guard is not None:
+            self.guard_trip = self.guard.inspect(self)
+            if self.guard_trip is not None:
+                # what the guard saw stays with the state it undid
+                start["guard_worst"] = st["guard_worst"]
+                self.state = start
+                return self.coupling_force_last
+        return forces
 
-    def _window_records(self, target: np.ndarray, steps: int) -> tuple:
+    def _window_records(self, target: np.ndarray, steps: int, kinematics: tuple) -> tuple:
         """The engine's records for the coming window, built from the state by name (records.py): the facets
-        move to `target`; the spheres' and the polyhedra's None where the scene never has them."""
+        move to `target`, the moving bodies and walls as `kinematics` (_kinematics) has them; the spheres' and
+        the polyhedra's None where the scene never has them."""
         st, sp, f, w, c = self.state, self.spec, self.facets, self.walls, self.state["counters"]
         stop = sp.stop
-        rot, centre, velocity, omega, wall_vel, wall_step = self._kinematics(steps)
+        rot, centre, velocity, omega, wall_vel, wall_step = kinematics
         spheres = (records.from_state(records.Spheres, st, inv_mass=1.0 / st["mass"],
                                       inv_inertia=self._sphere_inv_inertia()) if self.has_spheres else None)
         return (
@@ -103,7 +119,7 @@ class DemSolver(SetUp, Reports):
                                force_limit=self.force_limit, kinetic_limit=stop.kinetic_energy_below or 0.0,
                                unbalanced_limit=stop.unbalanced_force_below or 0.0, rest_speed=stop.rest_speed,
                                rest_steps=whole_steps(stop.rest_duration, self.dt), rest_stop=stop.at_rest,
-                               peak_stop=stop.penetration_peak, check_from_step=whole_steps(stop.min_time, self.dt),
+                               peak_stop=stop.penetration_peak, check_from_step=self._step_at(stop.min_time),
                                peak=records.from_state(records.Peak, st)),
             self._effects(steps))
 
@@ -130,7 +146,8 @@ class DemSolver(SetUp, Reports):
             wear=records.from_state(records.Wear, st, wear_coefficient=self.wear_coefficient,
                                     facet_hardness=self.facet_hardness) if sp.wear is not None else None,
             bonds=records.from_state(records.Bonds, st, bond_weight=self.bond_weight) if sp.bonds else None,
-            loads=self.loads.record(st, int(st["counters"][0]), steps, self.dt) if sp.loads else None)
+            loads=self.loads.record(st, self.time_at(int(st["counters"][0]) + np.arange(steps))) if sp.loads
+            else None)
 
     def _end_window(self, target, force_sum, done, reason, built, rebuilds, steps) -> np.ndarray:
         """Counters and the facets' start for the next window (where a stop cut this one short, the facets got
@@ -176,6 +193,11 @@ class DemSolver(SetUp, Reports):
             if arrays[key].dtype != have.dtype or arrays[key].shape[1:] != have.shape[1:]:
                 raise ValueError(f"checkpoint array '{key}' does not fit this scene")
         self.state = {key: np.array(arrays[key], copy=True) for key in STATE}
+        if self.state["clock"][2] != self.dt:
+            # resumed with another step (after the guard stopped the run, say): on from the checkpoint's time
+            start, start_steps, dt_before = self.state["clock"]
+            self.state["clock"] = np.array([start + (self.steps - start_steps) * dt_before, float(self.steps),
+                                            self.dt])
 
     # ------------------------------------------------------------------ results
     @property
@@ -184,11 +206,29 @@ class DemSolver(SetUp, Reports):
 
     @property
     def time(self) -> float:
-        return self.steps * self.dt
+        return float(self.time_at(self.steps))
+
+    def time_at(self, steps):
+        """The time after `steps` steps of the run (an array of them too), by the clock."""
+        start, start_steps, _ = self.state["clock"]
+        return start + (steps - start_steps) * self.dt
+
+    def _step_at(self, time: float) -> int:
+        """The first step of the run at or after `time`, by the clock."""
+        start, start_steps, _ = self.state["clock"]
+        return int(start_steps) + whole_steps(max(time - start, 0.0), self.dt)
 
     @property
     def stop_reason(self) -> str:
         return STOP_REASONS.get(int(self.state["counters"][2]), "")
+
+    def guard_message(self) -> str:
+        """The guard's finding in the last window, in one line ("": none); the state is back at its start."""
+        f = self.guard_trip
+        if f is None:
+            return ""
+        return (f"{f.check} ({f.ratio:.3g} x its limit, dem.guard) in the window from t = {self.time:.6g} s: "
+                f"{f.line}; try {f.advice}")
 
     @property
     def at_peak(self) -> bool:

@@ -89,7 +89,7 @@ class Reports:
         """Each load's force now and its particles' mean displacement since the start (None without dem.loads)."""
         if not self.spec.loads:
             return None
-        return self.loads.states(self.state, (int(self.state["counters"][0]) - 1) * self.dt)
+        return self.loads.states(self.state, self.time_at(int(self.state["counters"][0]) - 1))
 
     def grip_forces(self) -> list[list[float]] | None:
         """The last step's force on each grip's spheres from the rest (None without dem.grips)."""
@@ -103,7 +103,7 @@ class Reports:
         if not self.spec.bonds:
             return None
         st = self.state
-        return bonds.summary(st["bond_intact"], st["bond_log"], self.dt)
+        return bonds.summary(st["bond_intact"], st["bond_log"], self.time_at)
 
     def wear_summary(self) -> dict | None:
         """The facets' wear so far (wear.py), None without [dem.wear]."""
@@ -114,7 +114,7 @@ class Reports:
     def effect_summaries(self) -> dict:
         """Each present effect's summary under its summary.json key."""
         found = {"energy": self.energy_balance(), "wear": self.wear_summary(), "bonds": self.bond_summary(),
-                 "loads": self.load_states()}
+                 "loads": self.load_states(), "guard": self.guard.summary(self.state) if self.guard is not None else None}
         return {name: value for name, value in found.items() if value is not None}
 
     def history_columns(self) -> dict[str, float]:

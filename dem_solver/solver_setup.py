@@ -14,6 +14,7 @@ from cosim_common.scene import DemSpec
 from cosim_common.scene.motion import MotionSpec, RigidMotion
 
 from . import bonds, energy, generate, packing, records, wear
+from .guard import CHECKS as GUARD_CHECKS, Finding, Guard
 from .contacts import poly_facet
 from .kernels import kernel_choice
 from .laws import table
@@ -29,7 +30,7 @@ from .timestep import plan
 
 # the arrays that change during a run (a checkpoint's): the engine's records' (records.py), then the inflows'
 # count and the counters
-STATE = records.STATE_FIELDS + ("inflow_done", "counters")
+STATE = records.STATE_FIELDS + ("inflow_done", "counters", "clock", "guard_worst")
 FOOTPRINT_SLACK = 8
 
 
@@ -132,6 +133,9 @@ class SetUp:
             "inflow_done": np.zeros(len(self.inflows), np.int64),
             # steps, rebuilds, stop reason, lists built
             "counters": np.zeros(4, np.int64),
+            # the clock: time = t0 + (steps - steps0) dt, rebased where the step changes (a resumed run's)
+            "clock": np.array([0.0, 0.0, self.dt]),
+            "guard_worst": np.zeros(len(GUARD_CHECKS)),
             "wall_active": np.array([0.0 if w.start == "at_rest" else 1.0 for w in spec.walls]).reshape(-1),
             # the stops' record (stops.py) and the spheres' facet rows at the deepest penetration
             "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)),
@@ -153,6 +157,8 @@ class SetUp:
             if not len(members):
                 raise ValueError(f"dem.grips[{k}] holds no sphere: no sphere's centre is in its box at the start")
         self.loads = LoadSet.build(spec.loads, self.state, bool(spec.bonds))
+        self.guard = Guard(spec.guard, self) if spec.guard.enabled else None
+        self.guard_trip: Finding | None = None
         self.memory_checkpoint: dict | None = None
         self.last_steps = self.steps_per_window
 
@@ -287,7 +293,7 @@ class SetUp:
 
     def _insert_inflow(self, steps: int) -> None:
         st = self.state
-        t_end = (st["counters"][0] + steps) * self.dt
+        t_end = self.time_at(st["counters"][0] + steps)
         for k, g in enumerate(self.inflows):
             due = min(g.count, int(g.rate * t_end)) - int(st["inflow_done"][k])
             if due <= 0:
@@ -310,9 +316,9 @@ class SetUp:
                 st[key] = np.concatenate([st[key], np.full(m, st[key][-1])])
             st["counters"][3] = 0
             # what they bring in counts with the energy at the start (energy.py)
-            energy.add_inflow(st["energy"], float(np.sum(0.5 * grow["mass"] * np.einsum("ij,ij->i", grow["vel"],
-                                                                                         grow["vel"])
-                                                         - grow["mass"] * (centres @ self.gravity))))
+            energy.add_inflow(st["energy"],
+                              float(np.sum(0.5 * grow["mass"] * np.einsum("ij,ij->i", grow["vel"], grow["vel"]))),
+                              float(np.sum(-grow["mass"] * (centres @ self.gravity))))
 
 
 def _unit_normals(verts: np.ndarray, tri: np.ndarray) -> np.ndarray:

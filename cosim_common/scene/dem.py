@@ -236,6 +236,25 @@ class StopSpec:
 
 
 @dataclass(kw_only=True)
+class GuardSpec:
+    """The stability guard: after each window the DEM checks that the run has not blown up (dem_solver/guard.py)
+    and stops it with what went wrong, where, and what to change, the last good window written."""
+    enabled: bool = spec(True, doc="check every window (false: no checks, a blow-up runs on)")
+    energy_error: float = spec(0.01, doc="largest energy balance error, and the most the dissipation may run "
+                               "negative, as a fraction of the energy the scene was given (at the start, by "
+                               "gravity, the walls, meshes, FE facets and loads), which a blow-up cannot inflate",
+                               gt=0)
+    max_overlap: float = spec(0.1, doc="largest sphere overlap over the smaller radius (sphere pairs, walls, "
+                              "facets): beyond it the contact laws are out of their range", gt=0)
+    max_depth: float = spec(0.5, doc="largest depth of a polyhedron's overlap (its deepest vertex behind a wall "
+                            "or a facet it overlaps) over the body's diameter", gt=0)
+    speed_margin: float = spec(10.0, doc="a particle may move at most this times the scene's own speed (the "
+                               "fastest start, wall, mesh or FE facet, and free fall over the scene's height)",
+                               gt=1)
+    step_margin: float = spec(1.0, doc="the step may be at most this times the critical step of the contacts "
+                              "that exist at a window's end (each particle's summed contact stiffness)", gt=0)
+
+@dataclass(kw_only=True)
 class WearSpec:
     coefficient: float = spec(doc="Archard's dimensionless wear coefficient k: a facet loses k F_n ds / H of "
                               "volume over a slip ds of a contact pressing on it with F_n (H its material's "
@@ -364,6 +383,7 @@ class DemSpec:
     walls: list[WallSpec] = spec(doc="infinite rigid planes", factory=list)
     meshes: list[MeshSpec] = spec(doc="rigid facet surfaces from mesh files", factory=list)
     stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
+    guard: GuardSpec = spec(doc="the stability guard, on by default", factory=GuardSpec)
     wear: Optional[WearSpec] = spec(None, doc="Archard's wear of the facets (the FE body's and the meshes'); "
                                     "left out: none, and no wear arrays")
     bonds: list[BondSpec] = spec(doc="parallel bonds between spheres, made at the start; a broken bond leaves "

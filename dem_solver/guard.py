@@ -1,0 +1,407 @@
+"""The stability guard ([dem.guard]): after each window, whether the run has blown up, and if so what, where,
+and what to change.
+
+An explicit DEM is stable for the step of the contacts its scene was planned for (timestep.py: the stiffest
+contact the scene can form at small overlap). A rock pinched between two stiff surfaces, or driven deep by a
+kinematic body with no force limit, sees a stiffer system; the step that was safe is then not, and the
+particles gain energy from nowhere. Each check is a ratio to its limit (1: at it):
+- energy_error: the energy balance's error (energy.py), and dissipation: the contacts' and the damping's
+  dissipation run negative (they can only take energy out), both against the energy the scene was given
+  (energy.given), and at least the particles' kinetic energy at the scene's own speed (below): scales a
+  blow-up cannot inflate;
+- overlap: a sphere's overlap over the smaller radius (pairs, walls, facets), beyond the laws' range;
+- depth: a polyhedron's overlap depth over its diameter (its deepest vertex behind the plane of a wall or a
+  facet it overlaps);
+- speed: a particle's centre faster than speed_margin x the scene's own speeds (the fastest start, inflow,
+  wall, moving mesh or FE facet, kinematic sphere; free fall, with the loads' pull, over the scene's height);
+- step: the step against the critical step of the contacts that exist now, each particle's on the springs it
+  touches (each law's `tangent`: its normal stiffness at the current overlap, its dashpot, and its shear
+  spring as timestep.py counts it). The neighbours count twice (a bound on the highest mode, as Gershgorin's
+  row sums give it: exact for two free spheres and for a sphere between two walls).
+Two polyhedra's overlap and the polyhedron-sphere rows keep no contact state between steps (their volume and
+area live in the step's workspace only), so they are in neither the step nor the depth check: a pinched pair
+shows in the energy and speed checks.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import energy
+from .contacts.poly_facet import AREA, PATCH, VOLUME
+from .laws import LAWS
+from .laws.columns import DAMP, LAW, MU
+from .laws.volumetric import critical_time_step
+
+CHECKS = ("energy_error", "dissipation", "overlap", "depth", "speed", "step")
+# a pair's neighbour moves against it: its spring counts twice in the particle's row sum
+NEIGHBOUR = 2.0
+RIGID = 1.0
+
+
+@dataclass
+class Finding:
+    check: str
+    ratio: float
+    line: str     # what went wrong and where
+    advice: str   # what to change
+
+
+@dataclass
+class _Touching:
+    """What a law's `tangent` reads of touching contacts (tangent.FacetContacts' fields it uses)."""
+    radius: np.ndarray
+    overlap: np.ndarray
+    mass: np.ndarray
+    area: np.ndarray
+
+
+class Guard:
+    """The checks of one run (`inspect` after each window); the largest ratio of each so far is the state's
+    guard_worst (in CHECKS' order), so a resumed run reports what the whole run saw."""
+
+    def __init__(self, spec, solver):
+        self.spec = spec
+        st = solver.state
+        self.names = solver.laws.names
+        speeds = [np.linalg.norm(st["vel"], axis=1).max(initial=0.0), np.linalg.norm(st["p_vel"], axis=1).max(
+            initial=0.0)] + [float(np.linalg.norm(g.velocity)) for g in solver.inflows]
+        self.scene_speed = max(speeds)
+        # how far anything can fall: the scene's extent along gravity (particles, facets, inflow boxes)
+        g = float(np.linalg.norm(solver.gravity))
+        points = [st["pos"] + st["radius"][:, None] * [[1.0, 1.0, 1.0]], st["pos"] - st["radius"][:, None],
+                  st["p_pos"], solver.facets.vertices] + [np.array([s.lo, s.hi]) for s in solver.spec.generate]
+        points = np.concatenate([p.reshape(-1, 3) for p in points])
+        height = float(np.ptp(points @ (solver.gravity / g))) if g > 0 and len(points) else 0.0
+        if solver.poly:
+            height += 2.0 * float(solver.poly.radius.max())
+        # a load pulls its particles as gravity does: its share over the lightest of them
+        pull = 0.0
+        if solver.spec.loads:
+            masses = np.concatenate([st["mass"], solver.p_mass if solver.poly else np.zeros(0)])
+            for load, spheres, bodies in zip(solver.spec.loads, solver.loads.spheres, solver.loads.bodies):
+                members = np.concatenate([spheres, len(st["mass"]) + bodies]).astype(np.int64)
+                pull = max(pull, float(np.linalg.norm(load.force)) / len(members) / masses[members].min())
+        self.fall_speed = math.sqrt(2.0 * (g + pull) * height)
+        # each moving body's reach from its centre, for its surface's speed
+        body = solver.facets.body
+        self.body_reach = np.array([np.linalg.norm(solver.vert_local[body == b], axis=1).max(initial=0.0)
+                                    for b in range(len(solver.motions))])
+
+    # ------------------------------------------------------------------ the window's driven speeds
+    def drive(self, kinematics: tuple, facet_speed: float) -> None:
+        """The fastest the scene's own drives move over the coming window: walls, moving bodies' surfaces,
+        the FE facets' deformation."""
+        _, _, velocity, omega, wall_vel, _ = kinematics
+        fastest = facet_speed
+        if wall_vel.size:
+            fastest = max(fastest, float(np.linalg.norm(wall_vel, axis=2).max()))
+        if velocity.size:
+            surface = (np.linalg.norm(velocity, axis=2) + np.linalg.norm(omega, axis=2) * self.body_reach[None, :])
+            fastest = max(fastest, float(surface.max()))
+        self.scene_speed = max(self.scene_speed, fastest)
+
+    # ------------------------------------------------------------------ the checks
+    def inspect(self, solver) -> Finding | None:
+        """The first check over its limit at the window's end (None: all within); `worst` updated."""
+        findings = [f for f in (*self._energy(solver), *self._sphere_checks(solver),
+                                *self._polyhedron_checks(solver), self._speed(solver)) if f is not None]
+        worst = solver.state["guard_worst"]
+        for f in findings:
+            k = CHECKS.index(f.check)
+            worst[k] = max(worst[k], f.ratio)
+        over = [f for f in findings if f.ratio > 1.0]
+        if not over:
+            return None
+        trip = max(over, key=lambda f: f.ratio)
+        if trip.check in ("energy_error", "dissipation"):
+            # the balance is the scene's: where it went wrong is where a particle is closest to its limits
+            located = [f for f in findings if f.check not in ("energy_error", "dissipation")]
+            if located:
+                worst = max(located, key=lambda f: f.ratio)
+                trip = Finding(trip.check, trip.ratio, f"{trip.line}; closest to its limits: {worst.check} "
+                               f"({worst.ratio:.3g} x), {worst.line}", trip.advice)
+        return trip
+
+    @staticmethod
+    def summary(state: dict) -> dict:
+        """summary.json's `guard`: the largest ratio of each check to its limit over the run."""
+        return dict(zip(CHECKS, state["guard_worst"].tolist()))
+
+    def _energy(self, solver):
+        balance = solver.state["energy"]
+        if not balance[energy.STARTED]:
+            return ()
+        balance[energy.GIVEN] = max(balance[energy.GIVEN], energy.given(balance))
+        # at least the particles' energy at the scene's own speed: as a contact starts, the energy given is
+        # still next to nothing while the step's error is already there
+        given = max(float(balance[energy.GIVEN]),
+                    0.5 * solver.total_mass * max(self.scene_speed, self.fall_speed) ** 2)
+        if given <= 0.0:
+            return ()
+        terms = energy.balance(balance)
+        limit = self.spec.energy_error * given
+        error = Finding("energy_error", abs(terms["error"]) / limit,
+                        f"the energy balance is off by {terms['error']:.3g} J, {abs(terms['error']) / given:.2g} "
+                        f"of the {given:.3g} J the scene was given", _STEP_ADVICE)
+        made = -min(terms["dissipated_in_contacts"], terms["dissipated_by_local_damping"])
+        source = ("the contacts" if terms["dissipated_in_contacts"] <= terms["dissipated_by_local_damping"]
+                  else "the local damping")
+        dissipation = Finding("dissipation", max(made, 0.0) / limit,
+                              f"{source} made {made:.3g} J of energy (dissipation can only take it out), "
+                              f"{made / given:.2g} of the {given:.3g} J the scene was given", _STEP_ADVICE)
+        return error, dissipation
+
+    def _speed(self, solver):
+        st = solver.state
+        bound = self.spec.speed_margin * max(self.scene_speed, self.fall_speed, 1e-300)
+        free = ~st["kinematic"]
+        if np.any(st["kinematic"]):
+            self.scene_speed = max(self.scene_speed, float(np.linalg.norm(st["vel"][~free], axis=1).max()))
+        candidates = []
+        speed = np.linalg.norm(st["vel"], axis=1) * free
+        if len(speed):
+            i = int(np.argmax(speed))
+            candidates.append((float(speed[i]), f"sphere {i} ({self._material(st['material'][i])}) at "
+                                                 f"{_point(st['pos'][i])}"))
+        body_speed = np.linalg.norm(st["p_vel"], axis=1)
+        if len(body_speed):
+            b = int(np.argmax(body_speed))
+            candidates.append((float(body_speed[b]), f"polyhedron {b} ({self._material(solver.p_material[b])}) at "
+                                                     f"{_point(st['p_pos'][b])}"))
+        if not candidates:
+            return None
+        fastest, where = max(candidates)
+        return Finding("speed", fastest / bound,
+                       f"{where} moves at {fastest:.3g} m/s, above {self.spec.speed_margin:g} x the scene's own "
+                       f"speeds ({bound / self.spec.speed_margin:.3g} m/s)", _STEP_ADVICE)
+
+    # ------------------------------------------------------------------ spheres
+    def _sphere_checks(self, solver):
+        st = solver.state
+        n = len(st["radius"])
+        if not n:
+            return ()
+        pos, radius, mass, mat = st["pos"], st["radius"], st["mass"], st["material"]
+        params = solver.params
+        parts = []   # (sphere, other or -1, kind, overlap, R*, m*, law rows, weight)
+        i, j = st["pair_i"], st["pair_j"]
+        if len(i):
+            overlap = radius[i] + radius[j] - np.linalg.norm(pos[i] - pos[j], axis=1)
+            touch = overlap > 0.0
+            i, j, overlap = i[touch], j[touch], overlap[touch]
+            r_eff = radius[i] * radius[j] / (radius[i] + radius[j])
+            m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
+            rows = params[mat[i], mat[j]]
+            parts.append(("pair", i, j, overlap, np.minimum(radius[i], radius[j]), r_eff, m_eff, rows))
+        walls = solver.walls
+        if len(st["wcand_wall"]):
+            owner = _owners(st["wcand_start"])
+            w = st["wcand_wall"]
+            gap = np.einsum("ij,ij->i", pos[owner] - st["wall_point"][w], walls.normal[w])
+            overlap = radius[owner] - gap
+            touch = overlap > 0.0
+            owner, w, overlap = owner[touch], w[touch], overlap[touch]
+            parts.append(("wall", owner, w, overlap, radius[owner], radius[owner], mass[owner],
+                          params[mat[owner], walls.material[w]]))
+        if len(st["cand_facet"]):
+            owner = _owners(st["cand_start"])
+            f, overlap = st["cand_facet"], st["c_overlap"]
+            touch = overlap > 0.0
+            owner, f, overlap = owner[touch], f[touch], overlap[touch]
+            parts.append(("facet", owner, f, overlap, radius[owner], radius[owner], mass[owner],
+                          params[mat[owner], solver.facets.material[f]]))
+        deepest = None
+        stiffness, damping = np.zeros(n), np.zeros(n)
+        for kind, a, b, overlap, smaller, r_eff, m_eff, rows in parts:
+            if not len(a):
+                continue
+            ratio = overlap / smaller
+            c = int(np.argmax(ratio))
+            if deepest is None or ratio[c] > deepest[0]:
+                other = (f"sphere {b[c]}" if kind == "pair" else f"{kind} {b[c]}")
+                deepest = (float(ratio[c]), f"sphere {a[c]} ({self._material(mat[a[c]])}) overlaps {other} by "
+                                            f"{overlap[c]:.3g} m, {ratio[c]:.2g} of the smaller radius")
+            k, damp = _sphere_springs(rows, _Touching(r_eff, overlap, m_eff, np.zeros(len(a))))
+            weight = NEIGHBOUR if kind == "pair" else RIGID
+            np.add.at(stiffness, a, weight * k)
+            np.add.at(damping, a, weight * damp)
+            if kind == "pair":
+                np.add.at(stiffness, b, weight * k)
+                np.add.at(damping, b, weight * damp)
+        findings = []
+        if deepest is not None:
+            findings.append(Finding("overlap", deepest[0] / self.spec.max_overlap,
+                                    deepest[1] + f", beyond dem.guard.max_overlap = {self.spec.max_overlap:g}",
+                                    _OVERLAP_ADVICE))
+        free = (stiffness > 0.0) & ~st["kinematic"]
+        if np.any(free):
+            omega = np.sqrt(stiffness[free] / mass[free])
+            zeta = damping[free] / (2.0 * np.sqrt(mass[free] * stiffness[free]))
+            critical = 2.0 / omega * (np.sqrt(1.0 + zeta ** 2) - zeta)
+            s = int(np.argmin(critical))
+            index = int(np.flatnonzero(free)[s])
+            findings.append(self._step_finding(solver, float(critical[s]),
+                                               f"sphere {index} ({self._material(mat[index])}) at "
+                                               f"{_point(pos[index])}"))
+        return findings
+
+    # ------------------------------------------------------------------ polyhedra
+    def _polyhedron_checks(self, solver):
+        if not solver.poly:
+            return ()
+        st, poly = solver.state, solver.poly
+        nb = len(st["p_pos"])
+        params, mat = solver.params, solver.p_material
+        stiffness, shear, damp = np.zeros(nb), np.zeros(nb), np.zeros(nb)
+        depth = np.zeros(nb)
+        depth_where = [""] * nb
+        contact = st["pf_contact"]
+        if len(contact):
+            owner = _owners(st["pf_start"])
+            live = contact[:, VOLUME] > 0.0
+            owner, facet, rows_c = owner[live], st["pf_facet"][live], contact[live]
+            first = rows_c[:, PATCH].astype(np.int64) == np.flatnonzero(live)
+            rows = params[mat[owner], solver.facets.material[facet]]
+            # the shear spring is the contact's, kept on its first row (poly_facet.patch_forces)
+            self._add_springs(rows, owner, rows_c[:, AREA], first, stiffness, shear, damp, RIGID)
+            # how deep: the body's deepest vertex behind the plane of a facet it overlaps (as poly_phases has it)
+            corners = solver.facet_positions()[solver.facets.triangles[facet]]
+            normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+            normal /= np.linalg.norm(normal, axis=1)[:, None]
+            behind = np.array([float(((corners[r, 0] - poly.world_vertices[poly.vbeg[b]:poly.vbeg[b + 1]])
+                                      @ normal[r]).max()) for r, b in enumerate(owner)])
+            self._deepest(owner, behind, [f"facet {f}" for f in facet], depth, depth_where)
+        walls = solver.walls
+        for w in range(len(walls.point)):
+            point, normal = st["wall_point"][w], walls.normal[w]
+            for b in range(nb):
+                verts = poly.world_vertices[poly.vbeg[b]:poly.vbeg[b + 1]]
+                behind = (point - verts) @ normal
+                if behind.max() <= 0.0:
+                    continue
+                area = _section_area(verts, _edges(poly, b), point, normal)
+                rows = params[mat[b], walls.material[w]][None, :]
+                self._add_springs(rows, np.array([b]), np.array([area]), np.ones(1, bool), stiffness, shear, damp,
+                                  RIGID)
+                self._deepest(np.array([b]), np.array([behind.max()]), [f"wall {w}"], depth, depth_where)
+        findings = []
+        size = 2.0 * poly.radius
+        ratio = depth / size
+        b = int(np.argmax(ratio))
+        if depth[b] > 0.0:
+            findings.append(Finding("depth", ratio[b] / self.spec.max_depth,
+                                    f"polyhedron {b} ({self._material(mat[b])}) is {depth[b]:.3g} m deep in "
+                                    f"{depth_where[b]}, {ratio[b]:.2g} of its size, beyond dem.guard.max_depth = "
+                                    f"{self.spec.max_depth:g}", _OVERLAP_ADVICE))
+        touching = np.flatnonzero(stiffness + shear > 0.0)
+        if len(touching):
+            critical = []
+            for b in touching:
+                inertia_min = 1.0 / float(np.linalg.eigvalsh(solver.p_inv_inertia[b]).max())
+                zeta = min(damp[b], 1.0)
+                critical.append((math.sqrt(1.0 + zeta ** 2) - zeta)
+                                * critical_time_step(float(solver.p_mass[b]), inertia_min, float(poly.radius[b]),
+                                                     float(stiffness[b]), 1.0, float(shear[b])))
+            k = int(np.argmin(critical))
+            b = int(touching[k])
+            findings.append(self._step_finding(solver, critical[k], f"polyhedron {b} ({self._material(mat[b])}) at "
+                                                                   f"{_point(st['p_pos'][b])}"))
+        return findings
+
+    @staticmethod
+    def _add_springs(rows, owner, area, first, stiffness, shear, damp, weight):
+        """Each contact's k_n A (the law's tangent at its area), its shear spring once per contact (its first
+        row), and the dashpot's ratio (the largest of the body's)."""
+        for law in LAWS:
+            if law.PARTICLES != "polyhedra":
+                continue
+            mine = rows[:, LAW] == law.ID
+            if not np.any(mine):
+                continue
+            touching = _Touching(np.zeros(mine.sum()), np.zeros(mine.sum()), np.ones(mine.sum()), area[mine])
+            k_n, _, k_s = law.tangent(rows[mine], touching)
+            np.add.at(stiffness, owner[mine], weight * k_n)
+            np.add.at(shear, owner[mine], weight * np.where(first[mine] & (rows[mine, MU] > 0.0), k_s, 0.0))
+            np.maximum.at(damp, owner[mine], rows[mine, DAMP])
+
+    @staticmethod
+    def _deepest(owner, depth_of, where, depth, depth_where):
+        for c in np.flatnonzero(depth_of > depth[owner]):
+            if depth_of[c] > depth[owner[c]]:
+                depth[owner[c]] = depth_of[c]
+                depth_where[owner[c]] = where[c]
+
+    # ------------------------------------------------------------------ shared
+    def _step_finding(self, solver, critical: float, where: str) -> Finding:
+        limit = self.spec.step_margin * critical
+        return Finding("step", solver.dt / limit,
+                       f"{where}: its contacts now allow a step of {critical:.3g} s, the run's is {solver.dt:.3g} s",
+                       _STEP_ADVICE)
+
+    def _material(self, index) -> str:
+        return self.names[int(index)]
+
+
+_STEP_ADVICE = ("a smaller step (dem.dt_safety or dem.dt), a softer pair law where it is pinched, or a force "
+                "limit on the kinematic body that drives it")
+_OVERLAP_ADVICE = ("a stiffer pair law, a slower drive, or a force limit on the kinematic body that drives it "
+                   "(dem.guard.max_overlap / max_depth only if the law holds that far)")
+
+
+def _sphere_springs(rows, touching: _Touching):
+    """Each contact's stiffness for the step (the normal tangent, or 3.5 k_t of its shear spring with
+    rotation, as the laws' critical_dt take it) and its dashpot."""
+    k, c = np.zeros(len(rows)), np.zeros(len(rows))
+    for law in LAWS:
+        if law.PARTICLES != "spheres":
+            continue
+        mine = rows[:, LAW] == law.ID
+        if not np.any(mine):
+            continue
+        sub = _Touching(*(getattr(touching, name)[mine] for name in ("radius", "overlap", "mass", "area")))
+        k_n, damping, k_t = law.tangent(rows[mine], sub)
+        k[mine] = np.maximum(k_n, np.where(rows[mine, MU] > 0.0, 3.5 * k_t, 0.0))
+        c[mine] = damping
+    return k, c
+
+
+def _edges(poly, b: int) -> np.ndarray:
+    """Body b's edges as pairs of its local vertex indices (each face's loop)."""
+    starts = poly.face_start[poly.fbeg[b] + b: poly.fbeg[b + 1] + b + 1]
+    index = poly.face_index[poly.ibeg[b]:poly.ibeg[b + 1]]
+    pairs = []
+    for f in range(len(starts) - 1):
+        loop = index[starts[f]:starts[f + 1]]
+        pairs.append(np.stack([loop, np.roll(loop, -1)], axis=1))
+    return np.concatenate(pairs)
+
+
+def _section_area(verts: np.ndarray, edges: np.ndarray, point: np.ndarray, normal: np.ndarray) -> float:
+    """The area of a convex body's cross-section by a plane: the hull of where its edges cross it."""
+    d = (verts - point) @ normal
+    a, b = edges[:, 0], edges[:, 1]
+    crossing = (d[a] < 0.0) != (d[b] < 0.0)
+    t = d[a[crossing]] / (d[a[crossing]] - d[b[crossing]])
+    points = verts[a[crossing]] + t[:, None] * (verts[b[crossing]] - verts[a[crossing]])
+    if len(points) < 3:
+        return 0.0
+    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    xy = np.stack([(points - point) @ u, (points - point) @ v], axis=1)
+    centre = xy.mean(axis=0)
+    order = np.argsort(np.arctan2(xy[:, 1] - centre[1], xy[:, 0] - centre[0]))
+    x, y = xy[order, 0], xy[order, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def _owners(start: np.ndarray) -> np.ndarray:
+    """The owner of each row of a CSR list by owner."""
+    return np.repeat(np.arange(len(start) - 1), np.diff(start))
+
+
+def _point(x) -> str:
+    return "(" + ", ".join(f"{c:.3g}" for c in x) + ") m"
