@@ -125,10 +125,13 @@ class Guard:
                                f"({worst.ratio:.3g} x), {worst.line}", trip.advice)
         return trip
 
-    @staticmethod
-    def summary(state: dict) -> dict:
-        """summary.json's `guard`: the largest ratio of each check to its limit over the run."""
-        return dict(zip(CHECKS, state["guard_worst"].tolist()))
+    def summary(self, state: dict, planned_dt: float) -> dict:
+        """summary.json's `guard`: the largest ratio of each check to its limit over the run; with the rescue,
+        how often it halved the step and the step now."""
+        out = dict(zip(CHECKS, state["guard_worst"].tolist()))
+        if self.spec.on_trip == "halve_step":
+            out.update(step_halvings=int(state["rescue"][2]), dt_now=float(state["clock"][2]), dt_planned=planned_dt)
+        return out
 
     def _energy(self, solver):
         balance = solver.state["energy"]

@@ -17,7 +17,7 @@ from cosim_common.steps import whole_steps
 
 from . import engine, records, stops
 from .solver_reports import Reports
-from .solver_setup import STATE, SetUp
+from .solver_setup import RESCUE_CALM, RESCUE_HALVINGS, RESCUE_LEVEL, STATE, SetUp
 
 STOP_REASONS = {stops.STOP_FORCE: "force_limit", stops.STOP_KINETIC: "kinetic_energy",
                 stops.STOP_UNBALANCED: "unbalanced_force", stops.STOP_REST: "at_rest", stops.STOP_PEAK: "penetration_peak"}
@@ -53,23 +53,39 @@ class DemSolver(SetUp, Reports):
         return rot, centre, velocity, omega, wall_vel, wall_step
 
     def advance(self, u_end: np.ndarray | None, steps: int | None = None) -> np.ndarray:
-        """One window (of `steps` DEM steps; left out, the scene's window) with the FE facets moving to `u_end`;
-        returns the window's mean FE vertex forces. With the guard on, a window it finds blown up is undone (the
-        state back at its start) and guard_trip says why."""
+        """One window (of `steps` of the scene's DEM steps; left out, the scene's window) with the FE facets
+        moving to `u_end`; returns the window's mean FE vertex forces. With the guard on, a window it finds blown
+        up is undone (the state back at its start): with dem.guard.on_trip = "halve_step" it is run again at half
+        the step, down to min_step, else guard_trip says why."""
         st = self.state
         steps = self.steps_per_window if steps is None else int(steps)
-        self.last_steps = steps
         if self.inflows:
-            self._insert_inflow(steps)
+            self._insert_inflow(steps * self.step_division)
         target = st["u_start"].copy()
         if u_end is not None:
             target[:self.n_fe_vertices] = np.ascontiguousarray(u_end, dtype=float).reshape(-1, 3)
         if st["counters"][2] != 0:
             return self.coupling_force_last
-        kinematics = self._kinematics(steps)
-        start = None
-        if self.guard is not None:
+        if self.guard is None:
+            return self._run_window(target, steps)
+        while True:
             start = {key: self.state[key].copy() for key in STATE}
+            forces = self._run_window(target, steps * self.step_division)
+            self.guard_trip = self.guard.inspect(self)
+            if self.guard_trip is None:
+                self._calm_window()
+                return forces
+            # what the guard saw stays with the state it undid
+            start["guard_worst"] = self.state["guard_worst"]
+            self.state = start
+            if not self._halve_step():
+                return self.coupling_force_last
+
+    def _run_window(self, target: np.ndarray, steps: int) -> np.ndarray:
+        st = self.state
+        self.last_steps = steps
+        kinematics = self._kinematics(steps)
+        if self.guard is not None:
             self.guard.drive(kinematics, float(np.linalg.norm(target - st["u_start"], axis=1).max(initial=0.0))
                              / (steps * self.dt))
         done, reason, built, rebuilds, started, force_sum, polyhedra, lists, contacts, peak = engine.advance_window(
@@ -82,15 +98,45 @@ class DemSolver(SetUp, Reports):
         if started:
             print(f"dem: particles at rest at t = {self.time_at(st['counters'][0] + done):.6g} s; the waiting walls "
                   "start", file=sys.stderr, flush=True)
-        forces = self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
-        if self.guard is not None:
-            self.guard_trip = self.guard.inspect(self)
-            if self.guard_trip is not None:
-                # what the guard saw stays with the state it undid
-                start["guard_worst"] = st["guard_worst"]
-                self.state = start
-                return self.coupling_force_last
-        return forces
+        return self._end_window(target, force_sum, done, reason, built, rebuilds, steps)
+
+    # ------------------------------------------------------------------ the guard's rescue: the step halved
+    @property
+    def step_division(self) -> int:
+        """How many of the run's steps make one of the scene's planned ones now (the rescue's halvings)."""
+        return 2 ** int(self.state["rescue"][RESCUE_LEVEL])
+
+    def _set_step(self, level: int) -> None:
+        """The step at 1/2^level of the planned one, the clock restarted at this time so that what follows is
+        timed at the new step."""
+        rescue = self.state["rescue"]
+        now = self.time
+        rescue[RESCUE_LEVEL] = level
+        self.dt = self.planned_dt / self.step_division
+        self.state["clock"] = np.array([now, float(self.steps), self.dt, self.planned_dt])
+
+    def _halve_step(self) -> bool:
+        """After a trip: the step halved, if the guard may rescue and the half is not below min_step."""
+        spec, rescue = self.spec.guard, self.state["rescue"]
+        if spec.on_trip != "halve_step" or self.dt / 2.0 < spec.min_step * self.planned_dt * (1.0 - 1e-12):
+            return False
+        rescue[RESCUE_HALVINGS] += 1
+        rescue[RESCUE_CALM] = 0
+        self._set_step(int(rescue[RESCUE_LEVEL]) + 1)
+        print(f"dem: the stability guard halved the step to {self.dt:.3g} s at t = {self.time:.6g} s "
+              f"({self.guard_trip.check})", file=sys.stderr, flush=True)
+        self.guard_trip = None
+        return True
+
+    def _calm_window(self) -> None:
+        """A window without a trip: after grow_after of them in a row the step doubles back towards the plan."""
+        rescue = self.state["rescue"]
+        if rescue[RESCUE_LEVEL] == 0:
+            return
+        rescue[RESCUE_CALM] += 1
+        if rescue[RESCUE_CALM] >= self.spec.guard.grow_after:
+            rescue[RESCUE_CALM] = 0
+            self._set_step(int(rescue[RESCUE_LEVEL]) - 1)
 
     def _window_records(self, target: np.ndarray, steps: int, kinematics: tuple) -> tuple:
         """The engine's records for the coming window, built from the state by name (records.py): the facets
@@ -193,11 +239,14 @@ class DemSolver(SetUp, Reports):
             if arrays[key].dtype != have.dtype or arrays[key].shape[1:] != have.shape[1:]:
                 raise ValueError(f"checkpoint array '{key}' does not fit this scene")
         self.state = {key: np.array(arrays[key], copy=True) for key in STATE}
-        if self.state["clock"][2] != self.dt:
-            # resumed with another step (after the guard stopped the run, say): on from the checkpoint's time
-            start, start_steps, dt_before = self.state["clock"]
+        start, start_steps, dt_before, planned_before = self.state["clock"]
+        if planned_before != self.planned_dt:
+            # resumed with another step (after the guard stopped the run, say): on from the checkpoint's time at
+            # the new one
             self.state["clock"] = np.array([start + (self.steps - start_steps) * dt_before, float(self.steps),
-                                            self.dt])
+                                            self.planned_dt, self.planned_dt])
+            self.state["rescue"][RESCUE_LEVEL] = 0
+        self.dt = self.planned_dt / self.step_division
 
     # ------------------------------------------------------------------ results
     @property
@@ -210,12 +259,12 @@ class DemSolver(SetUp, Reports):
 
     def time_at(self, steps):
         """The time after `steps` steps of the run (an array of them too), by the clock."""
-        start, start_steps, _ = self.state["clock"]
+        start, start_steps = self.state["clock"][:2]
         return start + (steps - start_steps) * self.dt
 
     def _step_at(self, time: float) -> int:
         """The first step of the run at or after `time`, by the clock."""
-        start, start_steps, _ = self.state["clock"]
+        start, start_steps = self.state["clock"][:2]
         return int(start_steps) + whole_steps(max(time - start, 0.0), self.dt)
 
     @property

@@ -114,7 +114,7 @@ class Reports:
     def effect_summaries(self) -> dict:
         """Each present effect's summary under its summary.json key."""
         found = {"energy": self.energy_balance(), "wear": self.wear_summary(), "bonds": self.bond_summary(),
-                 "loads": self.load_states(), "guard": self.guard.summary(self.state) if self.guard is not None else None}
+                 "loads": self.load_states(), "guard": self.guard.summary(self.state, self.planned_dt) if self.guard is not None else None}
         return {name: value for name, value in found.items() if value is not None}
 
     def history_columns(self) -> dict[str, float]:
@@ -133,6 +133,8 @@ class Reports:
         torque = self.tool_torque()
         if torque is not None:
             row.update(zip(("tool_torque_x", "tool_torque_y", "tool_torque_z"), torque))
+        if self.guard is not None and self.spec.guard.on_trip == "halve_step":
+            row["dem_dt"] = self.dt     # the guard's rescue halves it
         balance = self.energy_balance()
         if balance is not None:
             row.update(elastic_energy=balance["elastic"],

@@ -30,7 +30,8 @@ from .timestep import plan
 
 # the arrays that change during a run (a checkpoint's): the engine's records' (records.py), then the inflows'
 # count and the counters
-STATE = records.STATE_FIELDS + ("inflow_done", "counters", "clock", "guard_worst")
+STATE = records.STATE_FIELDS + ("inflow_done", "counters", "clock", "guard_worst", "rescue")
+RESCUE_LEVEL, RESCUE_CALM, RESCUE_HALVINGS = 0, 1, 2
 FOOTPRINT_SLACK = 8
 
 
@@ -105,6 +106,7 @@ class SetUp:
         if steps.above_critical:
             print(f"warning: {steps.above_critical} (allowed by dem.allow_unstable_dt)", file=sys.stderr, flush=True)
         self.critical_dt, self.dt, self.steps_per_window = steps.critical_dt, steps.dt, steps.steps_per_window
+        self.planned_dt = self.dt
         self.window = window
         stop = spec.stop
         self.force_limit = stop.force_limit or 0.0
@@ -133,8 +135,11 @@ class SetUp:
             "inflow_done": np.zeros(len(self.inflows), np.int64),
             # steps, rebuilds, stop reason, lists built
             "counters": np.zeros(4, np.int64),
-            # the clock: time = t0 + (steps - steps0) dt, rebased where the step changes (a resumed run's)
-            "clock": np.array([0.0, 0.0, self.dt]),
+            # the clock: time = t0 + (steps - steps0) dt, restarted where the step changes (a resumed run's, the
+            # guard's rescue), with the step and the planned step it runs at
+            "clock": np.array([0.0, 0.0, self.dt, self.dt]),
+            # the guard's rescue: the step's halvings now, the calm windows since, the halvings so far
+            "rescue": np.zeros(3),
             "guard_worst": np.zeros(len(GUARD_CHECKS)),
             "wall_active": np.array([0.0 if w.start == "at_rest" else 1.0 for w in spec.walls]).reshape(-1),
             # the stops' record (stops.py) and the spheres' facet rows at the deepest penetration

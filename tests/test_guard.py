@@ -100,3 +100,26 @@ def test_the_guard_stops_it_with_one_line_and_the_last_good_window_to_resume_fro
     energy = after["energy"]
     assert energy["largest_kinetic"] < abs(energy["work_of_walls_and_facets"]) + 1e-9
     assert abs(energy["relative_error"]) < 1e-2, json.dumps(energy)
+
+
+def test_the_rescue_halves_the_step_and_the_run_goes_on_stable(tmp_path, write_scene):
+    scene = write_scene(PINCH)
+    out = tmp_path / "rescued"
+    proc = run_cli("cosim", "run", str(scene), "--out", str(out), "--quiet", "--no-plots",
+                   "--set", "dem.guard.on_trip=halve_step", "--set", "dem.guard.grow_after=4")
+    assert proc.returncode == 0, proc.stderr
+    summary = read_summary(out)
+    guard, dem = summary["guard"], summary["dem"]
+    assert summary["coupling"]["windows"] == 20
+    # the pinch trips at the planned step each time the step has grown back to it (every grow_after windows
+    # from the first pinch on); at half of it both contacts allow it (sqrt(2)/2 of the one-contact limit)
+    assert guard["step_halvings"] >= 2
+    assert guard["dt_now"] == dem["dt"] / 2.0 and guard["dt_planned"] == dem["dt"]
+    rows = (out / "history.csv").read_text().splitlines()
+    column = rows[0].split(",").index("dem_dt")
+    steps = {float(row.split(",")[column]) for row in rows[1:]}
+    assert steps == {dem["dt"], dem["dt"] / 2.0}
+    # the windows it undid left nothing behind: the lid's work went into the springs, none came from nowhere
+    energy = summary["energy"]
+    assert energy["dissipated_in_contacts"] > -0.01 * energy["work_of_walls_and_facets"]
+    assert energy["largest_kinetic"] < energy["work_of_walls_and_facets"]

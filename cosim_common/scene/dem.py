@@ -253,6 +253,13 @@ class GuardSpec:
                                gt=1)
     step_margin: float = spec(1.0, doc="the step may be at most this times the critical step of the contacts "
                               "that exist at a window's end (each particle's summed contact stiffness)", gt=0)
+    on_trip: Literal["stop", "halve_step"] = spec("stop", doc="what a trip does: stop the run (the last good "
+                                                  "window written, to resume from), or undo the window and run it "
+                                                  "again at half the step (whole steps per window kept)")
+    min_step: float = spec(1.0 / 64.0, doc="halve_step: the smallest step, a fraction of the planned one; a trip "
+                           "there stops the run", gt=0, le=1)
+    grow_after: int = spec(10, doc="halve_step: the step doubles back towards the planned one after this many "
+                           "windows without a trip", ge=1)
 
 @dataclass(kw_only=True)
 class WearSpec:
