@@ -16,8 +16,9 @@ particles gain energy from nowhere. Each check is a ratio to its limit (1: at it
   wall, moving mesh or FE facet, kinematic sphere; free fall, with the loads' pull, over the scene's height);
 - step: the step against the critical step of the contacts that exist now, each particle's on the springs it
   touches (each law's `tangent`: its normal stiffness at the current overlap, its dashpot, and its shear
-  spring as timestep.py counts it). The neighbours count twice (a bound on the highest mode, as Gershgorin's
-  row sums give it: exact for two free spheres and for a sphere between two walls).
+  spring as timestep.py counts it), a sphere's along each axis (the springs projected on it, as Yade's
+  GlobalStiffnessTimeStepper sums them). The neighbours count twice (they move against it, as Gershgorin's
+  row sums bound the highest mode: exact for two free spheres and for a sphere between two walls).
 Two polyhedra's overlap and the polyhedron-sphere rows keep no contact state between steps (their volume and
 area live in the step's workspace only), so they are in neither the step nor the depth check: a pinched pair
 shows in the energy and speed checks.
@@ -74,7 +75,11 @@ class Guard:
         points = [st["pos"] + st["radius"][:, None] * [[1.0, 1.0, 1.0]], st["pos"] - st["radius"][:, None],
                   st["p_pos"], solver.facets.vertices] + [np.array([s.lo, s.hi]) for s in solver.spec.generate]
         points = np.concatenate([p.reshape(-1, 3) for p in points])
-        height = float(np.ptp(points @ (solver.gravity / g))) if g > 0 and len(points) else 0.0
+        # (without gravity a load may pull any way: the scene's diagonal)
+        height = 0.0
+        if len(points):
+            height = float(np.ptp(points @ (solver.gravity / g))) if g > 0 else float(np.linalg.norm(np.ptp(points,
+                                                                                                          axis=0)))
         if solver.poly:
             height += 2.0 * float(solver.poly.radius.max())
         # a load pulls its particles as gravity does: its share over the lightest of them
@@ -158,28 +163,35 @@ class Guard:
         return error, dissipation
 
     def _speed(self, solver):
+        """Each particle's speed against speed_margin x the scene's own speeds, and at least the speed at which
+        it would hold all the energy the scene was given (no particle can be faster and conserve energy)."""
         st = solver.state
-        bound = self.spec.speed_margin * max(self.scene_speed, self.fall_speed, 1e-300)
-        free = ~st["kinematic"]
-        if np.any(st["kinematic"]):
-            self.scene_speed = max(self.scene_speed, float(np.linalg.norm(st["vel"][~free], axis=1).max()))
+        kinematic = st["kinematic"]
+        if np.any(kinematic):
+            self.scene_speed = max(self.scene_speed, float(np.linalg.norm(st["vel"][kinematic], axis=1).max()))
+        own = self.spec.speed_margin * max(self.scene_speed, self.fall_speed)
+        given = float(st["energy"][energy.GIVEN])
         candidates = []
-        speed = np.linalg.norm(st["vel"], axis=1) * free
+        speed = np.where(kinematic, 0.0, np.linalg.norm(st["vel"], axis=1))
         if len(speed):
-            i = int(np.argmax(speed))
-            candidates.append((float(speed[i]), f"sphere {i} ({self._material(st['material'][i])}) at "
-                                                 f"{_point(st['pos'][i])}"))
-        body_speed = np.linalg.norm(st["p_vel"], axis=1)
-        if len(body_speed):
-            b = int(np.argmax(body_speed))
-            candidates.append((float(body_speed[b]), f"polyhedron {b} ({self._material(solver.p_material[b])}) at "
-                                                     f"{_point(st['p_pos'][b])}"))
+            ratio = speed / np.maximum(max(own, 1e-300), np.sqrt(2.0 * given / st["mass"]))
+            i = int(np.argmax(ratio))
+            candidates.append((float(ratio[i]), float(speed[i]), f"sphere {i} ({self._material(st['material'][i])}) "
+                                                               f"at {_point(st['pos'][i])}"))
+        if solver.poly:
+            speed = np.linalg.norm(st["p_vel"], axis=1)
+            ratio = speed / np.maximum(max(own, 1e-300), np.sqrt(2.0 * given / solver.p_mass))
+            b = int(np.argmax(ratio))
+            candidates.append((float(ratio[b]), float(speed[b]), f"polyhedron {b} "
+                                                               f"({self._material(solver.p_material[b])}) at "
+                                                               f"{_point(st['p_pos'][b])}"))
         if not candidates:
             return None
-        fastest, where = max(candidates)
-        return Finding("speed", fastest / bound,
+        ratio, fastest, where = max(candidates)
+        return Finding("speed", ratio,
                        f"{where} moves at {fastest:.3g} m/s, above {self.spec.speed_margin:g} x the scene's own "
-                       f"speeds ({bound / self.spec.speed_margin:.3g} m/s)", _STEP_ADVICE)
+                       f"speeds ({own / self.spec.speed_margin:.3g} m/s) and faster than all the energy the scene "
+                       f"was given ({given:.3g} J) could make it", _STEP_ADVICE)
 
     # ------------------------------------------------------------------ spheres
     def _sphere_checks(self, solver):
@@ -189,36 +201,42 @@ class Guard:
             return ()
         pos, radius, mass, mat = st["pos"], st["radius"], st["mass"], st["material"]
         params = solver.params
-        parts = []   # (sphere, other or -1, kind, overlap, R*, m*, law rows, weight)
+        kinematic = st["kinematic"]
+        parts = []   # (kind, sphere, other, overlap, smaller radius, R*, m*, law rows, unit normal)
         i, j = st["pair_i"], st["pair_j"]
         if len(i):
-            overlap = radius[i] + radius[j] - np.linalg.norm(pos[i] - pos[j], axis=1)
-            touch = overlap > 0.0
+            centres = pos[j] - pos[i]
+            distance = np.linalg.norm(centres, axis=1)
+            overlap = radius[i] + radius[j] - distance
+            touch = (overlap > 0.0) & ~(kinematic[i] & kinematic[j])
             i, j, overlap = i[touch], j[touch], overlap[touch]
+            normal = centres[touch] / distance[touch][:, None]
             r_eff = radius[i] * radius[j] / (radius[i] + radius[j])
             m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
-            rows = params[mat[i], mat[j]]
-            parts.append(("pair", i, j, overlap, np.minimum(radius[i], radius[j]), r_eff, m_eff, rows))
+            parts.append(("pair", i, j, overlap, np.minimum(radius[i], radius[j]), r_eff, m_eff,
+                          params[mat[i], mat[j]], normal))
         walls = solver.walls
         if len(st["wcand_wall"]):
             owner = _owners(st["wcand_start"])
             w = st["wcand_wall"]
             gap = np.einsum("ij,ij->i", pos[owner] - st["wall_point"][w], walls.normal[w])
             overlap = radius[owner] - gap
-            touch = overlap > 0.0
+            touch = (overlap > 0.0) & ~kinematic[owner]
             owner, w, overlap = owner[touch], w[touch], overlap[touch]
             parts.append(("wall", owner, w, overlap, radius[owner], radius[owner], mass[owner],
-                          params[mat[owner], walls.material[w]]))
+                          params[mat[owner], walls.material[w]], walls.normal[w]))
         if len(st["cand_facet"]):
             owner = _owners(st["cand_start"])
             f, overlap = st["cand_facet"], st["c_overlap"]
-            touch = overlap > 0.0
+            touch = (overlap > 0.0) & ~kinematic[owner]
             owner, f, overlap = owner[touch], f[touch], overlap[touch]
             parts.append(("facet", owner, f, overlap, radius[owner], radius[owner], mass[owner],
-                          params[mat[owner], solver.facets.material[f]]))
+                          params[mat[owner], solver.facets.material[f]], st["c_normal"][touch]))
         deepest = None
-        stiffness, damping = np.zeros(n), np.zeros(n)
-        for kind, a, b, overlap, smaller, r_eff, m_eff, rows in parts:
+        # each sphere's stiffness and damping along each axis: the normal springs by n_a^2, the shear springs
+        # (with the rotation they drive, 3.5 k_t as the laws' critical_dt take it) by 1 - n_a^2
+        stiffness, damping = np.zeros((n, 3)), np.zeros((n, 3))
+        for kind, a, b, overlap, smaller, r_eff, m_eff, rows, normal in parts:
             if not len(a):
                 continue
             ratio = overlap / smaller
@@ -227,25 +245,27 @@ class Guard:
                 other = (f"sphere {b[c]}" if kind == "pair" else f"{kind} {b[c]}")
                 deepest = (float(ratio[c]), f"sphere {a[c]} ({self._material(mat[a[c]])}) overlaps {other} by "
                                             f"{overlap[c]:.3g} m, {ratio[c]:.2g} of the smaller radius")
-            k, damp = _sphere_springs(rows, _Touching(r_eff, overlap, m_eff, np.zeros(len(a))))
+            k_n, k_t, c_n = _sphere_springs(rows, _Touching(r_eff, overlap, m_eff, np.zeros(len(a))))
+            along = normal ** 2
             weight = NEIGHBOUR if kind == "pair" else RIGID
-            np.add.at(stiffness, a, weight * k)
-            np.add.at(damping, a, weight * damp)
-            if kind == "pair":
-                np.add.at(stiffness, b, weight * k)
-                np.add.at(damping, b, weight * damp)
+            k = weight * (k_n[:, None] * along + k_t[:, None] * (1.0 - along))
+            d = weight * c_n[:, None] * along
+            for sphere in ((a, b) if kind == "pair" else (a,)):
+                np.add.at(stiffness, sphere, k)
+                np.add.at(damping, sphere, d)
         findings = []
         if deepest is not None:
             findings.append(Finding("overlap", deepest[0] / self.spec.max_overlap,
                                     deepest[1] + f", beyond dem.guard.max_overlap = {self.spec.max_overlap:g}",
                                     _OVERLAP_ADVICE))
-        free = (stiffness > 0.0) & ~st["kinematic"]
-        if np.any(free):
-            omega = np.sqrt(stiffness[free] / mass[free])
-            zeta = damping[free] / (2.0 * np.sqrt(mass[free] * stiffness[free]))
-            critical = 2.0 / omega * (np.sqrt(1.0 + zeta ** 2) - zeta)
+        free = np.flatnonzero(np.any(stiffness > 0.0, axis=1) & ~kinematic)
+        if len(free):
+            m = mass[free][:, None]
+            k = np.maximum(stiffness[free], 1e-300)
+            zeta = damping[free] / (2.0 * np.sqrt(m * k))
+            critical = (2.0 * np.sqrt(m / k) * (np.sqrt(1.0 + zeta ** 2) - zeta)).min(axis=1)
             s = int(np.argmin(critical))
-            index = int(np.flatnonzero(free)[s])
+            index = int(free[s])
             findings.append(self._step_finding(solver, float(critical[s]),
                                                f"sphere {index} ({self._material(mat[index])}) at "
                                                f"{_point(pos[index])}"))
@@ -355,9 +375,10 @@ _OVERLAP_ADVICE = ("a stiffer pair law, a slower drive, or a force limit on the 
 
 
 def _sphere_springs(rows, touching: _Touching):
-    """Each contact's stiffness for the step (the normal tangent, or 3.5 k_t of its shear spring with
-    rotation, as the laws' critical_dt take it) and its dashpot."""
-    k, c = np.zeros(len(rows)), np.zeros(len(rows))
+    """Each contact's normal stiffness (the law's tangent at its overlap), its shear spring as the step sees it
+    (3.5 k_t: the spring and the rotation it drives, as the laws' critical_dt take it; none without friction)
+    and its dashpot."""
+    k_n, k_t, c = np.zeros(len(rows)), np.zeros(len(rows)), np.zeros(len(rows))
     for law in LAWS:
         if law.PARTICLES != "spheres":
             continue
@@ -365,10 +386,11 @@ def _sphere_springs(rows, touching: _Touching):
         if not np.any(mine):
             continue
         sub = _Touching(*(getattr(touching, name)[mine] for name in ("radius", "overlap", "mass", "area")))
-        k_n, damping, k_t = law.tangent(rows[mine], sub)
-        k[mine] = np.maximum(k_n, np.where(rows[mine, MU] > 0.0, 3.5 * k_t, 0.0))
+        normal, damping, shear = law.tangent(rows[mine], sub)
+        k_n[mine] = normal
+        k_t[mine] = np.where(rows[mine, MU] > 0.0, 3.5 * shear, 0.0)
         c[mine] = damping
-    return k, c
+    return k_n, k_t, c
 
 
 def _edges(poly, b: int) -> np.ndarray:
