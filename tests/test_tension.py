@@ -103,6 +103,17 @@ def test_too_dense_a_packing_is_a_one_line_error():
         packing.pack(spec, "dem.pack[0]")
 
 
+def test_a_pack_without_its_solid_fraction_is_a_one_line_error_before_any_work(tmp_path):
+    """No fraction packs every region (a box a few radii wide stalls where a specimen packs), so the scene must
+    say it: leaving it out names the key, and nothing is packed, started or written."""
+    scene = tmp_path / "no-fraction.toml"
+    scene.write_text((CONFIGS / "tension_test.toml").read_text().replace("solid_fraction = 0.55", ""))
+    proc = run_cli("cosim", "run", str(scene), "--out", str(tmp_path / "out"), "--quiet", timeout=60)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode != 0 and len(lines) == 1 and "missing key 'dem.pack[0].solid_fraction'" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize("command, sets, message", [
     ("check", ["dem.grips.0.hi=[-0.03, 0.02, 0.004]"], "dem.grips[0].hi must be above dem.grips[0].lo"),
     ("check", ["dem.pack.0.cylinder_radius=0.0015"], "dem.pack[0]: the cylinder must be at least 4 largest radii"),

@@ -252,7 +252,10 @@ class PackSpec:
     hi: list[float] = spec(doc="the box's upper corner, or the centre of the cylinder's other end", unit="m",
                            length=3)
     cylinder_radius: Optional[float] = spec(None, doc="the cylinder's radius (region cylinder)", unit="m", gt=0)
-    solid_fraction: float = spec(0.6, doc="the spheres' volume over the region's", gt=0, le=0.64)
+    # no default: what a region packs to depends on its size against the radii (a bulk specimen 0.55 in seconds,
+    # above about 0.57 the relaxation stalls; a box a few radii wide less), so the scene says it
+    solid_fraction: float = spec(doc="the spheres' volume over the region's (about 0.55 at most in bulk, less in "
+                                 "a region a few radii wide)", gt=0, le=0.64)
     radius_min: float = spec(doc="smallest radius (uniform distribution)", unit="m", gt=0)
     radius_max: float = spec(doc="largest radius", unit="m", gt=0)
     material: str = spec(DEFAULT_MATERIAL, doc="material name")
