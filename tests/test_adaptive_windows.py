@@ -48,7 +48,20 @@ def test_a_window_that_does_not_converge_is_run_again_in_halves(tmp_path):
     summary = read_summary(out)
     coupling = summary["coupling"]
     assert coupling["converged"] and coupling["window_halvings"] >= 1
-    assert coupling["max_iterations_in_window"] <= 3
+    # the log's pieces, each from its iteration 1: a window was halved because a piece ran out of its 3
+    # iterations above the tolerance, and every other piece ended below it
+    log = rows(out / "convergence.csv")
+    pieces = [[]]
+    for row in log:
+        if row["iteration"] == "1" and pieces[-1]:
+            pieces.append([])
+        pieces[-1].append(row)
+    unconverged = [p for p in pieces if p[-1]["converged"] == "0"]
+    assert len(unconverged) == coupling["window_halvings"]
+    assert all(len(p) == 3 and float(p[-1]["measure"]) > 1e-5 for p in unconverged)
+    assert all(float(p[-1]["measure"]) <= 1e-5 for p in pieces if p[-1]["converged"] == "1")
+    assert coupling["iterations_total"] == len(log)
+    assert coupling["max_iterations_in_window"] == max(len(p) for p in pieces)
     assert coupling["windows"] == 12                       # coupling windows, however they were cut
     dt = summary["dem"]["dt"]
     sizes = [float(r["window_size"]) for r in rows(out / "convergence.csv")]

@@ -9,6 +9,7 @@ import pytest
 
 from conftest import CONFIGS, read_summary, run_cli
 from cosim_common import kernel_cache
+from cosim_common.threads import LAYER_PRIORITY
 from cosim_common.transport import WorkThread
 
 DEM_ONLY = """
@@ -61,9 +62,9 @@ def test_the_dem_reports_the_threading_layer_in_use(write_scene, tmp_path, layer
                            "--quiet", "--no-plots"], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr
     threading_used = read_summary(out)["dem"]["threading"]
-    # a layer asked for is the one used; without one, omp wherever it can run (TBB's start-up per parallel
-    # region costs 10-60 times omp's)
-    expected = layer or ("omp" if _layer_works("omp") else threading_used["layer"])
+    # a layer asked for is the one used; without one, the first of the DEM's order that runs here, omp wherever
+    # it can (TBB's start-up per parallel region costs 10-60 times omp's)
+    expected = layer or next(name for name in LAYER_PRIORITY.split() if _layer_works(name))
     assert threading_used["layer"] == expected
     # the count belongs to the thread that sets it: the work thread that runs the kernels reports it
     assert threading_used["threads"] == 1
@@ -149,7 +150,7 @@ def test_the_compile_of_an_inflow_scene_starts_with_no_sphere_in_it():
     from dem_solver.solver import DemSolver
     from dem_solver.warmup import STAND_IN_WINDOW, compile_for, stand_in_facets
     scene = load_scene(CONFIGS / "chute.toml", ["dem.generate.0.count=20"])
-    assert compile_for(scene.dem, fe_body=True) >= 0.0
+    compile_for(scene.dem, fe_body=True)        # raises where a kernel fails on the empty set
     solver = DemSolver(scene.dem, stand_in_facets(scene.dem, True), STAND_IN_WINDOW)
     solver.advance(None)
     assert len(solver.state["pos"]) == 0
