@@ -1,3 +1,5 @@
+import fcntl
+import hashlib
 import json
 import math
 import os
@@ -18,6 +20,30 @@ def run_cli(*args, timeout=600, cwd=None):
 
 def read_summary(out: Path) -> dict:
     return json.loads((out / "summary.json").read_text())
+
+
+@pytest.fixture(scope="session")
+def shared_run(tmp_path_factory):
+    """`cosim run SCENE ARGS --quiet --no-plots` once for the whole session, for tests in several files that read
+    the same run (the flexible plate's implicit run: its force law, the auto mode's match, interface-newton's
+    reference). With xdist each worker has a session of its own, so the run is kept in the directory the
+    workers share (their base directories' parent), under a lock: the first worker to ask runs it, another
+    waits for it and reads it. Returns the completed process and the results directory."""
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "shared-runs"
+    root.mkdir(exist_ok=True)
+
+    def run(scene: Path, *args: str):
+        key = hashlib.sha256(json.dumps([str(scene), *args]).encode()).hexdigest()[:16]
+        out, record = root / key, root / f"{key}.json"
+        with open(root / f"{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not record.exists():
+                proc = run_cli("cosim", "run", str(scene), "--out", str(out), "--quiet", "--no-plots", *args)
+                record.write_text(json.dumps({"returncode": proc.returncode, "stderr": proc.stderr}))
+        done = json.loads(record.read_text())
+        return subprocess.CompletedProcess([], done["returncode"], "", done["stderr"]), out
+    return run
 
 
 @pytest.fixture

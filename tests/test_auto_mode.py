@@ -4,14 +4,14 @@ import numpy as np
 from conftest import CONFIGS, read_summary, run_cli
 
 
-def test_auto_switches_on_the_flexible_plate_and_matches_implicit(tmp_path):
+def test_auto_switches_on_the_flexible_plate_and_matches_implicit(tmp_path, shared_run):
     scene = CONFIGS / "flexible_plate.toml"
     auto = run_cli("cosim", "run", str(scene), "--out", str(tmp_path / "auto"), "--set", "coupling.mode=auto")
     assert auto.returncode == 0, auto.stderr
     assert "auto: switching to two-way-implicit" in auto.stderr
-    implicit = run_cli("cosim", "run", str(scene), "--out", str(tmp_path / "imp"), "--quiet")
+    implicit, implicit_out = shared_run(scene)          # the scene as it is: two-way implicit
     assert implicit.returncode == 0, implicit.stderr
-    a, b = read_summary(tmp_path / "auto"), read_summary(tmp_path / "imp")
+    a, b = read_summary(tmp_path / "auto"), read_summary(implicit_out)
     switch = a["events"]["auto_switch"]
     assert switch["feedback"] > switch["threshold"] and switch["to"] == "two-way-implicit"
     assert "changes the facet forces" in switch["reason"]

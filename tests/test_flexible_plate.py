@@ -36,15 +36,15 @@ def fe_compliance_at(scene, point):
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    out = tmp_path_factory.mktemp("flexible_plate")
-    results = {}
-    for mode in ("two-way-implicit", "one-way"):
-        proc = run_cli("cosim", "run", str(SCENE), "--out", str(out / mode), "--quiet",
-                       "--set", f"coupling.mode={mode}")
-        assert proc.returncode == 0, proc.stderr
-        results[mode] = read_summary(out / mode)
-    return results
+def runs(tmp_path_factory, shared_run):
+    """The scene as it is (two-way implicit, the session's one run of it) and one-way."""
+    proc, implicit = shared_run(SCENE)
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path_factory.mktemp("flexible_plate") / "one-way"
+    proc = run_cli("cosim", "run", str(SCENE), "--out", str(out), "--quiet", "--no-plots",
+                   "--set", "coupling.mode=one-way")
+    assert proc.returncode == 0, proc.stderr
+    return {"two-way-implicit": read_summary(implicit), "one-way": read_summary(out)}
 
 
 def test_contact_force_follows_the_series_spring_law(runs):

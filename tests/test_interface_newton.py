@@ -106,14 +106,14 @@ def test_kinematic_spheres_on_the_cantilever_converge_in_one_newton_step(tmp_pat
     assert quasi_newton["converged"] and quasi_newton["max_iterations_in_window"] >= 4
 
 
-def test_the_indenter_keeps_its_series_spring_force_in_at_most_two_iterations(tmp_path):
-    out = {}
-    for accelerator in ("interface-newton", "iqn-ils"):
-        out[accelerator] = tmp_path / accelerator
-        proc = run_cli("cosim", "run", str(CONFIGS / "flexible_plate.toml"), "--out", str(out[accelerator]),
-                       "--quiet", "--no-plots", "--set", f"coupling.accelerator.type={accelerator}")
-        assert proc.returncode == 0, proc.stderr
-    newton, reference = (read_summary(out[a]) for a in ("interface-newton", "iqn-ils"))
+def test_the_indenter_keeps_its_series_spring_force_in_at_most_two_iterations(tmp_path, shared_run):
+    scene = CONFIGS / "flexible_plate.toml"
+    proc = run_cli("cosim", "run", str(scene), "--out", str(tmp_path / "newton"), "--quiet", "--no-plots",
+                   "--set", "coupling.accelerator.type=interface-newton")
+    assert proc.returncode == 0, proc.stderr
+    iqn, iqn_out = shared_run(scene)                    # the scene as it is: IQN-ILS
+    assert iqn.returncode == 0, iqn.stderr
+    newton, reference = read_summary(tmp_path / "newton"), read_summary(iqn_out)
     assert newton["coupling"]["converged"] and newton["coupling"]["max_iterations_in_window"] <= 2
     # the same force as IQN-ILS's, which test_flexible_plate holds to the series-spring law within 1 %
     force, expected = (np.linalg.norm(s["coupling"]["force_total"]) for s in (newton, reference))

@@ -1,9 +1,6 @@
-"""The walking skeleton end to end: `cosim run` with three real processes, as a user runs it."""
+"""The walking skeleton end to end: `cosim run` with three real processes, as a user runs it (a solver killed in
+the middle of a run: tests/test_faults.py)."""
 import json
-import os
-import signal
-import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -66,37 +63,3 @@ def test_existing_results_are_not_overwritten_silently(tmp_path):
     again = run_cli(*args)
     assert again.returncode != 0 and "--overwrite" in again.stderr
     assert run_cli(*args, "--overwrite").returncode == 0
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
-@pytest.mark.parametrize("victim", ["dem", "fem"])
-def test_a_killed_solver_ends_the_run_with_a_message_naming_it(tmp_path, victim):
-    out = tmp_path / "run"
-    master = subprocess.Popen(["cosim", "run", str(SCENE), "--out", str(out), "--quiet",
-                               "--set", "run.end_time=60", "--set", "coupling.mode=two-way-explicit"],
-                              stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    manifest = out / "manifest.json"
-    deadline = time.monotonic() + 120
-    while not manifest.exists() and time.monotonic() < deadline and master.poll() is None:
-        time.sleep(0.1)
-    assert manifest.exists(), master.communicate()[1]
-    pids = json.loads(manifest.read_text())["processes"]
-    while not (out / "history.csv").exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    time.sleep(0.5)
-    os.kill(pids[victim], signal.SIGKILL)
-    killed_at = time.monotonic()
-    _, stderr = master.communicate(timeout=30)
-    elapsed = time.monotonic() - killed_at
-    assert master.returncode != 0
-    assert elapsed < 10.0
-    assert f"{victim} solver" in stderr and "killed by signal 9" in stderr
-    assert "window" in stderr
-    assert not any(_alive(pid) for pid in pids.values())
