@@ -153,7 +153,7 @@ def test_an_undamped_bonded_pair_keeps_its_energy():
 def test_a_bonded_chain_bends_as_an_euler_bernoulli_cantilever():
     """21 spheres in a row bonded end to end, the first held, bending under their weight: the tip deflects as an
     Euler-Bernoulli cantilever of EI = k_n I L_s (L_s the spheres' spacing) under the spheres' weights, each a
-    point load at its centre (sum of W x^2 (3L - x) / 6EI), within 2 %."""
+    point load at its centre (sum of W x^2 (3L - x) / 6EI), within 0.05 % (measured 0.021 %)."""
     n, r = 21, 0.005
     _, I = area_inertia(r)
     kn = ks = 1.0e11
@@ -173,7 +173,7 @@ def test_a_bonded_chain_bends_as_an_euler_bernoulli_cantilever():
     x = spacing * np.arange(1, n)
     expected = float(np.sum(weight * x ** 2 * (3 * length - x) / (6 * EI)))
     deflection = -s.state["pos"][-1, 2]
-    assert deflection == pytest.approx(expected, rel=0.02)
+    assert deflection == pytest.approx(expected, rel=5e-4)
     assert s.kinetic_energy() < 1e-6 * weight * deflection
 
 

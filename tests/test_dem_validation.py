@@ -48,9 +48,10 @@ def test_hertz_head_on_impact_of_two_glass_spheres():
         p = s.state["pos"]
         return 2 * R - float(np.linalg.norm(p[1] - p[0]))
     f_max, d_max, t_c = impact_history(s, overlap)
-    assert f_max == pytest.approx(force, rel=0.02)
-    assert d_max == pytest.approx(delta, rel=0.02)
-    assert t_c == pytest.approx(duration, rel=0.02)
+    assert f_max == pytest.approx(force, rel=1e-5)        # measured 1.5e-7 at 2000 steps a contact
+    assert d_max == pytest.approx(delta, rel=1e-5)        # 1.0e-7
+    # the time in whole steps (1/2000) against Chung & Ooi's rounded 2.868 (2.94 (15/16)^0.4 = 2.865)
+    assert t_c == pytest.approx(duration, rel=2e-3)
     # elastic: the spheres leave at their impact speed
     assert s.state["vel"][0, 0] == pytest.approx(-v, rel=1e-3)
 
@@ -72,9 +73,10 @@ def test_hertz_impact_of_an_aluminium_sphere_on_a_rigid_plane(plane):
         facets = plate(2, 2)
     s = solver(dem, dt, facets)
     f_max, d_max, t_c = impact_history(s, lambda s: R - float(s.state["pos"][0, 2]))
-    assert f_max == pytest.approx(force, rel=0.02)
-    assert d_max == pytest.approx(delta, rel=0.02)
-    assert t_c == pytest.approx(duration, rel=0.02)
+    assert f_max == pytest.approx(force, rel=1e-5)        # measured 1.5e-7 at 2000 steps a contact
+    assert d_max == pytest.approx(delta, rel=1e-5)        # 1.0e-7
+    # the time in whole steps (1/2000) against Chung & Ooi's rounded 2.868 (2.94 (15/16)^0.4 = 2.865)
+    assert t_c == pytest.approx(duration, rel=2e-3)
 
 
 # ---------------------------------------------------------------- restitution, no tension, energy

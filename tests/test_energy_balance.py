@@ -58,8 +58,9 @@ def bouncer(support: str, restitution=None, tilted=True, window=2e-4, height=0.0
     return solver(dem, window, facets)
 
 
-@pytest.mark.parametrize("support", ["wall", "200 facets"])
-def test_an_undamped_frictionless_polyhedron_bouncing_five_times_keeps_its_energy(support):
+def bounce_five_times(support):
+    """The tumbling cube's five bounces: the worst balance error and contacts' dissipation over its windows, of
+    its largest kinetic energy."""
     s = bouncer(support)
     bounces, falling, worst, worst_dissipated, touched = 0, True, 0.0, 0.0, False
     while bounces < 5:
@@ -75,13 +76,21 @@ def test_an_undamped_frictionless_polyhedron_bouncing_five_times_keeps_its_energ
         assert s.time < 2.0, "fewer than five bounces in 2 s"
     assert touched                          # some windows ended inside a contact
     assert balance["kinetic"] > 0.2 * balance["largest_kinetic"]   # the energy is still there, not lost
-    assert worst < 0.01 and worst_dissipated < 0.01
+    return worst, worst_dissipated
 
 
-@pytest.mark.parametrize("restitution", [0.1, 0.5, 0.9])
+def test_an_undamped_frictionless_polyhedron_bouncing_five_times_keeps_its_energy():
+    """The integrator's own error (measured 1.43e-4 of the largest kinetic energy, the dissipation 1.87e-4), the
+    same on a wall and on 200 facets (measured to 3e-10 of each): the patch contact is the wall contact."""
+    wall, facets = bounce_five_times("wall"), bounce_five_times("200 facets")
+    assert wall[0] < 3e-4 and wall[1] < 4e-4
+    assert facets == pytest.approx(wall, rel=1e-8)
+
+
+@pytest.mark.parametrize("restitution", [0.1, 0.5, 0.95])
 def test_a_volumetric_dashpot_rebounds_a_flat_face_at_the_restitution_and_counts_what_it_took(restitution):
     impact = 0.6
-    for phase in (0.0, 0.25, 0.5, 0.75):            # where in a step the face arrives
+    for phase in np.arange(8) / 8:                  # where in a step the face arrives
         dt = bouncer("wall", restitution=restitution, tilted=False, speed=impact).dt
         s = bouncer("wall", restitution=restitution, tilted=False, window=1e-4, height=1e-3 + phase * impact * dt,
                     speed=impact)
@@ -91,7 +100,8 @@ def test_a_volumetric_dashpot_rebounds_a_flat_face_at_the_restitution_and_counts
             touched = touched or s.energy_balance()["elastic"] > 0.0
         balance = s.energy_balance()
         rebound = s.state["p_vel"][0, 2]
-        assert rebound / impact == pytest.approx(restitution, rel=0.01)
+        # measured over 8 phases: within 0.37 % (e = 0.95; BENCHMARKS.md); the dissipation to rounding
+        assert rebound / impact == pytest.approx(restitution, rel=0.005)
         lost = 0.5 * MASS * (impact ** 2 - rebound ** 2)
-        assert balance["dissipated_in_contacts"] == pytest.approx(lost, rel=1e-3)
-        assert abs(balance["relative_error"]) < 1e-3
+        assert balance["dissipated_in_contacts"] == pytest.approx(lost, rel=1e-12)
+        assert abs(balance["relative_error"]) < 1e-12

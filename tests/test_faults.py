@@ -52,7 +52,10 @@ def test_a_hung_solver_is_named_and_the_run_ends_within_10_s(tmp_path, victim):
     master, pids = _start_long_run(tmp_path / "run")
     stderr, elapsed = _signal_and_wait(master, pids, victim, signal.SIGSTOP)
     assert master.returncode != 0
-    assert elapsed < 10.0
+    # a hang is 6 s without a reply or heartbeat (the master's hang timeout): not taken sooner (measured 6.2 s
+    # to the run's end)
+    assert 6.0 <= elapsed < 10.0
+    assert "no reply or heartbeat for 6 s)" in stderr
     assert f"{victim} solver" in stderr and "stopped answering" in stderr
     time.sleep(0.2)
     assert not any(_alive(pid) for pid in pids.values())

@@ -54,16 +54,18 @@ def restitutions(law: str, e: float, target: str, v: float = 1.0) -> np.ndarray:
 @pytest.mark.parametrize("target", ["wall", "facet", "sphere"])
 @pytest.mark.parametrize("law", ["linear", "hertz_mindlin"])
 def test_restitution_is_the_asked_one_at_every_arrival_phase_at_the_default_step(law, target):
+    # measured: the mean within 0.41 % (Hertz between spheres at e = 0.1), every phase within 1.22 % (the same)
     for e in RESTITUTIONS:
         measured = restitutions(law, e, target)
-        assert measured.mean() == pytest.approx(e, rel=0.01), (e, measured)
-        assert np.abs(measured / e - 1.0).max() < 0.03, (e, measured)
+        assert measured.mean() == pytest.approx(e, rel=0.005), (e, measured)
+        assert np.abs(measured / e - 1.0).max() < 0.015, (e, measured)
 
 
 @pytest.mark.parametrize("speed", [0.2, 5.0])
 def test_hertz_restitution_holds_at_slow_and_fast_impacts(speed):
-    """The Hertz contact is shorter the faster the impact (t ~ v^-1/5), so 5 m/s has fewer steps than 1 m/s."""
+    """The Hertz contact is shorter the faster the impact (t ~ v^-1/5), so 5 m/s has fewer steps than 1 m/s
+    (measured at e = 0.1 and 5 m/s: the mean 0.82 % low, the worst phase 1.8 %)."""
     for e in RESTITUTIONS:
         measured = restitutions("hertz_mindlin", e, "wall", speed)
         assert measured.mean() == pytest.approx(e, rel=0.01), (e, measured)
-        assert np.abs(measured / e - 1.0).max() < 0.03, (e, measured)
+        assert np.abs(measured / e - 1.0).max() < 0.02, (e, measured)

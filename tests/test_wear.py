@@ -100,21 +100,29 @@ def test_bad_wear_input_is_one_line_naming_the_key(tmp_path, hardness, change, m
 
 
 def test_a_glancing_drop_wears_the_fe_plate_and_every_output_shows_it(tmp_path):
-    """The seed's drop (`cosim run`, real processes) landing at 10 m/s down and 4 m/s along x: the rock slides
-    on the plate while it presses into it."""
+    """The seed's drop (`cosim run`, real processes) landing at 10 m/s down and 4 m/s along x, not turning: the
+    rock slides on the plate while it presses into it. Sliding, the friction mu F_n takes the tangential speed
+    down as v_t = v0 - mu J/m with the normal impulse J, so it sticks at J = m v0 / mu, before the deepest
+    point (J = m 10 m/s, mu = tan 0.5): the slip-weighted normal force is int (v0 - mu J/m) dJ = m v0^2 / (2 mu),
+    the friction's work m v0^2 / 2 and Archard's worn volume k m v0^2 / (2 mu H)."""
     scene = tmp_path / "glancing.toml"
     text = (CONFIGS / "drop.toml").read_text().replace('name = "steel"\n', 'name = "steel"\nhardness = 2e9\n')
     scene.write_text(text + "\n[dem.wear]\ncoefficient = 1e-4\n")
     out = tmp_path / "out"
     proc = run_cli("cosim", "run", str(scene), "--out", str(out), "--quiet", "--set",
                    "dem.polyhedra.0.lowest_z=0.02", "--set", "dem.polyhedra.0.velocity=[4.0, 0.0, -10.0]",
-                   timeout=1200)
+                   "--set", "dem.rotation=false", timeout=1200)
     assert proc.returncode == 0, proc.stderr
     summary = read_summary(out)
     worn = summary["wear"]
-    assert worn["volume"] > 0.0 and worn["max_depth"] > 0.0 and worn["friction_work"] > 0.0
-    # Archard per facet: the worn volume is k / H times what the normal force did over the slip
-    assert worn["volume"] == pytest.approx(K_WEAR / HARDNESS * worn["normal_force_times_slip"], rel=1e-9)
+    mass, v0, mu = summary["dem"]["total_mass"], 4.0, math.tan(0.5)
+    # measured 1.6 % above each closed form (the friction's work above the tangential kinetic energy by as
+    # much); the friction always at mu times the normal force: their ratio mu to rounding
+    assert worn["normal_force_times_slip"] == pytest.approx(mass * v0 ** 2 / (2 * mu), rel=0.03)
+    assert worn["friction_work"] == pytest.approx(mass * v0 ** 2 / 2, rel=0.03)
+    assert worn["friction_work"] == pytest.approx(mu * worn["normal_force_times_slip"], rel=1e-9)
+    assert worn["volume"] == pytest.approx(K_WEAR * mass * v0 ** 2 / (2 * mu * HARDNESS), rel=0.03)
+    assert worn["max_depth"] > 0.0
     facets = meshio.read(sorted(out.glob("dem_*_facets.vtu"))[-1])
     depth = facets.cell_data["wear_depth"][0]
     assert depth.max() == pytest.approx(worn["max_depth"], rel=1e-9)
