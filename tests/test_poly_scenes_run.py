@@ -18,6 +18,14 @@ def run_scene(name, out, *sets):
     return read_summary(out)
 
 
+def carried_beside_the_press(out):
+    """The plate's load less the press wall's, both of the step the run stopped at (history.csv's last row;
+    events.wall_force is the press group's sum the stop took, another total): the weight, where the press is
+    quasi-static."""
+    last = list(csv.DictReader(open(out / "history.csv")))[-1]
+    return -float(last["facet_force_z"]) - float(last["wall_force_z"]), -float(last["facet_force_z"])
+
+
 def check_fe_loaded(out, summary, rock_on_facets=True):
     force = np.array(summary["coupling"]["force_total"])
     assert np.linalg.norm(force) > 0
@@ -55,8 +63,10 @@ def test_press_stops_at_the_wall_force_and_loads_the_fe_block(tmp_path):
     check_fe_loaded(out, summary)
     weight = summary["dem"]["total_mass"] * 9.81
     fz = -summary["coupling"]["force_total"][2]
-    # the plate carries the press and the weight (within the press's dynamics at 0.05 m/s)
-    assert fz == pytest.approx(events["wall_force"] + weight, rel=0.1)
+    # the plate carries the press and the weight, to 1 % of the weight (measured 0.33 % at 0.05 m/s)
+    beside, plate = carried_beside_the_press(out)
+    assert plate == pytest.approx(fz, rel=1e-12)
+    assert beside == pytest.approx(weight, rel=0.01)
     assert events["peak_facet_force"] >= 0.99 * fz
 
 
@@ -110,6 +120,8 @@ def test_press_on_a_rock_bedded_in_gravel_loads_the_fe_block_through_the_grains(
     assert rock.points[:, 2].min() > 0.0
     assert 0.0 < events["max_penetration"] < 1e-3              # the grains' overlap with the plate
     weight = summary["dem"]["total_mass"] * 9.81
+    # not the weight to 1 % of itself here: the grains load the plate 490 N sideways as well, and at the stop
+    # the wall's push exceeds the plate's vertical load by 0.8 N, against 6.9 N of weight
     assert np.linalg.norm(summary["coupling"]["force_total"]) == pytest.approx(events["wall_force"] + weight,
                                                                                rel=0.2)
 
@@ -126,7 +138,8 @@ def test_rocks_on_the_soft_plate_converge_in_every_window(tmp_path):
     summary = run_scene(scene, tmp_path / "out", "run.end_time=0.1", "output.every=0")
     coupling = summary["coupling"]
     assert coupling["converged"] and coupling["windows"] == 50
-    assert coupling["max_iterations_in_window"] <= 20 and not coupling.get("unconverged_windows")
+    # at most 20 iterations a window in the scene; interface-newton needs 7 at most (measured)
+    assert coupling["max_iterations_in_window"] <= 10 and not coupling.get("unconverged_windows")
     history = list(csv.DictReader(open(tmp_path / "out" / "history.csv")))
     loaded = [r for r in history if float(r["facet_force_z"]) < 0.0]
     assert len(loaded) >= 3 and max(float(r["facet_displacement_max"]) for r in loaded) > 0.0
