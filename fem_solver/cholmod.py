@@ -89,6 +89,11 @@ class CholmodFactor:
         ok = lib.cholmod_factorize(ctypes.byref(sparse), self._factor, self._common)
         if not ok:
             raise RuntimeError("CHOLMOD factorization failed")
+        # A matrix that is not positive definite still "succeeds" (a warning in the common's status): the
+        # factor's `minor`, its second field in every version (cholmod_core.h), is then the column it stopped at.
+        minor = ctypes.cast(self._factor, ctypes.POINTER(ctypes.c_size_t))[1]
+        if minor < self.n:
+            raise RuntimeError(f"not positive definite (pivot {minor} of {self.n})")
         # The matrix is not needed once factorized.
         del self._indptr, self._indices, self._data
 

@@ -192,6 +192,10 @@ def resolve(name: str) -> str:
 def factorize(A, name: str = "auto", near_null=None, node_of_row=None):
     """`near_null`: AMG's near-null space; `node_of_row`: the FE node of each row (orderings keep a node's rows
     together)."""
+    largest = float(abs(A.data).max()) if A.nnz else 0.0
+    if largest < np.finfo(float).tiny:
+        # subnormal stiffnesses: CHOLMOD factorizes them and solves to infinity, SuperLU calls them singular
+        raise ValueError(f"its largest entry, {largest:.3g}, is below the smallest normal number")
     return BACKENDS[resolve(name)][0](A, near_null, node_of_row)
 
 

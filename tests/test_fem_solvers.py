@@ -5,7 +5,8 @@ import scipy.sparse.linalg as spla
 
 from fem_solver.assembly import ElasticityAssembler
 from fem_solver.mesh import block_tets
-from fem_solver.solve import AUTO_ORDER, BACKENDS, ElasticSystem, available, nested_dissection, resolve
+from fem_solver.solve import (AUTO_ORDER, BACKENDS, ElasticSystem, SingularStiffness, available,
+                              nested_dissection, resolve)
 
 E, NU = 2.1e11, 0.3
 
@@ -39,6 +40,17 @@ def test_every_installed_back_end_gives_the_displacement_of_a_plain_sparse_solve
         assert np.linalg.norm(A @ u[free] - f[free]) <= 1.01 * rtol * np.linalg.norm(f[free])
         assert np.abs(u[free] - reference).max() <= 1e-6 * np.abs(reference).max()
     assert np.all(u[held] == 0.0)
+
+
+def test_cholmod_refuses_a_body_free_to_move():
+    """Held by one node's vertical DOF alone, the block can slide and turn: a singular stiffness, which CHOLMOD
+    reports as a warning only and factorizes into garbage unless its stop is read (the scene's pre-flight
+    refuses such supports before any back-end sees them)."""
+    if not available("cholmod"):
+        pytest.skip("cholmod is not installed")
+    K, _, _, X = _p2_block()
+    with pytest.raises(SingularStiffness, match="cannot be factorized"):
+        ElasticSystem(K, np.array([2]), np.zeros(1), solver="cholmod", coords=X)
 
 
 def test_the_default_install_picks_superlu_in_metis_order_unless_a_faster_one_is_installed():
