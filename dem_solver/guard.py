@@ -140,7 +140,10 @@ class Guard:
 
     def _energy(self, solver):
         balance = solver.state["energy"]
-        if not balance[energy.STARTED]:
+        # driven particles alone cannot blow up: what their contacts' accounting leaves at a contact's first
+        # step (the flexible plate's indenter: a few nJ) is no instability
+        free = bool(solver.poly) or not np.all(solver.state["kinematic"])
+        if not balance[energy.STARTED] or not free:
             return ()
         balance[energy.GIVEN] = max(balance[energy.GIVEN], energy.given(balance))
         # at least the particles' energy at the scene's own speed: as a contact starts, the energy given is
