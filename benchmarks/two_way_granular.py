@@ -34,13 +34,15 @@ DEFAULTS_BUT = ["coupling.convergence.on_max_iterations=continue"]
 
 
 def run(scene: Path, out: Path, settings: list[str]) -> dict:
-    cmd = [sys.executable, "-m", "cosim.cli", "run", str(scene), "--out", str(out), "--quiet", "--no-plots"]
+    cmd = [sys.executable, "-m", "cosim.cli", "run", str(scene), "--out", str(out), "--quiet", "--no-plots",
+           "--threads", "1"]
     for item in settings:
         cmd += ["--set", item]
     proc = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL)
     path = out / "summary.json"
     if not path.exists():
-        return {"exit": proc.returncode, "error": proc.stderr.strip().splitlines()[-1:]}
+        return {"exit": proc.returncode, "error": [line for line in proc.stderr.splitlines()
+                                                   if line.startswith("Error")][:1]}
     summary = json.loads(path.read_text())
     c = summary["coupling"]
     wall, dem = summary["wall_time_s"], summary["dem"]["wall_time_s"]
