@@ -127,17 +127,26 @@ class Coupling:
 
     # ---------------------------------------------------------------- steps the schemes use
     def advance_dem(self, u_end: np.ndarray | None = None, tangent: str | None = None,
-                    steps: int | None = None) -> replies.DemWindow:
+                    steps: int | None = None, jitter: tuple[float, str] | None = None) -> replies.DemWindow:
         """One DEM window (of `steps` DEM steps; None: the coupling window) with the FE facets moving to u_end;
         with `tangent` (the load, window-end or window-mean), the reply also carries the contact tangent of
-        those forces."""
+        those forces; with `jitter` (eps, the load), the load's jitter at the scale eps (noise_floor)."""
         window = self.record.windows_done
         self.fault_context = f"in window {window + 1} (t = {self.record.time:.6g} s)"
         self.record.displacement_messages += u_end is not None
-        self.last_dem_reply = self.dem.advance(window, u_end, tangent, steps)
+        self.last_dem_reply = self.dem.advance(window, u_end, tangent, steps, jitter)
         if self.last_dem_reply.guard_trip:
             raise GuardTripped(f"the DEM's stability guard stopped the run: {self.last_dem_reply.guard_trip}")
         return self.last_dem_reply
+
+    def noise_floor(self, reply: replies.DemWindow) -> float | None:
+        """The window map's noise floor (m) from a reply that carries force_jitter: the FE interface's answer to
+        the DEM's force jitter, |S df| (one solve with the factorization in hand, the FE state untouched). None
+        where the DEM did not measure it (a window that stopped, a re-run its stability guard undid)."""
+        jitter = reply.arrays.get("force_jitter")
+        if jitter is None or not np.all(np.isfinite(jitter)):
+            return None
+        return float(np.linalg.norm(self.compliance.apply(np.asarray(jitter).ravel())))
 
     def checkpoint_dem(self) -> None:
         self.dem.keep_window_start(self.record.windows_done)
@@ -146,18 +155,25 @@ class Coupling:
         self.dem.back_to_window_start(self.record.windows_done)
 
     def log_iteration(self, iteration: int, residual: float, measure: float, relaxation, converged: bool,
-                      window_size: float) -> None:
+                      window_size: float, floor: float | None = None, state: str = "") -> None:
+        """A row of convergence.csv: `floor` the map's noise floor (m) where this iteration measured it, `state`
+        on a window's last row (converged, converged_at_floor, unconverged, halved)."""
         self.results.convergence_row({"window": self.record.windows_done + 1, "iteration": iteration,
                                       "residual_norm": residual, "measure": measure,
                                       "relaxation": "" if relaxation is None else relaxation,
-                                      "converged": int(converged), "window_size": window_size})
+                                      "converged": int(converged), "window_size": window_size,
+                                      "floor": "" if floor is None else floor, "state": state})
 
-    def window_iterations(self, iterations: int, converged: bool) -> None:
+    def window_iterations(self, iterations: int, converged: bool, floor: float | None = None) -> None:
+        """A window's count; `floor` (m) where it was accepted at its noise floor."""
         record = self.record
         record.iterations_total += iterations
         record.max_iterations_in_window = max(record.max_iterations_in_window, iterations)
         if not converged:
             record.unconverged_windows.append(record.windows_done + 1)
+        if floor is not None:
+            record.windows_at_floor += 1
+            record.noise_floor_max = max(record.noise_floor_max, floor)
 
     def exchange(self, dem_force: np.ndarray) -> np.ndarray:
         """Maps DEM vertex forces (or, footprint mapping, the last step's contacts) to the FE body, solves it,
@@ -271,6 +287,10 @@ class Coupling:
                     "converged": not record.unconverged_windows}
         if record.unconverged_windows:
             coupling["unconverged_windows"] = record.unconverged_windows
+        if self.scene.coupling.mode in ("two-way-implicit", "auto"):
+            # windows accepted at their map's noise floor, and the largest such floor (m)
+            coupling["windows_at_floor"] = record.windows_at_floor
+            coupling["noise_floor_max"] = record.noise_floor_max
         if self.scene.coupling.adapt:
             coupling["window_halvings"] = record.window_halvings
         if record.interface_residual is not None:

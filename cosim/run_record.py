@@ -15,6 +15,8 @@ class RunRecord:
     max_iterations_in_window: int = 0
     unconverged_windows: list[int] = field(default_factory=list)
     window_halvings: int = 0
+    windows_at_floor: int = 0             # windows accepted at their map's noise floor (converged_at_floor)
+    noise_floor_max: float = 0.0          # the largest floor (m) of those
     interface_residual: float | None = None
     events: dict = field(default_factory=lambda: {"peak_facet_force": 0.0})
     # the wall-clock time the master waited for each solver's work (DEM windows; FE set-up, solves, results)

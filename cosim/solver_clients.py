@@ -56,9 +56,12 @@ class DemClient(SolverClient):
         return self._ask("init", replies.DemStarted, {"dem": dem, "window": window, **fields}, arrays)
 
     def advance(self, window_index: int, u_end: np.ndarray | None, tangent: str | None,
-                steps: int | None) -> replies.DemWindow:
+                steps: int | None, jitter: tuple[float, str] | None = None) -> replies.DemWindow:
+        """jitter: (eps, load): the reply also carries force_jitter, the load's departure from a smooth function
+        of u_end at the scale eps (DemSolver.jitter)."""
         fields = ({"window": window_index} | ({"tangent": tangent} if tangent else {})
-                  | ({"steps": steps} if steps is not None else {}))
+                  | ({"steps": steps} if steps is not None else {})
+                  | ({"jitter": jitter[0], "jitter_load": jitter[1]} if jitter else {}))
         return self._ask("advance", replies.DemWindow, fields, {} if u_end is None else {"u_end": u_end},
                          counted=True)
 

@@ -75,6 +75,14 @@ class DemServer:
         arrays = {"vertex_force_mean": forces, "vertex_force_last": s.coupling_force_last}
         if s.contacts_output:
             arrays.update(s.coupling_contacts())
+        # the load's jitter (DemSolver.jitter), measured before the tangent: the re-runs leave the state as this
+        # window left it; not for a window that stopped or that the guard undid
+        if (msg.fields.get("jitter") and msg.arrays.get("u_end") is not None and not s.stop_reason
+                and s.guard_trip is None):
+            load = msg.fields["jitter_load"]
+            answer = arrays["vertex_force_mean" if load == "window-mean" else "vertex_force_last"]
+            arrays["force_jitter"] = s.jitter(msg.arrays["u_end"], msg.fields.get("steps"),
+                                              float(msg.fields["jitter"]), load, answer)
         if msg.fields.get("tangent"):
             k = s.facet_tangent(msg.fields["tangent"])
             arrays.update(tangent_indptr=k.indptr.astype(np.int64), tangent_indices=k.indices.astype(np.int64),

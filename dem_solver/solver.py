@@ -138,6 +138,40 @@ class DemSolver(SetUp, Reports):
             rescue[RESCUE_CALM] = 0
             self._set_step(int(rescue[RESCUE_LEVEL]) - 1)
 
+    # ------------------------------------------------------------------ the window map's noise floor
+    def jitter(self, u_end: np.ndarray, steps: int | None, eps: float, load: str, answer: np.ndarray) -> np.ndarray:
+        """How far the window's load (`answer`: its forces at `u_end`, just computed) is from a smooth function of
+        the facets' displacement at the scale eps (m): half the second difference of the load under u_end +- eps e
+        (e a fixed unit direction over the FE vertices' displacements). A smooth map gives O(eps^2), a force that
+        jumps on a 1e-9 m change the jump.
+
+        Each re-run starts from the checkpoint in memory as an iteration's run does (restore: the state with its
+        clock and rescue level, the step that level gives) and goes through advance as the answer did (the guard,
+        its rescue). Afterwards everything is as `answer`'s window left it: the state (clock, rescue level, the
+        guard's worst), the step, the guard's finding and the scene speed it has seen, the window's step count.
+        NaN where the guard undid a re-run's window (no load to compare: the jitter is not measured)."""
+        # as the guard's undo keeps a window's start: a copy of the state's arrays
+        after = ({key: self.state[key].copy() for key in STATE}, self.guard_trip, self.last_steps,
+                 None if self.guard is None else self.guard.scene_speed)
+        shape = (self.n_fe_vertices, 3)
+        direction = np.random.default_rng(int(self.state["counters"][0])).standard_normal(shape)
+        direction *= eps / np.linalg.norm(direction)
+        answers = []
+        try:
+            for sign in (1.0, -1.0):
+                self.restore()
+                mean = self.advance(np.reshape(u_end, shape) + sign * direction, steps)
+                if self.guard_trip is not None:
+                    return np.full_like(np.asarray(answer, dtype=float), np.nan)
+                answers.append(mean if load == "window-mean" else self.coupling_force_last)
+        finally:
+            self.state, self.guard_trip, self.last_steps, speed = after
+            # the step of the rescue's level the answer's window ended at, as restore sets it
+            self.dt = self.planned_dt / self.step_division
+            if self.guard is not None:
+                self.guard.scene_speed = speed
+        return 0.5 * (answers[0] + answers[1]) - answer
+
     def _window_records(self, target: np.ndarray, steps: int, kinematics: tuple) -> tuple:
         """The engine's records for the coming window, built from the state by name (records.py): the facets
         move to `target`, the moving bodies and walls as `kinematics` (_kinematics) has them; the spheres' and

@@ -24,7 +24,7 @@ from cosim_common.steps import whole_steps
 
 from ..accelerators import advice as accelerator_advice, make as make_accelerator
 from ..accelerators.interface_newton import InterfaceModel
-from ..convergence import Convergence
+from ..convergence import Convergence, stalled
 
 NAME = "two-way-implicit"
 DOC = "each window iterated until the particles and the deformed tool agree"
@@ -63,12 +63,27 @@ def piece(n_steps: int, level: int, start: int) -> int | None:
     return boundary(n_steps, level, i + 1) - start if boundary(n_steps, level, i) == start else None
 
 
-def _diverging(norms: list[float]) -> bool:
-    """Growth by orders of magnitude, or no decrease over several iterations in a row."""
-    if not np.isfinite(norms[-1]) or (norms[0] > 0 and norms[-1] > DIVERGENCE_GROWTH * norms[0]):
-        return True
+def _stagnating(norms: list[float]) -> bool:
+    """No decrease over several iterations in a row."""
     recent = norms[-(STALL_ITERATIONS + 1):]
     return len(recent) == STALL_ITERATIONS + 1 and all(b >= a for a, b in zip(recent, recent[1:]))
+
+
+def _diverging(norms: list[float]) -> bool:
+    """Growth by orders of magnitude, or stagnation of a residual that never fell a thousandfold (one that did is
+    converging to something: it stagnates, see _stagnating, and is not called diverged)."""
+    if not np.isfinite(norms[-1]) or (norms[0] > 0 and norms[-1] > DIVERGENCE_GROWTH * norms[0]):
+        return True
+    return _stagnating(norms) and min(norms) * DIVERGENCE_GROWTH > norms[0]
+
+
+def _stagnation(norms: list[float], floor: float | None) -> str:
+    """What a stagnating residual is, for the message: against its noise floor where that was measured."""
+    where = f"stagnates at |r| = {norms[-1]:.3g} m after falling {norms[0] / max(min(norms), 1e-300):.3g}-fold"
+    if floor is None:
+        return where
+    return (f"{where}, {norms[-1] / floor:.3g} x its noise floor ({floor:.3g} m): the DEM's answer is smoother "
+            "than that, the accelerator does not find the fixed point")
 
 
 def advice(spec) -> str:
@@ -152,18 +167,31 @@ class Scheme:
         self.convergence.start_window()
         norms: list[float] = []
         size = n_steps * c.dem_setup.dt
+        floor = None        # the window map's noise floor (m), once measured
+        probe = None        # the scale (m) of the next advance's jitter measurement
         for iteration in range(1, spec.convergence.max_iterations + 1):
             if iteration > 1:
                 c.restore_dem()
-            reply = c.advance_dem(x, self.load if self.accelerator.uses_tangent else None, steps)
+            reply = c.advance_dem(x, self.load if self.accelerator.uses_tangent else None, steps,
+                                  None if probe is None else (probe, self.load))
             x_tilde = c.exchange(reply[self.force_key])
+            measured = None if probe is None else c.noise_floor(reply)
+            floor = floor if measured is None else measured
             r_norm, measure, converged = self.convergence.assess(iteration, x, x_tilde)
             norms.append(r_norm)
-            c.log_iteration(iteration, r_norm, measure, self.accelerator.relaxation, converged, size)
+            at_floor = not converged and floor is not None and self.convergence.at_floor(norms, floor)
+            converged = converged or at_floor
+            last = converged or iteration == spec.convergence.max_iterations
+            diverging = not converged and _diverging(norms)
+            stagnating = not (converged or diverging) and _stagnating(norms)
+            halve = can_halve and (diverging or stagnating or last) and not converged
+            state = ("converged_at_floor" if at_floor else "converged" if converged else "halved" if halve
+                     else "unconverged" if last or stagnating else "")
+            c.log_iteration(iteration, r_norm, measure, self.accelerator.relaxation, converged, size, measured,
+                            state)
             if converged:
                 break
-            diverging = _diverging(norms)
-            if (diverging or iteration == spec.convergence.max_iterations) and can_halve:
+            if halve:
                 c.record.iterations_total += iteration
                 c.restore_dem()
                 self.accelerator.end_window()
@@ -173,18 +201,22 @@ class Scheme:
                     f"two-way-implicit iteration diverged in window {c.record.windows_done + 1} at iteration "
                     f"{iteration} (|r| = {r_norm:.3g} m, first {norms[0]:.3g} m, accelerator "
                     f"'{spec.accelerator.type}'): try {advice(spec)}")
-            if iteration == spec.convergence.max_iterations:
+            if last or stagnating:
                 break
+            probe = r_norm if spec.convergence.floor == "every-iteration" or (
+                spec.convergence.floor == "when-stalled" and floor is None and stalled(norms)) else None
             model = InterfaceModel(_tangent(reply), c.compliance) if self.accelerator.uses_tangent else None
             x = np.ascontiguousarray(self.accelerator.update(x, x_tilde, model))
-        c.window_iterations(iteration, converged)
+        c.window_iterations(iteration, converged, floor if at_floor else None)
         c.record.interface_residual = measure
         if not converged and spec.convergence.on_max_iterations == "stop":
+            why = (_stagnation(norms, floor) if stagnating else
+                   f"did not converge in {iteration} iterations (|r| = {norms[-1]:.3g} m, measure {measure:.3g} >= "
+                   f"tolerance {spec.convergence.tolerance:g})")
             raise CouplingDiverged(
-                f"two-way-implicit window {c.record.windows_done + 1} did not converge in {iteration} iterations "
-                f"(|r| = {norms[-1]:.3g} m, measure {measure:.3g} >= tolerance {spec.convergence.tolerance:g}); "
-                f"try {advice(spec)}, raise coupling.convergence.max_iterations, or set "
-                f"coupling.convergence.on_max_iterations = 'continue' to go on with the window flagged")
+                f"two-way-implicit window {c.record.windows_done + 1} {why}; try {advice(spec)}, raise "
+                f"coupling.convergence.max_iterations, or set coupling.convergence.on_max_iterations = "
+                f"'continue' to go on with the window flagged")
         self.accelerator.end_window(x, x_tilde)
         self.accepted.append((end_step, x))
         del self.accepted[:-2]
