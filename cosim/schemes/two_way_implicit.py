@@ -64,17 +64,20 @@ def piece(n_steps: int, level: int, start: int) -> int | None:
 
 
 def _stagnating(norms: list[float]) -> bool:
-    """No decrease over several iterations in a row."""
-    recent = norms[-(STALL_ITERATIONS + 1):]
-    return len(recent) == STALL_ITERATIONS + 1 and all(b >= a for a, b in zip(recent, recent[1:]))
+    """No new smallest residual over several iterations (a residual bouncing at a level counts)."""
+    return (len(norms) > STALL_ITERATIONS
+            and min(norms[-STALL_ITERATIONS:]) >= min(norms[:-STALL_ITERATIONS]))
 
 
 def _diverging(norms: list[float]) -> bool:
-    """Growth by orders of magnitude, or stagnation of a residual that never fell a thousandfold (one that did is
-    converging to something: it stagnates, see _stagnating, and is not called diverged)."""
+    """Growth by orders of magnitude, or no decrease over several iterations in a row of a residual that never
+    fell a thousandfold (one that did converges to something: it stagnates, _stagnating, and is not called
+    diverged)."""
     if not np.isfinite(norms[-1]) or (norms[0] > 0 and norms[-1] > DIVERGENCE_GROWTH * norms[0]):
         return True
-    return _stagnating(norms) and min(norms) * DIVERGENCE_GROWTH > norms[0]
+    recent = norms[-(STALL_ITERATIONS + 1):]
+    return (len(recent) == STALL_ITERATIONS + 1 and all(b >= a for a, b in zip(recent, recent[1:]))
+            and min(norms) * DIVERGENCE_GROWTH > norms[0])
 
 
 def _stagnation(norms: list[float], floor: float | None) -> str:
