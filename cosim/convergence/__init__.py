@@ -46,6 +46,10 @@ class Convergence:
         decreasing there."""
         return len(norms) >= self.min_iterations and norms[-1] <= FLOOR_FACTOR * floor and stalled(norms)
 
+    def scale(self, r_norm: float, measure: float, tolerance: float) -> float:
+        """The residual norm (m) at which the measure would reach `tolerance` (each measure is |r| over a scale)."""
+        return tolerance * r_norm / measure if measure > 0.0 else tolerance
+
     def assess(self, iteration: int, x: np.ndarray, x_tilde: np.ndarray) -> tuple[float, float, bool]:
         """(|r|, the measure's value, converged?) for iteration `iteration` (1-based)."""
         r_norm = float(np.linalg.norm(x_tilde - x))

@@ -206,7 +206,10 @@ class Scheme:
                     f"'{spec.accelerator.type}'): try {advice(spec)}")
             if last or stagnating:
                 break
-            probe = r_norm if spec.convergence.floor == "every-iteration" or (
+            # the jitter at the tolerance's scale: the question is whether the map resolves the tolerance (at
+            # the scale of a large residual the second difference would measure the map's curvature instead)
+            probe = self.convergence.scale(r_norm, measure, spec.convergence.tolerance) if (
+                spec.convergence.floor == "every-iteration") or (
                 spec.convergence.floor == "when-stalled" and floor is None and stalled(norms)) else None
             model = InterfaceModel(_tangent(reply), c.compliance) if self.accelerator.uses_tangent else None
             x = np.ascontiguousarray(self.accelerator.update(x, x_tilde, model))
