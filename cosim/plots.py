@@ -26,7 +26,15 @@ def _read(path: Path) -> dict[str, np.ndarray]:
         rows = list(csv.DictReader(f))
     if not rows:
         return {}
-    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}
+    return {k: _column([r[k] for r in rows]) for k in rows[0]}
+
+
+def _column(values: list[str]) -> np.ndarray:
+    """A csv column as numbers (empty: nan), or as its text where it is words (convergence.csv's state)."""
+    try:
+        return np.array([float(v) if v != "" else np.nan for v in values])
+    except ValueError:
+        return np.array(values)
 
 
 def force_history(results: Path, title: str) -> Path | None:
