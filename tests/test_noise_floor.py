@@ -63,3 +63,67 @@ def test_a_residual_that_fell_a_thousandfold_and_stagnates_is_not_called_diverge
     assert _diverging(barely), "a residual that never fell and stagnates still diverges"
     assert _diverging([1e-6, 1e-4, 2e-3]), "growth by a thousandfold diverges"
 
+
+
+def _sphere_landing_on_a_plate(guard=None):
+    """A free sphere pressing into an FE facet plate, its guard (`guard`; by default free to rescue and to grow
+    the step back after one calm window)."""
+    from dem_helpers import plate, solver, sphere
+    radius, dt = 0.01, 1e-5
+    dem = {"gravity": [0.0, 0.0, -9.81], "dt": dt, "contact": {"law": "linear", "stiffness": 1e4, "restitution": 0.5},
+           "materials": [{"name": "default", "density": 2600.0}],
+           "spheres": [sphere(radius, (0.031, 0.029, radius - 1e-6), velocity=(0.0, 0.0, -0.05))],
+           "guard": guard or {"on_trip": "halve_step", "grow_after": 1}}
+    return solver(dem, 10 * dt, plate(2, 2, hi=(0.1, 0.1)))
+
+
+def test_the_jitter_reruns_leave_the_dem_as_the_window_left_it_step_and_rescue_level_included():
+    """The re-runs start from the window's start as an iteration's do (restore: its state, clock, rescue level and
+    step); afterwards the DEM is where the answer's window left it, so the next window is bit for bit the one of
+    a twin that measured nothing. The window runs at half the step (the rescue's level 1) and, calm, ends with
+    the step doubled back: the re-runs run at the half step, and the step after them is the planned one."""
+    from dem_solver.solver_setup import RESCUE_LEVEL, STATE
+    twins = [_sphere_landing_on_a_plate() for _ in range(2)]
+    u = np.zeros((twins[0].n_fe_vertices, 3))
+    for s in twins:
+        s.advance(None)                     # the contact forms
+        s._set_step(1)                      # as a rescue leaves it: half the step
+        s.checkpoint()
+        s.advance(u)
+    plain, measured = twins
+    assert int(measured.state["rescue"][RESCUE_LEVEL]) == 0 and measured.dt == measured.planned_dt
+    answer = measured.coupling_force_last.copy()
+    jitter = measured.jitter(u, None, 1e-9, "window-end", answer)
+    assert jitter.shape == answer.shape and np.all(np.isfinite(jitter))
+    assert np.abs(answer).max() > 0.0, "no contact on the plate"
+    assert measured.dt == plain.dt == plain.planned_dt
+    assert measured.last_steps == plain.last_steps and measured.guard_trip is None
+    for key in STATE:
+        assert np.array_equal(measured.state[key], plain.state[key]), key
+    assert np.array_equal(measured.coupling_force_last, answer)
+    assert np.array_equal(measured.advance(u), plain.advance(u))
+    for key in STATE:
+        assert np.array_equal(measured.state[key], plain.state[key]), key
+
+
+def test_a_rerun_the_guard_undoes_measures_no_jitter_and_leaves_no_trip_behind():
+    """At a scale eps far beyond the window's overlap a re-run pushes the plate into the sphere past the guard's
+    limit: the guard undoes that run (on_trip = stop), the jitter is not measured (NaN: the master's noise_floor
+    is None), and the answer's window stands, its reply without a trip (the master would stop the run on one)."""
+    from dem_solver.solver_setup import STATE
+    twins = [_sphere_landing_on_a_plate({"max_overlap": 3e-3}) for _ in range(2)]
+    u = np.zeros((twins[0].n_fe_vertices, 3))
+    for s in twins:
+        s.advance(None)
+        s.checkpoint()
+        s.advance(u)
+        assert s.guard_trip is None
+    plain, measured = twins
+    speed = measured.guard.scene_speed
+    jitter = measured.jitter(u, None, 1e-3, "window-end", measured.coupling_force_last.copy())
+    assert np.all(np.isnan(jitter))
+    assert measured.guard_trip is None and measured.guard_message() == ""
+    assert measured.guard.scene_speed == speed and measured.dt == plain.dt
+    for key in STATE:
+        assert np.array_equal(measured.state[key], plain.state[key]), key
+    assert np.array_equal(measured.advance(u), plain.advance(u))

@@ -37,8 +37,8 @@ class ConvergenceSpec:
         "stop", doc="stop: the run ends with a message; continue: the window is accepted and flagged")
     floor: Literal["when-stalled", "every-iteration", "off"] = spec(
         "when-stalled", doc="the window map's noise floor, measured by the DEM re-running the window at x +- eps "
-        "(eps = the residual the tolerance allows) and the FE's answer to its force jitter: when-stalled, once in a window whose "
-        "residual stopped halving, which then converges at the floor (state converged_at_floor in "
+        "(eps = the residual the tolerance allows) and the FE's answer to its force jitter: when-stalled, once in "
+        "a window whose residual stopped halving, which then converges at the floor (state converged_at_floor in "
         "convergence.csv) when its residual is within 3 floors and stopped decreasing; every-iteration, at "
         "every iteration (a measurement: the DEM runs each window 3 times); off: never (the tolerance alone)")
 
