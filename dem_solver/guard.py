@@ -61,7 +61,8 @@ class _Touching:
 
 class Guard:
     """The checks of one run (`inspect` after each window); the largest ratio of each so far is the state's
-    guard_worst (in CHECKS' order), so a resumed run reports what the whole run saw."""
+    guard_worst (in CHECKS' order), so a resumed run reports what the whole run saw. The scene's speeds are
+    gathered as the run goes (a resumed run starts them again from its own first window)."""
 
     def __init__(self, spec, solver):
         self.spec = spec
@@ -110,7 +111,8 @@ class Guard:
 
     # ------------------------------------------------------------------ the checks
     def inspect(self, solver) -> Finding | None:
-        """The first check over its limit at the window's end (None: all within); `worst` updated."""
+        """The check furthest over its limit at the window's end (None: all within); the state's guard_worst
+        updated."""
         findings = [f for f in (*self._energy(solver), *self._sphere_checks(solver),
                                 *self._polyhedron_checks(solver), self._speed(solver)) if f is not None]
         worst = solver.state["guard_worst"]
