@@ -328,7 +328,9 @@ class Guard:
         if len(touching):
             critical = []
             for b in touching:
-                inertia_min = 1.0 / float(np.linalg.eigvalsh(solver.p_inv_inertia[b]).max())
+                # without rotation (dem.rotation = false: a zero inverse inertia) there is no rocking mode
+                largest = float(np.linalg.eigvalsh(solver.p_inv_inertia[b]).max())
+                inertia_min = 1.0 / largest if largest > 0.0 else math.inf
                 zeta = min(damp[b], 1.0)
                 critical.append((math.sqrt(1.0 + zeta ** 2) - zeta)
                                 * critical_time_step(float(solver.p_mass[b]), inertia_min, float(poly.radius[b]),

@@ -244,7 +244,7 @@ class GuardSpec:
                                "negative, as a fraction of the energy the scene was given (at the start, by "
                                "gravity, the walls, meshes, FE facets and loads), which a blow-up cannot inflate",
                                gt=0)
-    max_overlap: float = spec(0.1, doc="largest sphere overlap over the smaller radius (sphere pairs, walls, "
+    max_overlap: float = spec(0.25, doc="largest sphere overlap over the smaller radius (sphere pairs, walls, "
                               "facets): beyond it the contact laws are out of their range", gt=0)
     max_depth: float = spec(0.5, doc="largest depth of a polyhedron's overlap (its deepest vertex behind a wall "
                             "or a facet it overlaps) over the body's diameter", gt=0)
