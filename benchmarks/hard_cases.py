@@ -109,7 +109,7 @@ def run_case(name: str, out: Path, guard: bool) -> dict:
     run_dir = out / f"{name}-guard-{'on' if guard else 'off'}"
     args = [sys.executable, "-m", "cosim.cli", "run", str(scene), "--out", str(run_dir), "--overwrite", "--quiet",
             "--no-plots"]
-    for item in overrides + ([] if guard else ["dem.guard.enabled=false"]):
+    for item in overrides + [f"dem.guard.enabled={'true' if guard else 'false'}"]:
         args += ["--set", item]
     started = time.perf_counter()
     proc = subprocess.run(args, capture_output=True, text=True, stdin=subprocess.DEVNULL, cwd=ROOT)

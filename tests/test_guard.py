@@ -42,6 +42,9 @@ normal = [0.0, 0.0, -1.0]
 material = "steel"
 motion = {{ velocity = [0.0, 0.0, -0.05] }}
 
+[dem.guard]
+enabled = true
+
 [coupling]
 window = 2.0e-3
 

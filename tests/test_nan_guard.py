@@ -51,8 +51,7 @@ def test_dem_blow_up_stops_the_run_naming_particle_quantity_and_window(tmp_path)
     scene = tmp_path / "blow.toml"
     scene.write_text(BLOW_UP)
     out = tmp_path / "out"
-    # the non-finite check behind the stability guard (which stops this run sooner: tests/test_guard.py)
-    proc = run_cli("cosim", "run", str(scene), "--out", str(out), "--quiet", "--set", "dem.guard.enabled=false")
+    proc = run_cli("cosim", "run", str(scene), "--out", str(out), "--quiet")
     assert proc.returncode != 0
     assert "warning: dem.dt = 0.05 s is above the critical time step" in proc.stderr
     error = next(line for line in proc.stderr.splitlines() if line.startswith("error: "))

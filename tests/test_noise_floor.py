@@ -73,7 +73,7 @@ def _sphere_landing_on_a_plate(guard=None):
     dem = {"gravity": [0.0, 0.0, -9.81], "dt": dt, "contact": {"law": "linear", "stiffness": 1e4, "restitution": 0.5},
            "materials": [{"name": "default", "density": 2600.0}],
            "spheres": [sphere(radius, (0.031, 0.029, radius - 1e-6), velocity=(0.0, 0.0, -0.05))],
-           "guard": guard or {"on_trip": "halve_step", "grow_after": 1}}
+           "guard": {"enabled": True, **(guard or {"on_trip": "halve_step", "grow_after": 1})}}
     return solver(dem, 10 * dt, plate(2, 2, hi=(0.1, 0.1)))
 
 

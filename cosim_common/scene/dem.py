@@ -239,7 +239,8 @@ class StopSpec:
 class GuardSpec:
     """The stability guard: after each window the DEM checks that the run has not blown up (dem_solver/guard.py)
     and stops it with what went wrong, where, and what to change, the last good window written."""
-    enabled: bool = spec(True, doc="check every window (false: no checks, a blow-up runs on)")
+    enabled: bool = spec(False, doc="check every window (false, for now the default: no checks, a blow-up runs "
+                         "on)")
     energy_error: float = spec(0.01, doc="largest energy balance error, and the most the dissipation may run "
                                "negative, as a fraction of the energy the scene was given (at the start, by "
                                "gravity, the walls, meshes, FE facets and loads), which a blow-up cannot inflate",
@@ -393,7 +394,7 @@ class DemSpec:
     walls: list[WallSpec] = spec(doc="infinite rigid planes", factory=list)
     meshes: list[MeshSpec] = spec(doc="rigid facet surfaces from mesh files", factory=list)
     stop: StopSpec = spec(doc="stop conditions besides the end time", factory=StopSpec)
-    guard: GuardSpec = spec(doc="the stability guard, on by default", factory=GuardSpec)
+    guard: GuardSpec = spec(doc="the stability guard (dem.guard.enabled = true)", factory=GuardSpec)
     wear: Optional[WearSpec] = spec(None, doc="Archard's wear of the facets (the FE body's and the meshes'); "
                                     "left out: none, and no wear arrays")
     bonds: list[BondSpec] = spec(doc="parallel bonds between spheres, made at the start; a broken bond leaves "
