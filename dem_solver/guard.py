@@ -345,12 +345,7 @@ class Guard:
     def _add_springs(rows, owner, area, first, stiffness, shear, damp, weight):
         """Each contact's k_n A (the law's tangent at its area), its shear spring once per contact (its first
         row), and the dashpot's ratio (the largest of the body's)."""
-        for law in LAWS:
-            if law.PARTICLES != "polyhedra":
-                continue
-            mine = rows[:, LAW] == law.ID
-            if not np.any(mine):
-                continue
+        for law, mine in _laws_of(rows, "polyhedra"):
             touching = _Touching(np.zeros(mine.sum()), np.zeros(mine.sum()), np.ones(mine.sum()), area[mine])
             k_n, _, k_s = law.tangent(rows[mine], touching)
             np.add.at(stiffness, owner[mine], weight * k_n)
@@ -381,17 +376,20 @@ _OVERLAP_ADVICE = ("a stiffer pair law, a slower drive, or a force limit on the 
                    "(dem.guard.max_overlap / max_depth only if the law holds that far)")
 
 
+def _laws_of(rows, particles: str):
+    """Each law of `particles` that some of the contact rows use, with the mask of those rows."""
+    for law in LAWS:
+        mine = rows[:, LAW] == law.ID
+        if law.PARTICLES == particles and np.any(mine):
+            yield law, mine
+
+
 def _sphere_springs(rows, touching: _Touching):
     """Each contact's normal stiffness (the law's tangent at its overlap), its shear spring as the step sees it
     (3.5 k_t: the spring and the rotation it drives, as the laws' critical_dt take it; none without friction)
     and its dashpot."""
     k_n, k_t, c = np.zeros(len(rows)), np.zeros(len(rows)), np.zeros(len(rows))
-    for law in LAWS:
-        if law.PARTICLES != "spheres":
-            continue
-        mine = rows[:, LAW] == law.ID
-        if not np.any(mine):
-            continue
+    for law, mine in _laws_of(rows, "spheres"):
         sub = _Touching(*(getattr(touching, name)[mine] for name in ("radius", "overlap", "mass", "area")))
         normal, damping, shear = law.tangent(rows[mine], sub)
         k_n[mine] = normal
