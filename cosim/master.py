@@ -180,7 +180,7 @@ class Coupling:
         returns the displacement of the DEM vertices."""
         dem_force, fe_force, force_error, moment_error = self.mapping.loads(dem_force, self.last_dem_reply)
         # the DEM's forces are in the FE body's own axes; its frame's loads are taken at the window's end
-        solved = self.fem.solve(self.record.windows_done, float(self.last_dem_reply.time), fe_force)
+        solved = self.fem.solve(self.record.windows_done, float(self.last_dem_reply.fe_motion_time), fe_force)
         self.last_exchange = Exchange(dem_force, fe_force, force_error, moment_error)
         self.record.exchanges += 1
         return self.mapping.displacements_to_dem(np.array(solved["interface_displacement"]))
@@ -255,8 +255,10 @@ class Coupling:
             arrays = ({"wear_depth_nodes": self.interface_nodes[self.fe_facet_nodes],
                        "wear_depth": np.asarray(outputs["fe_vertex_wear_depth"])}
                       if "fe_vertex_wear_depth" in outputs.arrays and self.fe_facet_nodes is not None else {})
-            # written where the body is now, so it lines up with the particles and facets
-            fe_outputs = self.fem.output(str(self.results.path / f"fe_body_{index:04d}"), self.record.time, arrays)
+            # written where the body is now (its motion's time: a held drive runs late), so it lines up with the
+            # particles and facets
+            fe_outputs = self.fem.output(str(self.results.path / f"fe_body_{index:04d}"),
+                                         float(self.last_dem_reply.fe_motion_time), arrays)
             for file_name in fe_outputs.files:
                 self.results.add_output("fe_body", self.record.time, file_name)
 

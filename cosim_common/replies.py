@@ -67,6 +67,7 @@ class DemWindow(Reply):
     `history` is the DEM's columns of the history row and `summaries` each effect's summary under its name, so a
     new effect of the DEM reaches history.csv and summary.json without a line of the master's."""
     time: float
+    fe_motion_time: float   # where the FE body's rigid motion is: the time less what its drive has been held
     steps: int
     particles: int
     total_mass: float

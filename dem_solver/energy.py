@@ -111,16 +111,16 @@ def add_inflow(energy: np.ndarray, kinetic: float, gravity: float) -> None:
 
 
 @njit(cache=True, nogil=True, no_cpython_wrapper=True)
-def wall_power(vertex_force, vert_vel, wall_force, wall_active, wall_vel):
-    """The power of the facets and the walls on the particles (minus that of the particles' forces on them; a
-    wall that waits does none)."""
+def wall_power(vertex_force, vert_vel, wall_force, wall_vel):
+    """The power of the facets and the walls on the particles (minus that of the particles' forces on them;
+    wall_vel this step's: zero for a wall that waits or is held)."""
     power = 0.0
     for v in range(vertex_force.shape[0]):
         for k in range(3):
             power -= vertex_force[v, k] * vert_vel[v, k]
     for w in range(wall_force.shape[0]):
         for k in range(3):
-            power -= wall_force[w, k] * wall_active[w] * wall_vel[w, k]
+            power -= wall_force[w, k] * wall_vel[w, k]
     return power
 
 

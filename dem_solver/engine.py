@@ -21,7 +21,7 @@ repeats the original bit for bit (docs/threads.md).
 import numpy as np
 from numba import njit
 
-from . import energy, integrator, poly_phases, records, rows, sphere_energy, sphere_phases, stops, wear
+from . import drives, energy, integrator, poly_phases, records, rows, sphere_energy, sphere_phases, stops, wear
 from .contacts import poly_facet, sphere_bond, sphere_facet, sphere_sphere
 from .polyhedra.rotation import world_omega
 from .polyhedra.shape import update_world
@@ -102,7 +102,9 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                               facet_normal=np.empty((nf, 3)), facet_mat=facets.facet_mat, vf_start=facets.vf_start,
                               vf_list=facets.vf_list, depth=facets.depth)
     verts = surface.verts
-    wall_vel_now = np.empty((nw, 3))
+    wall_vel_now, wall_step_now = np.empty((nw, 3)), np.empty((nw, 3))
+    rot_now, centre_now = np.empty((rigid_bodies, 3, 3)), np.empty((rigid_bodies, 3))
+    vel_now, omega_now = np.empty((rigid_bodies, 3)), np.empty((rigid_bodies, 3))
     planes = records.Planes(wall_point=wall_point, wall_normal=walls.wall_normal, wall_vel=wall_vel_now,
                             wall_mat=walls.wall_mat)
     ns = 0
@@ -135,16 +137,23 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
     reason = stops.NO_STOP
     started = False
     for step in range(n_steps):
-        # 1. kinematics
-        integrator.place_facets(vert_ref, u_start, u_end, step / n_steps, vert_body, body_rot[step],
-                                body_centre[step], verts)
-        for w in range(nw):
+        # 1. kinematics: each drive at its row of the window's motion (drives.py: a held one stays)
+        for b in range(rigid_bodies):
+            row, speed = drives.row_and_speed(effects.drives, b, step)
+            rows.copy_into(rot_now[b], body_rot[row, b])
             for k in range(3):
-                wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
+                centre_now[b, k] = body_centre[row, b, k]
+                vel_now[b, k] = speed * body_vel[row, b, k]
+                omega_now[b, k] = speed * body_omega[row, b, k]
+        integrator.place_facets(vert_ref, u_start, u_end, step / n_steps, vert_body, rot_now, centre_now, verts)
+        for w in range(nw):
+            row, speed = drives.row_and_speed(effects.drives, rigid_bodies + w, step)
+            for k in range(3):
+                wall_vel_now[w, k] = wall_active[w] * speed * wall_vel[row, w, k]
+                wall_step_now[w, k] = wall_active[w] * speed * wall_step[row, w, k]
         if step == 0 or rigid_bodies:
-            moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
-                                                        body_centre[step], body_vel[step], body_omega[step], verts,
-                                                        surface.vert_vel)
+            moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, rot_now, centre_now,
+                                                        vel_now, omega_now, verts, surface.vert_vel)
         if step == 0 or moving_facets:
             if polyhedra is None:
                 sphere_facet.unit_normals(verts, surface.tri, surface.facet_normal)
@@ -221,7 +230,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
         # 6. the walls moved, the reactions, the energy
         for w in range(nw):
             for k in range(3):
-                wall_point[w, k] += wall_active[w] * wall_step[step, w, k]
+                wall_point[w, k] += wall_step_now[w, k]
         vertex_force_last[:] = 0.0
         if nv:
             if polyhedra is not None:
@@ -232,7 +241,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                                                 vertex_force_last)
                 if nb:
                     sphere_bond.gather_facets(bonds, bond_rows, surface.tri, nw, vertex_force_last)
-            integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, body_rot[step])
+            integrator.add_in_body_frame(vertex_force_sum, vertex_force_last, vert_body, rot_now)
         wall_force_last[:] = 0.0
         if polyhedra is not None:
             for b in range(n_bodies):
@@ -245,8 +254,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                     wall_force_last[lists.wcand_wall[c], k] += s_rows.wall_force[c, k]
             if nw:
                 sphere_bond.gather_walls(bonds, bond_rows, wall_force_last)
-        wall_power = energy.wall_power(vertex_force_last, surface.vert_vel, wall_force_last, wall_active,
-                                       wall_vel[step])
+        drives.hold(effects.drives, vertex_force_last, wall_force_last, verts, vert_body, centre_now)
+        wall_power = energy.wall_power(vertex_force_last, surface.vert_vel, wall_force_last, wall_vel_now)
         if polyhedra is None:
             kinetic, potential, elastic, contact_power, damping_power, body_load_power = 0.0, 0.0, 0.0, 0.0, 0.0, \
                 0.0

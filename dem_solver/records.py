@@ -52,13 +52,17 @@ Peak = _record("Peak", ("vertex_force_peak", "pk_facet", "pk_contact", "pk_force
                         "pk_c_overlap"))
 # The effects a scene may switch on, each a record of its own: the facets' wear (wear.py) with Archard's
 # coefficient and each facet's hardness, the parallel bonds (bonds.py), the loads' share per sphere and per
-# polyhedron at full strength (n_loads, n, 3) and their strength at each step (n_steps, n_loads)
+# polyhedron at full strength (n_loads, n, 3) and their strength at each step (n_steps, n_loads), the drives' limits
 Wear = _record("Wear", ("wear",), ("wear_coefficient", "facet_hardness"))
 Bonds = _record("Bonds", ("bond_pair", "bond_param", "bond_state", "bond_intact", "bond_log"), ("bond_weight",))
 Loads = _record("Loads", (), ("sphere_load", "body_load", "load_factor"))
 # Each None where the scene has not got it: a kernel takes the effect's record as an argument and returns at once
 # for None, a branch numba prunes on the argument's type, so a scene compiles the code of its own effects only.
-Effects = namedtuple("Effects", ("wear", "bonds", "loads"), module=__name__)
+# The drives' limits (drives.py): each drive's force and torque limit (inf: none), the last step's force and torque
+# on it (their magnitudes), whether they hold it in the next step, the steps it has been held in this window
+Drives = _record("Drives", ("drive_force", "drive_torque", "drive_held", "drive_held_steps"),
+                 ("drive_force_limit", "drive_torque_limit"))
+Effects = namedtuple("Effects", ("wear", "bonds", "loads", "drives"), module=__name__)
 # The polyhedra (poly_phases.py): centroid, velocity, orientation, angular momentum (world, half a step
 # behind) and angular velocity; their shapes (polyhedra/shape.py), mass
 # properties, clipping workspaces and the facets' regions for them

@@ -88,7 +88,7 @@ class DemServer:
             arrays.update(tangent_indptr=k.indptr.astype(np.int64), tangent_indices=k.indices.astype(np.int64),
                           tangent_data=k.data)
         return replies.DemWindow(
-            time=s.time, steps=s.steps, particles=s.n_particles, total_mass=s.total_mass,
+            time=s.time, fe_motion_time=s.fe_motion_time(), steps=s.steps, particles=s.n_particles, total_mass=s.total_mass,
             max_penetration=s.max_penetration, wall_force=s.state["wall_force_last"].sum(axis=0).tolist(),
             tool_force=s.vertex_force_last.sum(axis=0).tolist() if s.n_fe_facets else None,
             stopped=bool(s.stop_reason), stop_reason=s.stop_reason, guard_trip=s.guard_message(),

@@ -33,11 +33,12 @@ class DemSolver(SetUp, Reports):
         centre's velocity, angular velocity: (steps, n_bodies, ...)) and the walls' velocity and displacement
         over each step ((steps, nw, 3)); at rest, no bodies and zeros."""
         times = self.time_at(int(self.state["counters"][0]) + np.arange(steps))
+        lag = self.state["motion_lag"]
         nb, nw = len(self.motions), len(self.wall_motions)
         rot, centre = np.empty((steps, nb, 3, 3)), np.empty((steps, nb, 3))
         velocity, omega = np.empty((steps, nb, 3)), np.empty((steps, nb, 3))
         for b, motion in enumerate(self.motions):
-            rot[:, b], d, velocity[:, b], omega[:, b] = motion.at(times)
+            rot[:, b], d, velocity[:, b], omega[:, b] = motion.at(times - lag[b])
             centre[:, b] = motion.center + d
         wall_vel, wall_step = np.zeros((steps, nw, 3)), np.zeros((steps, nw, 3))
         for w, motion in enumerate(self.wall_motions):
@@ -48,8 +49,8 @@ class DemSolver(SetUp, Reports):
                 wall_vel[:, w] = motion.spec.velocity
                 wall_step[:, w] = self.dt * np.asarray(motion.spec.velocity, dtype=float)
                 continue
-            _, d, wall_vel[:, w], _ = motion.at(times)
-            wall_step[:, w] = motion.at(times + self.dt)[1] - d
+            _, d, wall_vel[:, w], _ = motion.at(times - lag[nb + w])
+            wall_step[:, w] = motion.at(times - lag[nb + w] + self.dt)[1] - d
         return rot, centre, velocity, omega, wall_vel, wall_step
 
     def advance(self, u_end: np.ndarray | None, steps: int | None = None) -> np.ndarray:
@@ -227,7 +228,9 @@ class DemSolver(SetUp, Reports):
                                     facet_hardness=self.facet_hardness) if sp.wear is not None else None,
             bonds=records.from_state(records.Bonds, st, bond_weight=self.bond_weight) if sp.bonds else None,
             loads=self.loads.record(st, self.time_at(int(st["counters"][0]) + np.arange(steps))) if sp.loads
-            else None)
+            else None,
+            drives=records.from_state(records.Drives, st, drive_force_limit=self.drive_limits[0],
+                                      drive_torque_limit=self.drive_limits[1]) if self.drive_limits else None)
 
     def _end_window(self, target, force_sum, done, reason, built, rebuilds, steps) -> np.ndarray:
         """Counters and the facets' start for the next window (where a stop cut this one short, the facets got
@@ -235,6 +238,8 @@ class DemSolver(SetUp, Reports):
         st, c = self.state, self.state["counters"]
         frac = done / steps
         st["u_start"] = st["u_start"] + frac * (target - st["u_start"])
+        st["motion_lag"] += st["drive_held_steps"] * self.dt
+        st["drive_held_steps"][:] = 0
         c[0] += done
         c[1] += rebuilds
         c[2] = reason

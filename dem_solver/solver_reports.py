@@ -111,10 +111,28 @@ class Reports:
             return None
         return wear.summary(self.state["wear"], self.facet_areas())
 
+    def limited_drives(self) -> list[int]:
+        """The drives with a limit (drives.py), by their row."""
+        return [] if self.drive_limits is None else \
+            [j for j, (f, t) in enumerate(zip(*self.drive_limits)) if np.isfinite(f) or np.isfinite(t)]
+
+    def drive_summary(self) -> list[dict] | None:
+        """Each limited drive: its key, limits, the last step's force and torque on it (the load cell's reading),
+        how long it has been held so far and whether it holds now (None: no drive of the scene has a limit)."""
+        if self.drive_limits is None:
+            return None
+        st, (force, torque) = self.state, self.drive_limits
+        return [{"motion": self.drive_keys[j], "force_limit": float(force[j]) if np.isfinite(force[j]) else None,
+                 "torque_limit": float(torque[j]) if np.isfinite(torque[j]) else None,
+                 "force": float(st["drive_force"][j]), "torque": float(st["drive_torque"][j]),
+                 "held_time": float(st["motion_lag"][j]), "held_now": bool(st["drive_held"][j])}
+                for j in self.limited_drives()]
+
     def effect_summaries(self) -> dict:
         """Each present effect's summary under its summary.json key."""
         found = {"energy": self.energy_balance(), "wear": self.wear_summary(), "bonds": self.bond_summary(),
-                 "loads": self.load_states(), "guard": self.guard.summary(self.state, self.planned_dt) if self.guard is not None else None}
+                 "loads": self.load_states(), "drives": self.drive_summary(),
+                 "guard": self.guard.summary(self.state, self.planned_dt) if self.guard is not None else None}
         return {name: value for name, value in found.items() if value is not None}
 
     def history_columns(self) -> dict[str, float]:
@@ -133,6 +151,10 @@ class Reports:
         torque = self.tool_torque()
         if torque is not None:
             row.update(zip(("tool_torque_x", "tool_torque_y", "tool_torque_z"), torque))
+        for k, j in enumerate(self.limited_drives()):
+            row[f"drive{k}_force"] = float(self.state["drive_force"][j])
+            row[f"drive{k}_torque"] = float(self.state["drive_torque"][j])
+            row[f"drive{k}_held_time"] = float(self.state["motion_lag"][j])    # the motion's lag behind the clock
         if self.guard is not None and self.spec.guard.on_trip == "halve_step":
             row["dem_dt"] = self.dt     # the guard's rescue halves it
         balance = self.energy_balance()
@@ -166,11 +188,16 @@ class Reports:
         x[moving] = np.einsum("vij,vj->vi", rot[body[moving]], x[moving]) + centre[body[moving]]
         return x
 
+    def fe_motion_time(self) -> float:
+        """The time the FE body's rigid motion has reached (drives.py: behind the clock by the time its drive held)."""
+        body = self.facets.body[0] if self.n_fe_vertices else -1
+        return self.time - (float(self.state["motion_lag"][body]) if body >= 0 else 0.0)
+
     def _poses(self, time: float) -> tuple[np.ndarray, np.ndarray]:
         """(rotation (nb, 3, 3), centre (nb, 3)) of the moving bodies at `time`."""
         rot, centre = np.empty((len(self.motions), 3, 3)), np.empty((len(self.motions), 3))
         for b, motion in enumerate(self.motions):
-            r, d, _, _ = motion.at(np.array([time]))
+            r, d, _, _ = motion.at(np.array([time - self.state["motion_lag"][b]]))
             rot[b], centre[b] = r[0], motion.center + d[0]
         return rot, centre
 

@@ -13,7 +13,7 @@ from cosim_common import spherefiles
 from cosim_common.scene import DemSpec
 from cosim_common.scene.motion import MotionSpec, RigidMotion
 
-from . import bonds, energy, generate, packing, records, wear
+from . import bonds, drives, energy, generate, packing, records, wear
 from .guard import CHECKS as GUARD_CHECKS, Finding, Guard
 from .contacts import poly_facet
 from .kernels import kernel_choice
@@ -30,7 +30,7 @@ from .timestep import plan
 
 # the arrays that change during a run (a checkpoint's): the engine's records' (records.py), then the inflows'
 # count and the counters
-STATE = records.STATE_FIELDS + ("inflow_done", "counters", "clock", "guard_worst", "rescue")
+STATE = records.STATE_FIELDS + ("inflow_done", "counters", "clock", "guard_worst", "rescue", "motion_lag")
 RESCUE_LEVEL, RESCUE_CALM, RESCUE_HALVINGS = 0, 1, 2
 FOOTPRINT_SLACK = 8
 
@@ -55,19 +55,22 @@ class SetUp:
         fe_facets.material[:] = self.material_index[spec.facet_material]
         # the bodies that move rigidly (the FE body, rigid meshes), each its vertices' rigid motion
         self.motions: list[RigidMotion] = []
+        self.motion_keys: list[str] = []
 
-        def body_of(motion: MotionSpec | None, n: int) -> np.ndarray:
+        def body_of(motion: MotionSpec | None, n: int, key: str) -> np.ndarray:
             if motion is None or not motion.moves:
                 return np.full(n, -1, np.int64)
             self.motions.append(RigidMotion(motion))
+            self.motion_keys.append(key)
             return np.full(n, len(self.motions) - 1, np.int64)
 
-        fe_facets.body[:] = body_of(fe_motion, len(fe_facets.vertices))
+        fe_facets.body[:] = body_of(fe_motion, len(fe_facets.vertices), "fem.motion")
         meshes = [fe_facets]
-        for m in spec.meshes:
+        for i, m in enumerate(spec.meshes):
             verts, tri = read_surface(m.file, m.scale, m.offset, m.flip_normals)
             meshes.append(FacetMesh.build(verts, tri, np.full(len(tri), self.material_index[m.material]),
-                                          body_of(m.rigid_motion, len(verts)), [m.group] * len(tri)))
+                                          body_of(m.rigid_motion, len(verts), f"dem.meshes[{i}].motion"),
+                                          [m.group] * len(tri)))
         self.facets = FacetMesh.concatenate(meshes)
         centres = np.array([m.center for m in self.motions]).reshape(-1, 3)
         moving = self.facets.body >= 0
@@ -78,6 +81,8 @@ class SetUp:
         self.wall_waits = np.array([w.start == "at_rest" for w in spec.walls], bool).reshape(-1)
         self.wall_gap = np.array([-1.0 if w.start_gap is None else w.start_gap for w in spec.walls]).reshape(-1)
         self.wall_motions = [RigidMotion(w.rigid_motion) if w.rigid_motion.moves else None for w in spec.walls]
+        self.drive_limits = drives.limits(self.motions, self.wall_motions)
+        self.drive_keys = self.motion_keys + [f"dem.walls[{w}].motion" for w in range(len(spec.walls))]
         # wear on: the facets' hardness, and the polyhedra's facet rows' histories one column longer for the slip
         # (wear.py)
         self.wear_coefficient = spec.wear.coefficient if spec.wear is not None else 0.0
@@ -142,6 +147,13 @@ class SetUp:
             "rescue": np.zeros(3),
             "guard_worst": np.zeros(len(GUARD_CHECKS)),
             "wall_active": np.array([0.0 if w.start == "at_rest" else 1.0 for w in spec.walls]).reshape(-1),
+            # the drives (drives.py; the moving bodies, then the walls): the last step's force and torque on them,
+            # held in the next step, held steps this window, and the time each has been held, by which its motion
+            # runs late
+            "drive_force": np.zeros(len(self.motions) + nw), "drive_torque": np.zeros(len(self.motions) + nw),
+            "drive_held": np.zeros(len(self.motions) + nw, bool),
+            "drive_held_steps": np.zeros(len(self.motions) + nw, np.int64),
+            "motion_lag": np.zeros(len(self.motions) + nw),
             # the stops' record (stops.py) and the spheres' facet rows at the deepest penetration
             "pen": np.zeros(4), "vertex_force_peak": np.zeros((nv, 3)),
             "pk_cand_start": np.zeros(0, np.int64), "pk_cand_facet": np.zeros(0, np.int64),

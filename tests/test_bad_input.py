@@ -194,6 +194,18 @@ def scene_cases():
             lambda d: (d / "bed.csv").write_text("x,y,z,radius\n0.3,0.3,0.3,0.01\n0.055,0.05,0.03,0.01\n")
             and edit("[fem]", SPHERE_FILE.format("bed.csv") + "[fem]"),
             ["dem.spheres[0] and dem.sphere_files[0] sphere 1 overlap by 1.5 of the smaller radius"]),
+        "drive-limit-without-motion": (
+            lambda d: edit("[fem]", "[[dem.walls]]\npoint = [0.0, 0.0, 1.0]\nnormal = [0.0, 0.0, -1.0]\n"
+                           "motion = { force_limit = 10.0 }\n\n[fem]"),
+            ["dem.walls[0].motion.force_limit limits the body's drive: give it a motion to hold"]),
+        "wall-torque-limit": (
+            lambda d: edit("[fem]", "[[dem.walls]]\npoint = [0.0, 0.0, 1.0]\nnormal = [0.0, 0.0, -1.0]\n"
+                           "velocity = [0.0, 0.0, -0.1]\nmotion = { torque_limit = 10.0 }\n\n[fem]"),
+            ["dem.walls[0].motion.torque_limit: a wall does not turn"]),
+        "drive-limit-on-a-dynamic-body": (
+            lambda d: edit("[fem.mesh]", "[fem.dynamics]\nenabled = true\n\n[fem.motion]\nvelocity = [0.1, 0.0, "
+                           "0.0]\nforce_limit = 100.0\n\n[fem.mesh]"),
+            ["fem.motion's limits hold the body's frame", "fem.dynamics"]),
         "scene-not-toml": (lambda d: "this is [not toml\n", ["scene.toml: not valid TOML"]),
         "scene-not-text": (lambda d: "\udcff", ["scene.toml: not a text file"]),
     }

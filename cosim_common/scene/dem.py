@@ -8,7 +8,7 @@ from typing import Literal, Optional
 
 from ..spherefiles import SUFFIXES
 from .core import SceneError, spec
-from .motion import MotionSpec
+from .motion import MotionSpec, check_drive
 
 DEFAULT_MATERIAL = "default"
 SPHERE_RESTITUTION = 0.5   # what a sphere law's dashpot takes where the scene gives no restitution
@@ -114,10 +114,13 @@ class WallSpec:
                              "[[dem.meshes]] entry)")
         if self.start == "at_rest" and self.rigid_motion.moves and not _constant_velocity(self.rigid_motion):
             raise SceneError(f"{path}.motion: a wall that starts at rest moves at a constant velocity only")
+        if self.motion.torque_limit is not None:
+            raise SceneError(f"{path}.motion.torque_limit: a wall does not turn (its drive has a force_limit)")
+        check_drive(self.rigid_motion, f"{path}.motion")
 
     @property
     def rigid_motion(self) -> MotionSpec:
-        return self.motion if self.motion.moves else MotionSpec(velocity=list(self.velocity))
+        return self.motion.moving_as(self.velocity)
 
 
 def _one_velocity(item, path: str) -> None:
@@ -145,10 +148,11 @@ class MeshSpec:
 
     def check(self, path: str) -> None:
         _one_velocity(self, path)
+        check_drive(self.rigid_motion, f"{path}.motion")
 
     @property
     def rigid_motion(self) -> MotionSpec:
-        return self.motion if self.motion.moves else MotionSpec(velocity=list(self.velocity))
+        return self.motion.moving_as(self.velocity)
 
 
 @dataclass(kw_only=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Literal, Optional
 
 from .core import SceneError, spec
-from .motion import MotionSpec
+from .motion import MotionSpec, check_drive
 
 BLOCK_FACES = ("bottom", "top", "xmin", "xmax", "ymin", "ymax")
 
@@ -162,3 +162,7 @@ class FemSpec:
         for i, name in enumerate(probe_names):
             if name in probe_names[:i]:
                 raise SceneError(f"{path}.probes[{i}].name '{name}' is used twice")
+        check_drive(self.motion, f"{path}.motion")
+        if self.motion.limited and self.dynamics.enabled:
+            raise SceneError(f"{path}.motion's limits hold the body's frame, which stops at once: an impulse the "
+                             f"inertial loads of {path}.dynamics cannot take (leave out one of the two)")

@@ -50,6 +50,12 @@ class MotionSpec:
     table: Optional[str] = spec(None, doc="a CSV motion table (columns time, x, y, z and rx, ry, rz or qw, qx, "
                                 "qy, qz), instead of the keys above (relative paths: from the scene file's "
                                 "folder)")
+    force_limit: Optional[float] = spec(None, doc="the most force the body's drive can push with (a press on a "
+                                        "load cell, a roller on springs): while the particles' force on the body "
+                                        "is at or above it, the body holds where it is and goes on along its "
+                                        "motion once the force falls below", unit="N", gt=0)
+    torque_limit: Optional[float] = spec(None, doc="the same for the particles' torque about the body's centre "
+                                         "(a turning body's drive)", unit="N m", gt=0)
 
     def check(self, path: str) -> None:
         turning = any(self.angular_velocity)
@@ -64,6 +70,17 @@ class MotionSpec:
             read_table(self.table, f"{path}.table")
 
     @property
+    def limited(self) -> bool:
+        return self.force_limit is not None or self.torque_limit is not None
+
+    def moving_as(self, velocity: list[float]) -> MotionSpec:
+        """This motion, or where it gives none a constant `velocity` (the body's own shorthand), its drive's
+        limits kept."""
+        if self.moves:
+            return self
+        return MotionSpec(velocity=list(velocity), force_limit=self.force_limit, torque_limit=self.torque_limit)
+
+    @property
     def moves(self) -> bool:
         return any(self.velocity) or any(self.angular_velocity) or self.oscillation is not None \
             or self.table is not None
@@ -75,6 +92,14 @@ class MotionSpec:
     def displacement(self, time: float) -> list[float]:
         """The centre's displacement at `time` (for a motion without rotation, the whole body's)."""
         return RigidMotion(self).at(np.array([time]))[1][0].tolist()
+
+
+def check_drive(motion: MotionSpec, path: str) -> None:
+    """A drive's limits (`motion`: the body's whole rigid motion, its shorthand velocity included) need a motion
+    to hold."""
+    if motion.limited and not motion.moves:
+        key = "force_limit" if motion.force_limit is not None else "torque_limit"
+        raise SceneError(f"{path}.{key} limits the body's drive: give it a motion to hold")
 
 
 def describe_motion(motion: MotionSpec) -> str:
