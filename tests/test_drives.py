@@ -135,3 +135,41 @@ motion = {{ velocity = [0.0, 0.0, {-SPEED}], torque_limit = {torque_limit} }}
     assert drive["torque"] == pytest.approx(force * ARM, rel=1e-6)
     assert torque_limit <= drive["torque"] <= torque_limit + 0.5 * SPEED * math.sqrt(2.0 * K * MASS) * ARM
     assert drive["held_time"] == pytest.approx(END - (GAP + 2.0 * force / K) / SPEED, abs=2.0 * DT)
+
+
+def test_an_fe_tool_on_a_load_cell_holds_and_is_drawn_where_it_held(tmp_path, write_scene):
+    """The FE body as the lid: the DEM holds its facets, and the FE solver draws the body where its motion has
+    got to (the run's end less the time held), not where the clock alone would put it."""
+    bottom = 2.0 * RADIUS + GAP
+    lid_wall = SCENE[SCENE.index("[[dem.walls]]", SCENE.index("[[dem.walls]]") + 1):SCENE.index("[coupling]")]
+    scene = SCENE.replace(lid_wall, f"""[fem]
+order = 1
+fixed = ["top"]
+interface = "bottom"
+
+[fem.mesh]
+type = "block"
+size = [0.06, 0.06, 0.02]
+divisions = [2, 2, 1]
+origin = [-0.025, -0.035, {bottom}]
+
+[fem.material]
+E = 210.0e9
+nu = 0.3
+rho = 7850.0
+
+[fem.motion]
+velocity = [0.0, 0.0, {-SPEED}]
+force_limit = {LIMIT}
+
+""").replace("[coupling]\n", '[coupling]\nmode = "one-way"\n').replace("every = 0", "every = 100")
+    out = tmp_path / "fe"
+    proc = run_cli("cosim", "run", str(write_scene(scene)), "--out", str(out), "--quiet", "--no-plots")
+    assert proc.returncode == 0, proc.stderr
+    (drive,) = read_summary(out)["drives"]
+    assert drive["motion"] == "fem.motion" and drive["held_now"]
+    assert LIMIT <= drive["force"] <= LIMIT + 0.5 * SPEED * math.sqrt(2.0 * K * MASS)
+    last = sorted(out.glob("fe_body_*.vtu"))[-1]
+    lowest = meshio.read(last).points[:, 2].min()
+    # a steel block under 40 N moves by nanometres of its own: where it is drawn is its motion's
+    assert lowest == pytest.approx(bottom - SPEED * (END - drive["held_time"]), abs=1e-7)
