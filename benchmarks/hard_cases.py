@@ -81,6 +81,125 @@ motion = { velocity = [0.0, 0.0, -0.3] }
 window = 1.0e-3
 """
 
+SIZE_RATIO = """
+[run]
+end_time = 0.03
+[dem]
+gravity = [0.0, 0.0, -9.81]
+[[dem.materials]]
+name = "rock"
+density = 2600.0
+[dem.contact]
+law = "linear"
+stiffness = 1.0e4
+restitution = 0.5
+[[dem.spheres]]
+position = [0.0, 0.0, 0.0005]
+radius = 0.0005
+material = "rock"
+[[dem.spheres]]
+position = [0.003, 0.0, 0.0005]
+radius = 0.0005
+material = "rock"
+[[dem.spheres]]                 # a boulder 100 times their size, 1 mm over them at 1 m/s
+position = [0.0015, 0.0, 0.052]
+radius = 0.05
+velocity = [0.0, 0.0, -1.0]
+material = "rock"
+[[dem.walls]]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+material = "rock"
+[coupling]
+window = 1.0e-3
+"""
+
+WEDGED_ROCK = """
+[run]
+end_time = 0.3
+[dem]
+gravity = [0.0, 0.0, -9.81]
+[[dem.materials]]
+name = "rock"
+density = 2700.0
+[dem.contact]
+law = "volumetric"
+volumetric_stiffness = 5.0e10
+tangential_stiffness = 1.0e9
+friction_angle = 0.5
+[[dem.polyhedra]]
+voronoi = { size = [0.03, 0.03, 0.03], seed = 2 }
+position = [0.0, 0.0, 0.03]
+material = "rock"
+[[dem.meshes]]
+file = "groove.stl"
+material = "rock"
+[coupling]
+window = 1.0e-3
+"""
+
+SETTLED_BED = """
+[run]
+end_time = 10.0
+[dem]
+gravity = [0.0, 0.0, -9.81]
+dt = 1.0e-5
+[[dem.materials]]
+name = "sand"
+density = 2600.0
+[dem.contact]
+law = "linear"
+stiffness = 2.0e4
+restitution = 0.5
+friction_angle = 0.5
+[[dem.pack]]
+region = "box"
+lo = [0.0, 0.0, 0.0]
+hi = [0.03, 0.03, 0.02]
+solid_fraction = 0.5
+radius_min = 0.0015
+radius_max = 0.002
+material = "sand"
+seed = 1
+[[dem.walls]]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+material = "sand"
+[[dem.walls]]
+point = [0.0, 0.0, 0.0]
+normal = [1.0, 0.0, 0.0]
+material = "sand"
+[[dem.walls]]
+point = [0.03, 0.0, 0.0]
+normal = [-1.0, 0.0, 0.0]
+material = "sand"
+[[dem.walls]]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+material = "sand"
+[[dem.walls]]
+point = [0.0, 0.03, 0.0]
+normal = [0.0, -1.0, 0.0]
+material = "sand"
+[coupling]
+window = 1.0e-2
+[output]
+every = 0
+"""
+
+
+def groove(folder: Path) -> None:
+    """A V-groove of two 30-degree faces meeting along the y axis, 0.2 m long: where a rock wedges on the edge
+    two facets share."""
+    import meshio
+    import numpy as np
+    half, rise = 0.1, 0.1 * np.tan(np.radians(30.0))
+    points = np.array([[-half, -half, rise], [0.0, -half, 0.0], [0.0, half, 0.0], [-half, half, rise],
+                       [half, -half, rise], [half, half, rise]])
+    triangles = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    meshio.write(folder / "groove.stl", meshio.Mesh(points, [("triangle", triangles)]))
+
+
 # name: (scene file or text, --set overrides, what makes it hard)
 CASES = {
     "bare_roller": (CONFIGS / "roller.toml", ["dem.meshes.0.material=steel"],
@@ -97,6 +216,12 @@ CASES = {
                                  "a pile landing on a 1 MPa FE block, two-way"),
     "fast_tool": (CONFIGS / "tine_in_soil.toml", ["fem.motion.velocity=[10.0, 0.0, 0.0]", "run.end_time=0.03"],
                   "the tine at 10 m/s through the bed"),
+    "roller_on_springs": (CONFIGS / "roller.toml", ["dem.meshes.0.material=steel",
+                                                    "dem.meshes.0.motion.force_limit=3000.0"],
+                          "the bare steel roller, its drive limited to 3 kN (motion.force_limit)"),
+    "size_ratio_100": (SIZE_RATIO, [], "a boulder landing on two fines 100 times smaller"),
+    "wedged_rock": (WEDGED_ROCK, [], "a rock dropped into a V-groove, wedged on the edge its two facets share"),
+    "settled_bed_1e6_steps": (SETTLED_BED, [], "a bed of spheres settling and resting over 10^6 steps"),
 }
 
 
@@ -106,6 +231,7 @@ def run_case(name: str, out: Path, guard: bool) -> dict:
         path = out / f"{name}.toml"
         path.write_text(scene)
         scene = path
+        groove(out)
     run_dir = out / f"{name}-guard-{'on' if guard else 'off'}"
     args = [sys.executable, "-m", "cosim.cli", "run", str(scene), "--out", str(run_dir), "--overwrite", "--quiet",
             "--no-plots"]
