@@ -11,7 +11,7 @@ particles gain energy from nowhere. Each check is a ratio to its limit (1: at it
   blow-up cannot inflate;
 - overlap: a sphere's overlap over the smaller radius (pairs, walls, facets), beyond the laws' range;
 - depth: a polyhedron's overlap depth over its diameter (its deepest vertex behind the plane of a wall or a
-  facet it overlaps);
+  facet it overlaps, and how deep it overlaps another polyhedron);
 - speed: a particle's centre faster than speed_margin x the scene's own speeds (the fastest start, inflow,
   wall, moving mesh or FE facet, kinematic sphere; free fall, with the loads' pull, over the scene's height);
 - step: the step against the critical step of the contacts that exist now, each particle's on the springs it
@@ -19,9 +19,9 @@ particles gain energy from nowhere. Each check is a ratio to its limit (1: at it
   spring as timestep.py counts it), a sphere's along each axis (the springs projected on it, as Yade's
   GlobalStiffnessTimeStepper sums them). The neighbours count twice (they move against it, as Gershgorin's
   row sums bound the highest mode: exact for two free spheres and for a sphere between two walls).
-Two polyhedra's overlap and the polyhedron-sphere rows keep no contact state between steps (their volume and
-area live in the step's workspace only), so they are in neither the step nor the depth check: a pinched pair
-shows in the energy and speed checks.
+Two polyhedra's overlap keeps no contact state between steps (its volume and area live in the step's workspace
+only): the depth check takes a pair's depth from their faces' separating axes, and the step check leaves the
+pair out, as it does the polyhedron-sphere rows; a pinched pair shows in the energy and speed checks.
 """
 from __future__ import annotations
 
@@ -315,6 +315,11 @@ class Guard:
                 self._add_springs(rows, np.array([b]), np.array([area]), np.ones(1, bool), stiffness, shear, damp,
                                   RIGID)
                 self._deepest(np.array([b]), np.array([behind.max()]), [f"wall {w}"], depth, depth_where)
+        for a, b in zip(st["pp_i"], st["pp_j"]):
+            if np.linalg.norm(st["p_pos"][a] - st["p_pos"][b]) < poly.radius[a] + poly.radius[b]:
+                overlap = _pair_depth(poly, int(a), int(b))
+                self._deepest(np.array([a, b]), np.array([overlap, overlap]), [f"polyhedron {b}", f"polyhedron {a}"],
+                              depth, depth_where)
         findings = []
         size = 2.0 * poly.radius
         ratio = depth / size
@@ -407,6 +412,16 @@ def _edges(poly, b: int) -> np.ndarray:
         loop = index[starts[f]:starts[f + 1]]
         pairs.append(np.stack([loop, np.roll(loop, -1)], axis=1))
     return np.concatenate(pairs)
+
+
+def _pair_depth(poly, a: int, b: int) -> float:
+    """How deep two convex bodies overlap: the least overlap of their projections on the normals of their faces
+    (separating axes; without the edges' cross products it can only be more than the true depth, never less)."""
+    va, vb = poly.world_vertices[poly.vbeg[a]:poly.vbeg[a + 1]], poly.world_vertices[poly.vbeg[b]:poly.vbeg[b + 1]]
+    axes = np.concatenate([poly.world_normals[poly.fbeg[a]:poly.fbeg[a + 1]],
+                           poly.world_normals[poly.fbeg[b]:poly.fbeg[b + 1]]])
+    pa, pb = va @ axes.T, vb @ axes.T
+    return max(float(np.minimum(pa.max(axis=0) - pb.min(axis=0), pb.max(axis=0) - pa.min(axis=0)).min()), 0.0)
 
 
 def _section_area(verts: np.ndarray, edges: np.ndarray, point: np.ndarray, normal: np.ndarray) -> float:

@@ -3,8 +3,13 @@ that is stable for one contact and not for two (leapfrog's limit 2/omega with om
 k/m) blows up with the guard off, and with it on stops with rc 6, one line naming the check, the sphere and the
 remedy, the last good window written with a checkpoint; resumed at a smaller step it goes on and stays stable."""
 import json
+import types
+
+import numpy as np
+import pytest
 
 from conftest import read_summary, run_cli
+from dem_solver.guard import _pair_depth
 
 K, MASS, RADIUS = 1.0e6, 0.01, 0.01
 DT_SAFETY = 0.9   # of 2 sqrt(m/k): above 1/sqrt(2) of it, unstable between two walls
@@ -126,3 +131,21 @@ def test_the_rescue_halves_the_step_and_the_run_goes_on_stable(tmp_path, write_s
     energy = summary["energy"]
     assert energy["dissipated_in_contacts"] > -0.01 * energy["work_of_walls_and_facets"]
     assert energy["largest_kinetic"] < energy["work_of_walls_and_facets"]
+
+
+def _cubes(offset, half=0.5):
+    """Two axis-aligned cubes of half-size `half`, the second moved by `offset`, as a PolyhedronSet lays them out."""
+    import types
+
+    import numpy as np
+    corners = np.array([[x, y, z] for x in (-half, half) for y in (-half, half) for z in (-half, half)])
+    normals = np.vstack([np.eye(3), -np.eye(3)])
+    return types.SimpleNamespace(world_vertices=np.vstack([corners, corners + offset]),
+                                 world_normals=np.vstack([normals, normals]), vbeg=np.array([0, 8, 16]),
+                                 fbeg=np.array([0, 6, 12]))
+
+
+def test_a_pair_s_depth_is_the_least_overlap_along_their_faces_normals():
+    assert _pair_depth(_cubes([0.9, 0.2, 0.1]), 0, 1) == pytest.approx(0.1, abs=1e-12)
+    assert _pair_depth(_cubes([0.3, 0.0, 0.95]), 0, 1) == pytest.approx(0.05, abs=1e-12)
+    assert _pair_depth(_cubes([1.2, 0.0, 0.0]), 0, 1) == 0.0
