@@ -135,9 +135,6 @@ def test_the_rescue_halves_the_step_and_the_run_goes_on_stable(tmp_path, write_s
 
 def _cubes(offset, half=0.5):
     """Two axis-aligned cubes of half-size `half`, the second moved by `offset`, as a PolyhedronSet lays them out."""
-    import types
-
-    import numpy as np
     corners = np.array([[x, y, z] for x in (-half, half) for y in (-half, half) for z in (-half, half)])
     normals = np.vstack([np.eye(3), -np.eye(3)])
     return types.SimpleNamespace(world_vertices=np.vstack([corners, corners + offset]),
