@@ -6,6 +6,9 @@ limit the lid drives on to where the run ends. The same lid as a rigid mesh, its
 its centre (the origin, carried with it) with the sphere a lever arm L away, holds where the force reaches T/L."""
 import csv
 import math
+import signal
+import subprocess
+import time
 
 import meshio
 import numpy as np
@@ -173,3 +176,27 @@ force_limit = {LIMIT}
     lowest = meshio.read(last).points[:, 2].min()
     # a steel block under 40 N moves by nanometres of its own: where it is drawn is its motion's
     assert lowest == pytest.approx(bottom - SPEED * (END - drive["held_time"]), abs=1e-7)
+
+
+def test_a_run_killed_while_its_drive_holds_resumes_bit_for_bit(tmp_path, write_scene):
+    """Interrupted while the lid holds (its motion late by the time held) and resumed: the history as the run
+    that went through gives it."""
+    scene = write_scene(SCENE.replace("every = 0", "every = 0\ncheckpoint_every = 10"))
+    reference = tmp_path / "reference"
+    assert run_cli("cosim", "run", str(scene), "--out", str(reference), "--quiet", "--no-plots").returncode == 0
+    out = tmp_path / "interrupted"
+    pointer = out / "checkpoints" / "LATEST"
+    master = subprocess.Popen(["cosim", "run", str(scene), "--out", str(out), "--quiet", "--no-plots"],
+                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # the lid holds from about window 130 of 200
+    deadline = time.monotonic() + 300
+    while (not pointer.exists() or int(pointer.read_text().split("_")[1]) < 150) and master.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.02)
+    master.send_signal(signal.SIGKILL)
+    master.wait()
+    assert not (out / "summary.json").exists(), "the run finished before it could be interrupted"
+    resumed = run_cli("cosim", "run", str(scene), "--resume", str(out), "--quiet", "--no-plots")
+    assert resumed.returncode == 0, resumed.stderr
+    assert (out / "history.csv").read_text() == (reference / "history.csv").read_text()
+    assert read_summary(out)["drives"] == read_summary(reference)["drives"]
