@@ -42,6 +42,11 @@ NEIGHBOUR = 2.0
 RIGID = 1.0
 
 
+class GuardTrip(RuntimeError):
+    """A window the guard undid and could not rescue: the state is back at the window's start, the solver's
+    guard_trip says what it found (its message is the guard's line), and advancing again would only repeat it."""
+
+
 @dataclass
 class Finding:
     check: str

@@ -14,6 +14,7 @@ from cosim_common.transport import CommandError
 
 from . import bonds, output, warmup
 from .shapes import FacetMesh, read_surface
+from .guard import GuardTrip
 from .solver import DemSolver
 
 
@@ -66,7 +67,11 @@ class DemServer:
 
     def advance(self, msg: Message) -> Message:
         s = self._solver()
-        forces = s.advance(msg.arrays.get("u_end"), msg.fields.get("steps"))
+        try:
+            forces = s.advance(msg.arrays.get("u_end"), msg.fields.get("steps"))
+        except GuardTrip:
+            # the window undone: the reply's guard_trip stops the run, its forces are the last good step's
+            forces = s.coupling_force_last
         try:
             s.check_finite()
         except FloatingPointError as exc:

@@ -16,6 +16,7 @@ from cosim_common.checkpoint import save_npz
 from cosim_common.steps import whole_steps
 
 from . import engine, records, stops
+from .guard import GuardTrip
 from .solver_reports import Reports
 from .solver_setup import RESCUE_CALM, RESCUE_HALVINGS, RESCUE_LEVEL, STATE, SetUp
 
@@ -57,7 +58,7 @@ class DemSolver(SetUp, Reports):
         """One window (of `steps` of the scene's DEM steps; left out, the scene's window) with the FE facets
         moving to `u_end`; returns the window's mean FE vertex forces. With the guard on, a window it finds blown
         up is undone (the state back at its start): with dem.guard.on_trip = "halve_step" it is run again at half
-        the step, down to min_step, else guard_trip says why."""
+        the step, down to min_step, else it raises GuardTrip (guard_trip says what it found)."""
         st = self.state
         steps = self.steps_per_window if steps is None else int(steps)
         if self.inflows:
@@ -80,7 +81,7 @@ class DemSolver(SetUp, Reports):
             start["guard_worst"] = self.state["guard_worst"]
             self.state = start
             if not self._halve_step():
-                return self.coupling_force_last
+                raise GuardTrip(self.guard_message())
 
     def _run_window(self, target: np.ndarray, steps: int) -> np.ndarray:
         st = self.state
@@ -161,8 +162,9 @@ class DemSolver(SetUp, Reports):
         try:
             for sign in (1.0, -1.0):
                 self.restore()
-                mean = self.advance(np.reshape(u_end, shape) + sign * direction, steps)
-                if self.guard_trip is not None:
+                try:
+                    mean = self.advance(np.reshape(u_end, shape) + sign * direction, steps)
+                except GuardTrip:
                     return np.full_like(np.asarray(answer, dtype=float), np.nan)
                 answers.append(mean if load == "window-mean" else self.coupling_force_last)
         finally:
