@@ -3,17 +3,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from pathlib import Path
 
-from .failures import GuardTripped
-from .mapping import MappingError
-from cosim_common.scene import SceneError
+from . import api, studies
+from .errors import CouplingDiverged, EndpointError, GuardTripped, MappingError, MissingExtra, SceneError, \
+    SolverFault
 from .scene import load_scene
-from .schemes.two_way_implicit import CouplingDiverged
-from cosim_common.transport import EndpointError, SolverFault
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -30,7 +27,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--threads", type=int, help="numba threads per solver")
     run.add_argument("--quiet", action="store_true", help="no progress output")
     run.add_argument("--overwrite", action="store_true", help="replace an existing results directory")
-    run.add_argument("--no-plots", action="store_true", help="no PNG plots in the results directory")
+    run.add_argument("--no-plots", action="store_true", help="no PNG plots and no snapshot.png in the results "
+                     "directory")
+    run.add_argument("--movie", action="store_true", help="movie.mp4 (or movie.gif) over the output windows "
+                     "(needs the extra `render`)")
     # a study's or comparison's run: ends with the worker (of this pid) that waits for it (cosim.executors)
     run.add_argument("--die-with-parent", type=int, metavar="PID", help=argparse.SUPPRESS)
     run.add_argument("--bind", default="tcp://127.0.0.1:0", help="endpoint the master binds (default: loopback, "
@@ -87,14 +87,9 @@ def _where(p: argparse.ArgumentParser, what: str) -> None:
                    "report it failed (default: no limit)")
 
 
-def _backend(args):
-    """Before the results directory is touched: where the runs go, or a one-line error."""
-    from .executors import open_backend
-    if args.cluster is not None and args.jobs is not None:
-        raise SceneError("--jobs and --cluster: the cluster's workers decide how many run at once; give one")
-    if args.timeout is not None and args.timeout <= 0:
-        raise SceneError(f"--timeout must be > 0, got {args.timeout:g}")
-    return open_backend(1 if args.jobs is None else args.jobs, args.cluster)
+# What each error exits with (an error's one-line message is printed as it is).
+EXIT_CODES = ((SceneError, 2), (MappingError, 2), (EndpointError, 2), (MissingExtra, 2), (SolverFault, 3),
+              (CouplingDiverged, 4), (GuardTripped, 6))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -105,179 +100,64 @@ def main(argv: list[str] | None = None) -> int:
         if not die_with_parent(args.die_with_parent):
             return 3
     try:
-        if args.command == "keys":
-            from cosim_common.transport import make_keys
-            for path in make_keys(args.dir):
-                print(path)
-            return 0
-        if args.command == "warmup":
-            from .warmup import warm
-            started = time.perf_counter()
-            warm([load_scene(path, args.set) for path in args.scenes], args.jobs)
-            print(f"kernels ready in {time.perf_counter() - started:.1f} s", file=sys.stderr)
-            return 0
-        scene = load_scene(args.scene, args.set)
-        if args.command == "check":
-            from .pipeline import describe
-            print("\n".join(describe(scene)))
-            return 0
-        if args.command == "compare":
-            return _compare(scene, args)
-        if args.command == "study":
-            return _study(scene, args)
-        return _run(scene, args, argv)
-    except SceneError as exc:
+        return _command(args, argv)
+    except tuple(kind for kind, _ in EXIT_CODES) as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except (MappingError, EndpointError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except SolverFault as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 3
-    except CouplingDiverged as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 4
-    except GuardTripped as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 6
+        return next(code for kind, code in EXIT_CODES if isinstance(exc, kind))
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
 
 
-def _results_dir(args, suffix: str = "", clear: bool = True) -> Path:
-    """The results directory, emptied under --overwrite (else one with files in it is an error); with
-    clear=False only checked, for the caller to empty once nothing else can fail first."""
-    out = args.out if args.out else Path("results") / (Path(args.scene).stem + suffix)
-    if out.exists() and any(out.iterdir()):
-        if not args.overwrite:
-            raise SceneError(f"results directory {str(out)!r} exists and is not empty (use --overwrite)")
-        if clear:
-            shutil.rmtree(out)
-    return out
-
-
-def _clear(out: Path) -> None:
-    if out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
-
-
-def _compare(scene, args) -> int:
-    from . import compare, study
-    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
-    known = ("one-way", "two-way-explicit", "two-way-implicit")
-    for mode in modes:
-        if mode not in known:
-            raise SceneError(f"--modes: unknown mode {mode!r} (known: {', '.join(known)})")
-    variants = compare.plan(args.scene, args.set, scene, modes)
-    out = _results_dir(args, "-compare", clear=False)
-    backend = _backend(args)
-    try:
-        _clear(out)
-        print(f"compare {scene.name}: {', '.join(modes)}, {backend.description}", file=sys.stderr, flush=True)
-        study.run_study(args.scene, args.set, variants, out, backend, args.threads, args.quiet, args.timeout)
-    finally:
-        backend.close()
-    rows = compare.finish(variants, out, scene.name)
-    print(compare.format_table(rows))
-    print(f"table {out / 'compare.csv'}, plot {out / 'compare.png'}", file=sys.stderr)
-    return 0 if not any(v.failure for v in variants) else 5
-
-
-def _study(scene, args) -> int:
-    from . import study
-    varied = study.parse_vary(args.vary)
-    variants, ref, notes = study.plan(args.scene, args.set, varied, study.parse_reference(args.reference))
-    out = _results_dir(args, "-study", clear=False)
-    backend = _backend(args)
-    try:
-        _clear(out)
-        counts = " x ".join(str(len(v)) for v in varied.values())
-        extra = " + 1 reference" if ref.name == "ref" else ""
-        print(f"study of {scene.name}: {counts} = {len(variants) - (ref.name == 'ref')} variants{extra}, "
-              f"reference [{ref.label}]; the runs go {backend.description}", file=sys.stderr)
-        for note in notes:
-            print(f"note: {note}", file=sys.stderr)
-        if backend.local and backend.jobs > 1:
-            print(f"note: {backend.jobs} variants run at once: they share the cores, so the wall times are not "
-                  "honest (use --jobs 1 for timings)", file=sys.stderr)
-        print("", file=sys.stderr, flush=True)
-        study.run_study(args.scene, args.set, variants, out, backend, args.threads, args.quiet, args.timeout)
-    finally:
-        backend.close()
-    converging = study.evaluate(variants, ref, scene.coupling.mapping == "footprint")
-    front = study.pareto(variants)
-    table = study.rows(variants, list(varied), converging, front)
-    study.write_csv(table, out / "study.csv")
-    study.plot(variants, front, out / "study.png", scene.name)
-    print(study.format_table(table, list(varied), converging))
-    orders = study.observed_orders(variants, list(varied), converging)
-    if orders:
-        (out / "study_orders.json").write_text(json.dumps(orders, indent=1))
+def _command(args, argv: list[str]) -> int:
+    if args.command == "keys":
+        from cosim_common.transport import make_keys
+        for path in make_keys(args.dir):
+            print(path)
+        return 0
+    if args.command == "warmup":
+        from .warmup import warm
+        started = time.perf_counter()
+        warm([load_scene(path, args.set) for path in args.scenes], args.jobs)
+        print(f"kernels ready in {time.perf_counter() - started:.1f} s", file=sys.stderr)
+        return 0
+    scene = api.Scene.load(args.scene, args.set)
+    if args.command == "check":
+        print(scene.check())
+        return 0
+    if args.command == "run":
+        return _run(scene, args, argv)
+    where = {"jobs": args.jobs, "cluster": args.cluster, "threads": args.threads, "timeout": args.timeout,
+             "progress": not args.quiet, "overwrite": args.overwrite}
+    if args.command == "compare":
+        table = api.compare(scene, args.modes, _out(args, "-compare"), **where)
+        print(table)
+        print(f"table {table.path / 'compare.csv'}, plot {table.path / 'compare.png'}", file=sys.stderr)
+        return 0 if not table.failures else 5
+    table = api.study(scene, studies.parse_vary(args.vary), studies.parse_reference(args.reference),
+                      _out(args, "-study"), **where)
+    print(table)
+    if table.orders:
         print("\n".join(["convergence under refinement (the last three levels give the order):"]
-                        + study.format_orders(orders)))
-    print(f"table {out / 'study.csv'}, plot {out / 'study.png'}"
-          + (f", orders {out / 'study_orders.json'}" if orders else ""), file=sys.stderr)
-    return 0 if not any(v.failure for v in variants) else 5
+                        + studies.format_orders(table.orders)))
+    orders = table.path / "study_orders.json"
+    print(f"table {table.path / 'study.csv'}, plot {table.path / 'study.png'}"
+          + (f", orders {orders}" if table.orders else ""), file=sys.stderr)
+    return 0 if not table.failures else 5
 
 
-def _resume_point(scene, run_dir: Path) -> Path:
-    import tomllib
-
-    from cosim_common import checkpoint
-    from cosim_common.scene import to_dict
-    from .scene import scene_from_dict
-    resolved = run_dir / "scene.resolved.toml"
-    if not resolved.is_file():
-        raise SceneError(f"--resume {str(run_dir)!r}: not a results directory (no scene.resolved.toml)")
-    before = _without_step(to_dict(scene_from_dict(tomllib.loads(resolved.read_text()))))
-    now = _without_step(to_dict(scene))
-    if before != now:
-        key = _first_difference(before, now)
-        raise SceneError(f"--resume {str(run_dir)!r}: the scene differs from the interrupted run's at '{key}'")
-    point = checkpoint.latest(run_dir)
-    if point is None:
-        raise SceneError(f"--resume {str(run_dir)!r}: no checkpoint in it (see output.checkpoint_every)")
-    return point
-
-
-# What a resumed run may change: the DEM's step (the remedy the stability guard names) and the guard itself;
-# the DEM goes on from the checkpoint's time at the new step.
-RESUMABLE_CHANGES = ("dt", "dt_safety", "allow_unstable_dt", "guard")
-
-
-def _without_step(scene: dict) -> dict:
-    return {**scene, "dem": {k: v for k, v in scene["dem"].items() if k not in RESUMABLE_CHANGES}}
-
-
-def _first_difference(a, b, path=""):
-    if isinstance(a, dict) and isinstance(b, dict):
-        for key in sorted(set(a) | set(b)):
-            if a.get(key) != b.get(key):
-                return _first_difference(a.get(key), b.get(key), f"{path}.{key}" if path else key)
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        for i, (x, y) in enumerate(zip(a, b)):
-            if x != y:
-                return _first_difference(x, y, f"{path}[{i}]")
-    return path
+def _out(args, suffix: str = "") -> Path:
+    """--out, else results/<scene stem><suffix>/."""
+    return args.out if args.out else Path("results") / (Path(args.scene).stem + suffix)
 
 
 def _run(scene, args, argv) -> int:
-    from .master import RunOptions, run
-    resume = None
-    if args.resume is not None:
-        resume = _resume_point(scene, args.resume)
-        out = args.resume
-    else:
-        out = _results_dir(args)
-    options = RunOptions(out=out, threads=args.threads, quiet=args.quiet, bind=args.bind,
-                         wait_for_solvers=args.wait_for_solvers, resume=resume, plots=not args.no_plots,
-                         curve_keys=args.curve_keys,
-                         argv=["cosim"] + argv)
-    summary = run(scene, options)
+    result = api.run(scene, None if args.resume else _out(args), args.threads, not args.quiet,
+                     overwrite=args.overwrite, plots=not args.no_plots, movie=args.movie, resume=args.resume,
+                     bind=args.bind, wait_for_solvers=args.wait_for_solvers, curve_keys=args.curve_keys,
+                     argv=["cosim"] + argv)
     if not args.quiet:
+        summary = result.summary
         brief = {k: summary[k] for k in ("scene", "mode", "wall_time_s")}
         for part in ("fem", "coupling"):
             if part in summary:
@@ -285,7 +165,7 @@ def _run(scene, args, argv) -> int:
                                if k in ("max_displacement", "max_von_mises", "reaction_total", "force_total",
                                         "force_conservation_error", "windows")}
         print(json.dumps(brief, indent=1))
-        print(f"results in {out}/", file=sys.stderr)
+        print(f"results in {result.path}/", file=sys.stderr)
     return 0
 
 

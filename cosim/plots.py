@@ -4,12 +4,13 @@ specimen's stress-strain curve (dem.pack with two dem.grips). Each one
 only when there is something to plot; every one is drawn from files already in the results directory."""
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
 from cosim_common.fe_numbering import FACE_SUBTRIANGLES
+
+from .results import read_columns
 
 
 def _pyplot():
@@ -19,27 +20,9 @@ def _pyplot():
     return plt
 
 
-def _read(path: Path) -> dict[str, np.ndarray]:
-    if not path.is_file():
-        return {}
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        return {}
-    return {k: _column([r[k] for r in rows]) for k in rows[0]}
-
-
-def _column(values: list[str]) -> np.ndarray:
-    """A csv column as numbers (empty: nan), or as its text where it is words (convergence.csv's state)."""
-    try:
-        return np.array([float(v) if v != "" else np.nan for v in values])
-    except ValueError:
-        return np.array(values)
-
-
 def force_history(results: Path, title: str) -> Path | None:
     """Total facet (FE body) force and total wall force against time, from history.csv."""
-    h = _read(results / "history.csv")
+    h = read_columns(results / "history.csv")
     if not h:
         return None
     facet = np.linalg.norm(np.column_stack([h[f"facet_force_{c}"] for c in "xyz"]), axis=1)
@@ -62,7 +45,7 @@ def force_history(results: Path, title: str) -> Path | None:
 
 def convergence(results: Path, title: str, tolerance: float) -> Path | None:
     """Iterations per window and each window's final convergence measure, from convergence.csv."""
-    c = _read(results / "convergence.csv")
+    c = read_columns(results / "convergence.csv")
     if not c:
         return None
     windows = c["window"].astype(int)
@@ -147,7 +130,7 @@ def wear_map(results: Path, facets_vtu: Path, title: str) -> Path | None:
 def stress_strain(results: Path, title: str) -> Path | None:
     """The specimen's engineering stress against strain (stress_strain.csv), with its Young's modulus' line."""
     import json
-    curve = _read(results / "stress_strain.csv")
+    curve = read_columns(results / "stress_strain.csv")
     if not curve:
         return None
     specimen = json.loads((results / "summary.json").read_text()).get("specimen") or {}

@@ -10,6 +10,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
+
 from . import scene as scene_mod
 
 PACKAGES = ["dem-fem-cosim", "numpy", "scipy", "numba", "scikit-fem", "meshio", "pyzmq"]
@@ -23,6 +25,25 @@ def json_safe(value):
     if isinstance(value, (list, tuple)):
         return [json_safe(v) for v in value]
     return value
+
+
+def read_columns(path: Path) -> dict[str, np.ndarray]:
+    """A CSV the run wrote (history.csv, convergence.csv) as columns: numbers (an empty cell: nan), or the text
+    where a column is words (convergence.csv's state); {} where there is no such file or no row."""
+    if not path.is_file():
+        return {}
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return {}
+    return {k: _column([r[k] for r in rows]) for k in rows[0]}
+
+
+def _column(values: list[str]) -> np.ndarray:
+    try:
+        return np.array([float(v) if v != "" else np.nan for v in values])
+    except ValueError:
+        return np.array(values)
 
 
 class ResultsDir:

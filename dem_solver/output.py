@@ -18,6 +18,14 @@ def write_particles(path, state) -> None:
         "mass": state["mass"], "force": state["sphere_force_last"]}))
 
 
+def write_walls(path, points, normals, forces) -> None:
+    """Each plane wall where it is now: a point of it, its normal (towards the particles) and the contact force
+    on it; a picture draws the plane from these (cosim/render.py)."""
+    cells = [("vertex", np.arange(len(points), dtype=np.int64).reshape(-1, 1))]
+    meshio.write(path, meshio.Mesh(np.asarray(points, float), cells, point_data={
+        "normal": np.asarray(normals, float), "force": np.asarray(forces, float)}))
+
+
 def write_bonds(path, state, wall_ends) -> None:
     """Each bond as a line between its spheres' centres (a bond to a wall: from the sphere's centre to its foot
     on the wall; to a facet: to its anchor; `wall_ends` the walls' and then the facets' in bond order); per line whether it holds (1) or broke (0), its normal force

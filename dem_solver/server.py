@@ -109,6 +109,10 @@ class DemServer:
             particles = stem.with_name(stem.name + "_particles.vtu")
             output.write_particles(particles, s.state)
             files.append(particles.name)
+        if len(s.walls.point):
+            walls = stem.with_name(stem.name + "_walls.vtu")
+            output.write_walls(walls, s.state["wall_point"], s.walls.normal, s.state["wall_force_last"])
+            files.append(walls.name)
         if len(s.state["bond_pair"]):
             bonded = stem.with_name(stem.name + "_bonds.vtu")
             ends = np.concatenate([bonds.wall_ends(s.state["pos"], s.state["bond_pair"], s.state["wall_point"],

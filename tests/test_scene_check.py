@@ -70,12 +70,12 @@ def test_missing_scene_file(tmp_path):
 def test_cosim_check_reports_the_critical_step_of_polyhedra_the_dem_solver_takes():
     """The facets no longer enter it (one contact per patch of joined facets), so the check knows it before the
     FE body is built."""
-    from cosim.pipeline import describe
+    from cosim.pipeline import check
     from cosim.scene import load_scene
     from dem_solver.laws import table
     from dem_solver.timestep import critical_dt
     scene = load_scene(str(CONFIGS / "press.toml"))
-    line = next(line for line in describe(scene) if line.startswith("dem time step"))
+    line = next(line for line in check(scene).lines() if line.startswith("dem time step"))
     assert f"critical {critical_dt(scene.dem, table.build(scene.dem)):.4g} s" in line
 
 

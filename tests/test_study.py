@@ -5,7 +5,7 @@ import pytest
 
 from conftest import CONFIGS, run_cli
 from cosim_common.scene import SceneError
-from cosim.study import Variant, evaluate, observed_orders, pareto, plan
+from cosim.studies import Variant, evaluate, observed_orders, pareto, plan
 
 SCENE = CONFIGS / "flexible_plate.toml"
 SHORT = ["--set", "run.end_time=0.03"]

@@ -8,7 +8,7 @@ import sys
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
 import tomli_w
 
@@ -22,7 +22,7 @@ from .coupling import CouplingSpec
 # that contracts by about the angle turned in a window (fem_solver/solve.py).
 MAX_TURN_PER_WINDOW = 0.5
 
-__all__ = ["CouplingSpec", "RunSpec", "OutputSpec", "Scene", "load_scene", "scene_from_dict", "dumps",
+__all__ = ["CouplingSpec", "RunSpec", "OutputSpec", "Scene", "load_scene", "read_scene", "scene_from_dict", "dumps",
            "parse_override", "apply_override", "resolve_paths"]
 
 
@@ -37,6 +37,9 @@ class OutputSpec:
     every: int = spec(0, doc="write result files every k coupling windows (0: at the end only); a window is coupling.window of simulated time, however coupling.adapt cuts it", ge=0)
     history_every: int = spec(1, doc="write a history.csv row every k coupling windows (with coupling.adapt, its window_size: the shortest piece the window was run in)", ge=1)
     checkpoint_every: int = spec(100, doc="write a restart checkpoint every k coupling windows (0: never)", ge=0)
+    render_field: Literal["von_mises", "displacement", "applied_force", "reaction_force", "fixed"] = spec(
+        "von_mises", doc="the FE body's field that snapshot.png and movie.mp4 colour it by (vectors by their "
+        "length); the particles are coloured by their speed")
 
 
 @dataclass(kw_only=True)
@@ -115,6 +118,15 @@ def apply_override(data: dict, keys: list[str], value: Any) -> None:
 
 
 def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
+    """The scene, its warnings printed (a command's load; the API keeps them: read_scene)."""
+    scene, warnings = read_scene(path, overrides)
+    for text in warnings:
+        print(f"warning: {text}", file=sys.stderr, flush=True)
+    return scene
+
+
+def read_scene(path: str | Path, overrides: list[str] = ()) -> tuple[Scene, list[str]]:
+    """The scene file with its `--set` overrides, parsed and checked, and the warnings of its inputs."""
     path = Path(path)
     if not path.is_file():
         raise SceneError(f"scene file {str(path)!r} does not exist")
@@ -134,9 +146,7 @@ def load_scene(path: str | Path, overrides: list[str] = ()) -> Scene:
     scene = build(Scene, data)
     if not scene.name:
         scene.name = path.stem
-    for text in check_inputs(scene):
-        print(f"warning: {text}", file=sys.stderr, flush=True)
-    return scene
+    return scene, check_inputs(scene)
 
 
 def check_inputs(scene: Scene) -> list[str]:

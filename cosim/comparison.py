@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .scene import load_scene
-from .study import Variant, run_columns
+from .studies import Variant, run_columns
 
 COLUMNS = [("mode", "mode", ""), ("max_displacement", "max displacement", "m"),
            ("max_von_mises", "max von Mises", "Pa"), ("contact_force", "total contact force", "N"),

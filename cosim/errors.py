@@ -1,0 +1,23 @@
+"""Every way a run, a check, a comparison or a study stops with a message for the user, in one place: the API
+raises them, the CLI prints their one-line message and exits with the code of each (cosim/cli.py)."""
+from cosim_common.scene import SceneError
+from cosim_common.transport import EndpointError, SolverFault
+
+from .failures import GuardTripped
+from .mapping import MappingError
+from .schemes.two_way_implicit import CouplingDiverged
+
+__all__ = ["SceneError", "EndpointError", "SolverFault", "GuardTripped", "MappingError", "CouplingDiverged",
+           "MissingExtra", "SchedulerLost"]
+
+
+class MissingExtra(ImportError):
+    """An optional part that needs a package not installed; the message names the extra that installs it."""
+
+    def __init__(self, what: str, package: str, extra: str):
+        super().__init__(f"{what} needs {package}, which is not installed: pip install 'dem-fem-cosim[{extra}]'")
+
+
+class SchedulerLost(RuntimeError):
+    """The Dask scheduler of a study or a comparison went away while it ran; the variants that finished before
+    are kept (`finished`, the table written from them)."""
