@@ -51,10 +51,10 @@ class Frame:
     walls: tuple[np.ndarray, np.ndarray] | None
 
     def focus(self) -> np.ndarray:
-        """The bounds (2 x 3) the camera frames: the particles and the FE body, else whatever there is."""
-        sets = [s for s in (self.fe_body, self.spheres, self.polyhedra) if s is not None and s.n_points]
-        if not sets and self.facets is not None:
-            sets = [self.facets]
+        """The bounds (2 x 3) the camera frames: the particles and the FE body where they meet, the facets in
+        the FE body's place where it is not written yet (a one-way run writes it once loaded)."""
+        tool = self.fe_body if self.fe_body is not None else self.facets
+        sets = [s for s in (tool, self.spheres, self.polyhedra) if s is not None and s.n_points]
         if not sets:
             raise SceneError("nothing to draw: the output window holds no FE body, particles or facets")
         boxes = np.array([np.reshape(s.bounds, (3, 2)).T for s in sets])
@@ -177,7 +177,7 @@ def _wall_patch(pv, point, normal, bounds: np.ndarray):
     u /= np.linalg.norm(u)
     v = np.cross(n, u)
     half = 0.6 * float(np.linalg.norm(bounds[1] - bounds[0]))
-    corners = [centre + half * (a * u + b * v) for a, b in ((-1, -1), (-1, 1), (1, 1), (1, -1))]
+    corners = [centre + half * (a * u + b * v) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
     return pv.PolyData(np.array(corners), faces=[4, 0, 1, 2, 3])
 
 
