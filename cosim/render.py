@@ -25,6 +25,7 @@ UNITS = {"von_mises": "Pa", "displacement": "m", "applied_force": "N", "reaction
 ELEVATION_DEG, AZIMUTH_DEG = 30.0, -55.0
 MOVIE_FPS = 8
 GREY = "#a0a0a0"
+WALL_MARGIN = 0.05   # of the framed bounds' diagonal: how far a wall's patch reaches past them
 
 
 def pyvista():
@@ -161,24 +162,25 @@ def draw(pv, frame: Frame, view: View, field: str, title: str, size: tuple[int, 
             patch = _wall_patch(pv, point, normal, view.bounds)
             # seen from behind (a bin's near side) a wall is left out, its outline stays
             plotter.add_mesh(patch, color=GREY, opacity=0.6, culling="back")
-            plotter.add_mesh(patch, style="wireframe", color="#606060", line_width=1.5)
+            rim = patch.extract_feature_edges(boundary_edges=True, feature_edges=False, manifold_edges=False,
+                                              non_manifold_edges=False)
+            plotter.add_mesh(rim, color="#606060", line_width=1.5)
     plotter.add_text(f"{title}   t = {frame.time:.4g} s", font_size=10, color="black")
     _camera(plotter, view)
     return plotter
 
 
 def _wall_patch(pv, point, normal, bounds: np.ndarray):
-    """A square of the plane about the framed bounds' centre, as large as their diagonal, facing along its
-    normal (towards the particles)."""
+    """The plane inside the framed bounds grown to take the wall's own point (a bin's side beyond the beads)
+    and a margin, facing along its normal (towards the particles)."""
+    box = np.array([np.minimum(bounds[0], point), np.maximum(bounds[1], point)])
+    box += np.array([[-1.0], [1.0]]) * WALL_MARGIN * float(np.linalg.norm(box[1] - box[0]))
+    centre = box.mean(axis=0)
     n = np.asarray(normal, float) / np.linalg.norm(normal)
-    centre = bounds.mean(axis=0)
-    centre = centre - np.dot(centre - point, n) * n
-    u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    v = np.cross(n, u)
-    half = 0.6 * float(np.linalg.norm(bounds[1] - bounds[0]))
-    corners = [centre + half * (a * u + b * v) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-    return pv.PolyData(np.array(corners), faces=[4, 0, 1, 2, 3])
+    size = 2.0 * float(np.linalg.norm(box[1] - box[0]))
+    plane = pv.Plane(center=centre - np.dot(centre - point, n) * n, direction=n, i_size=size, j_size=size,
+                     i_resolution=1, j_resolution=1)
+    return plane.clip_box(box.T.ravel(), invert=False).extract_surface(algorithm="dataset_surface")
 
 
 def _camera(plotter, view: View) -> None:
