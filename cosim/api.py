@@ -180,13 +180,15 @@ def _first_difference(a, b, path=""):
 @dataclass
 class Table:
     """A comparison's or a study's table: its rows (dicts, as in the CSV), the printed text, the results
-    directory, the variants that failed (name -> why) and, for a study, the observed orders under refinement."""
+    directory, the variants that failed (name -> why), for a study the observed orders under refinement and its
+    notes, and `lost`: why the runs stopped coming back where the Dask scheduler went away (else '')."""
     rows: list[dict]
     text: str
     path: Path
     failures: dict[str, str]
     orders: list[dict] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    lost: str = ""
 
     def __str__(self) -> str:
         return self.text
@@ -236,7 +238,7 @@ def compare(scene, modes=MODES, out: str | Path | None = None, *, jobs: int | No
         backend.close()
     rows = comparison.finish(variants, out, scene.name)
     return Table(rows, comparison.format_table(rows), out, {v.name: v.failure for v in variants if v.failure},
-                 notes=[lost] if lost else [])
+                 lost=lost)
 
 
 def _planned_dir(out, overwrite: bool, stem: str) -> Path:
@@ -276,17 +278,19 @@ def study(scene, vary: dict, reference: dict | None = None, out: str | Path | No
                                  timeout)
     finally:
         backend.close()
-    footprint = scene.spec.coupling.mapping == "footprint"
-    converging = studies.evaluate(variants, ref, footprint)
+    # a scheduler gone before the reference ended: the finished variants' results, without errors against it
+    compared = not (lost and ref.summary is None)
+    converging = studies.evaluate(variants, ref, scene.spec.coupling.mapping == "footprint") if compared else []
     front = studies.pareto(variants)
     table = studies.rows(variants, list(varied), converging, front)
     studies.write_csv(table, out / "study.csv")
-    studies.plot(variants, front, out / "study.png", scene.name)
+    if compared:
+        studies.plot(variants, front, out / "study.png", scene.name)
     orders = studies.observed_orders(variants, list(varied), converging)
     if orders:
         (out / "study_orders.json").write_text(json.dumps(orders, indent=1))
     return Table(table, studies.format_table(table, list(varied), converging), out,
-                 {v.name: v.failure for v in variants if v.failure}, orders, notes + ([lost] if lost else []))
+                 {v.name: v.failure for v in variants if v.failure}, orders, notes, lost)
 
 
 def _values(values) -> str:

@@ -133,7 +133,7 @@ def _command(args, argv: list[str]) -> int:
         table = api.compare(scene, args.modes, _out(args, "-compare"), **where)
         print(table)
         print(f"table {table.path / 'compare.csv'}, plot {table.path / 'compare.png'}", file=sys.stderr)
-        return 0 if not table.failures else 5
+        return _ended(table)
     table = api.study(scene, studies.parse_vary(args.vary), studies.parse_reference(args.reference),
                       _out(args, "-study"), **where)
     print(table)
@@ -141,8 +141,16 @@ def _command(args, argv: list[str]) -> int:
         print("\n".join(["convergence under refinement (the last three levels give the order):"]
                         + studies.format_orders(table.orders)))
     orders = table.path / "study_orders.json"
-    print(f"table {table.path / 'study.csv'}, plot {table.path / 'study.png'}"
+    plot = table.path / "study.png"
+    print(f"table {table.path / 'study.csv'}" + (f", plot {plot}" if plot.exists() else "")
           + (f", orders {orders}" if table.orders else ""), file=sys.stderr)
+    return _ended(table)
+
+
+def _ended(table) -> int:
+    """5 where a variant failed; a scheduler that went away says so last, in a line."""
+    if table.lost:
+        print(f"error: {table.lost}", file=sys.stderr)
     return 0 if not table.failures else 5
 
 

@@ -8,7 +8,7 @@ from .mapping import MappingError
 from .schemes.two_way_implicit import CouplingDiverged
 
 __all__ = ["SceneError", "EndpointError", "SolverFault", "GuardTripped", "MappingError", "CouplingDiverged",
-           "MissingExtra", "SchedulerLost"]
+           "MissingExtra"]
 
 
 class MissingExtra(ImportError):
@@ -17,7 +17,3 @@ class MissingExtra(ImportError):
     def __init__(self, what: str, package: str, extra: str):
         super().__init__(f"{what} needs {package}, which is not installed: pip install 'dem-fem-cosim[{extra}]'")
 
-
-class SchedulerLost(RuntimeError):
-    """The Dask scheduler of a study or a comparison went away while it ran; the variants that finished before
-    are kept (`finished`, the table written from them)."""

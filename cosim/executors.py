@@ -1,11 +1,13 @@
 """Where the whole `cosim run`s of a study or a comparison go: one after another here, a few at once on this
 machine, or to the workers of a Dask cluster (`dask.distributed`, the optional extra `cluster`).
 
-Every backend runs the same worker-side function, `run_task`: it starts `python -m cosim.cli run ...`, waits
+Every backend runs the same worker-side function, `run_task`: it writes the variant's scene, resolved on the
+master (every path in it absolute), beside the run's log, starts `python -m cosim.cli run ...` on it, waits
 for it and returns plain data (exit status, the run's summary, its wall time, the CPU time of its process tree
 and the worker's name), so what reaches the CSV does not depend on where the run went."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -35,20 +37,24 @@ POLL_S = 0.05
 @dataclass
 class Task:
     name: str
-    argv: list[str]  # the arguments of `cosim` (absolute paths: a worker may start in another directory)
+    scene: str  # the variant's scene as TOML, its overrides applied and its paths made absolute on the master
+    argv: list[str]  # the options of its `cosim run` (absolute paths: a worker may start in another directory)
     out: str  # the run's results directory, where its summary.json appears
     log: str
 
 
-def run_task(argv: list[str], out: str, log: str, timeout_s: float | None, worker: str) -> dict:
+def run_task(scene: str, argv: list[str], out: str, log: str, timeout_s: float | None, worker: str) -> dict:
     """One whole run, on whichever worker: plain data in and out (a Dask worker imports this module by name)."""
     os.makedirs(os.path.dirname(log), exist_ok=True)
+    scene_file = os.path.splitext(log)[0] + ".scene.toml"
+    with open(scene_file, "w") as f:
+        f.write(scene)
     started = time.perf_counter()
     with open(log, "w") as f:
         # --die-with-parent: a worker that dies takes its run (and the run its solvers) along, so that a
         # retry elsewhere never shares the results directory with an orphan
-        proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", *argv, "--die-with-parent", str(os.getpid())],
-                                stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", scene_file, *argv, "--die-with-parent",
+                                 str(os.getpid())], stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     status, usage, timed_out = _wait(proc, timeout_s)
     wall = time.perf_counter() - started
     result = {"wall_time_s": wall, "cpu_time_s": usage.ru_utime + usage.ru_stime,
@@ -63,12 +69,12 @@ def run_task(argv: list[str], out: str, log: str, timeout_s: float | None, worke
     return result
 
 
-def run_task_on_dask_worker(argv: list[str], out: str, log: str, timeout_s: float | None) -> dict:
+def run_task_on_dask_worker(scene: str, argv: list[str], out: str, log: str, timeout_s: float | None) -> dict:
     from distributed import get_worker
     name = get_worker().name
     # a LocalCluster numbers its workers; `dask worker` names them by address unless given --name
     label = name if isinstance(name, str) else f"dask-{name}"
-    return run_task(argv, out, log, timeout_s, f"{socket.gethostname()}/{label}")
+    return run_task(scene, argv, out, log, timeout_s, f"{socket.gethostname()}/{label}")
 
 
 def _wait(proc: subprocess.Popen, timeout_s: float | None):
@@ -104,6 +110,7 @@ class LocalPool:
     """Runs on this machine, `jobs` at once (each run is a process tree of its own: threads suffice to wait)."""
 
     local = True
+    lost = ""   # a pool of this process's own cannot go away
 
     def __init__(self, jobs: int):
         self.jobs = jobs
@@ -113,7 +120,8 @@ class LocalPool:
         host = socket.gethostname()
 
         def one(task: Task) -> dict:
-            return run_task(task.argv, task.out, task.log, timeout_s, f"{host}/{threading.current_thread().name}")
+            return run_task(task.scene, task.argv, task.out, task.log, timeout_s,
+                            f"{host}/{threading.current_thread().name}")
 
         results = {}
         with ThreadPoolExecutor(max_workers=self.jobs, thread_name_prefix="local") as pool:
@@ -134,6 +142,7 @@ class DaskCluster:
     def __init__(self, client, cluster=None):
         self.client = client
         self.cluster = cluster
+        self.lost = ""   # why the runs stopped coming back: the scheduler went away (one line)
         self.address = client.scheduler.address
         self.worker_deaths_allowed = client.run_on_scheduler(_allowed_failures)
         self.local = cluster is not None
@@ -163,19 +172,34 @@ class DaskCluster:
         from distributed import as_completed as completed
         # a key of its own each time: the same study twice is two studies, not results looked up;
         # retries=0: a failing run returns its failure, so only a worker's death makes the scheduler rerun it
-        futures = {self.client.submit(run_task_on_dask_worker, t.argv, t.out, t.log, timeout_s,
+        futures = {self.client.submit(run_task_on_dask_worker, t.scene, t.argv, t.out, t.log, timeout_s,
                                       key=f"cosim-run-{t.name}-{os.getpid()}-{time.time_ns()}", retries=0): t
                    for t in tasks}
         results = {}
+        gone = f"not run: the Dask scheduler at {self.address} went away"
         for future in completed(futures, loop=self.client.loop):
             task = futures[future]
             try:
                 results[task.name] = future.result()
             except Exception as exc:  # a worker that died too often, a lost scheduler: the variant's failure
-                results[task.name] = {"wall_time_s": None, "cpu_time_s": None, "worker": "", "summary": None,
-                                      "failure": self._failure(exc)}
+                results[task.name] = {"wall_time_s": None, "cpu_time_s": None, "worker": "",
+                                      "summary": None, "failure": self._failure(exc)}
+                if self._scheduler_gone(exc):
+                    # a run that ended before its answer could come back left its summary where the master
+                    # reads it (a study's directory is emptied before it starts, so it is this run's)
+                    summary = _summary_if_ended(task.out)
+                    results[task.name].update(summary=summary, failure="" if summary else gone)
             report(task, results[task.name])
+        not_run = sum(r["failure"] == gone for r in results.values())
+        if not_run:
+            self.lost = (f"the Dask scheduler at {self.address} went away: {len(tasks) - not_run} of {len(tasks)} "
+                         f"runs had ended, their results are kept; {not_run} not run")
         return results
+
+    def _scheduler_gone(self, exc: Exception) -> bool:
+        """The client lost its scheduler: it cancels every future it still waits for (the workers' runs
+        go on to their end, the results they write are not collected)."""
+        return "scheduler-connection-lost" in str(exc) or self.client.status != "running"
 
     def _failure(self, exc: Exception) -> str:
         from distributed import KilledWorker
@@ -184,9 +208,27 @@ class DaskCluster:
         return _first_line(exc)
 
     def close(self) -> None:
+        if self.lost:
+            # a scheduler that is gone cannot answer the goodbye: a second for it, then on
+            with contextlib.suppress(TimeoutError, OSError):
+                self.client.close(timeout=1)
+            if self.cluster is not None:
+                with contextlib.suppress(TimeoutError, OSError):
+                    self.cluster.close(timeout=1)
+            return
         self.client.close(timeout=CONNECT_TIMEOUT_S)
         if self.cluster is not None:
             self.cluster.close(timeout=CONNECT_TIMEOUT_S)
+
+
+def _summary_if_ended(out: str) -> dict | None:
+    """The summary of a run that ended well (a run stopped by an error writes one with the error in it)."""
+    try:
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+    except (OSError, ValueError):
+        return None
+    return None if "error" in summary else summary
 
 
 def _check_scheduler(address: str) -> None:

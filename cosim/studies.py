@@ -15,7 +15,7 @@ from cosim_common.scene import SceneError
 from cosim_common.threads import default_threads
 
 from .executors import Task
-from .scene import load_scene, parse_override
+from .scene import dumps, load_scene, parse_override, read_scene
 
 # Settings with a direction of refinement: the reference takes the finest value of each.
 FINEST = {"dem.dt": min, "coupling.window": min, "coupling.convergence.tolerance": min,
@@ -112,16 +112,17 @@ def _validate(scene_path: str, base_sets: list[str], v: Variant) -> None:
 
 def tasks(scene_path: str, base_sets: list[str], variants: list[Variant], out: Path, threads: int | None,
           shared_sets: list[str]) -> list[Task]:
-    """Each variant as a whole `cosim run` of its own; absolute paths, for workers that start elsewhere."""
-    scene, out = str(Path(scene_path).resolve()), out.resolve()
+    """Each variant as a whole `cosim run` of its own, on its scene resolved here: the overrides applied, every
+    path (the scene file's and the --set values') made absolute from the scene's folder, so that a worker that
+    starts elsewhere reads neither the scene file nor anything relative."""
+    out = out.resolve()
     made = []
     for v in variants:
-        argv = ["run", scene, "--out", str(out / v.name), "--quiet", "--overwrite", "--no-plots"]
-        for s in shared_sets + base_sets + v.overrides():
-            argv += ["--set", s]
+        scene, _ = read_scene(scene_path, shared_sets + base_sets + v.overrides())
+        argv = ["--out", str(out / v.name), "--quiet", "--overwrite", "--no-plots"]
         if threads:
             argv += ["--threads", str(threads)]
-        made.append(Task(v.name, argv, str(out / v.name), str(out / "logs" / f"{v.name}.log")))
+        made.append(Task(v.name, dumps(scene), argv, str(out / v.name), str(out / "logs" / f"{v.name}.log")))
     return made
 
 
@@ -135,7 +136,9 @@ def shared_threads(scene_path: str, base_sets: list[str], backend, threads: int 
 
 
 def run_study(scene_path: str, base_sets: list[str], variants: list[Variant], out: Path, backend,
-              threads: int | None, quiet: bool, timeout_s: float | None = None) -> None:
+              threads: int | None, quiet: bool, timeout_s: float | None = None) -> str:
+    """Runs the variants, filling each one's summary or failure; returns why the runs stopped coming back where
+    the backend's scheduler went away, else ''."""
     shared_sets = shared_threads(scene_path, base_sets, backend, threads)
     by_name = {v.name: v for v in variants}
 
@@ -148,6 +151,7 @@ def run_study(scene_path: str, base_sets: list[str], variants: list[Variant], ou
             print(f"  {v.name} [{v.label}]{' (reference)' if v.reference else ''}: {what}{where}",
                   file=sys.stderr, flush=True)
     backend.run(tasks(scene_path, base_sets, variants, out, threads, shared_sets), timeout_s, report)
+    return backend.lost
 
 
 def quantities(summary: dict, footprint: bool) -> dict[str, tuple[object, bool]]:

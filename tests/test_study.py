@@ -115,3 +115,21 @@ def test_observed_order_of_a_refinement_sequence():
     # the load of a fixed DEM: the same up to rounding at every level, no order
     assert orders["contact_force"]["settled"] and orders["contact_force"]["observed_order"] is None
     assert len(orders) == 3
+
+
+def test_variants_go_to_the_workers_resolved_on_the_master(tmp_path, monkeypatch):
+    """A worker that starts elsewhere reads neither the scene file nor a relative path: the scene's own and a
+    --set value's are made absolute from the scene's folder before a variant leaves."""
+    import tomllib
+    from pathlib import Path
+
+    from cosim.studies import tasks
+    monkeypatch.chdir(tmp_path)   # where no path of the scene resolves
+    variants = [Variant("v01", {"run.seed": "2"})]
+    (task,) = tasks(str(CONFIGS / "chute.toml"), ["dem.meshes.0.file=meshes/roller.stl"], variants, Path("out"),
+                    None, [])
+    scene = tomllib.loads(task.scene)
+    assert scene["dem"]["facet_mesh"]["file"] == str(CONFIGS / "meshes" / "plate_facets.stl")
+    assert scene["dem"]["meshes"][0]["file"] == str(CONFIGS / "meshes" / "roller.stl")
+    assert scene["run"]["seed"] == 2 and scene["name"] == "chute"
+    assert task.out == str(tmp_path / "out" / "v01") and task.argv[:2] == ["--out", task.out]

@@ -177,3 +177,45 @@ def test_a_run_over_its_time_limit_is_stopped_and_reported(tmp_path):
     assert proc.returncode == 2
     assert "the reference run v01 [window=5e-3] failed: stopped after the time limit of 0.5 s" in proc.stderr
     assert not (out / "v01" / "summary.json").exists()
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_scheduler_that_goes_away_is_one_line_and_the_finished_variants_are_kept(tmp_path):
+    """A user's `dask scheduler` with one worker (the variants one after another), killed once the first
+    variant has its summary: the study says so last, in a line, and its table keeps the finished run."""
+    address = f"tcp://127.0.0.1:{free_port()}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "stdin": subprocess.DEVNULL}
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", address.rsplit(":", 1)[1], "--no-dashboard"], **quiet)
+    worker = None
+    try:
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                   "--no-dashboard"], **quiet)
+        client = distributed.Client(address, timeout=30, set_as_default=False)
+        client.wait_for_workers(1, timeout=60)
+        client.close()
+        out = tmp_path / "study"
+        study = subprocess.Popen(["cosim", "study", str(SCENE), *SHORT, "--out", str(out), "--cluster", address,
+                                  "--vary", "coupling.window=1e-2,5e-3,2.5e-3"], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+        deadline = time.monotonic() + 300
+        while not (out / "v01" / "summary.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        scheduler.kill()
+        _, stderr = study.communicate(timeout=120)
+    finally:
+        for proc in (scheduler, worker):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+    assert study.returncode == 5, stderr
+    lines = stderr.strip().splitlines()
+    assert lines[-1] == (f"error: the Dask scheduler at {address} went away: 1 of 3 runs had ended, their results "
+                         "are kept; 2 not run")
+    rows = {r["variant"]: r for r in read_rows(out / "study.csv")}
+    assert rows["v01"]["failed"] == "" and float(rows["v01"]["wall_time_s"]) > 0
+    assert rows["v02"]["failed"] == rows["v03"]["failed"] == f"not run: the Dask scheduler at {address} went away"
