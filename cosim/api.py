@@ -70,6 +70,13 @@ def _warn(warnings: list[str]) -> None:
 
 
 def _toml_value(value) -> str:
+    """A Python value as --set's VALUE: TOML on one line (numpy scalars and arrays as their Python values)."""
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_toml_value(str(k))} = {_toml_value(v)}" for k, v in value.items()) + "}"
     return tomli_w.dumps({"v": value}).split("=", 1)[1].strip()
 
 
@@ -99,7 +106,7 @@ def run(scene, out: str | Path | None = None, threads: int | None = None, progre
         argv: list[str] | None = None) -> Result:
     """Runs the scene (a Scene or a scene file) into `out` (None: a new temporary directory; resume: the
     interrupted run's directory, from its last checkpoint); returns its Result. plots: the PNG plots and
-    snapshot.png; movie: movie.mp4 (or .gif) too."""
+    snapshot.png; movie: movie.mp4 (or .gif), plots or not."""
     from .master import RunOptions
     from .master import run as run_master
     scene = _scene(scene)
@@ -118,22 +125,21 @@ def run(scene, out: str | Path | None = None, threads: int | None = None, progre
     run_master(scene.spec, options)
     result = Result(out)
     if plots:
-        pictures(result, movie, progress)
+        snapshot(result, progress)
+    if movie:
+        result.movie()
     return result
 
 
-def pictures(result: Result, movie: bool, progress: bool) -> None:
-    """snapshot.png (and the movie) beside the plots; without the extra `render`, a note in place of the
-    snapshot (a run's results do not depend on it)."""
+def snapshot(result: Result, progress: bool) -> None:
+    """snapshot.png beside the plots; without the extra `render`, a note in its place (a run's results do not
+    depend on it)."""
     from .errors import MissingExtra
     try:
         result.render()
     except MissingExtra as exc:
         if progress:
             print(f"note: no snapshot.png: {exc}", file=sys.stderr)
-        return
-    if movie:
-        result.movie()
 
 
 def resume_point(scene, run_dir: Path) -> Path:
