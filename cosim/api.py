@@ -218,9 +218,9 @@ def open_backend(jobs: int | None, cluster: str | None, timeout: float | None):
     return open_(1 if jobs is None else jobs, cluster)
 
 
-def _say(progress: bool, text: str) -> None:
-    if progress:
-        print(text, file=sys.stderr, flush=True)
+def _say(text: str) -> None:
+    """What a comparison or a study is about to do and its notes, progress or not (as warnings are)."""
+    print(text, file=sys.stderr, flush=True)
 
 
 def compare(scene, modes=MODES, out: str | Path | None = None, *, jobs: int | None = None,
@@ -237,7 +237,7 @@ def compare(scene, modes=MODES, out: str | Path | None = None, *, jobs: int | No
     backend = open_backend(jobs, cluster, timeout)
     try:
         _clear(out)
-        _say(progress, f"compare {scene.name}: {', '.join(modes)}, {backend.description}")
+        _say(f"compare {scene.name}: {', '.join(modes)}, {backend.description}")
         lost = studies.run_study(str(scene.path), scene.overrides, variants, out, backend, threads, not progress,
                                  timeout)
     finally:
@@ -272,14 +272,14 @@ def study(scene, vary: dict, reference: dict | None = None, out: str | Path | No
         _clear(out)
         counts = " x ".join(str(len(v)) for v in varied.values())
         extra = " + 1 reference" if ref.name == "ref" else ""
-        _say(progress, f"study of {scene.name}: {counts} = {len(variants) - (ref.name == 'ref')} variants{extra}, "
+        _say(f"study of {scene.name}: {counts} = {len(variants) - (ref.name == 'ref')} variants{extra}, "
              f"reference [{ref.label}]; the runs go {backend.description}")
         for note in notes:
-            _say(progress, f"note: {note}")
+            _say(f"note: {note}")
         if backend.local and backend.jobs > 1:
-            _say(progress, f"note: {backend.jobs} variants run at once: they share the cores, so the wall times "
+            _say(f"note: {backend.jobs} variants run at once: they share the cores, so the wall times "
                  "are not honest (use --jobs 1 for timings)")
-        _say(progress, "")
+        _say("")
         lost = studies.run_study(str(scene.path), scene.overrides, variants, out, backend, threads, not progress,
                                  timeout)
     finally:
