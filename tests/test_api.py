@@ -111,3 +111,15 @@ def test_a_run_draws_its_snapshot_and_its_movie(tmp_path):
     assert other.is_file() and other.stat().st_size > 10_000
     with pytest.raises(cosim.SceneError, match="output.render_field"):
         cosim.Scene.load(PLATE).set("output.render_field", "temperature")
+
+
+def test_compare_and_study_return_their_tables(tmp_path):
+    scene = cosim.Scene.load(PLATE, SHORT)
+    table = cosim.compare(scene, modes=["one-way", "two-way-implicit"], out=tmp_path / "cmp", progress=False)
+    assert [r["mode"] for r in table.rows] == ["one-way", "two-way-implicit"] and not table.failures
+    with open(tmp_path / "cmp" / "compare.csv") as f:
+        assert [float(r["contact_force"]) for r in csv.DictReader(f)] == [r["contact_force"] for r in table.rows]
+    table = cosim.study(scene, vary={"coupling.window": [1e-2, 5e-3]}, out=tmp_path / "study", progress=False)
+    assert [r["variant"] for r in table.rows] == ["v01", "v02"] and [r["reference"] for r in table.rows] == [0, 1]
+    assert table.rows[1]["error"] == 0.0 and table.rows[0]["error"] > 0.0
+    assert str(table).split()[:2] == ["variant", "coupling.window"] and table.path == tmp_path / "study"
