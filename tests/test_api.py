@@ -56,6 +56,13 @@ def test_a_run_in_a_thread_returns_what_its_files_hold(tmp_path):
     assert len(result.particles(0).points) == 1 and len(result.facets(-1).cells_dict["triangle"]) > 0
     again = cosim.Result.open(out)
     assert again.summary == result.summary
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        with pytest.raises(cosim.MissingExtra, match=r"pip install 'dem-fem-cosim\[pandas\]'"):
+            result.history_frame()
+    else:
+        assert list(result.history_frame()["facet_force_z"]) == list(result.history["facet_force_z"])
     with pytest.raises(cosim.SceneError, match="exists and is not empty"):
         cosim.run(scene, out, progress=False)
     with pytest.raises(cosim.SceneError, match="output windows"):
