@@ -11,7 +11,7 @@ them."""
 _EXPORTS = {"Scene": "api", "run": "api", "compare": "api", "study": "api", "Table": "api", "Result": "result",
             "SceneError": "errors", "SolverFault": "errors", "CouplingDiverged": "errors",
             "GuardTripped": "errors", "MappingError": "errors", "EndpointError": "errors",
-            "MissingExtra": "errors"}
+            "MissingExtra": "errors", "RenderError": "errors"}
 
 __all__ = sorted(_EXPORTS)
 

@@ -111,8 +111,8 @@ def run(scene, out: str | Path | None = None, threads: int | None = None, progre
     from .master import run as run_master
     scene = _scene(scene)
     if movie:
-        from .render import pyvista
-        pyvista()   # before the run: a movie asked for without the extra is an error, not an hour later
+        from .render import require
+        require()   # before the run: a movie asked for without the extra is an error, not an hour later
     point = None
     if resume is not None:
         out = Path(resume)
@@ -134,10 +134,10 @@ def run(scene, out: str | Path | None = None, threads: int | None = None, progre
 def snapshot(result: Result, progress: bool) -> None:
     """snapshot.png beside the plots; without the extra `render`, a note in its place (a run's results do not
     depend on it)."""
-    from .errors import MissingExtra
+    from .errors import MissingExtra, RenderError
     try:
         result.render()
-    except MissingExtra as exc:
+    except (MissingExtra, RenderError) as exc:
         if progress:
             print(f"note: no snapshot.png: {exc}", file=sys.stderr)
 

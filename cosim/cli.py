@@ -8,8 +8,8 @@ import time
 from pathlib import Path
 
 from . import api, studies
-from .errors import CouplingDiverged, EndpointError, GuardTripped, MappingError, MissingExtra, SceneError, \
-    SolverFault
+from .errors import CouplingDiverged, EndpointError, GuardTripped, MappingError, MissingExtra, RenderError, \
+    SceneError, SolverFault
 from .scene import load_scene
 
 
@@ -88,8 +88,8 @@ def _where(p: argparse.ArgumentParser, what: str) -> None:
 
 
 # What each error exits with (an error's one-line message is printed as it is).
-EXIT_CODES = ((SceneError, 2), (MappingError, 2), (EndpointError, 2), (MissingExtra, 2), (SolverFault, 3),
-              (CouplingDiverged, 4), (GuardTripped, 6))
+EXIT_CODES = ((SceneError, 2), (MappingError, 2), (EndpointError, 2), (MissingExtra, 2), (RenderError, 2),
+              (SolverFault, 3), (CouplingDiverged, 4), (GuardTripped, 6))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,7 +8,7 @@ from .mapping import MappingError
 from .schemes.two_way_implicit import CouplingDiverged
 
 __all__ = ["SceneError", "EndpointError", "SolverFault", "GuardTripped", "MappingError", "CouplingDiverged",
-           "MissingExtra"]
+           "MissingExtra", "RenderError"]
 
 
 class MissingExtra(ImportError):
@@ -17,3 +17,7 @@ class MissingExtra(ImportError):
     def __init__(self, what: str, package: str, extra: str):
         super().__init__(f"{what} needs {package}, which is not installed: pip install 'dem-fem-cosim[{extra}]'")
 
+
+
+class RenderError(RuntimeError):
+    """VTK could not draw here (its drawing process died); the message says what it needs."""

@@ -8,7 +8,11 @@ needs no X server; matplotlib's 3D axes cannot hide a sphere behind another (the
 pixels), so a bed of beads would not read."""
 from __future__ import annotations
 
+import argparse
+import importlib.util
 import os
+import signal
+import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +21,7 @@ import numpy as np
 
 from cosim_common.scene import SceneError
 
-from .errors import MissingExtra
+from .errors import MissingExtra, RenderError
 
 SIZE = (1280, 720)   # divisible by 16: what an H.264 encoder takes without padding
 UNITS = {"von_mises": "Pa", "displacement": "m", "applied_force": "N", "reaction_force": "N", "fixed": ""}
@@ -28,12 +32,38 @@ GREY = "#a0a0a0"
 WALL_MARGIN = 0.05   # of the framed bounds' diagonal: how far a wall's patch reaches past them
 
 
+def require() -> None:
+    """The one-line error naming the extra where pyvista is not installed (looked up, not imported)."""
+    if importlib.util.find_spec("pyvista") is None:
+        raise MissingExtra("3D pictures (snapshot.png, movie, Result.render)", "pyvista", "render")
+
+
+def in_child(what: str, results: Path, window: int, field: str, path: Path | None, size: tuple[int, int]) -> Path:
+    """Draws a snapshot or the movie in a process of its own (`python -m cosim.render`): VTK without an OpenGL
+    it can use (no display, no EGL) ends its process with a segmentation fault, which would take a run's
+    process or a notebook's kernel with it. Returns the picture's path; its errors are one line."""
+    require()
+    argv = [sys.executable, "-m", "cosim.render", what, str(results), "--window", str(window), "--field", field,
+            "--size", f"{size[0]}x{size[1]}"] + ([] if path is None else ["--out", str(path)])
+    proc = subprocess.run(argv, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    lines = proc.stderr.strip().splitlines()
+    told = lines[-1].startswith("error: ") if lines else False
+    for line in lines[:-1] if told else lines:   # its notes (movie.gif), VTK's warnings
+        print(line, file=sys.stderr)
+    if proc.returncode == 0:
+        return Path(proc.stdout.strip().splitlines()[-1])
+    if told:
+        raise SceneError(lines[-1][len("error: "):])
+    how = (f"died of {signal.Signals(-proc.returncode).name}" if proc.returncode < 0
+           else f"exited with {proc.returncode}")
+    raise RenderError(f"VTK could not draw off-screen here (its process {how}): without a display it needs EGL "
+                      "(Debian's libegl1 and libegl-mesa0) or OSMesa (libosmesa6)")
+
+
 def pyvista():
     """pyvista set to render off-screen, or the one-line error naming the extra."""
-    try:
-        import pyvista as pv
-    except ImportError:
-        raise MissingExtra("3D pictures (snapshot.png, movie, Result.render)", "pyvista", "render") from None
+    require()
+    import pyvista as pv
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         # VTK tries an X server first and logs its failure; with none to reach it goes straight to EGL
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
@@ -243,3 +273,32 @@ def movie(result, field: str, path: Path | None, size: tuple[int, int]) -> Path:
     pictures = [Image.fromarray(image).convert("P", palette=Image.Palette.ADAPTIVE) for image in images]
     pictures[0].save(path, save_all=True, append_images=pictures[1:], duration=int(1000 / MOVIE_FPS), loop=0)
     return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The drawing process of in_child: the picture's path on stdout, or its error as the last line."""
+    from .result import Result
+    parser = argparse.ArgumentParser(prog="python -m cosim.render")
+    parser.add_argument("what", choices=["snapshot", "movie"])
+    parser.add_argument("results", type=Path)
+    parser.add_argument("--window", type=int, default=-1)
+    parser.add_argument("--field", required=True)
+    parser.add_argument("--size", default=f"{SIZE[0]}x{SIZE[1]}")
+    parser.add_argument("--out", type=Path)
+    args = parser.parse_args(argv)
+    size = tuple(int(n) for n in args.size.split("x"))
+    try:
+        result = Result(args.results)
+        if args.what == "snapshot":
+            path = snapshot(result, args.window, args.field, args.out, size)
+        else:
+            path = movie(result, args.field, args.out, size)
+    except (SceneError, MissingExtra) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -115,15 +115,15 @@ class Result:
             index = window % max(len(self.windows), 1)
             last = index == len(self.windows) - 1
             path = self.path / ("snapshot.png" if last else f"window_{index:04d}.png")
-        return render.snapshot(self, window, field or self.scene.output.render_field, Path(path),
+        return render.in_child("snapshot", self.path, window, field or self.scene.output.render_field, Path(path),
                                size or render.SIZE)
 
     def movie(self, field: str | None = None, path: str | Path | None = None,
               size: tuple[int, int] | None = None) -> Path:
         """Every output window in turn: movie.mp4 (imageio-ffmpeg), else movie.gif. Needs the extra `render`."""
         from . import render
-        return render.movie(self, field or self.scene.output.render_field, None if path is None else Path(path),
-                            size or render.SIZE)
+        return render.in_child("movie", self.path, -1, field or self.scene.output.render_field,
+                               None if path is None else Path(path), size or render.SIZE)
 
 
 def _structured(columns: dict[str, np.ndarray]) -> np.ndarray:

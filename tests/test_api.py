@@ -1,6 +1,7 @@
 """The Python API (issue 40): the CLI's keys, errors and check as Python values, a run in-process that returns
 what its files hold, and the 3D pictures (snapshot.png, --movie) with and without the extra `render`."""
 import csv
+import subprocess
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -130,3 +131,22 @@ def test_compare_and_study_return_their_tables(tmp_path):
     assert [r["variant"] for r in table.rows] == ["v01", "v02"] and [r["reference"] for r in table.rows] == [0, 1]
     assert table.rows[1]["error"] == 0.0 and table.rows[0]["error"] > 0.0
     assert str(table).split()[:2] == ["variant", "coupling.window"] and table.path == tmp_path / "study"
+
+
+def test_a_vtk_that_cannot_draw_does_not_take_the_run_with_it(tmp_path):
+    """VTK told to draw through OSMesa: where libOSMesa is missing (as here) its drawing process dies of a
+    segmentation fault; the run ends well all the same and says why there is no snapshot."""
+    pytest.importorskip("pyvista")
+    import os
+    out = tmp_path / "run"
+    proc = subprocess.run(["cosim", "run", str(PLATE), "--set", SHORT[0], "--out", str(out)], capture_output=True,
+                          text=True, stdin=subprocess.DEVNULL,
+                          env={**os.environ, "VTK_DEFAULT_OPENGL_WINDOW": "vtkOSOpenGLRenderWindow"})
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "summary.json").is_file() and (out / "contact_force.png").is_file()
+    note = [line for line in proc.stderr.splitlines() if line.startswith("note: no snapshot.png: ")]
+    if (out / "snapshot.png").exists():   # a machine with OSMesa draws through it
+        assert not note
+    else:
+        assert note == ["note: no snapshot.png: VTK could not draw off-screen here (its process died of SIGSEGV): "
+                        "without a display it needs EGL (Debian's libegl1 and libegl-mesa0) or OSMesa (libosmesa6)"]
