@@ -71,9 +71,13 @@ def test_a_run_in_a_thread_returns_what_its_files_hold(tmp_path):
 
 
 def test_a_run_without_out_goes_to_a_directory_of_its_own():
+    import shutil
     result = cosim.run(cosim.Scene.load(PLATE, SHORT), progress=False, plots=False)
-    assert result.path.is_dir() and result.path.name.startswith("cosim-flexible_plate-")
-    assert (result.path / "summary.json").is_file()
+    try:
+        assert result.path.is_dir() and result.path.name.startswith("cosim-flexible_plate-")
+        assert (result.path / "summary.json").is_file()
+    finally:
+        shutil.rmtree(result.path)
 
 
 def without_pyvista(*args):
