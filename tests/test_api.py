@@ -99,7 +99,7 @@ def test_without_the_extra_render_a_run_notes_it_and_a_movie_is_an_error(tmp_pat
     assert not (tmp_path / "b").exists()
 
 
-def test_a_run_draws_its_snapshot_and_its_movie(tmp_path):
+def test_a_run_draws_its_snapshot_and_its_movie(tmp_path, monkeypatch):
     pytest.importorskip("pyvista")
     from PIL import Image
     out = tmp_path / "run"
@@ -123,6 +123,11 @@ def test_a_run_draws_its_snapshot_and_its_movie(tmp_path):
     assert other.is_file() and other.stat().st_size > 10_000
     with pytest.raises(cosim.SceneError, match="output.render_field"):
         cosim.Scene.load(PLATE).set("output.render_field", "temperature")
+    # without an MP4 encoder: an animated GIF (the drawing process's own code, here in this one)
+    from cosim import render
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    assert render.main(["movie", str(out), "--field", "von_mises", "--size", "320x180"]) == 0
+    assert Image.open(out / "movie.gif").n_frames == 4
 
 
 def test_compare_and_study_return_their_tables(tmp_path):
