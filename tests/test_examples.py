@@ -3,6 +3,7 @@ and their runs hold what they printed."""
 import sys
 import tomllib
 
+import numpy as np
 import pytest
 
 import cosim
@@ -33,6 +34,10 @@ def test_press_friction_sweep(tmp_path):
         scene = tomllib.loads((result.path / "scene.resolved.toml").read_text())
         assert scene["dem"]["contact"]["friction_angle"] == float(angle)
         assert result.summary["events"]["stop_reason"] == "force_limit"
+        # the press wall where it stopped: above the plate's top face (z = 0), carrying the stop's force
+        wall = result.walls()
+        assert wall.points[0][2] > 0.0 and list(wall.point_data["normal"][0]) == [0.0, 0.0, -1.0]
+        assert np.linalg.norm(wall.point_data["force"][0]) == pytest.approx(result.summary["events"]["wall_force"])
         probe = result.summary["fem"]["probes"]["centre_mid_depth"]["von_mises"]
         assert line.startswith(f"friction angle {angle} rad: centre_mid_depth {probe:.4g} Pa")
         centre.append(probe)
