@@ -259,9 +259,11 @@ def test_fast_sphere_does_not_pass_through_a_single_facet():
     R, v = 0.005, 10.0
     m = 4 / 3 * math.pi * R ** 3 * 2600
     k = m * (v / (1.6 * R)) ** 2  # the centre would go 1.6 R deep: through the plane of the facet
+    # 1.6 R deep is far beyond any law's range, and the guard would stop it there: what is tested is the facet
+    # contact's geometry alone
     dem = {"gravity": [0.0, 0.0, -9.81], "dt_safety": 0.05,
            "contact": {"law": "linear", "stiffness": k, "restitution": 0.9},
-           "spheres": [sphere(R, (0.0, 0.0, R + 0.001), velocity=(0, 0, -v))]}
+           "spheres": [sphere(R, (0.0, 0.0, R + 0.001), velocity=(0, 0, -v))], "guard": {"enabled": False}}
     verts = np.array([[-0.05, -0.05, 0.0], [0.05, -0.05, 0.0], [0.0, 0.05, 0.0]])
     s = solver(dem, 1e-4, (verts, np.array([[0, 1, 2]], dtype=np.int64)))
     lowest = np.inf
