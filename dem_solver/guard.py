@@ -380,10 +380,10 @@ class Guard:
         return self.names[int(index)]
 
 
-_STEP_ADVICE = ("a smaller step (dem.dt_safety or dem.dt), a softer pair law where it is pinched, or a force "
-                "limit on the kinematic body that drives it")
-_OVERLAP_ADVICE = ("a stiffer pair law, a slower drive, or a force limit on the kinematic body that drives it "
-                   "(dem.guard.max_overlap / max_depth only if the law holds that far)")
+_STEP_ADVICE = ("a smaller step (dem.dt_safety or dem.dt), a softer pair law where it is pinched, or a limit on "
+                "the drive of the kinematic body that pinches it (its motion.force_limit)")
+_OVERLAP_ADVICE = ("a stiffer pair law, a slower drive, or a limit on the drive of the kinematic body that pushes "
+                   "it (its motion.force_limit; dem.guard.max_overlap / max_depth only if the law holds that far)")
 
 
 def _laws_of(rows, particles: str):
