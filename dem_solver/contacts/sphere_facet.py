@@ -8,7 +8,8 @@ A sphere touching an edge or a vertex shared by several facets of a surface gets
 vertex contact counts only where it is a local minimum of the distance to the surface (no facet around that
 feature is nearer), and then only for the lowest-numbered facet that reports it. Contacts of one sphere whose
 normals lie within 30 degrees of each other are one contact, the deepest (a shallow crease of a deformed
-tool surface is not two contacts).
+tool surface is not two contacts). A contact that passes from one facet to another within those 30 degrees
+(over an edge or vertex of a flat or gently curved tool) keeps its tangential history.
 
 The contacts of a sphere are its candidates from the facet grid (`collider.build_facet_candidates`); each
 candidate row keeps its tangential history and, every step, its force, point, normal, overlap and the
@@ -165,12 +166,11 @@ def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
 @njit(cache=True, nogil=True, no_cpython_wrapper=True)
 def _merge_near_parallel(first, last, c_overlap, c_normal, hist):
     """Keeps one contact per contact direction: the deepest, greedily, dropping the others whose normal is
-    within MERGE_ANGLE of a kept one.
+    within MERGE_ANGLE of a kept one; then hands the tangential history on (_hand_over).
 
     On a tool surface that deforms, neighbouring facets are almost coplanar and a sphere in a shallow crease
     overlaps two or three of them by nearly the same amount; counting each would multiply its force, and
-    which of them count would flip as the surface moves, making the force jump. A dropped contact hands its
-    tangential history to the kept one that replaces it, so friction survives a change of the deepest facet.
+    which of them count would flip as the surface moves, making the force jump.
     Accepted contacts are marked by a negative overlap while the selection runs.
     """
     while True:
@@ -188,15 +188,37 @@ def _merge_near_parallel(first, last, c_overlap, c_normal, hist):
                 break
         if keeper < 0:
             c_overlap[best] = -c_overlap[best]
-            continue
-        c_overlap[best] = 0.0
-        if hist.shape[0]:
-            if hist[keeper, 0] == 0.0 and hist[keeper, 1] == 0.0 and hist[keeper, 2] == 0.0:
-                for k in range(3):
-                    hist[keeper, k] = hist[best, k]
+        else:
+            c_overlap[best] = 0.0
     for c in range(first, last):
         if c_overlap[c] < 0.0:
             c_overlap[c] = -c_overlap[c]
+    if hist.shape[0]:
+        _hand_over(first, last, c_overlap, c_normal, hist)
+
+
+@njit(cache=True, nogil=True, no_cpython_wrapper=True)
+def _hand_over(first, last, c_overlap, c_normal, hist):
+    """A row that holds a history but no contact (its facet no longer the nearest, or merged away) hands it to
+    a contact that starts this step with its normal within MERGE_ANGLE, the nearest in direction: on a flat or
+    gently curved tool cut into facets, the contact of a sticking sphere passes from facet to facet over their
+    edges and vertices, and its shear spring goes on with it (the stretch is turned into the new tangent plane
+    by the friction law). A row's normal is the one of its last contact, so the giver's is that of the last
+    step (or of this one where the merge dropped it); a history is only nonzero where the row touched then.
+    """
+    for c in range(first, last):
+        if c_overlap[c] > 0.0 or (hist[c, 0] == 0.0 and hist[c, 1] == 0.0 and hist[c, 2] == 0.0):
+            continue
+        taker, closest = -1, COS_MERGE_ANGLE
+        for k in range(first, last):
+            if c_overlap[k] <= 0.0 or hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
+                continue
+            cos = c_normal[c, 0] * c_normal[k, 0] + c_normal[c, 1] * c_normal[k, 1] + c_normal[c, 2] * c_normal[k, 2]
+            if cos > closest:
+                taker, closest = k, cos
+        if taker >= 0:
+            for k in range(3):
+                hist[taker, k] = hist[c, k]
 
 
 @njit(cache=True, nogil=True, no_cpython_wrapper=True)
