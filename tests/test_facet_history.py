@@ -69,3 +69,35 @@ def test_a_sphere_rolling_on_an_oscillating_tool_stays_stuck_wherever_it_sits(ce
     if where[0] < 1e-3:
         # it did roll across: its contact was on more than one facet
         assert len(rows_touched) > 1
+
+
+HALF, KN, KS, PHI = 0.05, 5e10, 1e8, 0.5
+CUBE = [list(p) for p in itertools.product((-HALF, HALF), repeat=3)]
+
+
+@pytest.mark.parametrize("cells", [1, 10], ids=["2 facets", "200 facets"])
+def test_a_cube_on_an_oscillating_tool_moves_with_it(cells):
+    """A polyhedron's contact is one patch over the facets it touches, with one history (poly_facet): a 0.1 m
+    cube on the same tool (friction angle 0.5, the drive's acceleration a sixth of g tan 0.5), its footprint's
+    sides on facet edges (200 facets) or across the diagonal (2), moves with the tool and is back where it
+    started after whole cycles, without slip."""
+    mass = RHO * (2 * HALF) ** 3
+    sink = mass * G / (KN * (2 * HALF) ** 2)
+    w = 2 * math.pi * FREQUENCY
+    amplitude = math.tan(PHI) * G / 6 / w ** 2
+    dem = {"gravity": [0.0, 0.0, -G], "cundall_damping": 0.0, "dt_safety": 0.4,
+           "contact": {"law": "volumetric", "volumetric_stiffness": KN, "tangential_stiffness": KS,
+                       "friction_angle": PHI},
+           "materials": [{"name": "grain", "density": RHO}, {"name": "steel", "hardness": 2e9}],
+           "facet_material": "steel", "wear": {"coefficient": 1e-4},
+           "polyhedra": [{"vertices": CUBE, "material": "grain", "position": [0.01, 0.01, HALF - sink],
+                          "velocity": (w * amplitude * DIRECTION).tolist()}]}
+    motion = {"oscillation": {"amplitude": (amplitude * DIRECTION).tolist(), "frequency": FREQUENCY}}
+    s = solver(dem, 1 / FREQUENCY / WINDOWS_PER_CYCLE, plate(cells, cells, (-0.1, -0.1), (0.1, 0.1)),
+               fe_motion=motion)
+    start = s.state["p_pos"][0].copy()
+    for _ in range(WINDOWS_PER_CYCLE):
+        s.advance(None)
+    np.testing.assert_allclose(s.state["p_pos"][0], start, rtol=0, atol=1e-9)
+    worn = s.wear_summary()
+    assert worn["normal_force_times_slip"] == 0.0 and worn["volume"] == 0.0
