@@ -108,7 +108,7 @@ def rebuild_time(solver) -> float:
     import dem_spheres
     from dem_solver import sphere_phases
     st = solver.state
-    spheres, run, planes, surface, lists, _ = dem_spheres.step_records(solver)
+    spheres, run, planes, surface, lists, contacts = dem_spheres.step_records(solver)
     n = len(st["radius"])
     best = math.inf
     for _ in range(2):
@@ -116,7 +116,7 @@ def rebuild_time(solver) -> float:
         rebuilt = sphere_phases.rebuild_lists(solver.parallel, spheres, run, planes, surface, lists)
         rows = sphere_phases.list_rows(n, rebuilt)
         sphere_phases.sphere_blocks(rows.p_start, rebuilt.wcand_start, rebuilt.cand_start)
-        sphere_phases.no_contacts(len(rebuilt.cand_facet))
+        sphere_phases.rebuilt_contacts(solver.parallel, lists, rebuilt, contacts)
         best = min(best, time.perf_counter() - started)
     return best
 

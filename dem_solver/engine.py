@@ -87,8 +87,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
     wall_point, wall_vel, wall_step, wall_active = walls.wall_point, walls.wall_vel, walls.wall_step, \
         walls.wall_active
     vert_ref, u_start, u_end, vert_body = facets.vert_local, facets.u_start, facets.u_end, facets.vert_body
-    body_rot, body_centre, body_vel, body_omega = facets.body_rot, facets.body_centre, facets.body_vel, \
-        facets.body_omega
+    body_rot, body_centre, body_vel, body_spin = facets.body_rot, facets.body_centre, facets.body_vel, \
+        facets.body_spin
     ref_vert, ref_wall = lists.ref_vert, lists.ref_wall
     vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
     pen, peak = stop.pen, stop.peak
@@ -143,7 +143,7 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
         if step == 0 or rigid_bodies:
             moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
-                                                        body_centre[step], body_vel[step], body_omega[step], verts,
+                                                        body_centre[step], body_vel[step], body_spin[step], verts,
                                                         surface.vert_vel)
         if step == 0 or moving_facets:
             if polyhedra is None:
@@ -172,10 +172,11 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 rows.copy_into(body_rows.p_ref_pos, bodies.p_pos)
             if spheres is not None:
                 if polyhedra is None or ns:
+                    old_lists = lists
                     lists = sphere_phases.rebuild_lists(parallel, spheres, run, planes, surface, lists)
                     s_rows = sphere_phases.list_rows(ns, lists)
                     blocks = sphere_phases.sphere_blocks(s_rows.p_start, lists.wcand_start, lists.cand_start)
-                    contacts = sphere_phases.no_contacts(lists.cand_facet.shape[0])
+                    contacts = sphere_phases.rebuilt_contacts(parallel, old_lists, lists, contacts)
                     rows.copy_into(lists.ref_pos, spheres.pos)
                     rows.copy_into(ref_wall, wall_point)
             rows.copy_into(ref_vert, verts)

@@ -23,15 +23,16 @@ Spheres = _record("Spheres", ("pos", "vel", "omega", "radius", "mass", "material
 # the window's contact table, integration and list skin, and where the run is; friction the spheres'
 Run = _record("Run", (), ("params", "gravity", "cundall", "dt", "n_steps", "first_step", "skin", "rolling",
                           "friction", "built"))
-# wall_vel and wall_step (n_steps, nw, 3): each step's velocity and displacement; wall_active 1 for a wall that
+# wall_vel and wall_step (n_steps, nw, 3): each step's velocity (its move over the step before, over dt) and
+# displacement; wall_active 1 for a wall that
 # moves, 0 for one that waits for the particles to rest (wall_waits) and has not started
 Walls = _record("Walls", ("wall_point", "wall_active"), ("wall_normal", "wall_vel", "wall_step", "wall_mat",
                                                           "wall_waits", "wall_gap"))
 # the facets move from u_start to u_end across the window, a rigid body's (vert_body >= 0) by body_* (n_steps,
-# n_bodies, ...): rot and centre its pose, vel and omega its centre's and its angular velocity; depth the
-# spheres' depth behind a facet
+# n_bodies, ...): rot and centre its pose, vel and spin its surface velocity over the step before (vel + spin (x -
+# centre), solver._kinematics); depth the spheres' depth behind a facet
 Facets = _record("Facets", ("u_start",), ("vert_local", "u_end", "vert_body", "body_rot", "body_centre", "body_vel",
-                                          "body_omega", "tri", "facet_mat", "vf_start", "vf_list", "depth"))
+                                          "body_spin", "tri", "facet_mat", "vf_start", "vf_list", "depth"))
 # the spheres' neighbour lists with their tangential histories, and the positions they were built at
 Lists = _record("Lists", ("pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
                           "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall"))

@@ -202,8 +202,12 @@ def list_rows(n, lists):
 
 
 @njit(cache=True, nogil=True)
-def no_contacts(n_facet_rows):
-    """records.Contacts at zero for n_facet_rows facet rows: force, point, normal, barycentric weights, overlap."""
-    return records.Contacts(c_force=np.zeros((n_facet_rows, 3)), c_point=np.zeros((n_facet_rows, 3)),
-                            c_normal=np.zeros((n_facet_rows, 3)), c_weight=np.zeros((n_facet_rows, 3)),
-                            c_overlap=np.zeros(n_facet_rows))
+def rebuilt_contacts(parallel, old_lists, lists, contacts):
+    """records.Contacts at zero for the rebuilt lists' facet rows, but for each row's last contact normal, carried
+    as its history is: a row that loses its contact at a rebuild hands its history on by it
+    (sphere_facet._hand_over)."""
+    n = lists.cand_facet.shape[0]
+    normal = collider.carry_rows(parallel, old_lists.cand_start, old_lists.cand_facet, contacts.c_normal,
+                                 lists.cand_start, lists.cand_facet)
+    return records.Contacts(c_force=np.zeros((n, 3)), c_point=np.zeros((n, 3)), c_normal=normal,
+                            c_weight=np.zeros((n, 3)), c_overlap=np.zeros(n))

@@ -115,6 +115,37 @@ def test_a_polyhedron_on_a_turntable_is_carried_at_omega_cross_r(tmp_path):
     assert math.remainder(yaw() - before, 2 * math.pi) == pytest.approx(omega * (s.time - start), rel=0.02)
 
 
+def test_a_sphere_stuck_on_a_turntable_keeps_its_radius(tmp_path):
+    """A sphere that cannot turn (rotation off) carried by a turntable of facets at omega = 1.5 rad/s, 0.2 m out,
+    on the radial edge two facets share: friction holds it on its circle. Its mean radius over a turn stays put
+    to 1e-7 m a turn at the default step (measured 5e-11 m); a contact that compared the sphere's leapfrog
+    velocity with the table's velocity at the step (not over it) let it creep inwards at omega^2 r dt / 2,
+    8.6e-5 m a turn here, and one that lost the shear spring when the lists were rebuilt as the contact passed
+    the edge let it creep outwards, 5e-6 m a turn."""
+    radius, rho, k, omega, r0 = 0.02, 2600.0, 1e6, 1.5, 0.2
+    mass = rho * 4 / 3 * math.pi * radius ** 3
+    dem = {"gravity": [0.0, 0.0, -9.81], "rotation": False, "cundall_damping": 0.0,
+           "contact": {"law": "linear", "stiffness": k, "friction": 0.5},
+           "materials": [{"name": "default", "density": rho}],
+           "spheres": [sphere(radius, [r0, 0.0, radius - mass * 9.81 / k], rho, (0.0, omega * r0, 0.0))],
+           "meshes": [{"file": turntable(tmp_path), "motion": {"angular_velocity": [0.0, 0.0, omega]}}]}
+    default_dt, period, per_window = solver(dem, 0.01).dt, 2 * math.pi / omega, 16
+    steps = round(period / default_dt / per_window) * per_window        # whole windows a turn, at the default step
+    dem["dt"] = period / steps
+    s = solver(dem, per_window * dem["dt"])
+    means = []
+    for _ in range(2):
+        # the mean over a turn: the tangential spring rings (1.4e-7 m) from the start, unstretched
+        radii = []
+        for _ in range(steps // per_window):
+            s.advance(None)
+            radii.append(math.hypot(*s.state["pos"][0, :2]))
+        means.append(np.mean(radii))
+    assert abs(means[1] - means[0]) < 1e-7
+    # it sits out by the stretch of the spring that holds it, m omega^2 r / k_t with k_t = 2/7 k
+    assert means[1] - r0 == pytest.approx(mass * omega ** 2 * r0 / (2 / 7 * k), rel=0.05)
+
+
 @pytest.mark.parametrize("motion, message", [
     ({"center": [0.0, 0.0, 0.1]}, "motion.center is the centre of a rotation: give"),
     ({"table": "missing.csv"}, "motion.table: motion table"),
