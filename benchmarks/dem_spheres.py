@@ -69,9 +69,9 @@ def step_records(solver) -> tuple:
     verts = solver.facets.vertices + st["u_start"]
     normals = np.empty((len(facets.tri), 3))
     sphere_facet.unit_normals(verts, facets.tri, normals)
-    surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), tri=facets.tri, facet_normal=normals,
-                              facet_mat=facets.facet_mat, vf_start=facets.vf_start, vf_list=facets.vf_list,
-                              depth=facets.depth)
+    surface = records.Surface(verts=verts, vert_vel=np.zeros_like(verts), vert_omega=np.zeros_like(verts),
+                              tri=facets.tri, facet_normal=normals, facet_mat=facets.facet_mat,
+                              vf_start=facets.vf_start, vf_list=facets.vf_list, depth=facets.depth)
     planes = records.Planes(wall_point=walls.wall_point, wall_normal=walls.wall_normal, wall_vel=walls.wall_vel[0],
                             wall_mat=walls.wall_mat)
     return spheres, run, planes, surface, lists, contacts

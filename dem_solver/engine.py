@@ -87,8 +87,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
     wall_point, wall_vel, wall_step, wall_active = walls.wall_point, walls.wall_vel, walls.wall_step, \
         walls.wall_active
     vert_ref, u_start, u_end, vert_body = facets.vert_local, facets.u_start, facets.u_end, facets.vert_body
-    body_rot, body_centre, body_vel, body_spin = facets.body_rot, facets.body_centre, facets.body_vel, \
-        facets.body_spin
+    body_rot, body_centre, body_vel, body_omega = facets.body_rot, facets.body_centre, facets.body_vel, \
+        facets.body_omega
     ref_vert, ref_wall = lists.ref_vert, lists.ref_wall
     vertex_force_last, wall_force_last = forces.vertex_force_last, forces.wall_force_last
     pen, peak = stop.pen, stop.peak
@@ -98,7 +98,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
     window = n_steps * dt
     rigid_bodies = body_vel.shape[1]
     # the facets and the walls where they are at each step: written in place below
-    surface = records.Surface(verts=np.empty_like(vert_ref), vert_vel=np.empty_like(vert_ref), tri=facets.tri,
+    surface = records.Surface(verts=np.empty_like(vert_ref), vert_vel=np.empty_like(vert_ref),
+                              vert_omega=np.zeros_like(vert_ref), tri=facets.tri,
                               facet_normal=np.empty((nf, 3)), facet_mat=facets.facet_mat, vf_start=facets.vf_start,
                               vf_list=facets.vf_list, depth=facets.depth)
     verts = surface.verts
@@ -143,8 +144,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 wall_vel_now[w, k] = wall_active[w] * wall_vel[step, w, k]
         if step == 0 or rigid_bodies:
             moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, body_rot[step],
-                                                        body_centre[step], body_vel[step], body_spin[step], verts,
-                                                        surface.vert_vel)
+                                                        body_centre[step], body_vel[step], body_omega[step], verts,
+                                                        surface.vert_vel, surface.vert_omega)
         if step == 0 or moving_facets:
             if polyhedra is None:
                 sphere_facet.unit_normals(verts, surface.tri, surface.facet_normal)

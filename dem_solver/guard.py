@@ -100,12 +100,12 @@ class Guard:
     def drive(self, kinematics: tuple, facet_speed: float) -> None:
         """The fastest the scene's own drives move over the coming window: walls, moving bodies' surfaces,
         the FE facets' deformation."""
-        _, _, velocity, spin, wall_vel, _ = kinematics
+        _, _, velocity, omega, wall_vel, _ = kinematics
         fastest = facet_speed
         if wall_vel.size:
             fastest = max(fastest, float(np.linalg.norm(wall_vel, axis=2).max()))
         if velocity.size:
-            surface = (np.linalg.norm(velocity, axis=2) + np.linalg.norm(spin, ord=2, axis=(2, 3)) * self.body_reach[None, :])
+            surface = (np.linalg.norm(velocity, axis=2) + np.linalg.norm(omega, axis=2) * self.body_reach[None, :])
             fastest = max(fastest, float(surface.max()))
         self.scene_speed = max(self.scene_speed, fastest)
 

@@ -76,11 +76,11 @@ def add_in_body_frame(vertex_force_sum, vertex_force, vert_body, rot):
 
 
 @njit(cache=True, nogil=True, no_cpython_wrapper=True)
-def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, spin, verts, vert_vel):
-    """Facet vertex velocities at this step: the FE displacement's rate, turned with its body, plus the rigid
-    motion's surface velocity over the step before, velocity + spin (x - c) (velocity: (n_bodies, 3), spin:
-    (n_bodies, 3, 3); solver._kinematics); returns whether any facet moves, so that their planes need updating
-    every step."""
+def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, omega, verts, vert_vel, vert_omega):
+    """Facet vertex velocities at this step's vertices: the FE displacement's rate, turned with its body, plus the
+    rigid motion's velocity field at the half step before, velocity + omega x (x - c) (velocity, omega:
+    (n_bodies, 3); solver._kinematics), and the body's omega at each vertex (vert_omega); returns whether any
+    facet moves, so that their planes need updating every step."""
     moving = velocity.shape[0] > 0
     for v in range(vert_vel.shape[0]):
         rx = (u_end[v, 0] - u_start[v, 0]) / window
@@ -91,12 +91,14 @@ def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, s
         b = vert_body[v]
         if b < 0:
             vert_vel[v, 0], vert_vel[v, 1], vert_vel[v, 2] = rx, ry, rz
+            vert_omega[v, 0], vert_omega[v, 1], vert_omega[v, 2] = 0.0, 0.0, 0.0
             continue
-        r, w = rot[b], spin[b]
+        r, w = rot[b], omega[b]
         dx, dy, dz = verts[v, 0] - centre[b, 0], verts[v, 1] - centre[b, 1], verts[v, 2] - centre[b, 2]
-        for k in range(3):
-            vert_vel[v, k] = (r[k, 0] * rx + r[k, 1] * ry + r[k, 2] * rz + velocity[b, k]
-                              + w[k, 0] * dx + w[k, 1] * dy + w[k, 2] * dz)
+        vert_vel[v, 0] = r[0, 0] * rx + r[0, 1] * ry + r[0, 2] * rz + velocity[b, 0] + w[1] * dz - w[2] * dy
+        vert_vel[v, 1] = r[1, 0] * rx + r[1, 1] * ry + r[1, 2] * rz + velocity[b, 1] + w[2] * dx - w[0] * dz
+        vert_vel[v, 2] = r[2, 0] * rx + r[2, 1] * ry + r[2, 2] * rz + velocity[b, 2] + w[0] * dy - w[1] * dx
+        vert_omega[v, 0], vert_omega[v, 1], vert_omega[v, 2] = w[0], w[1], w[2]
     return moving
 
 

@@ -23,16 +23,15 @@ Spheres = _record("Spheres", ("pos", "vel", "omega", "radius", "mass", "material
 # the window's contact table, integration and list skin, and where the run is; friction the spheres'
 Run = _record("Run", (), ("params", "gravity", "cundall", "dt", "n_steps", "first_step", "skin", "rolling",
                           "friction", "built"))
-# wall_vel and wall_step (n_steps, nw, 3): each step's velocity (its move over the step before, over dt) and
-# displacement; wall_active 1 for a wall that
-# moves, 0 for one that waits for the particles to rest (wall_waits) and has not started
+# wall_vel and wall_step (n_steps, nw, 3): each step's velocity (at the half step before it) and displacement;
+# wall_active 1 for a wall that moves, 0 for one that waits for the particles to rest (wall_waits) and has not started
 Walls = _record("Walls", ("wall_point", "wall_active"), ("wall_normal", "wall_vel", "wall_step", "wall_mat",
                                                           "wall_waits", "wall_gap"))
 # the facets move from u_start to u_end across the window, a rigid body's (vert_body >= 0) by body_* (n_steps,
-# n_bodies, ...): rot and centre its pose, vel and spin its surface velocity over the step before (vel + spin (x -
-# centre), solver._kinematics); depth the spheres' depth behind a facet
+# n_bodies, ...): rot and centre its pose, vel and omega its velocity field at the half step before (vel + omega x
+# (x - centre), solver._kinematics); depth the spheres' depth behind a facet
 Facets = _record("Facets", ("u_start",), ("vert_local", "u_end", "vert_body", "body_rot", "body_centre", "body_vel",
-                                          "body_spin", "tri", "facet_mat", "vf_start", "vf_list", "depth"))
+                                          "body_omega", "tri", "facet_mat", "vf_start", "vf_list", "depth"))
 # the spheres' neighbour lists with their tangential histories, and the positions they were built at
 Lists = _record("Lists", ("pair_i", "pair_j", "hist_ss", "cand_start", "cand_facet", "hist_sf", "wcand_start",
                           "wcand_wall", "hist_sw", "ref_pos", "ref_vert", "ref_wall"))
@@ -79,10 +78,11 @@ BodyRows = _record("BodyRows", ("pp_i", "pp_j", "hist_pp", "pp_cache", "pf_start
 STATE_FIELDS = tuple(_state)
 
 # The records the engine builds a step from, for the contact kernels: nothing in them is checkpointed.
-# The facets and the walls where they are at this step (verts, vert_vel and facet_normal written in place each
-# step, wall_vel the step's row of Walls.wall_vel); depth as in Facets
-Surface = namedtuple("Surface", ("verts", "vert_vel", "tri", "facet_normal", "facet_mat", "vf_start", "vf_list",
-                                 "depth"), module=__name__)
+# The facets and the walls where they are at this step (verts, vert_vel, vert_omega and facet_normal written in
+# place each step, wall_vel the step's row of Walls.wall_vel); vert_vel and vert_omega: the velocity there and the
+# angular velocity of the vertex's rigid body (zero for none) at the half step before; depth as in Facets
+Surface = namedtuple("Surface", ("verts", "vert_vel", "vert_omega", "tri", "facet_normal", "facet_mat", "vf_start",
+                                 "vf_list", "depth"), module=__name__)
 Planes = namedtuple("Planes", ("wall_point", "wall_normal", "wall_vel", "wall_mat"), module=__name__)
 # made anew with each list (sphere_phases.list_rows): the pairs by sphere (collider.pairs_by_particle) and a step's
 # force on the first sphere of each pair, the torques on both, and the force of each wall row on its sphere's wall

@@ -29,25 +29,25 @@ class DemSolver(SetUp, Reports):
 
     # ------------------------------------------------------------------ stepping
     def _kinematics(self, steps: int) -> tuple:
-        """The moving bodies' poses at each step of the coming window and the surface velocity the contacts
-        compare the particles' with (rotation, centre, the centre's velocity, the spin: (steps, n_bodies, ...)),
-        and the walls' velocity and displacement over each step ((steps, nw, 3)); at rest, no bodies and zeros.
+        """The moving bodies' poses at each step of the coming window (rotation, centre: (steps, n_bodies, ...))
+        and their velocity field at the half step before it (the velocity at the half step of the body's point
+        at the step's centre, the angular velocity), and the walls' velocity at that half step and displacement
+        over each step ((steps, nw, 3)); at rest, no bodies and zeros.
 
-        A contact at step n meets a particle's leapfrog velocity, its move from step n-1 to n over dt, so a
-        tool's surface velocity is its move over that same step: the centre's (c_n - c_n-1) / dt and the
-        spin (I - R_n-1 R_n^T) / dt, which takes a point of the body at step n back to where it was at n-1
-        (v(x) = velocity + spin (x - c_n)). The velocity at step n instead would lag the particle's by half a
-        step: a particle stuck on a turning tool crept towards its axis at omega^2 r dt / 2."""
+        A contact at step n meets a particle's leapfrog velocity, the one of the half step before, so it is
+        compared with the tool's surface velocity there and then (the contact kernels move the contact point back
+        by the particle's half step, sphere_facet); the tool's velocity at step n instead let a particle stuck
+        on a turning tool creep towards its axis at omega^2 r dt / 2."""
         times = self.time_at(int(self.state["counters"][0]) + np.arange(steps))
+        half = times - 0.5 * self.dt
         nb, nw = len(self.motions), len(self.wall_motions)
         rot, centre = np.empty((steps, nb, 3, 3)), np.empty((steps, nb, 3))
-        velocity, spin = np.empty((steps, nb, 3)), np.empty((steps, nb, 3, 3))
+        velocity, omega = np.empty((steps, nb, 3)), np.empty((steps, nb, 3))
         for b, motion in enumerate(self.motions):
             rot[:, b], d = motion.at(times)[:2]
-            before, d_before = motion.at(times - self.dt)[:2]
             centre[:, b] = motion.center + d
-            velocity[:, b] = (d - d_before) / self.dt
-            spin[:, b] = (np.eye(3) - np.einsum("nij,nkj->nik", before, rot[:, b])) / self.dt
+            _, d_half, v_half, omega[:, b] = motion.at(half)
+            velocity[:, b] = v_half + np.cross(omega[:, b], d - d_half)
         wall_vel, wall_step = np.zeros((steps, nw, 3)), np.zeros((steps, nw, 3))
         for w, motion in enumerate(self.wall_motions):
             if motion is None:
@@ -57,10 +57,9 @@ class DemSolver(SetUp, Reports):
                 wall_vel[:, w] = motion.spec.velocity
                 wall_step[:, w] = self.dt * np.asarray(motion.spec.velocity, dtype=float)
                 continue
-            d = motion.at(times)[1]
-            wall_vel[:, w] = (d - motion.at(times - self.dt)[1]) / self.dt
-            wall_step[:, w] = motion.at(times + self.dt)[1] - d
-        return rot, centre, velocity, spin, wall_vel, wall_step
+            wall_vel[:, w] = motion.at(half)[2]
+            wall_step[:, w] = motion.at(times + self.dt)[1] - motion.at(times)[1]
+        return rot, centre, velocity, omega, wall_vel, wall_step
 
     def advance(self, u_end: np.ndarray | None, steps: int | None = None) -> np.ndarray:
         """One window (of `steps` of the scene's DEM steps; left out, the scene's window) with the FE facets
@@ -188,7 +187,7 @@ class DemSolver(SetUp, Reports):
         the polyhedra's None where the scene never has them."""
         st, sp, f, w, c = self.state, self.spec, self.facets, self.walls, self.state["counters"]
         stop = sp.stop
-        rot, centre, velocity, spin, wall_vel, wall_step = kinematics
+        rot, centre, velocity, omega, wall_vel, wall_step = kinematics
         spheres = (records.from_state(records.Spheres, st, inv_mass=1.0 / st["mass"],
                                       inv_inertia=self._sphere_inv_inertia()) if self.has_spheres else None)
         return (
@@ -199,7 +198,7 @@ class DemSolver(SetUp, Reports):
             records.from_state(records.Walls, st, wall_normal=w.normal, wall_vel=wall_vel, wall_step=wall_step,
                                wall_mat=w.material, wall_waits=self.wall_waits, wall_gap=self.wall_gap),
             records.from_state(records.Facets, st, vert_local=self.vert_local, u_end=target, vert_body=f.body,
-                               body_rot=rot, body_centre=centre, body_vel=velocity, body_spin=spin,
+                               body_rot=rot, body_centre=centre, body_vel=velocity, body_omega=omega,
                                tri=f.triangles, facet_mat=f.material, vf_start=f.vf_start, vf_list=f.vf_list,
                                depth=self.depth),
             records.from_state(records.Lists, st), records.from_state(records.Contacts, st),

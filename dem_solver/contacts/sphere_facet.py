@@ -106,7 +106,8 @@ def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
     pos, vel, omega, radius, mass, mat = spheres.pos, spheres.vel, spheres.omega, spheres.radius, spheres.mass, \
         spheres.material
     params, dt, rolling = run.params, run.dt, run.rolling
-    verts, vert_vel, tri, facet_normal = surface.verts, surface.vert_vel, surface.tri, surface.facet_normal
+    verts, vert_vel, vert_omega, tri, facet_normal = surface.verts, surface.vert_vel, surface.vert_omega, surface.tri, \
+        surface.facet_normal
     facet_mat, vf_start, vf_list, depth = surface.facet_mat, surface.vf_start, surface.vf_list, surface.depth
     cand_start, cand_facet, hist = lists.cand_start, lists.cand_facet, lists.hist_sf
     c_force, c_point, c_normal, c_weight, c_overlap = contacts.c_force, contacts.c_point, contacts.c_normal, \
@@ -140,6 +141,16 @@ def sphere_contacts(i, spheres, run, surface, lists, contacts, totals):
         wvx = wa * vert_vel[a, 0] + wb * vert_vel[b, 0] + wc * vert_vel[cc, 0]
         wvy = wa * vert_vel[a, 1] + wb * vert_vel[b, 1] + wc * vert_vel[cc, 1]
         wvz = wa * vert_vel[a, 2] + wb * vert_vel[b, 2] + wc * vert_vel[cc, 2]
+        # the surface's velocity at the half step (surface.vert_vel) where the contact point was then, half the
+        # sphere's step back: a turning tool's field differs there by omega x (dt/2 v); at the point of this step
+        # a sphere stuck on a turning tool crept towards its axis at omega^2 r dt / 2
+        ox = wa * vert_omega[a, 0] + wb * vert_omega[b, 0] + wc * vert_omega[cc, 0]
+        oy = wa * vert_omega[a, 1] + wb * vert_omega[b, 1] + wc * vert_omega[cc, 1]
+        oz = wa * vert_omega[a, 2] + wb * vert_omega[b, 2] + wc * vert_omega[cc, 2]
+        back = 0.5 * dt
+        wvx -= back * (oy * vel[i, 2] - oz * vel[i, 1])
+        wvy -= back * (oz * vel[i, 0] - ox * vel[i, 2])
+        wvz -= back * (ox * vel[i, 1] - oy * vel[i, 0])
         vx = vel[i, 0] - wvx - arm * (omega[i, 1] * nz - omega[i, 2] * ny)
         vy = vel[i, 1] - wvy - arm * (omega[i, 2] * nx - omega[i, 0] * nz)
         vz = vel[i, 2] - wvz - arm * (omega[i, 0] * ny - omega[i, 1] * nx)
