@@ -118,8 +118,8 @@ def test_a_polyhedron_on_a_turntable_is_carried_at_omega_cross_r(tmp_path):
 def test_a_sphere_stuck_on_a_turntable_keeps_its_radius(tmp_path):
     """A sphere that cannot turn (rotation off) carried by a turntable of facets at omega = 1.5 rad/s, 0.2 m out,
     on the radial edge two facets share: friction holds it on its circle. Its mean radius over a turn stays put
-    to 1e-7 m a turn at the default step (measured 5e-11 m); a contact that compared the sphere's leapfrog
-    velocity with the table's velocity at the step (not over it) let it creep inwards at omega^2 r dt / 2,
+    to 1e-7 m a turn at the default step (measured 1.2e-11 m, 6.4e-12 m at half the step); a contact that compared the sphere's leapfrog
+    velocity with the table's at the step (not at the half step) let it creep inwards at omega^2 r dt / 2,
     8.6e-5 m a turn here, and one that lost the shear spring when the lists were rebuilt as the contact passed
     the edge let it creep outwards, 5e-6 m a turn."""
     radius, rho, k, omega, r0 = 0.02, 2600.0, 1e6, 1.5, 0.2
