@@ -98,7 +98,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
     window = n_steps * dt
     rigid_bodies = body_vel.shape[1]
     # the facets and the walls where they are at each step: written in place below
-    surface = records.Surface(verts=np.empty_like(vert_ref), vert_vel=np.empty_like(vert_ref), tri=facets.tri,
+    surface = records.Surface(verts=np.empty_like(vert_ref), vert_vel=np.empty_like(vert_ref),
+                              vert_omega=np.zeros_like(vert_ref), tri=facets.tri,
                               facet_normal=np.empty((nf, 3)), facet_mat=facets.facet_mat, vf_start=facets.vf_start,
                               vf_list=facets.vf_list, depth=facets.depth)
     verts = surface.verts
@@ -153,7 +154,8 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 wall_step_now[w, k] = wall_active[w] * speed * wall_step[row, w, k]
         if step == 0 or rigid_bodies:
             moving_facets = integrator.facet_velocities(u_start, u_end, window, vert_body, rot_now, centre_now,
-                                                        vel_now, omega_now, verts, surface.vert_vel)
+                                                        vel_now, omega_now, verts, surface.vert_vel,
+                                                        surface.vert_omega)
         if step == 0 or moving_facets:
             if polyhedra is None:
                 sphere_facet.unit_normals(verts, surface.tri, surface.facet_normal)
@@ -181,10 +183,11 @@ def advance_window(parallel, pairs, spheres, polyhedra, run, walls, facets, list
                 rows.copy_into(body_rows.p_ref_pos, bodies.p_pos)
             if spheres is not None:
                 if polyhedra is None or ns:
+                    old_lists = lists
                     lists = sphere_phases.rebuild_lists(parallel, spheres, run, planes, surface, lists)
                     s_rows = sphere_phases.list_rows(ns, lists)
                     blocks = sphere_phases.sphere_blocks(s_rows.p_start, lists.wcand_start, lists.cand_start)
-                    contacts = sphere_phases.no_contacts(lists.cand_facet.shape[0])
+                    contacts = sphere_phases.rebuilt_contacts(parallel, old_lists, lists, contacts)
                     rows.copy_into(lists.ref_pos, spheres.pos)
                     rows.copy_into(ref_wall, wall_point)
             rows.copy_into(ref_vert, verts)

@@ -76,9 +76,10 @@ def add_in_body_frame(vertex_force_sum, vertex_force, vert_body, rot):
 
 
 @njit(cache=True, nogil=True, no_cpython_wrapper=True)
-def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, omega, verts, vert_vel):
-    """Facet vertex velocities at this step: the FE displacement's rate, turned with its body, plus the rigid
-    motion's surface velocity d' + omega x (x - c) (velocity, omega: (n_bodies, 3)); returns whether any
+def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, omega, verts, vert_vel, vert_omega):
+    """Facet vertex velocities at this step's vertices: the FE displacement's rate, turned with its body, plus the
+    rigid motion's velocity field at the half step before, velocity + omega x (x - c) (velocity, omega:
+    (n_bodies, 3); solver._kinematics), and the body's omega at each vertex (vert_omega); returns whether any
     facet moves, so that their planes need updating every step."""
     moving = velocity.shape[0] > 0
     for v in range(vert_vel.shape[0]):
@@ -90,12 +91,14 @@ def facet_velocities(u_start, u_end, window, vert_body, rot, centre, velocity, o
         b = vert_body[v]
         if b < 0:
             vert_vel[v, 0], vert_vel[v, 1], vert_vel[v, 2] = rx, ry, rz
+            vert_omega[v, 0], vert_omega[v, 1], vert_omega[v, 2] = 0.0, 0.0, 0.0
             continue
         r, w = rot[b], omega[b]
         dx, dy, dz = verts[v, 0] - centre[b, 0], verts[v, 1] - centre[b, 1], verts[v, 2] - centre[b, 2]
         vert_vel[v, 0] = r[0, 0] * rx + r[0, 1] * ry + r[0, 2] * rz + velocity[b, 0] + w[1] * dz - w[2] * dy
         vert_vel[v, 1] = r[1, 0] * rx + r[1, 1] * ry + r[1, 2] * rz + velocity[b, 1] + w[2] * dx - w[0] * dz
         vert_vel[v, 2] = r[2, 0] * rx + r[2, 1] * ry + r[2, 2] * rz + velocity[b, 2] + w[0] * dy - w[1] * dx
+        vert_omega[v, 0], vert_omega[v, 1], vert_omega[v, 2] = w[0], w[1], w[2]
     return moving
 
 

@@ -30,17 +30,27 @@ class DemSolver(SetUp, Reports):
 
     # ------------------------------------------------------------------ stepping
     def _kinematics(self, steps: int) -> tuple:
-        """The moving bodies' poses and velocities at each step of the coming window (rotation, centre, the
-        centre's velocity, angular velocity: (steps, n_bodies, ...)) and the walls' velocity and displacement
-        over each step ((steps, nw, 3)); at rest, no bodies and zeros."""
+        """The moving bodies' poses at each step of the coming window (rotation, centre: (steps, n_bodies, ...))
+        and their velocity field at the half step before it (the velocity at the half step of the body's point
+        at the step's centre, the angular velocity), and the walls' velocity at that half step and displacement
+        over each step ((steps, nw, 3)); at rest, no bodies and zeros.
+
+        A contact at step n meets a particle's leapfrog velocity, the one of the half step before, so it is
+        compared with the tool's surface velocity there and then (the contact kernels move the contact point back
+        by the particle's half step, sphere_facet); the tool's velocity at step n instead let a particle stuck
+        on a turning tool creep towards its axis at omega^2 r dt / 2."""
         times = self.time_at(int(self.state["counters"][0]) + np.arange(steps))
+        # each drive at its own motion's time, late by the time it was held (drives.py)
         lag = self.state["motion_lag"]
         nb, nw = len(self.motions), len(self.wall_motions)
         rot, centre = np.empty((steps, nb, 3, 3)), np.empty((steps, nb, 3))
         velocity, omega = np.empty((steps, nb, 3)), np.empty((steps, nb, 3))
         for b, motion in enumerate(self.motions):
-            rot[:, b], d, velocity[:, b], omega[:, b] = motion.at(times - lag[b])
+            own = times - lag[b]
+            rot[:, b], d = motion.at(own)[:2]
             centre[:, b] = motion.center + d
+            _, d_half, v_half, omega[:, b] = motion.at(own - 0.5 * self.dt)
+            velocity[:, b] = v_half + np.cross(omega[:, b], d - d_half)
         wall_vel, wall_step = np.zeros((steps, nw, 3)), np.zeros((steps, nw, 3))
         for w, motion in enumerate(self.wall_motions):
             if motion is None:
@@ -50,8 +60,9 @@ class DemSolver(SetUp, Reports):
                 wall_vel[:, w] = motion.spec.velocity
                 wall_step[:, w] = self.dt * np.asarray(motion.spec.velocity, dtype=float)
                 continue
-            _, d, wall_vel[:, w], _ = motion.at(times - lag[nb + w])
-            wall_step[:, w] = motion.at(times - lag[nb + w] + self.dt)[1] - d
+            own = times - lag[nb + w]
+            wall_vel[:, w] = motion.at(own - 0.5 * self.dt)[2]
+            wall_step[:, w] = motion.at(own + self.dt)[1] - motion.at(own)[1]
         return rot, centre, velocity, omega, wall_vel, wall_step
 
     def advance(self, u_end: np.ndarray | None, steps: int | None = None) -> np.ndarray:
