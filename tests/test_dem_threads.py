@@ -47,8 +47,10 @@ WALLS = [{"point": [-0.05, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]},
          {"point": [0.05, 0.0, 0.0], "normal": [-1.0, 0.0, 0.0]},
          {"point": [0.0, -0.05, 0.0], "normal": [0.0, 1.0, 0.0]},
          {"point": [0.0, 0.05, 0.0], "normal": [0.0, -1.0, 0.0]}]
+# Soft springs hit hard, to load every kernel: past the stability guard's overlap, which is not what is tested
+UNGUARDED = {"guard": {"enabled": False}}
 BED = {
-    "dt": 1e-5, "gravity": [0.0, 0.0, -9.81], "cundall_damping": 0.1,
+    "dt": 1e-5, "gravity": [0.0, 0.0, -9.81], "cundall_damping": 0.1, **UNGUARDED,
     "contact": {"law": "linear", "stiffness": 2e4, "tangential_stiffness": 5e3, "restitution": 0.5, **FRICTION},
     "generate": [{"lo": [-0.05, -0.05, 0.0], "hi": [0.05, 0.05, 0.06], "count": 400, "radius_min": 0.003,
                   "radius_max": 0.0045, "seed": 5, "velocity": [0.2, -0.1, -0.8]}],
@@ -58,7 +60,7 @@ HALF = 0.02
 CUBE = [[x, y, z] for x in (-HALF, HALF) for y in (-HALF, HALF) for z in (-HALF, HALF)]
 SAND = {"law": "linear", "stiffness": 2e4, "tangential_stiffness": 5e3, "restitution": 0.5, **FRICTION}
 ON_ROCKS = {
-    "dt": 1e-5, "gravity": [0.0, 0.0, -9.81], "cundall_damping": 0.1,
+    "dt": 1e-5, "gravity": [0.0, 0.0, -9.81], "cundall_damping": 0.1, **UNGUARDED,
     "contact": {"law": "volumetric", "volumetric_stiffness": 1e9, "tangential_stiffness": 1e5, "friction_angle": 0.5},
     "contact_pairs": [{"materials": ["sand", "sand"], **SAND}, {"materials": ["sand", "steel"], **SAND}],
     "materials": [{"name": "rock", "density": 2700.0}, {"name": "sand", "density": 2600.0}, {"name": "steel"}],

@@ -12,12 +12,16 @@ from cosim_common.protocol import Message, decode, encode
 
 # One sphere between two facing walls with a step 80x the critical one (allowed by the scene): each step
 # throws it through a wall, whose push back is larger than the last; velocities overflow within a few windows.
+# The stability guard would stop it in its first window (test_guard.py): off, what is tested is the check of
+# the numbers behind it.
 BLOW_UP = """
 [run]
 end_time = 50.0
 [dem]
 dt = 0.05
 allow_unstable_dt = true
+[dem.guard]
+enabled = false
 [dem.contact]
 law = "linear"
 stiffness = 1.0e5

@@ -243,12 +243,12 @@ class StopSpec:
 class GuardSpec:
     """The stability guard: after each window the DEM checks that the run has not blown up (dem_solver/guard.py)
     and stops it with what went wrong, where, and what to change, the last good window written."""
-    enabled: bool = spec(False, doc="check every window (false, for now the default: no checks, a blow-up runs "
-                         "on)")
-    energy_error: float = spec(0.01, doc="largest energy balance error, and the most the dissipation may run "
+    enabled: bool = spec(True, doc="check every window (false: no checks, a blow-up runs on)")
+    energy_error: float = spec(0.05, doc="largest energy balance error, and the most the dissipation may run "
                                "negative, as a fraction of the energy the scene was given (at the start, by "
-                               "gravity, the walls, meshes, FE facets and loads), which a blow-up cannot inflate",
-                               gt=0)
+                               "gravity, the walls, meshes, FE facets and loads), which a blow-up cannot inflate "
+                               "(sound runs reach 0.018 in a contact's course: a volumetric flat-face impact, an "
+                               "undamped bonded pair)", gt=0)
     max_overlap: float = spec(0.25, doc="largest sphere overlap over the smaller radius (sphere pairs, walls, "
                               "facets): beyond it the contact laws are out of their range", gt=0)
     max_depth: float = spec(0.5, doc="largest depth of a polyhedron's overlap (its deepest vertex behind a wall "
