@@ -320,11 +320,13 @@ class Guard:
                 self._add_springs(rows, np.array([b]), np.array([area]), np.ones(1, bool), stiffness, shear, damp,
                                   RIGID)
                 self._deepest(np.array([b]), np.array([behind.max()]), [f"wall {w}"], depth, depth_where)
-        for a, b in zip(st["pp_i"], st["pp_j"]):
-            if np.linalg.norm(st["p_pos"][a] - st["p_pos"][b]) < poly.radius[a] + poly.radius[b]:
-                overlap = _pair_depth(poly, int(a), int(b))
-                self._deepest(np.array([a, b]), np.array([overlap, overlap]), [f"polyhedron {b}", f"polyhedron {a}"],
-                              depth, depth_where)
+        i, j = st["pp_i"], st["pp_j"]
+        # the listed pairs whose bounding spheres meet: the others cannot overlap
+        near = np.linalg.norm(st["p_pos"][i] - st["p_pos"][j], axis=1) < poly.radius[i] + poly.radius[j]
+        for a, b in zip(i[near], j[near]):
+            overlap = _pair_depth(poly, int(a), int(b))
+            self._deepest(np.array([a, b]), np.array([overlap, overlap]), [f"polyhedron {b}", f"polyhedron {a}"],
+                          depth, depth_where)
         findings = []
         size = 2.0 * poly.radius
         ratio = depth / size

@@ -27,9 +27,15 @@ class Reports:
         turned by the last step's rotation when the body turns), as the coupling exchanges them."""
         return self._in_fe_axes(self.vertex_force_last)
 
+    @property
+    def fe_body(self) -> int:
+        """The FE body's index among the moving bodies (solver.motions), -1 where it does not move or is not
+        there."""
+        return int(self.facets.body[0]) if self.n_fe_vertices else -1
+
     def _in_fe_axes(self, vectors: np.ndarray) -> np.ndarray:
         """Vectors (n, 3) of the world turned into the FE body's axes as the last step had them (R^T v)."""
-        body = self.facets.body[0] if self.n_fe_vertices else -1
+        body = self.fe_body
         if body < 0:
             return np.array(vectors, dtype=float, copy=True)
         return np.asarray(vectors, dtype=float) @ self._poses(self.time - self.dt)[0][body]
@@ -80,7 +86,7 @@ class Reports:
             return None
         at = self.time - self.dt
         points = self.facet_positions(at)[:self.n_fe_vertices]
-        body = self.facets.body[0] if self.n_fe_vertices else -1
+        body = self.fe_body
         centre = self._poses(at)[1][body] if body >= 0 else np.zeros(3)
         force = self.vertex_force_last
         return np.cross(points - centre, force).sum(axis=0).tolist()
@@ -190,7 +196,7 @@ class Reports:
 
     def fe_motion_time(self) -> float:
         """The time the FE body's rigid motion has reached (drives.py: behind the clock by the time its drive held)."""
-        body = self.facets.body[0] if self.n_fe_vertices else -1
+        body = self.fe_body
         return self.time - (float(self.state["motion_lag"][body]) if body >= 0 else 0.0)
 
     def _poses(self, time: float) -> tuple[np.ndarray, np.ndarray]:
@@ -293,7 +299,7 @@ class Reports:
         the last step's rotation R)."""
         k = tangent.facet_tangent(self._tangent_contacts(), self.facets.triangles, self.n_fe_vertices, load,
                                   self.last_steps, self.last_steps * self.dt)
-        body = self.facets.body[0] if self.n_fe_vertices else -1
+        body = self.fe_body
         if body < 0 or not self.motions[body].spec.turns:
             return k
         turn = sparse.kron(sparse.identity(self.n_fe_vertices), self._poses(self.time - self.dt)[0][body],
